@@ -114,6 +114,7 @@ class _Probe:
 
     def install(self):
         """Wrap PlantNode methods (this process only); returns an undo callable."""
+        from trt_sim.conversions import actuator_command_to_u
         from trt_sim.plant_node import PlantNode
 
         probe = self
@@ -127,8 +128,7 @@ class _Probe:
             probe.plant = self
 
         def on_command(self, msg):
-            stamp = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
-            probe.cmd_wall.setdefault(stamp, now())
+            probe.cmd_wall.setdefault(actuator_command_to_u(msg)[2], now())
             return orig_cmd(self, msg)
 
         def advance(self):

@@ -1,13 +1,20 @@
-"""Messages refilled in place equal the ones the conversion functions build (plant, control)."""
+"""The nodes' CDR writers give exactly the messages the conversion functions build."""
 
 import numpy as np
+from rclpy.serialization import deserialize_message
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import FluidPressure, Imu, MagneticField
 
 from trt_control import conversions as ccv
+from trt_control.controller import ControllerStatus as CoreStatus
+from trt_control.controller import Setpoint
+from trt_msgs.msg import ActuatorCommand, Attitude, ControllerStatus, VehicleState
+from trt_msgs.msg import Setpoint as SetpointMsg
 from trt_sim import conversions as cv
 
 
 def test_plant_messages_equal_fresh_messages():
-    """Every PlantMessages fill equals a freshly built message, also after earlier fills."""
+    """Every PlantMessages write deserialises to the freshly built message, after earlier ones."""
     rng = np.random.default_rng(3)
     m = cv.PlantMessages()
     for _ in range(50):
@@ -15,23 +22,49 @@ def test_plant_messages_equal_fresh_messages():
         v = [rng.normal(size=3) for _ in range(6)]
         q = rng.normal(size=4)
         p = float(rng.uniform(9e4, 1e5))
-        assert m.clock_msg(t) == cv.clock_msg(t)
-        assert m.imu_msg(t, v[0], v[1]) == cv.imu_msg(t, v[0], v[1])
-        assert m.mag_msg(t, v[2]) == cv.mag_msg(t, v[2])
-        assert m.baro_msg(t, p) == cv.baro_msg(t, p)
-        assert (m.vehicle_state_msg(t, v[0], v[1], q, v[2], v[3], v[4], v[5], v[0])
-                == cv.vehicle_state_msg(t, v[0], v[1], q, v[2], v[3], v[4], v[5], v[0]))
+        assert deserialize_message(m.clock_msg(t), Clock) == cv.clock_msg(t)
+        assert deserialize_message(m.imu_msg(t, v[0], v[1]), Imu) == cv.imu_msg(t, v[0], v[1])
+        assert deserialize_message(m.mag_msg(t, v[2]), MagneticField) == cv.mag_msg(t, v[2])
+        assert deserialize_message(m.baro_msg(t, p), FluidPressure) == cv.baro_msg(t, p)
+        assert (deserialize_message(
+            m.vehicle_state_msg(t, v[0], v[1], q, v[2], v[3], v[4], v[5], v[0]), VehicleState)
+            == cv.vehicle_state_msg(t, v[0], v[1], q, v[2], v[3], v[4], v[5], v[0]))
+        # and the readers give the arrays back from the bytes
+        t2, g, a = cv.imu_to_arrays(m.imu_msg(t, v[0], v[1]))
+        assert t2 == t and np.array_equal(g, v[0]) and np.array_equal(a, v[1])
+        s = cv.vehicle_state_to_arrays(
+            m.vehicle_state_msg(t, v[0], v[1], q, v[2], v[3], v[4], v[5], v[0]))
+        assert np.array_equal(s['quaternion'], q) and np.array_equal(s['tilt'], v[0])
+        assert cv.clock_to_ns(m.clock_msg(t)) == t
 
 
-def test_refilled_control_messages_equal_fresh_messages():
-    """``out=`` refills of Attitude and ActuatorCommand equal freshly built messages."""
+def test_control_writers_equal_fresh_messages():
+    """Attitude, command, status and setpoint writers equal the functions' messages."""
     rng = np.random.default_rng(4)
-    att = cmd = None
+    att, cmd = ccv.AttitudeWriter(), ccv.CommandWriter()
+    status, setpoint = ccv.StatusWriter(), ccv.SetpointWriter()
     for i in range(50):
         t = int(rng.integers(0, 10**12))
         q, e, w = rng.normal(size=4), rng.normal(size=3), rng.normal(size=3)
-        att = ccv.attitude_msg(t, q, e, w, i % 2 == 0, i, out=att)
-        assert att == ccv.attitude_msg(t, q, e, w, i % 2 == 0, i)
+        data = att.write(t, q, e, w, i % 2 == 0, i)
+        assert deserialize_message(data, Attitude) == ccv.attitude_msg(t, q, e, w, i % 2 == 0, i)
+        t2, e2, w2, cal = ccv.attitude_to_arrays(data)
+        assert (t2, cal) == (t, i % 2 == 0) and np.array_equal(e2, e) and np.array_equal(w2, w)
         f, a = rng.uniform(0, 6, 3), rng.normal(size=3)
-        cmd = cv.actuator_command_msg(t, f, a, armed=i % 3 != 0, out=cmd)
-        assert cmd == cv.actuator_command_msg(t, f, a, armed=i % 3 != 0)
+        data = cmd.write(t, f, a, armed=i % 3 != 0)
+        assert (deserialize_message(data, ActuatorCommand)
+                == cv.actuator_command_msg(t, f, a, armed=i % 3 != 0))
+        u, armed, t3 = cv.actuator_command_to_u(data)
+        assert np.array_equal(u, np.r_[f, a]) and armed == (i % 3 != 0) and t3 == t
+        n = int(rng.integers(0, 10))
+        st = CoreStatus(mode=i % 3, state_error=rng.normal(size=n), integral=rng.normal(size=3),
+                        saturated=rng.random(6) < 0.5, anti_windup_active=i % 2 == 1,
+                        gain_set=f'set-{i}', gain_version=i, altitude_error=float(e[0]),
+                        stale_inputs=i * 7, thrust_scale=1.0)
+        assert (deserialize_message(status.write(t, st), ControllerStatus)
+                == ccv.status_msg(t, st))
+        sp = Setpoint(roll=e[0], pitch=e[1], yaw_rate=e[2], thrust_scale=float(f[0]),
+                      forward=w[0], sideways=w[1], altitude_hold=i % 2 == 0, altitude=w[2])
+        data = setpoint.write(t, sp)
+        assert deserialize_message(data, SetpointMsg) == ccv.setpoint_msg(t, sp)
+        assert ccv.setpoint_from_msg(data) == ccv.setpoint_from_msg(ccv.setpoint_msg(t, sp))

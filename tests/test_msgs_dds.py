@@ -42,7 +42,11 @@ def test_every_message_crosses_processes(ros_env):
                                   env=ros_env, capture_output=True, text=True, timeout=60)
     finally:
         talker.terminate()
-        talker.wait(timeout=10)
+        try:
+            talker.wait(timeout=10)
+        except subprocess.TimeoutExpired:   # seen once under load: shutdown, not the messages
+            talker.kill()
+            talker.wait()
     assert listener.returncode == 0, listener.stderr[-2000:]
     got = json.loads(listener.stdout.strip().splitlines()[-1])
     for name, cls in _types().items():

@@ -7,6 +7,7 @@ import os
 import signal
 import subprocess
 import sys
+import time
 
 import pytest
 import rclpy
@@ -236,3 +237,41 @@ def test_pilot_publishes_scenario_at_50hz_of_sim_time(ctx, tmp_path, output):
     assert max(abs(r) for r in rolls) > 1e-3
     for t, roll in zip(sp.t, rolls):
         assert roll == pytest.approx(scenario.setpoint(t)['roll'], abs=1e-12)
+
+
+def test_flush_after_defers_time_flushes_to_the_named_topic(ctx, tmp_path):
+    """With ``flush_after`` an old chunk waits for that topic's next message, then is written."""
+    from rclpy.parameter import Parameter
+
+    bag = tmp_path / 'bag'
+    rec = RecorderNode(output=bag, context=ctx, topics={
+        '/trt/setpoint': 'trt_msgs/msg/Setpoint',
+        '/trt/actuator_command': 'trt_msgs/msg/ActuatorCommand'},
+        parameter_overrides=[Parameter('flush_interval_s', value=0.01),
+                             Parameter('flush_after', value=['/trt/actuator_command']),
+                             Parameter('discovery_period_s', value=60.0)])   # no tick flush
+    talker = rclpy.create_node('talker', context=ctx)
+    ex = SingleThreadedExecutor(context=ctx)
+    ex.add_node(rec)
+    ex.add_node(talker)
+    try:
+        pubs = _publishers(talker, {'/trt/setpoint': tm.Setpoint,
+                                    '/trt/actuator_command': tm.ActuatorCommand})
+        assert spin_until(ex, lambda: all(p.get_subscription_count() for p in pubs.values()))
+        pubs['/trt/setpoint'].publish(sample(tm.Setpoint, 'first'))
+        assert spin_until(ex, lambda: rec.counts.get('/trt/setpoint') == 1)
+        size0 = rec._writer.mcap_path.stat().st_size
+        for i in range(5):                                 # older than the interval, no flush
+            time.sleep(0.003)
+            pubs['/trt/setpoint'].publish(sample(tm.Setpoint, f's{i}'))
+        assert spin_until(ex, lambda: rec.counts.get('/trt/setpoint') == 6)
+        assert rec._writer.mcap_path.stat().st_size == size0
+        pubs['/trt/actuator_command'].publish(sample(tm.ActuatorCommand, 'c'))
+        assert spin_until(ex, lambda: rec.counts.get('/trt/actuator_command') == 1)
+        assert rec._writer.mcap_path.stat().st_size > size0 + 6 * 60   # the chunk is on disk
+        counts = rec.close()
+    finally:
+        ex.shutdown()
+        rec.destroy_node()
+        talker.destroy_node()
+    assert counts == {'/trt/setpoint': 6, '/trt/actuator_command': 1}

@@ -163,3 +163,51 @@ def test_repair_after_torn_write(tmp_path, cut):
         reader = make_reader(f, validate_crcs=True)
         assert sum(1 for _ in reader.iter_messages()) == sum(counts.values())
     assert recorder.repair(bag)['repaired'] is False    # idempotent
+
+
+def test_metadata_yaml_reads_back_equal():
+    """The hand-written metadata.yaml emitter gives what yaml.safe_load reads as the mapping.
+
+    Topic names with quotes, colons, backslashes, non-ASCII and YAML words; counts and times up
+    to 2^63; an empty bag.
+    """
+    import random
+
+    import yaml
+
+    rng = random.Random(0)
+    alphabet = 'ab/_:"\\ #-éü{}[],&*!|>%@`\'' + 'xyz'
+    for n_topics in (0, 1, 3, 12):
+        state = recorder._State()
+        for i in range(n_topics):
+            name = '/' + ''.join(rng.choice(alphabet) for _ in range(rng.randrange(1, 20)))
+            name = name if i else 'null'
+            msgtype = f'pkg_{i}/msg/T{i}'
+            state.schemas.setdefault(msgtype, (i + 1, 'ros2msg', 'x', f'RIHS01_{i:064x}'))
+            state.channels[name] = (i + 1, i + 1, msgtype, '[]')
+            state.counts[i + 1] = rng.randrange(0, 2**40)
+        state.start, state.end = rng.randrange(0, 2**62), 2**63 - 1
+        data = recorder._metadata_dict(state, 'bag_0.mcap')
+        assert yaml.safe_load(recorder._dump_yaml(data)) == data
+
+
+def test_deferred_flush_waits_for_the_caller(tmp_path):
+    """``auto_flush=False``: an old chunk stays in memory until ``maybe_flush``; a full one not."""
+    w = recorder.BagWriter(tmp_path / 'bag', flush_interval_s=0.05, auto_flush=False,
+                           chunk_bytes=4096)
+    w.add_topic('/trt/setpoint', 'trt_msgs/msg/Setpoint')
+    size0 = w.mcap_path.stat().st_size
+    time.sleep(0.06)
+    w.write('/trt/setpoint', 1, _setpoint(1))
+    assert w.mcap_path.stat().st_size == size0            # interval passed, still not flushed
+    w.maybe_flush(factor=1e6)
+    assert w.mcap_path.stat().st_size == size0            # not old enough for 1e6 x interval
+    w.maybe_flush()
+    size1 = w.mcap_path.stat().st_size
+    assert size1 > size0
+    for i in range(200):                                  # a full chunk flushes by itself
+        w.write('/trt/setpoint', 2 + i, _setpoint(i))
+    assert w.mcap_path.stat().st_size > size1
+    w.close()
+    counts, _rolls, _defs = _read(tmp_path / 'bag')
+    assert counts == {'/trt/setpoint': 201}

@@ -211,6 +211,7 @@ def _fly_composed(scn, params, progress, stack):
 
     from trt_bringup.pilot_node import PilotNode
     from trt_bringup.recorder_node import RecorderNode
+    from trt_sim.node_params import warm_logging
     from trt_sim.plant_node import PlantNode
 
     ctx = rclpy.Context()
@@ -233,6 +234,7 @@ def _fly_composed(scn, params, progress, stack):
             executor.add_node(node)
         _share_time_source(nodes)
         _wait_for_recorder(executor, recorder, nodes)
+        warm_logging()
         end_ns = int(round(scn.duration_s * 1e9))
         done = _end_future(plant, end_ns, progress)
         t_loop = time.monotonic()

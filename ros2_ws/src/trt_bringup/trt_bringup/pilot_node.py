@@ -26,9 +26,10 @@ from rosgraph_msgs.msg import Clock
 
 from trt_bringup.conversions import setpoint_to_msg
 from trt_bringup.pilot import ScriptedPilot
-from trt_control.conversions import rc_msg
+from trt_control.conversions import clock_to_ns, rc_msg
 from trt_control.setpoint import mapper_config_from, rc_from_setpoint
 from trt_msgs.msg import RcInput, Setpoint
+from trt_sim.node_params import warm_logging
 
 
 class PilotNode(Node):
@@ -58,12 +59,13 @@ class PilotNode(Node):
         # Best effort matches a /clock publisher of either reliability; a lost tick only delays
         # the next setpoint to the following clock message.
         clock_qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT)
-        self._clock_sub = self.create_subscription(Clock, '/clock', self._on_clock, clock_qos)
+        self._clock_sub = self.create_subscription(Clock, '/clock', self._on_clock, clock_qos,
+                                                   raw=True)
         self._done_logged = False
 
     def _on_clock(self, msg):
-        """Unpack the sim time, ask the core for a setpoint, publish it if one is due."""
-        stamp_ns = msg.clock.sec * 1_000_000_000 + msg.clock.nanosec
+        """Unpack the sim time (CDR), ask the core for a setpoint, publish it if one is due."""
+        stamp_ns = clock_to_ns(msg)
         t = stamp_ns * 1e-9
         values = self.pilot.update(t)
         if values is not None:
@@ -86,6 +88,7 @@ def main(argv=None):
     node = None
     try:
         node = PilotNode()
+        warm_logging()
         rclpy.spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass

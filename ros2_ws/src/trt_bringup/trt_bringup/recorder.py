@@ -33,13 +33,12 @@ Message definitions come from a rosbags typestore (ROS 2 Jazzy types built in); 
 """
 
 import io
+import json
 import os
 import pathlib
 import struct
 import time
 import zlib
-
-import yaml
 
 MAGIC = b'\x89MCAP0\r\n'
 OP_HEADER, OP_FOOTER, OP_SCHEMA, OP_CHANNEL, OP_MESSAGE = 0x01, 0x02, 0x03, 0x04, 0x05
@@ -200,9 +199,10 @@ def _chunk_blob(state, chunk_start, buf, msgs, t_start, t_end):
     offsets = {}
     pos = chunk_start + len(chunk)
     for cid in sorted(msgs):
-        entries = msgs[cid]
+        entries = sorted(msgs[cid])
+        flat = [v for entry in entries for v in entry]
         rec = _record(OP_MESSAGE_INDEX, _u16(cid) + _u32(16 * len(entries))
-                      + b''.join(_u64(ts) + _u64(off) for ts, off in sorted(entries)))
+                      + struct.pack(f'<{len(flat)}Q', *flat))
         offsets[cid] = pos
         pos += len(rec)
         parts.append(rec)
@@ -242,13 +242,46 @@ def _metadata_dict(state, mcap_name):
     }}
 
 
-# libyaml's emitter when PyYAML has it (the same text, about 6 x faster: metadata.yaml is
-# rewritten at every chunk, inside the recorder's callback)
-_YAML_DUMPER = getattr(yaml, 'CSafeDumper', yaml.SafeDumper)
+def _yaml_lines(data, indent, out):
+    """Block-style YAML lines of nested dicts/lists of str, int, float, bool and None."""
+    pad = ' ' * indent
+    items = data.items() if isinstance(data, dict) else enumerate(data)
+    for key, value in items:
+        head = pad + ('- ' if isinstance(data, list) else f'{key}: ')
+        if isinstance(value, (dict, list)) and value:
+            if isinstance(data, list) and isinstance(value, dict):
+                first = len(out)
+                _yaml_lines(value, indent + 2, out)
+                out[first] = pad + '- ' + out[first][indent + 2:]
+                continue
+            out.append(head.rstrip())
+            _yaml_lines(value, indent + 2, out)
+        else:
+            out.append(head + _yaml_scalar(value))
+    return out
+
+
+def _yaml_scalar(value):
+    if value is None:
+        return 'null'
+    if isinstance(value, bool):
+        return 'true' if value else 'false'
+    if isinstance(value, (int, float)):
+        return repr(value)
+    if isinstance(value, (dict, list)):
+        return '{}' if isinstance(value, dict) else '[]'
+    return json.dumps(str(value))         # a JSON string is a YAML double-quoted scalar
 
 
 def _dump_yaml(data):
-    return yaml.dump(data, Dumper=_YAML_DUMPER, sort_keys=False)
+    """YAML text of the metadata mapping (what ``yaml.safe_load`` reads back as ``data``).
+
+    Written here rather than with PyYAML: its representer is pure Python even with libyaml
+    (1.7 ms for one metadata.yaml on this machine, rewritten at every chunk inside the
+    recorder's callback); this is about 40 times faster. tests/test_recorder_core.py checks it
+    reads back equal.
+    """
+    return '\n'.join(_yaml_lines(data, 0, [])) + '\n'
 
 
 def _write_metadata_yaml(bag_dir, state, mcap_name):
@@ -314,16 +347,19 @@ class BagWriter:
     ``path``: the bag directory to create (must not exist). Nothing touches the disk before
     :meth:`open` (called by the first :meth:`add_topic` if needed). ``chunk_bytes`` [B] and
     ``flush_interval_s`` [s, wall] bound what a killed process can lose; ``fsync`` also syncs
-    each chunk to the device (power-loss safety; slower).
+    each chunk to the device (power-loss safety; slower). ``auto_flush=False``: :meth:`write`
+    flushes only a full chunk and the caller calls :meth:`maybe_flush` when it suits it (the
+    recorder node: after the last message of a control period).
     """
 
     def __init__(self, path, *, typestore=None, chunk_bytes=256 * 1024, flush_interval_s=0.25,
-                 fsync=False):
+                 fsync=False, auto_flush=True):
         self.path = pathlib.Path(path)
         self.mcap_path = self.path / f'{self.path.name}.mcap'
         self.typestore = typestore
         self.chunk_bytes = int(chunk_bytes)
         self.flush_interval_s = float(flush_interval_s)
+        self.auto_flush = bool(auto_flush)
         self.fsync = bool(fsync)
         self._state = _State()
         self._file = None
@@ -461,12 +497,13 @@ class BagWriter:
             state.end = ts
         if len(chunk) >= self.chunk_bytes:
             self.flush()
-        elif time.monotonic() - self._last_flush >= self.flush_interval_s:
+        elif self.auto_flush and time.monotonic() - self._last_flush >= self.flush_interval_s:
             self.flush()
 
-    def maybe_flush(self):
-        """Flush if ``flush_interval_s`` of wall time has passed since the last flush."""
-        if self._file is not None and time.monotonic() - self._last_flush >= self.flush_interval_s:
+    def maybe_flush(self, factor=1.0):
+        """Flush if ``factor * flush_interval_s`` of wall time has passed since the last flush."""
+        if (self._file is not None
+                and time.monotonic() - self._last_flush >= factor * self.flush_interval_s):
             self.flush()
 
     def flush(self):

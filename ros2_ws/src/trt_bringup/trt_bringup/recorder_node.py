@@ -16,7 +16,15 @@ Timestamps: the bag's log time is the receive time on the node's clock (sim time
 ``use_sim_time``, as in the sim; wall time for the real flight controller), as rosbag2 does;
 header stamps stay inside the messages and :mod:`trt_bringup.bagio` uses them for analysis.
 Receive times are monotonic, which also keeps a killed recorder's un-indexed file readable in
-order. The bag file is created at the first message (constructor has no disk side effects);
+order.
+
+Flush timing: a chunk is written when it is full or ``flush_interval_s`` old. With
+``flush_after`` (topic names; ``trt fly`` sets ``/trt/actuator_command``) the time-based flush
+waits for the next message of one of those topics, the last of a control period, so the few
+milliseconds of a flush fall between periods and not between an IMU sample and the command it
+causes (a discovery tick still flushes once ``2 * flush_interval_s`` have passed).
+
+The bag file is created at the first message (constructor has no disk side effects);
 :meth:`RecorderNode.close` (called by ``destroy_node``, on SIGINT/SIGTERM in ``main``) writes
 the index. A SIGKILL leaves a readable bag (see :mod:`trt_bringup.recorder`).
 """
@@ -34,7 +42,8 @@ from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-from trt_bringup.recorder import BagWriter
+from trt_bringup.recorder import BagWriter, make_typestore
+from trt_sim.node_params import warm_logging
 
 QOS_DEPTH = 1000
 
@@ -86,6 +95,7 @@ class RecorderNode(Node):
         self.declare_parameter('discovery_period_s', 0.2)
         self.declare_parameter('flush_interval_s', 0.25)
         self.declare_parameter('chunk_bytes', 256 * 1024)
+        self.declare_parameter('flush_after', [''])
         path = pathlib.Path(output if output is not None else self.get_parameter('output').value)
         if path.exists():
             raise ValueError(f'recorder output {path} exists already; not overwriting')
@@ -93,8 +103,14 @@ class RecorderNode(Node):
         self._explicit = dict(topics) if isinstance(topics, dict) else parse_topics(
             topics if topics is not None else self.get_parameter('topics').value)
         self._record_all = bool(self.get_parameter('record_all_trt').value)
-        self._writer = BagWriter(path, chunk_bytes=self.get_parameter('chunk_bytes').value,
-                                 flush_interval_s=self.get_parameter('flush_interval_s').value)
+        self._flush_after = frozenset(parse_topics(self.get_parameter('flush_after').value))
+        # The type store (message definitions for the bag's schemas) is made here, not at the
+        # first message: it imports rosbags' type tables (about 0.5 s), which would stall the
+        # graph's first period.
+        self._writer = BagWriter(path, typestore=make_typestore(),
+                                 chunk_bytes=self.get_parameter('chunk_bytes').value,
+                                 flush_interval_s=self.get_parameter('flush_interval_s').value,
+                                 auto_flush=not self._flush_after)
         self._lock = threading.Lock()
         self._subs = {}          # topic -> (subscription, type, reliability)
         self._sim_now = None     # ns, sim time of the last /clock received (sim time only)
@@ -202,6 +218,8 @@ class RecorderNode(Node):
             if topic not in self._writer._state.channels:
                 self._writer.add_topic(topic, self._subs[topic][1])
             self._writer.write(topic, stamp, data)
+            if topic in self._flush_after:
+                self._writer.maybe_flush()
 
     def _on_clock(self, data):
         """Record a ``/clock`` message, then take its time as the sim-time receive clock.
@@ -219,7 +237,7 @@ class RecorderNode(Node):
         self.discover()
         with self._lock:
             if not self._closed:
-                self._writer.maybe_flush()
+                self._writer.maybe_flush(2.0 if self._flush_after else 1.0)
 
 
 def main(argv=None):
@@ -237,6 +255,7 @@ def main(argv=None):
     node = None
     try:
         node = RecorderNode(output=args.output, topics=args.topics or None)
+        warm_logging()
         rclpy.spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass

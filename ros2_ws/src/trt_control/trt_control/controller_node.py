@@ -2,7 +2,8 @@
 
 Inputs: ``/trt/attitude`` (or ``/trt/ground_truth`` with ``attitude_source: ground_truth``),
 ``/trt/setpoint``, an altitude (``/trt/baro`` or ground truth) and ``/clock``. Outputs:
-``/trt/actuator_command`` and ``/trt/controller_status``, one of each per control period.
+``/trt/actuator_command`` and ``/trt/controller_status``, one of each per control period. Raw
+subscriptions and CDR-bytes publishing (``trt_sim.cdr``).
 
 Timing: the control period is the plant's: each ``/clock`` tick opens a period, and the period is
 *served* (one call of ``Controller.update``, eq. 5.10) when the attitude stamped for it arrives.
@@ -74,6 +75,7 @@ class ControllerNode(Node):
                                armed=bool(self.values['armed']))
         self.altitude = AltitudeInput(self, self.values['altitude_source'])
         self.setpoint = None
+        self._new_setpoint = False
         self.attitude = None          # (t_ns, euler, rates) of the newest usable attitude
         self.pending_ns = None        # clock period waiting to be served
         self.pending_wall = None
@@ -85,14 +87,18 @@ class ControllerNode(Node):
         self._pub_status = self.create_publisher(ControllerStatus, '/trt/controller_status',
                                                  GRAPH_QOS)
         self._last_cmd = None
+        self._cmd_writer = cv.CommandWriter()
+        self._status_writer = cv.StatusWriter()
         self.last_status = None
         if self.values['attitude_source'] == 'estimator':
-            self.create_subscription(Attitude, '/trt/attitude', self._on_attitude, GRAPH_QOS)
+            self.create_subscription(Attitude, '/trt/attitude', self._on_attitude, GRAPH_QOS,
+                                     raw=True)
         else:
             self.create_subscription(VehicleState, '/trt/ground_truth', self._on_truth,
-                                     GRAPH_QOS)
-        self.create_subscription(Setpoint, '/trt/setpoint', self._on_setpoint, GRAPH_QOS)
-        self.create_subscription(Clock, '/clock', self._on_clock, GRAPH_QOS)
+                                     GRAPH_QOS, raw=True)
+        self.create_subscription(Setpoint, '/trt/setpoint', self._on_setpoint, GRAPH_QOS,
+                                 raw=True)
+        self.create_subscription(Clock, '/clock', self._on_clock, GRAPH_QOS, raw=True)
         self._timeout = float(self.values['input_timeout_s'])
         # Wall (steady) clock: in lockstep sim time stands still until this node answers.
         self.create_timer(self._timeout / 2.0, self._on_timeout,
@@ -102,6 +108,7 @@ class ControllerNode(Node):
     # ------------------------------------------------------------------ inputs
     def _on_setpoint(self, msg):
         self.setpoint = cv.setpoint_from_msg(msg)
+        self._new_setpoint = True      # the core checks a setpoint once, when it is new
 
     def _on_attitude(self, msg):
         t_ns, euler, rates, calibrated = cv.attitude_to_arrays(msg)
@@ -123,7 +130,7 @@ class ControllerNode(Node):
             self._serve(t_ns, fresh=usable)
 
     def _on_clock(self, msg):
-        t_ns = cv.stamp_ns(msg.clock)
+        t_ns = cv.clock_to_ns(msg)
         if self.pending_ns is not None and t_ns > self.pending_ns:
             if self.served_ns is None or self.served_ns < self.pending_ns:
                 self._serve(self.pending_ns, fresh=False)
@@ -154,16 +161,16 @@ class ControllerNode(Node):
             att_t, euler, rates = self.attitude
         else:
             att_t, euler, rates = None, None, None
+        setpoint, self._new_setpoint = (self.setpoint if self._new_setpoint else None), False
         u, status = self.core.update(
-            t_ns * 1e-9, euler, rates, self.setpoint, self.altitude.value,
+            t_ns * 1e-9, euler, rates, setpoint, self.altitude.value,
             attitude_time=None if att_t is None else att_t * 1e-9)
         self.served_ns = t_ns
         self.pending_ns = max(self.pending_ns or t_ns, t_ns)
         self.periods += 1
-        self._last_cmd = cv.actuator_command_msg(t_ns, u[:3], u[3:], armed=self.core.armed,
-                                                 out=self._last_cmd)
+        self._last_cmd = self._cmd_writer.write(t_ns, u[:3], u[3:], armed=self.core.armed)
         self._pub_cmd.publish(self._last_cmd)
-        self._pub_status.publish(cv.status_msg(t_ns, status))
+        self._pub_status.publish(self._status_writer.write(t_ns, status))
         self.last_status = status
 
     # ------------------------------------------------------------------ live tuning

@@ -2,6 +2,10 @@
 
 Units SI, angles rad; Euler angles in the thesis convention ``C_b^n = Rx Ry Rz`` (eq. 3.2);
 quaternions ``[w, x, y, z]`` in numpy, ``geometry_msgs/Quaternion`` in messages.
+
+Readers take a message object or its CDR bytes (the nodes' raw subscriptions); the nodes
+publish through the ``*Writer`` classes, which give the CDR bytes of the message the function
+of the same name builds (``trt_sim.conversions`` explains why).
 """
 
 import numpy as np
@@ -10,7 +14,9 @@ from trt_control.controller import Setpoint
 from trt_msgs.msg import Attitude, ControllerStatus, RcInput
 from trt_msgs.msg import Setpoint as SetpointMsg
 from trt_sim.conversions import (
+    Reader,
     actuator_command_msg,
+    clock_to_ns,
     header,
     imu_to_arrays,
     quaternion,
@@ -19,11 +25,19 @@ from trt_sim.conversions import (
     stamp_ns,
     vector3,
     vehicle_state_to_arrays,
+    writer,
 )
 
-__all__ = ['actuator_command_msg', 'attitude_msg', 'attitude_to_arrays', 'imu_to_arrays',
-           'rc_to_arrays', 'rc_msg', 'setpoint_from_msg', 'setpoint_msg', 'stamp_ns',
-           'status_msg', 'vehicle_state_to_arrays']
+__all__ = ['AttitudeWriter', 'CommandWriter', 'SetpointWriter', 'StatusWriter',
+           'actuator_command_msg', 'attitude_msg', 'attitude_to_arrays', 'clock_to_ns',
+           'imu_to_arrays', 'rc_msg', 'rc_to_arrays', 'setpoint_from_msg', 'setpoint_msg',
+           'stamp_ns', 'status_msg', 'vehicle_state_to_arrays']
+
+SETPOINT_FIELDS = ('roll', 'pitch', 'yaw_rate', 'thrust_scale', 'forward', 'sideways',
+                   'altitude_hold', 'altitude')
+_ATTITUDE = Reader(Attitude, 'euler', 'angular_velocity', 'calibrated')
+_SETPOINT = Reader(SetpointMsg, *SETPOINT_FIELDS)
+_RC = Reader(RcInput, 'normalized', 'valid')
 
 
 def attitude_msg(t_ns, q_wxyz, euler, rates, calibrated, dropped, out=None):
@@ -47,17 +61,20 @@ def attitude_msg(t_ns, q_wxyz, euler, rates, calibrated, dropped, out=None):
 
 
 def attitude_to_arrays(msg):
-    """``trt_msgs/Attitude`` -> (t [ns], euler [rad] (3,), rates [rad/s] (3,), calibrated)."""
-    e, w = msg.euler, msg.angular_velocity
-    return (stamp_ns(msg.header.stamp), np.array([e.x, e.y, e.z]), np.array([w.x, w.y, w.z]),
-            bool(msg.calibrated))
+    """``trt_msgs/Attitude`` (object or CDR) -> (t [ns], euler, rates [rad/s], calibrated)."""
+    r = _ATTITUDE
+    v = r.slots(msg)
+    return (r.stamp_ns(v), np.array(v[r['euler']]), np.array(v[r['angular_velocity']]),
+            bool(v[r['calibrated'].start]))
 
 
 def setpoint_from_msg(msg):
-    """``trt_msgs/Setpoint`` -> core :class:`~trt_control.controller.Setpoint`."""
-    return Setpoint(roll=msg.roll, pitch=msg.pitch, yaw_rate=msg.yaw_rate,
-                    thrust_scale=msg.thrust_scale, forward=msg.forward, sideways=msg.sideways,
-                    altitude_hold=bool(msg.altitude_hold), altitude=msg.altitude)
+    """``trt_msgs/Setpoint`` (object or CDR) -> core :class:`~trt_control.controller.Setpoint`."""
+    r = _SETPOINT
+    v = r.slots(msg)
+    sp = {f: v[r[f].start] for f in SETPOINT_FIELDS}
+    sp['altitude_hold'] = bool(sp['altitude_hold'])
+    return Setpoint(**sp)
 
 
 def setpoint_msg(t_ns, sp):
@@ -70,8 +87,11 @@ def setpoint_msg(t_ns, sp):
 
 
 def rc_to_arrays(msg):
-    """``trt_msgs/RcInput`` -> (t [ns], valid, normalized channels (n,))."""
-    return stamp_ns(msg.header.stamp), bool(msg.valid), np.asarray(msg.normalized, dtype=float)
+    """``trt_msgs/RcInput`` (object or CDR) -> (t [ns], valid, normalized channels (n,))."""
+    r = _RC
+    v = r.slots(msg)
+    return (r.stamp_ns(v), bool(v[r['valid'].start]),
+            np.asarray(v[r['normalized'].start], dtype=float))
 
 
 def rc_msg(t_ns, normalized, valid=True, frame_count=0):
@@ -99,3 +119,59 @@ def status_msg(t_ns, status):
         anti_windup_active=bool(status.anti_windup_active), gain_set=str(status.gain_set),
         gain_version=int(status.gain_version), altitude_error=float(status.altitude_error),
         stale_inputs=int(status.stale_inputs))
+
+
+class AttitudeWriter:
+    """CDR bytes of :func:`attitude_msg` (what the estimator node publishes)."""
+
+    def __init__(self):
+        self._w = writer(attitude_msg(0, (1.0, 0.0, 0.0, 0.0), (0.0,) * 3, (0.0,) * 3, False, 0),
+                         ('orientation', 'euler', 'angular_velocity', 'calibrated',
+                          'dropped_samples'))
+
+    def write(self, t_ns, q_wxyz, euler, rates, calibrated, dropped):
+        """Bytes of ``attitude_msg(t_ns, q_wxyz, euler, rates, calibrated, dropped)``."""
+        w, x, y, z = q_wxyz
+        return self._w.write(t_ns, (x, y, z, w), euler, rates, bool(calibrated), int(dropped))
+
+
+class CommandWriter:
+    """CDR bytes of :func:`~trt_sim.conversions.actuator_command_msg` (the controller's output)."""
+
+    def __init__(self):
+        self._w = writer(actuator_command_msg(0, (0.0,) * 3, (0.0,) * 3),
+                         ('thrust', 'tilt', 'armed'))
+
+    def write(self, t_ns, thrust, tilt, armed=True):
+        """Bytes of ``actuator_command_msg(t_ns, thrust, tilt, armed)``."""
+        return self._w.write(t_ns, thrust, tilt, bool(armed))
+
+
+class StatusWriter:
+    """CDR bytes of :func:`status_msg` (the controller's status)."""
+
+    FIELDS = ('mode', 'state_error', 'integral', 'saturated', 'anti_windup_active', 'gain_set',
+              'gain_version', 'altitude_error', 'stale_inputs')
+
+    def __init__(self):
+        self._w = writer(ControllerStatus(header=header(0, 'base_link')), self.FIELDS)
+
+    def write(self, t_ns, status):
+        """Bytes of ``status_msg(t_ns, status)``."""
+        return self._w.write(
+            t_ns, int(status.mode), [float(v) for v in status.state_error],
+            [float(v) for v in status.integral], [bool(v) for v in status.saturated],
+            bool(status.anti_windup_active), str(status.gain_set), int(status.gain_version),
+            float(status.altitude_error), int(status.stale_inputs))
+
+
+class SetpointWriter:
+    """CDR bytes of :func:`setpoint_msg` (the setpoint mapper's output)."""
+
+    def __init__(self):
+        self._w = writer(SetpointMsg(header=header(0, 'base_link')), SETPOINT_FIELDS)
+
+    def write(self, t_ns, sp):
+        """Bytes of ``setpoint_msg(t_ns, sp)``."""
+        return self._w.write(t_ns, *(float(getattr(sp, f)) for f in SETPOINT_FIELDS[:6]),
+                             bool(sp.altitude_hold), float(sp.altitude))

@@ -6,6 +6,7 @@ One Attitude is published per IMU sample, stamped like the sample. A NaN, Inf or
 sample is dropped and counted (``dropped_samples``); the previous estimate is republished so a
 lockstep graph keeps moving, and nothing non-finite ever leaves the node. A sample with the
 same stamp as the last one (the lockstep plant resending a period) gets the last answer again.
+Raw subscription and CDR-bytes publishing (``trt_sim.cdr``).
 """
 
 import sys
@@ -32,12 +33,13 @@ class EstimatorNode(Node):
         self._last_stamp = None     # ns, newest sample seen (duplicate detection)
         self._last_used = None      # ns, newest sample the filter used (its dt)
         self._last_msg = None
+        self._writer = cv.AttitudeWriter()
         self._pub = self.create_publisher(Attitude, '/trt/attitude', GRAPH_QOS)
-        self.create_subscription(Imu, '/trt/imu', self._on_imu, GRAPH_QOS)
+        self.create_subscription(Imu, '/trt/imu', self._on_imu, GRAPH_QOS, raw=True)
 
-    def _on_imu(self, msg):
-        """Unpack the sample, step the filter, publish the estimate."""
-        t_ns, gyro, accel = cv.imu_to_arrays(msg)
+    def _on_imu(self, data):
+        """Unpack the sample (CDR bytes), step the filter, publish the estimate."""
+        t_ns, gyro, accel = cv.imu_to_arrays(data)
         if self._last_stamp is not None and t_ns <= self._last_stamp:
             if t_ns == self._last_stamp and self._last_msg is not None:
                 self._pub.publish(self._last_msg)      # lockstep resend: same answer
@@ -51,8 +53,8 @@ class EstimatorNode(Node):
             out = self.core.output()                   # dropped sample: previous estimate
         else:
             return
-        self._last_msg = cv.attitude_msg(t_ns, out.q, out.euler, out.rates, out.calibrated,
-                                         out.dropped_samples, out=self._last_msg)
+        self._last_msg = self._writer.write(t_ns, out.q, out.euler, out.rates, out.calibrated,
+                                            out.dropped_samples)
         self._pub.publish(self._last_msg)
 
 

@@ -11,6 +11,7 @@ import pathlib
 from sensor_msgs.msg import FluidPressure
 
 from trt_msgs.msg import VehicleState
+from trt_sim.conversions import Reader
 from trt_sim.node_params import (
     GRAPH_QOS,
     declare_all,
@@ -66,8 +67,12 @@ def core_config(values):
     return cfg
 
 
+_BARO = Reader(FluidPressure, 'fluid_pressure')
+_TRUTH_Z = Reader(VehicleState, 'position.z')
+
+
 class AltitudeInput:
-    """Latest height estimate [m] (world z up) from the barometer or ground truth."""
+    """Latest height estimate [m] (world z up) from the barometer or ground truth (raw subs)."""
 
     def __init__(self, node, source, qos=GRAPH_QOS):
         if source not in ('baro', 'ground_truth', 'none'):
@@ -75,12 +80,14 @@ class AltitudeInput:
                              f'{source!r}')
         self.value = None
         if source == 'baro':
-            node.create_subscription(FluidPressure, '/trt/baro', self._on_baro, qos)
+            node.create_subscription(FluidPressure, '/trt/baro', self._on_baro, qos, raw=True)
         elif source == 'ground_truth':
-            node.create_subscription(VehicleState, '/trt/ground_truth', self._on_truth, qos)
+            node.create_subscription(VehicleState, '/trt/ground_truth', self._on_truth, qos,
+                                     raw=True)
 
     def _on_baro(self, msg):
-        self.value = float(altitude_from_pressure(msg.fluid_pressure))
+        v = _BARO.slots(msg)
+        self.value = float(altitude_from_pressure(v[_BARO['fluid_pressure'].start]))
 
     def _on_truth(self, msg):
-        self.value = float(msg.position.z)
+        self.value = float(_TRUTH_Z.slots(msg)[_TRUTH_Z['position.z'].start])

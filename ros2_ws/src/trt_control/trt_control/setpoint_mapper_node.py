@@ -5,7 +5,8 @@ gains, deadband and expo as ``receiver.*`` parameters, two channels for forward/
 feed-forward (sec. 5.6) and an altitude-hold switch; mapping and RC-loss action (no valid frame
 for ``receiver.rc_timeout_s``: level attitude and a slow descent) in ``trt_control.setpoint``.
 A setpoint is published for every RC frame and on a ``publish_rate_hz`` timer (sim time when
-``use_sim_time`` is set), so RC loss is noticed even when no frame arrives at all.
+``use_sim_time`` is set), so RC loss is noticed even when no frame arrives at all. Raw
+subscription and CDR-bytes publishing (``trt_sim.cdr``).
 """
 
 import sys
@@ -28,8 +29,9 @@ class SetpointMapperNode(Node):
         self.core = SetpointMapper(mapper_config_from(core_config(self.values)))
         self.altitude = AltitudeInput(self, self.values['altitude_source'])
         self.frames = 0
+        self._writer = cv.SetpointWriter()
         self._pub = self.create_publisher(Setpoint, '/trt/setpoint', GRAPH_QOS)
-        self.create_subscription(RcInput, '/trt/rc', self._on_rc, GRAPH_QOS)
+        self.create_subscription(RcInput, '/trt/rc', self._on_rc, GRAPH_QOS, raw=True)
         self.create_timer(1.0 / float(self.values['publish_rate_hz']), self._on_timer)
 
     def _now_ns(self):
@@ -41,13 +43,13 @@ class SetpointMapperNode(Node):
         self.frames += 1
         t_ns = self._now_ns()
         sp = self.core.update(t_ns * 1e-9, valid, normalized, self.altitude.value)
-        self._pub.publish(cv.setpoint_msg(t_ns, sp))
+        self._pub.publish(self._writer.write(t_ns, sp))
 
     def _on_timer(self):
         """Periodic setpoint (and RC-loss detection when frames stop)."""
         t_ns = self._now_ns()
         sp = self.core.update(t_ns * 1e-9, altitude=self.altitude.value)
-        self._pub.publish(cv.setpoint_msg(t_ns, sp))
+        self._pub.publish(self._writer.write(t_ns, sp))
 
 
 def main(args=None):

@@ -2,6 +2,12 @@
 
 Units are SI throughout; frames as in docs/CONVENTIONS.md (``world`` z up, ``base_link`` FLU).
 Quaternions are ``[w, x, y, z]`` arrays here and ``geometry_msgs/Quaternion`` (x, y, z, w) there.
+
+The ``*_msg`` functions build message objects (the reference meaning of every field). The
+graph's nodes publish the same messages as CDR bytes (:class:`PlantMessages`, and writers made
+by :func:`writer`) and take them with raw subscriptions; the ``*_to_*`` readers accept either a
+message object or its CDR bytes (``trt_sim.cdr`` explains why: about 3 to 10 times less time
+per message in rclpy).
 """
 
 import math
@@ -15,9 +21,62 @@ from std_msgs.msg import Header
 
 from trt_msgs.msg import ActuatorCommand, VehicleState
 
+from . import cdr
+
 WORLD_FRAME = 'world'
 BODY_FRAME = 'base_link'
 NS_PER_S = 1_000_000_000
+RAW = (bytes, bytearray, memoryview)
+_CODECS = {}
+
+
+def codec(msg_class):
+    """The (cached) :class:`trt_sim.cdr.Codec` of a message class."""
+    c = _CODECS.get(msg_class)
+    if c is None:
+        c = _CODECS[msg_class] = cdr.Codec(msg_class)
+    return c
+
+
+def writer(template, fields=()):
+    """A :class:`trt_sim.cdr.Writer` for ``template``'s type (fields set per ``write`` call)."""
+    return cdr.Writer(codec(type(template)), template, fields)
+
+
+class Reader:
+    """Named slot positions of one message type, for reading objects or CDR bytes alike.
+
+    ``Reader(Imu, 'angular_velocity', ...)``: ``reader.slots(msg)`` is the flat slot list of a
+    message object or of its CDR bytes; ``reader['angular_velocity']`` the slice of a field.
+    """
+
+    def __init__(self, msg_class, *fields):
+        self.codec = codec(msg_class)
+        self._slices = {f: self.codec.slot(f) for f in ('header.stamp', *fields)
+                        if f != 'header.stamp' or 'header' in
+                        msg_class.get_fields_and_field_types()}
+
+    def __getitem__(self, field):
+        return self._slices[field]
+
+    def slots(self, msg):
+        """Flat slot list of ``msg`` (a message object or CDR bytes).
+
+        Bytes in an encapsulation other than plain CDR (another middleware's XCDR2, say) are
+        handed to rclpy's deserialiser instead; truncated bytes raise ``ValueError``.
+        """
+        if isinstance(msg, RAW):
+            try:
+                return self.codec.unpack(msg)
+            except cdr.EncodingError:
+                from rclpy.serialization import deserialize_message
+                msg = deserialize_message(bytes(msg), self.codec.msg_class)
+        return self.codec.flatten(msg)
+
+    def stamp_ns(self, values):
+        """``header.stamp`` [ns] from a slot list."""
+        i = self._slices['header.stamp'].start
+        return values[i] * NS_PER_S + values[i + 1]
 
 def time_msg(t_ns):
     """``builtin_interfaces/Time`` from an integer time in nanoseconds (>= 0)."""
@@ -123,101 +182,93 @@ def set_vector3(msg, v):
 
 
 class PlantMessages:
-    """The plant's output messages, built once and refilled in place every period.
+    """The plant's output messages as CDR bytes, one reusable writer per topic.
 
-    ``publish`` serialises a message at once, so one object per topic can be reused; header
-    frames and covariances (constant) are set here once. Each ``*_msg`` method fills its
-    message for time ``t_ns`` [ns] exactly as the module's functions of the same name would
-    build it and returns it.
+    Each ``*_msg`` method returns the serialised form of the message the module's function of
+    the same name builds for the same arguments (frames and covariances come from that
+    function's message; tests/test_message_reuse.py deserialises and compares).
     """
 
     def __init__(self):
         zero = (0.0, 0.0, 0.0)
-        self.clock = clock_msg(0)
-        self.imu = imu_msg(0, zero, zero)
-        self.mag = mag_msg(0, zero)
-        self.baro = baro_msg(0, 0.0)
-        self.truth = vehicle_state_msg(0, zero, zero, (1.0, 0.0, 0.0, 0.0), zero, zero, zero,
-                                       zero, zero)
+        self._clock = writer(clock_msg(0), ('clock',))
+        self._imu = writer(imu_msg(0, zero, zero), ('angular_velocity', 'linear_acceleration'))
+        self._mag = writer(mag_msg(0, zero), ('magnetic_field',))
+        self._baro = writer(baro_msg(0, 0.0), ('fluid_pressure',))
+        self._truth = writer(
+            vehicle_state_msg(0, zero, zero, (1.0, 0.0, 0.0, 0.0), zero, zero, zero, zero, zero),
+            ('position', 'velocity', 'orientation', 'euler', 'angular_velocity', 'acceleration',
+             'thrust', 'tilt'))
 
     def clock_msg(self, t_ns):
         """``rosgraph_msgs/Clock`` for sim time ``t_ns`` [ns]."""
-        set_stamp(self.clock.clock, t_ns)
-        return self.clock
+        return self._clock.write(0, divmod(int(t_ns), NS_PER_S))
 
     def imu_msg(self, t_ns, gyro, accel):
         """``sensor_msgs/Imu`` (see :func:`imu_msg`, zero variances)."""
-        msg = self.imu
-        set_stamp(msg.header.stamp, t_ns)
-        set_vector3(msg.angular_velocity, gyro)
-        set_vector3(msg.linear_acceleration, accel)
-        return msg
+        return self._imu.write(t_ns, gyro, accel)
 
     def mag_msg(self, t_ns, field_tesla):
         """``sensor_msgs/MagneticField`` [T] (see :func:`mag_msg`, zero variance)."""
-        msg = self.mag
-        set_stamp(msg.header.stamp, t_ns)
-        set_vector3(msg.magnetic_field, field_tesla)
-        return msg
+        return self._mag.write(t_ns, field_tesla)
 
     def baro_msg(self, t_ns, pressure_pa):
         """``sensor_msgs/FluidPressure`` [Pa] (see :func:`baro_msg`, zero variance)."""
-        msg = self.baro
-        set_stamp(msg.header.stamp, t_ns)
-        msg.fluid_pressure = float(pressure_pa)
-        return msg
+        return self._baro.write(t_ns, float(pressure_pa))
 
     def vehicle_state_msg(self, t_ns, position, velocity, q_wxyz, euler, omega, accel, thrust,
                           tilt):
         """``trt_msgs/VehicleState`` (see :func:`vehicle_state_msg`)."""
-        msg = self.truth
-        set_stamp(msg.header.stamp, t_ns)
-        set_vector3(msg.position, position)
-        set_vector3(msg.velocity, velocity)
-        o = msg.orientation
         w, x, y, z = q_wxyz
-        o.w = float(w)
-        o.x = float(x)
-        o.y = float(y)
-        o.z = float(z)
-        set_vector3(msg.euler, euler)
-        set_vector3(msg.angular_velocity, omega)
-        set_vector3(msg.acceleration, accel)
-        msg.thrust[:] = thrust
-        msg.tilt[:] = tilt
-        return msg
+        return self._truth.write(t_ns, position, velocity, (x, y, z, w), euler, omega, accel,
+                                 thrust, tilt)
+
+
+_COMMAND = Reader(ActuatorCommand, 'thrust', 'tilt', 'armed')
+_TRUTH = Reader(VehicleState, 'position', 'velocity', 'orientation', 'euler',
+                'angular_velocity', 'acceleration', 'thrust', 'tilt')
+_IMU = Reader(Imu, 'angular_velocity', 'linear_acceleration')
+_CLOCK = Reader(Clock, 'clock')
 
 
 def actuator_command_to_u(msg):
-    """``trt_msgs/ActuatorCommand`` -> (u [F1, F2, F3, a1, a2, a3], armed, stamp [ns])."""
-    u = np.empty(6)
-    u[:3] = msg.thrust
-    u[3:] = msg.tilt
-    return u, bool(msg.armed), stamp_ns(msg.header.stamp)
+    """``trt_msgs/ActuatorCommand`` (object or CDR) -> (u [F1..F3, a1..a3], armed, stamp [ns])."""
+    r = _COMMAND
+    v = r.slots(msg)
+    f, a = r['thrust'], r['tilt']
+    return np.array(v[f.start:a.stop], dtype=float), bool(v[r['armed'].start]), r.stamp_ns(v)
 
 
 def vehicle_state_to_arrays(msg):
-    """``trt_msgs/VehicleState`` -> dict of numpy arrays (position, euler, omega, ...)."""
-    def v3(v):
-        return np.array([v.x, v.y, v.z])
-    o = msg.orientation
+    """``trt_msgs/VehicleState`` (object or CDR) -> dict of numpy arrays (position, euler, ...)."""
+    r = _TRUTH
+    v = r.slots(msg)
+    x, y, z, w = v[r['orientation']]
     return {
-        't_ns': stamp_ns(msg.header.stamp),
-        'position': np.array([msg.position.x, msg.position.y, msg.position.z]),
-        'velocity': v3(msg.velocity),
-        'quaternion': np.array([o.w, o.x, o.y, o.z]),
-        'euler': v3(msg.euler),
-        'omega': v3(msg.angular_velocity),
-        'acceleration': v3(msg.acceleration),
-        'thrust': np.array(msg.thrust, dtype=float),
-        'tilt': np.array(msg.tilt, dtype=float),
+        't_ns': r.stamp_ns(v),
+        'position': np.array(v[r['position']]),
+        'velocity': np.array(v[r['velocity']]),
+        'quaternion': np.array([w, x, y, z]),
+        'euler': np.array(v[r['euler']]),
+        'omega': np.array(v[r['angular_velocity']]),
+        'acceleration': np.array(v[r['acceleration']]),
+        'thrust': np.array(v[r['thrust']], dtype=float),
+        'tilt': np.array(v[r['tilt']], dtype=float),
     }
 
 
 def imu_to_arrays(msg):
-    """``sensor_msgs/Imu`` -> (t [ns], gyro [rad/s], accel [m/s^2])."""
-    g, a = msg.angular_velocity, msg.linear_acceleration
-    return stamp_ns(msg.header.stamp), np.array([g.x, g.y, g.z]), np.array([a.x, a.y, a.z])
+    """``sensor_msgs/Imu`` (object or CDR) -> (t [ns], gyro [rad/s], accel [m/s^2])."""
+    r = _IMU
+    v = r.slots(msg)
+    return (r.stamp_ns(v), np.array(v[r['angular_velocity']]),
+            np.array(v[r['linear_acceleration']]))
+
+
+def clock_to_ns(msg):
+    """``rosgraph_msgs/Clock`` (object or CDR) -> time [ns]."""
+    sec, nanosec = _CLOCK.slots(msg)
+    return sec * NS_PER_S + nanosec
 
 
 def is_finite_vector(values):

@@ -117,6 +117,20 @@ def declare_all(node, specs, defaults, read_only=False):
     return {name: node.get_parameter(name).value for name in specs}
 
 
+def warm_logging():
+    """Fill ``inspect``'s module cache now, so the first rclpy log call does not stall the loop.
+
+    rclpy's logger finds its caller with ``inspect.getframeinfo`` on every call; the first such
+    call in a process resolves the file of every loaded module (about 1,700 realpaths with
+    numpy, scipy and rclpy loaded: 0.4 s here), later calls only those imported since. Nodes
+    call this once before spinning (``run_node``, ``trt fly``), so a warning or the pilot's
+    "finished" line in flight costs about a millisecond, not a 0.4 s stall of the graph.
+    """
+    import inspect
+
+    inspect.getframeinfo(inspect.currentframe())
+
+
 def run_node(node_class, prog, args=None):
     """``main()`` of every TRT node: init, build, spin until Ctrl-C, shut down; exit status.
 
@@ -135,6 +149,7 @@ def run_node(node_class, prog, args=None):
         print(f'{prog}: error: {exc}', file=sys.stderr)
         rclpy.try_shutdown()
         return 2
+    warm_logging()
     try:
         rclpy.spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):

@@ -19,6 +19,7 @@ Commands with NaN/Inf, negative thrust, thrust above ``thrust_max`` or tilt beyo
 command the plant holds the thesis TRT trim ``u0`` (sec. 5.2), so it hovers (ideally) on its own.
 """
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -113,16 +114,18 @@ class PlantCore:
         u = np.asarray(u, dtype=float)
         if u.shape != (6,):
             return f'expected 6 values, got {u.shape}'
-        if not np.all(np.isfinite(u)):
+        vals = u.tolist()              # six Python floats: the checks below without numpy calls
+        if not all(map(math.isfinite, vals)):
             return 'NaN or Inf in command'
         a = self.params.actuators
-        if np.any(u[:3] < 0.0):
-            return f'negative thrust {u[:3].min():.4g} N'
-        if np.any(u[:3] > a.thrust_max * (1 + 1e-9)):
-            return f'thrust {u[:3].max():.4g} N above thrust_max {a.thrust_max:.4g} N'
-        if np.any(np.abs(u[3:]) > a.tilt_limit * (1 + 1e-9)):
-            return (f'tilt {np.degrees(np.abs(u[3:]).max()):.3g} deg beyond the limit '
-                    f'{np.degrees(a.tilt_limit):.3g} deg')
+        thrust, tilt = vals[:3], [abs(v) for v in vals[3:]]
+        if min(thrust) < 0.0:
+            return f'negative thrust {min(thrust):.4g} N'
+        if max(thrust) > a.thrust_max * (1 + 1e-9):
+            return f'thrust {max(thrust):.4g} N above thrust_max {a.thrust_max:.4g} N'
+        if max(tilt) > a.tilt_limit * (1 + 1e-9):
+            return (f'tilt {math.degrees(max(tilt)):.3g} deg beyond the limit '
+                    f'{math.degrees(a.tilt_limit):.3g} deg')
         return ''
 
     def submit(self, u, armed=True):

@@ -4,7 +4,8 @@ Subscribes ``/trt/actuator_command`` (trt_msgs/ActuatorCommand); publishes ``/cl
 ``/trt/imu`` (sensor_msgs/Imu), ``/trt/mag`` (sensor_msgs/MagneticField), ``/trt/baro``
 (sensor_msgs/FluidPressure) and ``/trt/ground_truth`` (trt_msgs/VehicleState). Services:
 ``~/reset`` (std_srvs/Trigger) and ``~/step`` (trt_msgs/Step: pause, resume, step N periods).
-Timing modes and command checks: see ``trt_sim.plant``.
+Timing modes and command checks: see ``trt_sim.plant``. Messages go out as CDR bytes and the
+command comes in through a raw subscription (``trt_sim.cdr``; the same bytes on the wire).
 """
 
 import pathlib
@@ -91,7 +92,7 @@ class PlantNode(Node):
         self._pub_baro = self.create_publisher(FluidPressure, '/trt/baro', GRAPH_QOS)
         self._pub_truth = self.create_publisher(VehicleState, '/trt/ground_truth', GRAPH_QOS)
         self.create_subscription(ActuatorCommand, '/trt/actuator_command', self._on_command,
-                                 GRAPH_QOS)
+                                 GRAPH_QOS, raw=True)
         self.create_service(Trigger, '~/reset', self._on_reset)
         self.create_service(Step, '~/step', self._on_step)
         period = 1.0 / self.core.config.control_rate_hz
@@ -115,9 +116,9 @@ class PlantNode(Node):
             self._started = True
             self._publish_outputs()
 
-    def _on_command(self, msg):
-        """Check and hold a command; in lockstep it also releases the pending period."""
-        u, armed, t_ns = cv.actuator_command_to_u(msg)
+    def _on_command(self, data):
+        """Check and hold a command (CDR); in lockstep it also releases the pending period."""
+        u, armed, t_ns = cv.actuator_command_to_u(data)
         if self.lockstep and t_ns < self.core.time_ns:
             return  # answer to an earlier (resent) period
         if not self.core.submit(u, armed):

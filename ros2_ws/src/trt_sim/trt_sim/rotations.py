@@ -67,8 +67,9 @@ def quat_from_euler(phi, theta, psi):
 
 def dcm_from_quat(q):
     """DCM ``C_b^n`` (body to world) of a ``[w, x, y, z]`` quaternion (normalised here)."""
-    w, x, y, z = np.asarray(q, dtype=float) / np.linalg.norm(q)
-    return np.array([
+    q = np.asarray(q, dtype=float)
+    w, x, y, z = (q / np.linalg.norm(q)).tolist()   # Python floats: the same IEEE arithmetic,
+    return np.array([                                # without numpy scalar overhead
         [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
         [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
         [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],

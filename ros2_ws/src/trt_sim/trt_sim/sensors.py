@@ -46,6 +46,9 @@ class Mpu6050:
         else:
             self.gyro_bias = self.rng.normal(0.0, c.gyro_bias_std, 3)
             self.accel_bias = self.rng.normal(0.0, c.accel_bias_std, 3)
+        # gyro and accelerometer quantised together: per-axis LSB and full scale of both (6,)
+        self._lsb = np.repeat([c.gyro_lsb, c.accel_lsb], 3)
+        self._full_scale = np.repeat([c.gyro_range, c.accel_range], 3)
 
     def measure(self, omega_body, specific_force_body, dt):
         """Return ``(gyro rad/s (3,), accel m/s^2 (3,))`` for one sample of period ``dt`` s."""
@@ -53,14 +56,17 @@ class Mpu6050:
         a = np.asarray(specific_force_body, float)
         if self.ideal:
             return w.copy(), a.copy()
-        c, rng = self.cfg, self.rng
+        c = self.cfg
         sq = np.sqrt(dt)
-        self.gyro_bias = self.gyro_bias + c.gyro_bias_walk * sq * rng.standard_normal(3)
-        self.accel_bias = self.accel_bias + c.accel_bias_walk * sq * rng.standard_normal(3)
-        gyro = w + self.gyro_bias + c.gyro_noise_density / sq * rng.standard_normal(3)
-        acc = a + self.accel_bias + c.accel_noise_density / sq * rng.standard_normal(3)
-        return (_quantise(gyro, c.gyro_lsb, c.gyro_range),
-                _quantise(acc, c.accel_lsb, c.accel_range))
+        # One draw of 12 normals is the same stream as four draws of 3, in this order: gyro
+        # bias walk, accel bias walk, gyro noise, accel noise.
+        n = self.rng.standard_normal(12)
+        self.gyro_bias = self.gyro_bias + c.gyro_bias_walk * sq * n[0:3]
+        self.accel_bias = self.accel_bias + c.accel_bias_walk * sq * n[3:6]
+        gyro = w + self.gyro_bias + c.gyro_noise_density / sq * n[6:9]
+        acc = a + self.accel_bias + c.accel_noise_density / sq * n[9:12]
+        q = _quantise(np.concatenate((gyro, acc)), self._lsb, self._full_scale)
+        return q[:3], q[3:]
 
 
 class Hmc5883l:

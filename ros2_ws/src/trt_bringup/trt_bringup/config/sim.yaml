@@ -38,6 +38,7 @@ recorder:
     record_all_trt: true         # also record any other /trt/* topic discovered
     discovery_period_s: 0.2      # [s] wall time
     flush_interval_s: 0.25       # [s] wall time: at most this much is lost on SIGKILL
+    flush_after: [/trt/actuator_command]   # flush when the period's last message is in
     chunk_bytes: 262144          # [B]
     # The graph contract (README topic table): subscribed before the publishers start, so
     # nothing is lost to discovery latency.

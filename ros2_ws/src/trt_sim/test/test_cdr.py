@@ -1,0 +1,124 @@
+"""trt_sim.cdr against rclpy's own (de)serialisation, for every message type of the graph."""
+
+import math
+import random
+
+import pytest
+from rclpy.serialization import deserialize_message, serialize_message
+
+from trt_sim import cdr
+
+TYPES = [
+    ('rosgraph_msgs.msg', 'Clock'), ('sensor_msgs.msg', 'Imu'),
+    ('sensor_msgs.msg', 'MagneticField'), ('sensor_msgs.msg', 'FluidPressure'),
+    ('trt_msgs.msg', 'VehicleState'), ('trt_msgs.msg', 'Attitude'),
+    ('trt_msgs.msg', 'ActuatorCommand'), ('trt_msgs.msg', 'ControllerStatus'),
+    ('trt_msgs.msg', 'Setpoint'), ('trt_msgs.msg', 'RcInput'), ('trt_msgs.msg', 'LinkStats'),
+]
+INT_RANGE = {'B': (0, 255), 'b': (-128, 127), 'H': (0, 65535), 'h': (-32768, 32767),
+             'I': (0, 2**32 - 1), 'i': (-2**31, 2**31 - 1), 'Q': (0, 2**64 - 1),
+             'q': (-2**63, 2**63 - 1)}
+
+
+def _cls(module, name):
+    import importlib
+    return getattr(importlib.import_module(module), name)
+
+
+def _value(code, rng):
+    if code == '?':
+        return rng.random() < 0.5
+    if code in ('d', 'f'):
+        v = rng.uniform(-1e3, 1e3)
+        return v if code == 'd' else float(__import__('numpy').float32(v))
+    if code == 's':
+        return ''.join(rng.choice('abc_xyz/019') for _ in range(rng.randrange(0, 12)))
+    if code.startswith('seq:'):
+        return tuple(_value(code[4:], rng) for _ in range(rng.randrange(0, 11)))
+    lo, hi = INT_RANGE[code]
+    return rng.randint(lo, hi)
+
+
+def _random_values(codec, rng):
+    return [_value(c, rng) for c in codec.slot_codes]
+
+
+def _same(a, b):
+    assert len(a) == len(b)
+    for x, y in zip(a, b):
+        if isinstance(x, tuple) or isinstance(y, tuple):
+            assert tuple(x) == tuple(y)
+        elif isinstance(x, float):
+            assert x == y or (math.isnan(x) and math.isnan(y))
+        else:
+            assert x == y
+
+
+@pytest.mark.parametrize('module,name', TYPES)
+def test_pack_is_what_rclpy_reads_and_unpack_reads_what_rclpy_writes(module, name):
+    """200 random messages per type: both directions agree with rclpy field by field."""
+    cls = _cls(module, name)
+    codec = cdr.Codec(cls)
+    rng = random.Random(name)
+    for _ in range(200):
+        values = _random_values(codec, rng)
+        data = codec.pack(values)
+        msg = deserialize_message(data, cls)          # rclpy reads our bytes
+        _same(codec.flatten(msg), values)
+        ref = serialize_message(msg)                  # rclpy writes, we read
+        assert len(ref) >= len(data)    # rclpy may leave unused bytes at the end
+        _same(codec.unpack(ref), values)
+        _same(codec.flatten(codec.build(values)), values)
+
+
+def test_big_endian_and_bad_input():
+    """Big-endian CDR decodes; other encapsulations and short data fail with the type named."""
+    from sensor_msgs.msg import FluidPressure
+    codec = cdr.Codec(FluidPressure)
+    values = [3, 4, 'base_link', 101325.0, 0.5]
+    le = codec.pack(values)
+    # big endian by hand: sec, nanosec, len, 'base_link\0', pad to 8, two doubles
+    import struct
+    be = cdr.ENCAPSULATION_BE + struct.pack('>iII10s2xdd', 3, 4, 10, b'base_link', 101325.0,
+                                            0.5)
+    assert len(be) == len(le)
+    assert codec.unpack(be) == values
+    with pytest.raises(ValueError, match='FluidPressure: not plain CDR'):
+        codec.unpack(b'\x00\x07\x00\x00' + le[4:])
+    with pytest.raises(ValueError, match='FluidPressure'):
+        codec.unpack(le[:20])
+
+
+def test_slots_and_unsupported_types():
+    from sensor_msgs.msg import Imu, JointState
+    codec = cdr.Codec(Imu)
+    assert codec.slot('header.stamp') == slice(0, 2)
+    assert codec.slot('angular_velocity') == slice(16, 19)
+    assert codec.n_slots == 2 + 1 + 4 + 9 + 3 + 9 + 3 + 9
+    with pytest.raises(KeyError, match='Imu has no field'):
+        codec.slot('velocity')
+    with pytest.raises(TypeError, match='JointState.name: sequence<string> is not supported'):
+        cdr.Codec(JointState)
+
+
+def test_readers_fall_back_to_rclpy_for_other_encodings(monkeypatch):
+    """A reader hands non-plain-CDR bytes to rclpy's deserialiser and gives the same arrays."""
+    import numpy as np
+
+    from trt_sim import conversions as cv
+
+    data = cv.PlantMessages().imu_msg(1_500_000_000, np.array([1.0, 2, 3]), np.array([4.0, 5, 6]))
+    seen = []
+
+    def fake_deserialize(raw, cls):          # stands in for an XCDR2-capable rclpy
+        seen.append(raw[:4])
+        return deserialize_message(b'\x00\x01' + raw[2:], cls)
+
+    import rclpy.serialization
+    monkeypatch.setattr(rclpy.serialization, 'deserialize_message', fake_deserialize)
+    other = b'\x00\x07' + data[2:]           # an encapsulation id the codec does not read
+    t, gyro, accel = cv.imu_to_arrays(other)
+    assert seen == [b'\x00\x07\x00\x00']
+    assert t == 1_500_000_000 and gyro.tolist() == [1, 2, 3] and accel.tolist() == [4, 5, 6]
+    with pytest.raises(ValueError, match='Imu'):
+        cv.imu_to_arrays(data[:30])

@@ -1,0 +1,332 @@
+"""ROS 2 messages as CDR bytes <-> flat value lists, with one ``struct`` call per message.
+
+Why: in rclpy a message crosses the Python/C boundary field by field. Publishing a
+``sensor_msgs/Imu`` object cost about 44 us here and taking one into a callback about 54 us
+(the C layer builds the Imu, its Header, Time, Quaternion, three Vector3 and three numpy
+arrays, each through its Python constructor). Published as bytes and received with
+``raw=True``, the same message costs about 13 us and 4 us, plus a few microseconds for the
+``struct`` pack or unpack here. The graph's nodes use this for their per-period topics (see
+each package's ``conversions.py``); what goes on the wire is the same CDR either way, so
+other ROS 2 tools (``ros2 topic echo``, the recorder, rosbags) see no difference.
+
+The encoding is the one rmw_fastrtps writes (XCDR1 "plain CDR"): a 4-byte encapsulation
+header (``00 01 00 00`` little endian, ``00 00 00 00`` big endian), then the fields in order,
+each primitive aligned to its own size (at most 8) counted from the end of the header;
+strings as a uint32 length including the NUL, the bytes and the NUL; sequences as a uint32
+count and the elements (aligned only when there is at least one, as Fast CDR does); fixed
+arrays and nested messages inline. Padding bytes are written as zeros (rclpy leaves them
+undefined; readers ignore them).
+
+A :class:`Codec` flattens a message type into *slots*, in field order: one slot per primitive
+and per element of a fixed array, one slot (a ``str``) per string, one slot (a sequence) per
+sequence. ``codec.slot('angular_velocity')`` gives the ``slice`` of a field's slots.
+Supported: primitives (no ``char``/``wchar``), strings, fixed arrays and sequences of
+primitives, nested messages; anything else raises ``TypeError`` at construction.
+
+Pure Python (stdlib ``struct``/``importlib``): the message classes are only introspected.
+"""
+
+import importlib
+import re
+import struct
+
+ENCAPSULATION_LE = b'\x00\x01\x00\x00'
+ENCAPSULATION_BE = b'\x00\x00\x00\x00'
+
+_PRIMITIVES = {  # ROS 2 IDL type -> (struct code, size [B])
+    'boolean': ('?', 1), 'octet': ('B', 1), 'byte': ('B', 1), 'uint8': ('B', 1),
+    'int8': ('b', 1), 'uint16': ('H', 2), 'int16': ('h', 2), 'uint32': ('I', 4),
+    'int32': ('i', 4), 'uint64': ('Q', 8), 'int64': ('q', 8), 'float': ('f', 4),
+    'double': ('d', 8),
+}
+_ARRAY = re.compile(r'^(.+)\[(\d+)\]$')
+_SEQUENCE = re.compile(r'^sequence<([^,>]+)(?:,\s*\d+)?>$')
+_STRING = re.compile(r'^string(<=\d+)?$')
+
+# slot kinds
+_SCALAR, _STR, _SEQ = 0, 1, 2
+
+
+class EncodingError(ValueError):
+    """The bytes are not plain CDR (another encapsulation, e.g. XCDR2 from another RMW)."""
+
+
+def _message_class(type_name):
+    """``pkg/Name`` -> the Python message class ``pkg.msg.Name``."""
+    pkg, name = type_name.split('/')
+    return getattr(importlib.import_module(f'{pkg}.msg'), name)
+
+
+class Codec:
+    """CDR encoder/decoder of one message type over flat slot lists (module docstring)."""
+
+    def __init__(self, msg_class):
+        self.msg_class = msg_class
+        self.type_name = getattr(msg_class, '__name__', str(msg_class))
+        self._items = []        # (kind, code, size, count) in field order; count: array size
+        self._paths = {}        # dotted field path -> slice of slots
+        self._multi = set()     # paths spanning several slots (fixed arrays, nested messages)
+        self._fields = []       # (attribute path tuple, kind, first slot, count) for flatten/build
+        self._walk(msg_class, (), 0)
+        self.n_slots = sum(c if k == _SCALAR else 1 for k, _c0, _s, c in self._items)
+        self._var_slots = []    # slot index of each string/sequence
+        self.slot_codes = []    # per slot: struct code, 's' (string) or 'seq:<code>'
+        for kind, code, _size, count in self._items:
+            if kind == _SCALAR:
+                self.slot_codes.extend([code] * count)
+            else:
+                self._var_slots.append(len(self.slot_codes))
+                self.slot_codes.append('s' if kind == _STR else f'seq:{code}')
+        self._structs = {}      # (endian, shape) -> (struct.Struct, rebuild plan)
+        self._next_len = {}     # (endian, prefix shape) -> offset of the next length field
+        if not self._var_slots:
+            self._compile('<', ())
+
+    # ------------------------------------------------------------------ structure
+
+    def _walk(self, cls, prefix, slot):
+        for name, ftype in cls.get_fields_and_field_types().items():
+            path = prefix + (name,)
+            dotted = '.'.join(path)
+            start = slot
+            array = _ARRAY.match(ftype)
+            sequence = _SEQUENCE.match(ftype)
+            if ftype in _PRIMITIVES:
+                self._items.append((_SCALAR, *_PRIMITIVES[ftype], 1))
+                self._fields.append((path, 'scalar', slot, 1))
+                slot += 1
+            elif _STRING.match(ftype):
+                self._items.append((_STR, 's', 1, 1))
+                self._fields.append((path, 'string', slot, 1))
+                slot += 1
+            elif array and array.group(1) in _PRIMITIVES:
+                n = int(array.group(2))
+                self._items.append((_SCALAR, *_PRIMITIVES[array.group(1)], n))
+                self._fields.append((path, 'array', slot, n))
+                self._multi.add(dotted)
+                slot += n
+            elif sequence and sequence.group(1).strip() in _PRIMITIVES:
+                code, size = _PRIMITIVES[sequence.group(1).strip()]
+                self._items.append((_SEQ, code, size, 1))
+                self._fields.append((path, 'sequence', slot, 1))
+                slot += 1
+            elif '/' in ftype and not array and not sequence and '<' not in ftype:
+                slot = self._walk(_message_class(ftype), path, slot)
+                self._multi.add(dotted)
+            else:
+                raise TypeError(f'{self.type_name}.{dotted}: {ftype} is not supported by '
+                                'trt_sim.cdr (primitives, strings, nested messages, arrays '
+                                'and sequences of primitives)')
+            self._paths[dotted] = slice(start, slot)
+        return slot
+
+    def slot(self, path):
+        """The ``slice`` of slots of field ``path`` (dotted, e.g. ``'header.stamp'``)."""
+        try:
+            return self._paths[path]
+        except KeyError:
+            raise KeyError(f'{self.type_name} has no field {path!r}') from None
+
+    def spans(self, path):
+        """True if field ``path`` is a fixed array or a nested message (several slots)."""
+        self.slot(path)
+        return path in self._multi
+
+    # ------------------------------------------------------------------ layouts
+
+    def _compile(self, endian, shape):
+        """Struct and rebuild plan for one shape (the lengths of the variable slots)."""
+        fmt = [endian]
+        plan = []               # (kind, raw index, count) per variable slot, in order
+        offset = 0
+        raw = 0                 # index in the struct's value tuple
+        lengths = iter(shape)
+
+        def align(size):
+            nonlocal offset
+            pad = -offset % size
+            if pad:
+                fmt.append(f'{pad}x')
+                offset += pad
+
+        for kind, code, size, count in self._items:
+            if kind == _SCALAR:
+                align(size)
+                fmt.append(f'{count}{code}')
+                offset += size * count
+                raw += count
+                continue
+            n = next(lengths)
+            align(4)
+            fmt.append('I')
+            offset += 4
+            raw += 1
+            if kind == _STR:
+                fmt.append(f'{n}s')       # n counts the NUL
+                offset += n
+                plan.append((_STR, raw, 1))
+                raw += 1
+            else:
+                if n:
+                    align(size)
+                    fmt.append(f'{n}{code}')
+                    offset += size * n
+                plan.append((_SEQ, raw, n))
+                raw += n
+        entry = (struct.Struct(''.join(fmt)), tuple(plan))
+        self._structs[(endian, shape)] = entry
+        return entry
+
+    def _length_offset(self, endian, prefix):
+        """Offset (after the header) of the length field of variable slot ``len(prefix)``."""
+        key = (endian, prefix)
+        off = self._next_len.get(key)
+        if off is None:
+            offset = 0
+            seen = 0
+            for kind, _code, size, count in self._items:
+                if kind == _SCALAR:
+                    offset += -offset % size + size * count
+                    continue
+                offset += -offset % 4
+                if seen == len(prefix):
+                    off = offset
+                    break
+                n = prefix[seen]
+                seen += 1
+                offset += 4
+                if kind == _STR:
+                    offset += n
+                elif n:
+                    offset += -offset % size + size * n
+            self._next_len[key] = off
+        return off
+
+    # ------------------------------------------------------------------ encode / decode
+
+    def pack(self, values):
+        """CDR bytes (little endian, with the encapsulation header) of the flat ``values``."""
+        if not self._var_slots:
+            return ENCAPSULATION_LE + self._structs[('<', ())][0].pack(*values)
+        args = []
+        shape = []
+        last = 0
+        for i in self._var_slots:
+            args.extend(values[last:i])
+            v = values[i]
+            if isinstance(v, str):
+                v = v.encode()
+                shape.append(len(v) + 1)
+                args.append(len(v) + 1)
+                args.append(v)
+            elif isinstance(v, bytes):
+                shape.append(len(v) + 1)
+                args.append(len(v) + 1)
+                args.append(v)
+            else:
+                shape.append(len(v))
+                args.append(len(v))
+                args.extend(v)
+            last = i + 1
+        args.extend(values[last:])
+        shape = tuple(shape)
+        entry = self._structs.get(('<', shape)) or self._compile('<', shape)
+        return ENCAPSULATION_LE + entry[0].pack(*args)
+
+    def unpack(self, data):
+        """Flat slot list of CDR ``data`` (as a raw subscription delivers it).
+
+        Strings come back as ``str``, sequences as tuples. :class:`EncodingError` for an
+        encapsulation other than plain CDR, ``ValueError`` for bytes too short for the type.
+        """
+        if len(data) < 4 or data[0] != 0 or data[1] > 1:
+            raise EncodingError(f'{self.type_name}: not plain CDR (encapsulation '
+                                f'{bytes(data[:4]).hex()})')
+        endian = '<' if data[1] else '>'
+        shape = ()
+        if self._var_slots:
+            length = struct.Struct(endian + 'I')
+            for _ in self._var_slots:
+                off = self._length_offset(endian, shape)
+                shape += (length.unpack_from(data, 4 + off)[0],)
+        entry = self._structs.get((endian, shape)) or self._compile(endian, shape)
+        st, plan = entry
+        try:
+            raw = st.unpack_from(data, 4)
+        except struct.error as exc:
+            raise ValueError(f'{self.type_name}: {exc}') from None
+        if not plan:
+            return list(raw)
+        out = []
+        last = 0
+        for kind, i, n in plan:
+            out.extend(raw[last:i - 1])          # scalars before the length field
+            if kind == _STR:
+                out.append(raw[i][:-1].decode())
+                last = i + 1
+            else:
+                out.append(raw[i:i + n])
+                last = i + n
+        out.extend(raw[last:])
+        return out
+
+    # ------------------------------------------------------------------ message objects
+
+    def flatten(self, msg):
+        """Flat slot list of a message object (the reference for :meth:`pack`)."""
+        out = []
+        for path, kind, _slot, _count in self._fields:
+            v = msg
+            for name in path:
+                v = getattr(v, name)
+            if kind == 'array':
+                out.extend(v.tolist() if hasattr(v, 'tolist') else list(v))
+            elif kind == 'sequence':
+                out.append(tuple(v.tolist() if hasattr(v, 'tolist') else v))
+            else:
+                out.append(v)
+        return out
+
+    def build(self, values):
+        """A message object from a flat slot list (the inverse of :meth:`flatten`)."""
+        msg = self.msg_class()
+        for path, kind, slot, count in self._fields:
+            target = msg
+            for name in path[:-1]:
+                target = getattr(target, name)
+            if kind == 'array':
+                v = list(values[slot:slot + count])
+            elif kind == 'sequence':
+                v = list(values[slot])
+            else:
+                v = values[slot]
+            setattr(target, path[-1], v)
+        return msg
+
+
+class Writer:
+    """CDR bytes of one message type, refilled per call: what a publisher of it sends.
+
+    ``template``: a message object; its fields are the constant part (frame id, covariances).
+    ``fields``: the dotted paths :meth:`write` sets, in its argument order. ``header.stamp``
+    (when the type has a header) is set from ``t_ns`` [ns].
+    """
+
+    def __init__(self, codec, template, fields=()):
+        self.codec = codec
+        self.values = codec.flatten(template)
+        self._stamp = (codec.slot('header.stamp').start
+                       if 'header.stamp' in codec._paths else None)
+        self._slots = [(codec.slot(f), codec.spans(f)) for f in fields]
+
+    def write(self, t_ns, *values):
+        """Bytes of the template with the stamp ``t_ns`` [ns] and ``values`` for the fields."""
+        v = self.values
+        if self._stamp is not None:
+            v[self._stamp], v[self._stamp + 1] = divmod(int(t_ns), 1_000_000_000)
+        for (sl, spans), x in zip(self._slots, values):
+            if spans:
+                v[sl] = x
+            else:
+                v[sl.start] = x
+        return self.codec.pack(v)
