@@ -1,7 +1,7 @@
 """Speed of ``trt fly``: the whole ROS 2 graph (issue 5, "Speed").
 
 Usage: ``python benchmarks/bench_fly.py [--sim-s S] [--minutes N] [--realtime-s S]
-[--skip processes,realtime,memory] [--json]`` (``source scripts/env.sh`` first).
+[--skip processes,realtime,memory] [--breakdown] [--json]`` (``source scripts/env.sh`` first).
 
 Measures, each on the ``hover`` scenario:
 
@@ -22,7 +22,11 @@ Measures, each on the ``hover`` scenario:
   a ``--minutes`` (10) minute composed lockstep hover, while the sim clock moves (not while
   the output files are made afterwards): start (first sample after the loop started), end,
   max and the least-squares slope in MB per sim minute over the samples after
-  the first 10 %, which shows whether the recorder streams to disk.
+  the first 10 %, which shows whether the recorder streams to disk;
+- ``--breakdown`` (only when asked; it slows the flight a little): where a composed lockstep
+  period's time goes, as wall microseconds per period inside each node's subscription and
+  timer callbacks (named ``node:topic``; a callback's time includes the publishes it makes)
+  and inside each topic's ``publish`` calls, over ``--sim-s`` of hover.
 
 Prints the machine, Python and rclpy versions and the command, then a markdown table; with
 ``--json`` one JSON object instead.
@@ -194,6 +198,59 @@ def bench_realtime(sim_s):
                           'p99_abs_deviation': _pct(np.abs(dev), 99)}}
 
 
+def bench_breakdown(sim_s):
+    """Wall time per period in each callback and publish of a composed lockstep flight."""
+    import collections
+
+    import rclpy.node
+    import rclpy.publisher
+
+    from trt_bringup import fly
+
+    spent, calls = collections.Counter(), collections.Counter()
+    clock = time.perf_counter_ns
+
+    def timed(name, fn):
+        def call(*a, **k):
+            t = clock()
+            try:
+                return fn(*a, **k)
+            finally:
+                spent[name] += clock() - t
+                calls[name] += 1
+        return call
+
+    node_cls, pub_cls = rclpy.node.Node, rclpy.publisher.Publisher
+    orig = (node_cls.create_subscription, node_cls.create_timer, pub_cls.publish)
+
+    def create_subscription(self, msg_type, topic, callback, *a, **k):
+        return orig[0](self, msg_type, topic, timed(f'{self.get_name()}:{topic}', callback),
+                       *a, **k)
+
+    def create_timer(self, period, callback, *a, **k):
+        return orig[1](self, period, timed(f'{self.get_name()}:timer {period:g} s', callback),
+                       *a, **k)
+
+    def publish(self, msg):
+        return timed(f'publish {self.topic_name}', orig[2])(self, msg)
+
+    node_cls.create_subscription, node_cls.create_timer = create_subscription, create_timer
+    pub_cls.publish = publish
+    try:
+        with _out_dir() as out:
+            s = fly.fly('hover', out_dir=out, duration=sim_s)
+    finally:
+        node_cls.create_subscription, node_cls.create_timer, pub_cls.publish = orig
+    periods = s['run']['periods']
+    rows = sorted(spent.items(), key=lambda kv: -kv[1])
+    callbacks = sum(v for k, v in spent.items() if not k.startswith('publish '))
+    return {'sim_s': sim_s, 'periods': periods,
+            'cpu_us_per_period': s['run']['loop_cpu_s'] / periods * 1e6,
+            'callbacks_us_per_period': callbacks / periods * 1e-3,
+            'us_per_period': {k: v / periods * 1e-3 for k, v in rows},
+            'calls_per_period': {k: calls[k] / periods for k, _v in rows}}
+
+
 def _rss_mb():
     for line in pathlib.Path('/proc/self/status').read_text().splitlines():
         if line.startswith('VmRSS:'):
@@ -278,6 +335,14 @@ def table(res):
         rows.append(f"| `--realtime` 300 Hz: control period jitter | std "
                     f"{_fmt(pe['std'], 3)} ms, max deviation {_fmt(pe['max_abs_deviation'], 3)}"
                     f" ms (mean period {_fmt(pe['mean'], 3)} ms) |")
+    b = res.get('breakdown')
+    if b:
+        rows.append(f"| breakdown, hover {b['sim_s']:.0f} s: CPU per period | "
+                    f"{b['cpu_us_per_period']:.0f} us, of which {b['callbacks_us_per_period']:.0f}"
+                    " us inside callbacks |")
+        for name, us in list(b['us_per_period'].items())[:14]:
+            rows.append(f"| &nbsp; {name} ({b['calls_per_period'][name]:.2f} per period) | "
+                        f"{us:.0f} us per period |")
     mem = res.get('memory')
     if mem:
         rss = mem['rss_mb']
@@ -298,6 +363,8 @@ def main(argv=None):
     ap.add_argument('--minutes', type=float, default=10.0,
                     help='sim minutes of the memory flight (default 10)')
     ap.add_argument('--skip', default='', help='comma list of processes,realtime,memory')
+    ap.add_argument('--breakdown', action='store_true',
+                    help='also time every callback and publish of a composed flight')
     ap.add_argument('--json', action='store_true', help='print one JSON object')
     args = ap.parse_args(argv)
     skip = {s.strip() for s in args.skip.split(',') if s.strip()}
@@ -313,6 +380,8 @@ def main(argv=None):
         res['realtime'] = bench_realtime(args.realtime_s)
     if 'memory' not in skip:
         res['memory'] = bench_memory(args.minutes)
+    if args.breakdown:
+        res['breakdown'] = bench_breakdown(args.sim_s)
     print(json.dumps(res, indent=2) if args.json else table(res))
     return 0
 
