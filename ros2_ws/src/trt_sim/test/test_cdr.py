@@ -122,3 +122,13 @@ def test_readers_fall_back_to_rclpy_for_other_encodings(monkeypatch):
     assert t == 1_500_000_000 and gyro.tolist() == [1, 2, 3] and accel.tolist() == [4, 5, 6]
     with pytest.raises(ValueError, match='Imu'):
         cv.imu_to_arrays(data[:30])
+
+
+def test_layout_cache_is_bounded():
+    """Ever new string lengths (a peer's frame ids) do not grow the layout cache without end."""
+    from std_msgs.msg import Header
+    codec = cdr.Codec(Header)
+    for n in range(3 * cdr.MAX_LAYOUTS):
+        values = [n, 0, 'f' * n]
+        assert codec.unpack(codec.pack(values)) == values
+    assert len(codec._structs) <= cdr.MAX_LAYOUTS

@@ -45,6 +45,7 @@ _STRING = re.compile(r'^string(<=\d+)?$')
 
 # slot kinds
 _SCALAR, _STR, _SEQ = 0, 1, 2
+MAX_LAYOUTS = 256   # cached layouts per type (one per string/sequence length combination)
 
 
 class EncodingError(ValueError):
@@ -174,6 +175,9 @@ class Codec:
                 plan.append((_SEQ, raw, n))
                 raw += n
         entry = (struct.Struct(''.join(fmt)), tuple(plan))
+        if len(self._structs) >= MAX_LAYOUTS:     # a peer sending ever new lengths: no leak
+            self._structs = {k: v for k, v in self._structs.items() if k[1] == ()}
+            self._next_len.clear()
         self._structs[(endian, shape)] = entry
         return entry
 
