@@ -20,8 +20,6 @@ from trt_sim.conversions import (
     header,
     imu_to_arrays,
     quaternion,
-    set_stamp,
-    set_vector3,
     stamp_ns,
     vector3,
     vehicle_state_to_arrays,
@@ -40,21 +38,8 @@ _SETPOINT = Reader(SetpointMsg, *SETPOINT_FIELDS)
 _RC = Reader(RcInput, 'normalized', 'valid')
 
 
-def attitude_msg(t_ns, q_wxyz, euler, rates, calibrated, dropped, out=None):
-    """``trt_msgs/Attitude`` (frame ``base_link``) from the estimator's arrays.
-
-    ``out``: an Attitude made by this function to refill in place (publish serialises at
-    once, so a node may reuse one object) instead of building a new one.
-    """
-    if out is not None:
-        set_stamp(out.header.stamp, t_ns)
-        o = out.orientation
-        o.w, o.x, o.y, o.z = (float(v) for v in q_wxyz)
-        set_vector3(out.euler, euler)
-        set_vector3(out.angular_velocity, rates)
-        out.calibrated = bool(calibrated)
-        out.dropped_samples = int(dropped)
-        return out
+def attitude_msg(t_ns, q_wxyz, euler, rates, calibrated, dropped):
+    """``trt_msgs/Attitude`` (frame ``base_link``) from the estimator's arrays."""
     return Attitude(header=header(t_ns, 'base_link'), orientation=quaternion(q_wxyz),
                     euler=vector3(euler), angular_velocity=vector3(rates),
                     calibrated=bool(calibrated), dropped_samples=int(dropped))

@@ -78,6 +78,7 @@ class Reader:
         i = self._slices['header.stamp'].start
         return values[i] * NS_PER_S + values[i + 1]
 
+
 def time_msg(t_ns):
     """``builtin_interfaces/Time`` from an integer time in nanoseconds (>= 0)."""
     t_ns = int(t_ns)
@@ -150,35 +151,10 @@ def vehicle_state_msg(t_ns, position, velocity, q_wxyz, euler, omega, accel, thr
         thrust=[float(v) for v in thrust], tilt=[float(v) for v in tilt])
 
 
-def actuator_command_msg(t_ns, thrust, tilt, armed=True, out=None):
-    """``trt_msgs/ActuatorCommand`` from thrust [N] and tilt [rad] arrays (motors 1..3).
-
-    ``out``: an ActuatorCommand made by this function to refill in place (publish serialises
-    at once, so a node may reuse one object) instead of building a new one.
-    """
-    if out is not None:
-        set_stamp(out.header.stamp, t_ns)
-        out.thrust[:] = thrust
-        out.tilt[:] = tilt
-        out.armed = bool(armed)
-        return out
+def actuator_command_msg(t_ns, thrust, tilt, armed=True):
+    """``trt_msgs/ActuatorCommand`` from thrust [N] and tilt [rad] arrays (motors 1..3)."""
     return ActuatorCommand(header=header(t_ns, BODY_FRAME), thrust=[float(v) for v in thrust],
                            tilt=[float(v) for v in tilt], armed=bool(armed))
-
-
-def set_stamp(stamp, t_ns):
-    """Set a ``builtin_interfaces/Time`` in place to the integer time ``t_ns`` [ns] (>= 0)."""
-    sec, nanosec = divmod(int(t_ns), NS_PER_S)
-    stamp.sec = sec
-    stamp.nanosec = nanosec
-
-
-def set_vector3(msg, v):
-    """Set the x, y, z of a ``Vector3``/``Point`` message in place from a length-3 array."""
-    x, y, z = v
-    msg.x = float(x)
-    msg.y = float(y)
-    msg.z = float(z)
 
 
 class PlantMessages:
