@@ -220,10 +220,7 @@ class Codec:
             v = values[i]
             if isinstance(v, str):
                 v = v.encode()
-                shape.append(len(v) + 1)
-                args.append(len(v) + 1)
-                args.append(v)
-            elif isinstance(v, bytes):
+            if isinstance(v, bytes):
                 shape.append(len(v) + 1)
                 args.append(len(v) + 1)
                 args.append(v)

@@ -52,9 +52,9 @@ class Reader:
 
     def __init__(self, msg_class, *fields):
         self.codec = codec(msg_class)
-        self._slices = {f: self.codec.slot(f) for f in ('header.stamp', *fields)
-                        if f != 'header.stamp' or 'header' in
-                        msg_class.get_fields_and_field_types()}
+        if 'header' in msg_class.get_fields_and_field_types():
+            fields = ('header.stamp', *fields)
+        self._slices = {f: self.codec.slot(f) for f in fields}
 
     def __getitem__(self, field):
         return self._slices[field]
