@@ -275,3 +275,44 @@ def test_flush_after_defers_time_flushes_to_the_named_topic(ctx, tmp_path):
         rec.destroy_node()
         talker.destroy_node()
     assert counts == {'/trt/setpoint': 6, '/trt/actuator_command': 1}
+
+
+BEST_EFFORT_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
+                             reliability=ReliabilityPolicy.BEST_EFFORT)
+
+
+@pytest.mark.parametrize('explicit', [True, False], ids=['explicit-then-adapted', 'discovered'])
+def test_best_effort_publishers_are_recorded_best_effort(ctx, tmp_path, explicit):
+    """Best-effort publishers are recorded best effort (a reliable reader would not match).
+
+    As ``ros2 bag record`` adapts: explicit topics are subscribed (reliable) before the
+    publisher exists and re-subscribed when it appears; discovered ones are subscribed best
+    effort.
+    """
+    from rclpy.parameter import Parameter
+
+    topic = '/trt/setpoint'
+    bag = tmp_path / 'bag'
+    rec = RecorderNode(output=bag, context=ctx,
+                       topics={topic: 'trt_msgs/msg/Setpoint'} if explicit else {},
+                       parameter_overrides=[Parameter('discovery_period_s', value=0.02)])
+    talker = rclpy.create_node('talker', context=ctx)
+    ex = SingleThreadedExecutor(context=ctx)
+    ex.add_node(rec)
+    ex.add_node(talker)
+    try:
+        if explicit:
+            assert rec._subs[topic][2] == ReliabilityPolicy.RELIABLE
+        pub = talker.create_publisher(tm.Setpoint, topic, BEST_EFFORT_QOS)
+        assert spin_until(ex, lambda: topic in rec._subs and rec._subs[topic][2]
+                          == ReliabilityPolicy.BEST_EFFORT and pub.get_subscription_count())
+        for i in range(20):
+            pub.publish(sample(tm.Setpoint, i))
+            ex.spin_once(timeout_sec=0)
+        assert spin_until(ex, lambda: rec.counts.get(topic) == 20), rec.counts
+        counts = rec.close()
+    finally:
+        ex.shutdown()
+        rec.destroy_node()
+        talker.destroy_node()
+    assert counts == {topic: 20}

@@ -19,10 +19,14 @@ Receive times are monotonic, which also keeps a killed recorder's un-indexed fil
 order.
 
 Flush timing: a chunk is written when it is full or ``flush_interval_s`` old. With
-``flush_after`` (topic names; ``trt fly`` sets ``/trt/actuator_command``) the time-based flush
-waits for the next message of one of those topics, the last of a control period, so the few
-milliseconds of a flush fall between periods and not between an IMU sample and the command it
-causes (a discovery tick still flushes once ``2 * flush_interval_s`` have passed).
+``flush_after`` (topic names; ``trt fly`` sets ``/trt/controller_status``) the time-based flush
+waits for the next message of one of those topics, the last of a control period (the
+controller publishes its status after the command, so the plant has the command already), so
+the few milliseconds of a flush fall between periods and not between an IMU sample and the
+command it causes (a discovery tick still flushes once ``2 * flush_interval_s`` have passed).
+
+Discovery ticks are cheap: ``get_topic_names_and_types`` once, ``count_publishers`` per
+subscribed topic, and the publishers' QoS only for a topic whose publisher count changed.
 
 The bag file is created at the first message (constructor has no disk side effects);
 :meth:`RecorderNode.close` (called by ``destroy_node``, on SIGINT/SIGTERM in ``main``) writes
@@ -115,6 +119,7 @@ class RecorderNode(Node):
         self._subs = {}          # topic -> (subscription, type, reliability)
         self._sim_now = None     # ns, sim time of the last /clock received (sim time only)
         self._failed = set()
+        self._publisher_counts = {}    # topic -> publishers seen at the last QoS check
         self._closed = False
         for topic, msgtype in self._explicit.items():
             if msgtype:
@@ -193,10 +198,20 @@ class RecorderNode(Node):
         self._subs[topic] = (sub, msgtype, reliability)
 
     def _adapt_qos(self, topic):
-        """Re-subscribe best effort if a reliable reader sees only best-effort publishers."""
+        """Re-subscribe best effort if a reliable reader sees only best-effort publishers.
+
+        The publishers' QoS is asked only when their number has changed since the last tick:
+        ``count_publishers`` costs about a seventh of ``get_publishers_info_by_topic`` (which
+        builds a QoS object per publisher), and this runs for every topic at every tick.
+        """
         sub, msgtype, reliability = self._subs[topic]
-        if (reliability == ReliabilityPolicy.RELIABLE
-                and self._qos_for(topic) == ReliabilityPolicy.BEST_EFFORT):
+        if reliability != ReliabilityPolicy.RELIABLE:
+            return
+        count = self.count_publishers(topic)
+        if count == self._publisher_counts.get(topic):
+            return
+        self._publisher_counts[topic] = count
+        if self._qos_for(topic) == ReliabilityPolicy.BEST_EFFORT:
             self.destroy_subscription(sub)
             self._subscribe(topic, msgtype, ReliabilityPolicy.BEST_EFFORT)
             self.get_logger().info(f'{topic}: publishers offer best effort; recording best effort')

@@ -38,7 +38,8 @@ recorder:
     record_all_trt: true         # also record any other /trt/* topic discovered
     discovery_period_s: 0.2      # [s] wall time
     flush_interval_s: 0.25       # [s] wall time: at most this much is lost on SIGKILL
-    flush_after: [/trt/actuator_command]   # flush when the period's last message is in
+    flush_after: [/trt/controller_status]  # flush after the period's last message (the
+                                           # controller publishes it after the command)
     chunk_bytes: 262144          # [B]
     # The graph contract (README topic table): subscribed before the publishers start, so
     # nothing is lost to discovery latency.
