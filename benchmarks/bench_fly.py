@@ -28,6 +28,10 @@ Measures, each on the ``hover`` scenario:
   timer callbacks (named ``node:topic``; a callback's time includes the publishes it makes)
   and inside each topic's ``publish`` calls, over ``--sim-s`` of hover.
 
+Every measurement also reports the host's steal time while it ran (``host_steal_pct``: the
+share of all CPUs' time the hypervisor gave to other guests, from ``/proc/stat``); on a shared
+VM a slow result with high steal is the host, not the code.
+
 Prints the machine, Python and rclpy versions and the command, then a markdown table; with
 ``--json`` one JSON object instead.
 """
@@ -66,6 +70,35 @@ def machine():
     return {'cpu': model, 'cores': os.cpu_count(), 'python': platform.python_version(),
             'rclpy': rclpy_version, 'rmw': os.environ.get('RMW_IMPLEMENTATION', 'default'),
             'command': ' '.join([os.path.basename(sys.executable), *sys.argv])}
+
+
+def _cpu_jiffies():
+    """``(steal, total)`` jiffies of all CPUs from ``/proc/stat`` (None where it is missing)."""
+    with contextlib.suppress(OSError, ValueError, IndexError):
+        fields = [int(v) for v in pathlib.Path('/proc/stat').read_text().split('\n', 1)[0]
+                  .split()[1:9]]
+        return fields[7], sum(fields)
+    return None
+
+
+def _with_steal(fn, *args):
+    """Run ``fn(*args)``; add ``host_steal_pct`` to its result dict.
+
+    The share of the machine's CPU time the hypervisor gave to other guests while it ran
+    (``/proc/stat`` steal over all CPUs' time; on 2 cores a busy single thread is at most 50 %
+    of it). It says how much of a slow result is the shared host rather than this code.
+    """
+    before = _cpu_jiffies()
+    res = fn(*args)
+    after = _cpu_jiffies()
+    if before and after and after[1] > before[1]:
+        res['host_steal_pct'] = 100.0 * (after[0] - before[0]) / (after[1] - before[1])
+    return res
+
+
+def _steal(r):
+    pct = r.get('host_steal_pct')
+    return '' if pct is None else f'; host steal {pct:.1f} % of CPU time'
 
 
 @contextlib.contextmanager
@@ -320,18 +353,18 @@ def table(res):
     if c:
         rows.append(f"| composed lockstep, hover {c['sim_s']:.0f} s sim: loop real-time factor "
                     f"| {_fmt(c['loop_realtime_factor'])}x ({c['cpu_us_per_period']:.0f} us CPU "
-                    f"per 3.33 ms period) |")
+                    f"per 3.33 ms period{_steal(c)}) |")
     p = res.get('processes')
     if p:
         rows.append(f"| `--processes` lockstep: loop real-time factor | "
                     f"{_fmt(p['loop_realtime_factor'])}x (whole run incl. start-up "
-                    f"{_fmt(p['whole_run_realtime_factor'])}x) |")
+                    f"{_fmt(p['whole_run_realtime_factor'])}x{_steal(p)}) |")
     r = res.get('realtime')
     if r:
         la, pe = r['latency_ms'], r['period_ms']
         rows.append(f"| `--realtime` 300 Hz: IMU sample -> actuator command latency | p50 "
                     f"{_fmt(la['p50'], 3)} ms, p99 {_fmt(la['p99'], 3)} ms, max "
-                    f"{_fmt(la['max'], 3)} ms ({r['samples']} samples) |")
+                    f"{_fmt(la['max'], 3)} ms ({r['samples']} samples{_steal(r)}) |")
         rows.append(f"| `--realtime` 300 Hz: control period jitter | std "
                     f"{_fmt(pe['std'], 3)} ms, max deviation {_fmt(pe['max_abs_deviation'], 3)}"
                     f" ms (mean period {_fmt(pe['mean'], 3)} ms) |")
@@ -339,7 +372,7 @@ def table(res):
     if b:
         rows.append(f"| breakdown, hover {b['sim_s']:.0f} s: CPU per period | "
                     f"{b['cpu_us_per_period']:.0f} us, of which {b['callbacks_us_per_period']:.0f}"
-                    " us inside callbacks |")
+                    f" us inside callbacks{_steal(b)} |")
         for name, us in list(b['us_per_period'].items())[:14]:
             rows.append(f"| &nbsp; {name} ({b['calls_per_period'][name]:.2f} per period) | "
                         f"{us:.0f} us per period |")
@@ -349,7 +382,7 @@ def table(res):
         rows.append(f"| memory, {mem['sim_min']:g} min hover (composed): RSS | start "
                     f"{rss['start']:.0f} MB, end {rss['end']:.0f} MB, max {rss['max']:.0f} MB, "
                     f"slope {_fmt(mem['slope_mb_per_sim_min'])} MB/min (bag "
-                    f"{mem['bag_mb']:.0f} MB on disk) |")
+                    f"{mem['bag_mb']:.0f} MB on disk{_steal(mem)}) |")
     return '\n'.join(rows)
 
 
@@ -373,15 +406,15 @@ def main(argv=None):
         ap.error(f'--skip: unknown {sorted(unknown)}')
     res = {'machine': machine()}
     if 'composed' not in skip:
-        res['composed'] = bench_composed(args.sim_s)
+        res['composed'] = _with_steal(bench_composed, args.sim_s)
     if 'processes' not in skip:
-        res['processes'] = bench_processes(args.sim_s)
+        res['processes'] = _with_steal(bench_processes, args.sim_s)
     if 'realtime' not in skip:
-        res['realtime'] = bench_realtime(args.realtime_s)
+        res['realtime'] = _with_steal(bench_realtime, args.realtime_s)
     if 'memory' not in skip:
-        res['memory'] = bench_memory(args.minutes)
+        res['memory'] = _with_steal(bench_memory, args.minutes)
     if args.breakdown:
-        res['breakdown'] = bench_breakdown(args.sim_s)
+        res['breakdown'] = _with_steal(bench_breakdown, args.sim_s)
     print(json.dumps(res, indent=2) if args.json else table(res))
     return 0
 
