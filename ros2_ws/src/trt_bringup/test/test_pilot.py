@@ -34,3 +34,17 @@ def test_values_follow_scenario():
 def test_bad_rate():
     with pytest.raises(ValueError, match='rate_hz'):
         ScriptedPilot('hover', rate_hz=0)
+
+
+@pytest.mark.parametrize('name', ['attitude', 'tilt', 'altitude'])
+def test_setpoint_message_round_trip(name):
+    """Every scenario setpoint key survives a ``trt_msgs/Setpoint`` (pilot output setpoint)."""
+    from trt_bringup.conversions import setpoint_from_msg, setpoint_to_msg
+
+    pilot = ScriptedPilot(name)
+    for t in (0.0, 7.5, 12.25, 33.0):
+        values = pilot.scenario.setpoint(t)
+        msg = setpoint_to_msg(values, 1_234_567_890_123, 'base_link')
+        assert (msg.header.stamp.sec, msg.header.stamp.nanosec) == (1234, 567_890_123)
+        assert setpoint_from_msg(msg) == {k: float(v) if k != 'altitude_hold' else bool(v)
+                                          for k, v in values.items()}

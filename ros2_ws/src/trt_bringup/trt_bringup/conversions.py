@@ -1,9 +1,9 @@
 """Message <-> plain value conversions for trt_bringup (the only module here touching msgs)."""
 
+from trt_control.conversions import SETPOINT_FIELDS
 from trt_msgs.msg import Setpoint
 
-SETPOINT_FLOATS = ('roll', 'pitch', 'yaw_rate', 'thrust_scale', 'forward', 'sideways',
-                   'altitude')
+SETPOINT_FLOATS = tuple(f for f in SETPOINT_FIELDS if f != 'altitude_hold')   # the float fields
 
 
 def setpoint_to_msg(values, stamp_ns, frame_id=''):

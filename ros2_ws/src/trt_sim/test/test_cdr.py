@@ -95,6 +95,8 @@ def test_slots_and_unsupported_types():
     assert codec.slot('header.stamp') == slice(0, 2)
     assert codec.slot('angular_velocity') == slice(16, 19)
     assert codec.n_slots == 2 + 1 + 4 + 9 + 3 + 9 + 3 + 9
+    assert codec.has_field('header.stamp') and codec.has_field('orientation.w')
+    assert not codec.has_field('velocity') and not codec.has_field('header.stamp.x')
     with pytest.raises(KeyError, match='Imu has no field'):
         codec.slot('velocity')
     with pytest.raises(TypeError, match='JointState.name: sequence<string> is not supported'):

@@ -121,6 +121,10 @@ class Codec:
             self._paths[dotted] = slice(start, slot)
         return slot
 
+    def has_field(self, path):
+        """True if the type has the field ``path`` (dotted, e.g. ``'header.stamp'``)."""
+        return path in self._paths
+
     def slot(self, path):
         """The ``slice`` of slots of field ``path`` (dotted, e.g. ``'header.stamp'``)."""
         try:
@@ -317,7 +321,7 @@ class Writer:
         self.codec = codec
         self.values = codec.flatten(template)
         self._stamp = (codec.slot('header.stamp').start
-                       if 'header.stamp' in codec._paths else None)
+                       if codec.has_field('header.stamp') else None)
         self._slots = [(codec.slot(f), codec.spans(f)) for f in fields]
 
     def write(self, t_ns, *values):
