@@ -95,3 +95,81 @@ def test_baro_isa(params):
     baro = Ms5611(params, seed=1)
     alts = [baro.altitude(baro.measure(2.0)) for _ in range(2000)]
     assert abs(np.mean(alts) - 2.0) < 0.02 and 0.03 < np.std(alts) < 0.3
+
+
+def test_quantise_float_is_the_array_quantiser_bit_for_bit():
+    from trt_sim.sensors import _quantise, _quantise_float
+    lsb, fs = 0.001, 2.0
+    rng = np.random.default_rng(4)
+    special = [0.0, -0.0, 1e-9, -1e-9, 0.4 * lsb, -0.4 * lsb, 2.5 * lsb, -2.5 * lsb,
+               3.5 * lsb, fs, -fs, 1.5 * fs, -7 * fs, math.inf, -math.inf, math.nan]
+    values = np.concatenate([special, rng.normal(0, 1, 3000), rng.uniform(-3, 3, 3000),
+                             (rng.integers(-2000, 2000, 500) + 0.5) * lsb])
+    ref = _quantise(values, lsb, fs)
+    got = np.array([_quantise_float(v, lsb, fs) for v in values.tolist()])
+    assert np.array_equal(got, ref, equal_nan=True)
+    assert np.array_equal(np.signbit(got), np.signbit(ref))     # -0.0 stays -0.0
+
+
+def test_imu_scalar_path_is_the_array_model_bit_for_bit(params):
+    """Mpu6050.measure equals the array form of the model (same stream, same operations)."""
+    from trt_sim.sensors import _quantise
+    c = params.sensors.imu
+    imu = Mpu6050(params, seed=21)
+    ref_rng = np.random.default_rng(21)
+    gb, ab = ref_rng.normal(0.0, c.gyro_bias_std, 3), ref_rng.normal(0.0, c.accel_bias_std, 3)
+    assert np.array_equal(imu.gyro_bias, gb) and np.array_equal(imu.accel_bias, ab)
+    lsb = np.repeat([c.gyro_lsb, c.accel_lsb], 3)
+    fs = np.repeat([c.gyro_range, c.accel_range], 3)
+    rng = np.random.default_rng(5)
+    for k in range(1500):
+        scale = (0.0, 1.0, 10.0, 300.0)[k % 4]          # 300: beyond both ranges (clipping)
+        w, a = scale * rng.normal(size=3), scale * rng.normal(size=3)
+        dt = (1 / 300, 1e-3, 0.02)[k % 3]
+        sq = np.sqrt(dt)
+        n = ref_rng.standard_normal(12)
+        gb = gb + c.gyro_bias_walk * sq * n[0:3]
+        ab = ab + c.accel_bias_walk * sq * n[3:6]
+        q = _quantise(np.concatenate((w + gb + c.gyro_noise_density / sq * n[6:9],
+                                      a + ab + c.accel_noise_density / sq * n[9:12])), lsb, fs)
+        gyro, acc = imu.measure(w, list(a), dt)
+        assert np.array_equal(gyro, q[:3]) and np.array_equal(acc, q[3:]), k
+    assert np.array_equal(imu.gyro_bias, gb) and np.array_equal(imu.accel_bias, ab)
+
+
+def test_rotate_to_body_is_the_dcm_transpose_product():
+    from trt_sim.rotations import dcm_from_quat, rotate_to_body
+    rng = np.random.default_rng(6)
+    for _ in range(2000):
+        q = rng.normal(size=4) * rng.uniform(0.1, 10.0)     # any length: normalised inside
+        v = rng.normal(size=3) * 10.0
+        ref = dcm_from_quat(q).T @ v
+        assert np.allclose(rotate_to_body(q.tolist(), v.tolist()), ref, rtol=0,
+                           atol=1e-14 * np.linalg.norm(v))
+
+
+def test_mag_and_baro_scalar_paths_match_the_array_models(params):
+    """Ideal: the closed forms; noisy: the array form of the model, to one LSB at a tie."""
+    from trt_sim.rotations import dcm_from_quat
+    from trt_sim.sensors import _quantise
+    c, b = params.sensors.mag, params.sensors.baro
+    rng = np.random.default_rng(7)
+    ideal_mag, mag, ref_rng = Hmc5883l(params, ideal=True), Hmc5883l(params, seed=3), \
+        np.random.default_rng(3)
+    ideal_baro, baro, ref_baro = Ms5611(params, ideal=True), Ms5611(params, seed=4), \
+        np.random.default_rng(4)
+    exact = 0
+    for _ in range(1000):
+        q = rng.normal(size=4)
+        ref = dcm_from_quat(q).T @ c.earth_field
+        assert np.allclose(ideal_mag.measure(q), ref, rtol=0, atol=1e-18)
+        ref_q = _quantise(ref + c.noise_std * ref_rng.standard_normal(3), c.lsb, c.range)
+        got = mag.measure(q)
+        assert np.allclose(got, ref_q, rtol=0, atol=c.lsb * 1.0001)
+        exact += np.array_equal(got, ref_q)
+        z = rng.uniform(-5.0, 400.0)
+        p_ref = float(pressure_from_altitude(b.ground_altitude + z, b))
+        assert math.isclose(ideal_baro.measure(z), p_ref, rel_tol=1e-14)
+        p_q = float(np.round((p_ref + b.noise_std * ref_baro.standard_normal()) / b.lsb) * b.lsb)
+        assert math.isclose(baro.measure(z), p_q, abs_tol=b.lsb * 1.0001)
+    assert exact >= 990                        # a differing LSB only where rounding ties

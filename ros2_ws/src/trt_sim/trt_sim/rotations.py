@@ -76,6 +76,25 @@ def dcm_from_quat(q):
     ])
 
 
+def rotate_to_body(q, v):
+    """``C_n^b v = C_b^n^T v`` as three floats: world vector ``v`` (3,) in body axes.
+
+    ``q`` ``[w, x, y, z]`` (normalised here). The same as ``dcm_from_quat(q).T @ v`` to
+    rounding (numpy's product may sum in another order); in scalar arithmetic because the
+    plant's sensor models call it every control period.
+    """
+    w, x, y, z = q
+    n = math.sqrt(w * w + x * x + y * y + z * z)
+    w, x, y, z = w / n, x / n, y / n, z / n
+    v0, v1, v2 = v
+    return ((1 - 2 * (y * y + z * z)) * v0 + 2 * (x * y + w * z) * v1
+            + 2 * (x * z - w * y) * v2,
+            2 * (x * y - w * z) * v0 + (1 - 2 * (x * x + z * z)) * v1
+            + 2 * (y * z + w * x) * v2,
+            2 * (x * z + w * y) * v0 + 2 * (y * z - w * x) * v1
+            + (1 - 2 * (x * x + y * y)) * v2)
+
+
 def euler_from_quat(q):
     """Euler angles ``[phi, theta, psi]`` in rad, thesis convention (eq. 3.2), of a quaternion.
 

@@ -12,10 +12,12 @@ All noise comes from one seeded ``numpy.random.Generator`` per model, so a run i
 - MS5611: ISA pressure ``p = p0 (1 - L h / T0)^(g0 M / (R L))`` of the altitude above sea level,
   plus noise, quantised, in Pa; ``altitude_from_pressure`` inverts it.
 """
+import math
+
 import numpy as np
 
 from .params import default_params
-from .rotations import dcm_from_quat
+from .rotations import dcm_from_quat, rotate_to_body
 
 G0 = 9.80665            # m/s^2, standard gravity (ISA)
 M_AIR = 0.0289644       # kg/mol, molar mass of dry air
@@ -32,6 +34,19 @@ def _quantise(v, lsb, full_scale):
     return np.round(np.clip(v, -full_scale, full_scale) / lsb) * lsb
 
 
+def _quantise_float(v, lsb, full_scale):
+    """``_quantise`` of one float, bit for bit (NaN passes, halves to even, a zero's sign kept).
+
+    The sensor models run per sample on three values, where numpy's per-call cost would be
+    most of the time.
+    """
+    if v != v:
+        return v
+    v = -full_scale if v < -full_scale else (full_scale if v > full_scale else v)
+    r = round(v / lsb)
+    return r * lsb if r else 0.0 * v
+
+
 class Mpu6050:
     """MPU6050 gyro + accelerometer with noise density, bias, bias random walk, range, LSB."""
 
@@ -41,32 +56,49 @@ class Mpu6050:
         self.rng = np.random.default_rng(seed)
         c = self.cfg
         if ideal:
-            self.gyro_bias = np.zeros(3)
-            self.accel_bias = np.zeros(3)
+            self._gb, self._ab = [0.0] * 3, [0.0] * 3
         else:
-            self.gyro_bias = self.rng.normal(0.0, c.gyro_bias_std, 3)
-            self.accel_bias = self.rng.normal(0.0, c.accel_bias_std, 3)
-        # gyro and accelerometer quantised together: per-axis LSB and full scale of both (6,)
-        self._lsb = np.repeat([c.gyro_lsb, c.accel_lsb], 3)
-        self._full_scale = np.repeat([c.gyro_range, c.accel_range], 3)
+            self._gb = self.rng.normal(0.0, c.gyro_bias_std, 3).tolist()
+            self._ab = self.rng.normal(0.0, c.accel_bias_std, 3).tolist()
+
+    @property
+    def gyro_bias(self):
+        """Current gyro bias (3,) in rad/s (turn-on bias plus its random walk so far)."""
+        return np.array(self._gb)
+
+    @property
+    def accel_bias(self):
+        """Current accelerometer bias (3,) in m/s^2."""
+        return np.array(self._ab)
 
     def measure(self, omega_body, specific_force_body, dt):
-        """Return ``(gyro rad/s (3,), accel m/s^2 (3,))`` for one sample of period ``dt`` s."""
-        w = np.asarray(omega_body, float)
-        a = np.asarray(specific_force_body, float)
+        """Return ``(gyro rad/s (3,), accel m/s^2 (3,))`` for one sample of period ``dt`` s.
+
+        Per axis, in this order (the module docstring's model): bias walk ``b += sigma_w
+        sqrt(dt) n``, reading ``w + b + N / sqrt(dt) n``, clip and quantise. Scalar float
+        arithmetic with the same operations and order as the array form (test_sensors.py
+        holds them bit-identical): this runs every control period.
+        """
+        w = np.asarray(omega_body, float).tolist()
+        a = np.asarray(specific_force_body, float).tolist()
         if self.ideal:
-            return w.copy(), a.copy()
+            return np.array(w), np.array(a)
         c = self.cfg
-        sq = np.sqrt(dt)
+        sq = math.sqrt(dt)
         # One draw of 12 normals is the same stream as four draws of 3, in this order: gyro
         # bias walk, accel bias walk, gyro noise, accel noise.
-        n = self.rng.standard_normal(12)
-        self.gyro_bias = self.gyro_bias + c.gyro_bias_walk * sq * n[0:3]
-        self.accel_bias = self.accel_bias + c.accel_bias_walk * sq * n[3:6]
-        gyro = w + self.gyro_bias + c.gyro_noise_density / sq * n[6:9]
-        acc = a + self.accel_bias + c.accel_noise_density / sq * n[9:12]
-        q = _quantise(np.concatenate((gyro, acc)), self._lsb, self._full_scale)
-        return q[:3], q[3:]
+        n = self.rng.standard_normal(12).tolist()
+        kg, ka = c.gyro_bias_walk * sq, c.accel_bias_walk * sq
+        ng, na = c.gyro_noise_density / sq, c.accel_noise_density / sq
+        gb, ab = self._gb, self._ab
+        for i in range(3):
+            gb[i] = gb[i] + kg * n[i]
+            ab[i] = ab[i] + ka * n[3 + i]
+        glsb, grange, alsb, arange = c.gyro_lsb, c.gyro_range, c.accel_lsb, c.accel_range
+        return (np.array([_quantise_float(w[i] + gb[i] + ng * n[6 + i], glsb, grange)
+                          for i in range(3)]),
+                np.array([_quantise_float(a[i] + ab[i] + na * n[9 + i], alsb, arange)
+                          for i in range(3)]))
 
 
 class Hmc5883l:
@@ -76,15 +108,17 @@ class Hmc5883l:
         self.cfg = (params if params is not None else default_params()).sensors.mag
         self.ideal = ideal
         self.rng = np.random.default_rng(seed)
+        self._field = np.asarray(self.cfg.earth_field, float).tolist()   # T, world
 
     def measure(self, quat):
         """Return the field (3,) in T, body axes, for attitude ``quat`` ([w x y z] body->world)."""
         c = self.cfg
-        m = dcm_from_quat(quat).T @ c.earth_field
+        m = rotate_to_body(np.asarray(quat, float).tolist(), self._field)
         if self.ideal:
-            return m
-        m = m + c.noise_std * self.rng.standard_normal(3)
-        return _quantise(m, c.lsb, c.range)
+            return np.array(m)
+        n = self.rng.standard_normal(3).tolist()
+        return np.array([_quantise_float(m[i] + c.noise_std * n[i], c.lsb, c.range)
+                         for i in range(3)])
 
 
 def pressure_from_altitude(h, baro_params=None):
@@ -114,11 +148,13 @@ class Ms5611:
     def measure(self, z_world):
         """Return the pressure in Pa at world height ``z_world`` m."""
         c = self.cfg
-        p = float(pressure_from_altitude(c.ground_altitude + z_world, c))
+        h = c.ground_altitude + float(z_world)
+        p = c.sea_level_pressure * (1.0 - c.lapse_rate * h / c.sea_level_temperature) ** (
+            G0 * M_AIR / (R_GAS * c.lapse_rate))       # pressure_from_altitude, in floats
         if self.ideal:
             return p
-        p += c.noise_std * self.rng.standard_normal()
-        return float(np.round(p / c.lsb) * c.lsb)
+        p += c.noise_std * float(self.rng.standard_normal())
+        return float(round(p / c.lsb) * c.lsb)
 
     def altitude(self, pressure):
         """World height (m) from a pressure reading (Pa), the inverse of ``measure``."""

@@ -9,11 +9,13 @@ Typical use at 300 Hz control / 1 kHz physics::
 
 State layout and equations: ``dynamics.py``; stepping core and actuator model: ``integrator.py``.
 """
+import math
+
 import numpy as np
 
 from .integrator import FL_WIND, pack_params, run_steps
 from .params import default_params
-from .rotations import euler_from_quat, quat_from_euler
+from .rotations import euler_from_quat, quat_from_euler, rotate_to_body
 
 DEFAULT_DT = 1e-3  # s, 1 kHz physics (issue 3)
 
@@ -78,7 +80,7 @@ class Simulator:
         if n_steps < 0:
             raise ValueError(f'n_steps: must be >= 0, got {n_steps}')
         u = np.asarray(u, dtype=float)
-        if u.shape != (6,) or not np.all(np.isfinite(u)):
+        if u.shape != (6,) or not all(map(math.isfinite, u.tolist())):
             raise ValueError('u: expected 6 finite values [F1, F2, F3, a1, a2, a3]')
         if n_steps == 0:
             return self._x.copy()
@@ -156,6 +158,5 @@ class Simulator:
         Before the first step the body is assumed at rest (reads ``+g`` on the body z axis when
         level).
         """
-        from .rotations import dcm_from_quat
-        a = self.acceleration_world
-        return dcm_from_quat(self._x[6:10]).T @ (a + np.array([0.0, 0.0, self.params.g]))
+        ax, ay, az = (0.0, 0.0, 0.0) if self._accel is None else self._accel.tolist()
+        return np.array(rotate_to_body(self._x[6:10].tolist(), (ax, ay, az + self.params.g)))
