@@ -134,3 +134,18 @@ def test_layout_cache_is_bounded():
         values = [n, 0, 'f' * n]
         assert codec.unpack(codec.pack(values)) == values
     assert len(codec._structs) <= cdr.MAX_LAYOUTS
+
+
+def test_writer_takes_lists_tuples_and_arrays_alike():
+    import numpy as np
+    from rclpy.serialization import deserialize_message
+    from sensor_msgs.msg import Imu
+    w = cdr.Writer(cdr.Codec(Imu), Imu(), ('angular_velocity', 'linear_acceleration'))
+    gyro, acc = [0.1, -0.2, 3e-7], (9.81, -0.0, 1e300)
+    out = {w.write(1_500_000_001, gyro, acc), w.write(1_500_000_001, np.array(gyro), acc),
+           w.write(1_500_000_001, tuple(gyro), np.array(acc))}
+    assert len(out) == 1                                   # the same bytes
+    msg = deserialize_message(out.pop(), Imu)
+    assert (msg.header.stamp.sec, msg.header.stamp.nanosec) == (1, 500_000_001)
+    assert [msg.angular_velocity.x, msg.angular_velocity.y, msg.angular_velocity.z] == gyro
+    assert msg.linear_acceleration.z == 1e300

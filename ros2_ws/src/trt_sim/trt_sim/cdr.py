@@ -325,13 +325,18 @@ class Writer:
         self._slots = [(codec.slot(f), codec.spans(f)) for f in fields]
 
     def write(self, t_ns, *values):
-        """Bytes of the template with the stamp ``t_ns`` [ns] and ``values`` for the fields."""
+        """Bytes of the template with the stamp ``t_ns`` [ns] and ``values`` for the fields.
+
+        A multi-slot field takes any sequence; a numpy array goes through its ``tolist()``
+        (three times cheaper to pack than its numpy scalars).
+        """
         v = self.values
         if self._stamp is not None:
             v[self._stamp], v[self._stamp + 1] = divmod(int(t_ns), 1_000_000_000)
         for (sl, spans), x in zip(self._slots, values):
             if spans:
-                v[sl] = x
+                tolist = getattr(x, 'tolist', None)
+                v[sl] = x if tolist is None else tolist()
             else:
                 v[sl.start] = x
         return self.codec.pack(v)
