@@ -51,3 +51,78 @@ def test_every_message_crosses_processes(ros_env):
     got = json.loads(listener.stdout.strip().splitlines()[-1])
     for name, cls in _types().items():
         assert got[name] == to_plain(sample(cls, seed)), name
+
+
+SPUN_NODE = r"""
+import sys, rclpy
+from rclpy.node import Node
+from std_msgs.msg import String
+from std_srvs.srv import Trigger
+from trt_sim.node_params import spin
+
+rclpy.init()
+node = Node('spun')
+got = []
+node.create_subscription(String, '/trt/test_spin', lambda m: got.append(m.data), 100)
+
+def count(request, response):
+    response.success, response.message = True, str(len(got))
+    return response
+
+node.create_service(Trigger, '~/count', count)
+print('spun ready', flush=True)
+try:
+    spin(node)
+except KeyboardInterrupt:
+    pass
+"""
+
+
+@pytest.mark.ros
+def test_spin_takes_messages_and_requests_from_another_process(ros_env):
+    """``node_params.spin`` (every node's ``main``) hears other processes' messages and calls.
+
+    rclpy 7.1's EventsExecutor, waiting with no timeout, got neither here; this is the test
+    that the nodes' spin loop does not rely on that.
+    """
+    import time
+
+    import rclpy
+    from graphtest import spin_until
+    from rclpy.executors import SingleThreadedExecutor
+    from std_msgs.msg import String
+    from std_srvs.srv import Trigger
+
+    proc = subprocess.Popen([sys.executable, '-c', SPUN_NODE], env=ros_env,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx, domain_id=int(ros_env['ROS_DOMAIN_ID']))
+    node = rclpy.create_node('caller', context=ctx)
+    ex = SingleThreadedExecutor(context=ctx)
+    ex.add_node(node)
+    try:
+        assert 'spun ready' in proc.stdout.readline()
+        pub = node.create_publisher(String, '/trt/test_spin', 100)
+        client = node.create_client(Trigger, '/spun/count')
+        assert spin_until(ex, lambda: pub.get_subscription_count() > 0
+                          and client.service_is_ready(), timeout_s=20)
+        time.sleep(0.5)                      # the publisher's match seen from both sides
+        for i in range(25):
+            pub.publish(String(data=str(i)))
+        counts = []
+        deadline = time.monotonic() + 20
+        while time.monotonic() < deadline and counts[-1:] != ['25']:
+            future = client.call_async(Trigger.Request())
+            assert spin_until(ex, future.done, timeout_s=5), 'service request not answered'
+            counts.append(future.result().message)
+        assert counts[-1] == '25', counts
+    finally:
+        proc.terminate()
+        try:
+            proc.wait(timeout=10)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait()
+        ex.shutdown()
+        node.destroy_node()
+        rclpy.try_shutdown(context=ctx)

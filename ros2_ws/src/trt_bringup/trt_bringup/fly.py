@@ -211,7 +211,7 @@ def _fly_composed(scn, params, progress, stack):
 
     from trt_bringup.pilot_node import PilotNode
     from trt_bringup.recorder_node import RecorderNode
-    from trt_sim.node_params import warm_logging
+    from trt_sim.node_params import make_executor, warm_logging
     from trt_sim.plant_node import PlantNode
 
     ctx = rclpy.Context()
@@ -229,7 +229,7 @@ def _fly_composed(scn, params, progress, stack):
         nodes.append(PilotNode(scenario=scn, context=ctx,
                                parameter_overrides=_overrides(params['pilot'])))
         counter = PublishCounter(nodes)
-        executor = _executor(ctx)
+        executor = make_executor(ctx)
         for node in nodes:
             executor.add_node(node)
         _share_time_source(nodes)
@@ -321,18 +321,6 @@ def _share_time_source(nodes):
         ts.detach_node()
         for clock in clocks:
             master.attach_clock(clock)
-
-
-def _executor(ctx):
-    """Rclpy's EventsExecutor (6 times faster here), else the single-threaded one."""
-    try:
-        from rclpy.experimental import EventsExecutor
-
-        return EventsExecutor(context=ctx)
-    except ImportError:  # pragma: no cover - older rclpy
-        from rclpy.executors import SingleThreadedExecutor
-
-        return SingleThreadedExecutor(context=ctx)
 
 
 def _wait_for_recorder(executor, recorder, nodes, timeout_s=10.0):

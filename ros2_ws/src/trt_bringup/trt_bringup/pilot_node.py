@@ -29,7 +29,7 @@ from trt_bringup.pilot import ScriptedPilot
 from trt_control.conversions import clock_to_ns, rc_msg
 from trt_control.setpoint import mapper_config_from, rc_from_setpoint
 from trt_msgs.msg import RcInput, Setpoint
-from trt_sim.node_params import warm_logging
+from trt_sim.node_params import spin, warm_logging
 
 
 class PilotNode(Node):
@@ -89,7 +89,7 @@ def main(argv=None):
     try:
         node = PilotNode()
         warm_logging()
-        rclpy.spin(node)
+        spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:

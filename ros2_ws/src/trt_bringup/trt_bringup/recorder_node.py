@@ -47,7 +47,7 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from trt_bringup.recorder import BagWriter, make_typestore
-from trt_sim.node_params import warm_logging
+from trt_sim.node_params import spin, warm_logging
 
 QOS_DEPTH = 1000
 
@@ -271,7 +271,7 @@ def main(argv=None):
     try:
         node = RecorderNode(output=args.output, topics=args.topics or None)
         warm_logging()
-        rclpy.spin(node)
+        spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except ValueError as exc:

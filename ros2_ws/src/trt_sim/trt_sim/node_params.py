@@ -131,6 +131,44 @@ def warm_logging():
     inspect.getframeinfo(inspect.currentframe())
 
 
+def make_executor(context=None):
+    """The EventsExecutor of rclpy (about 6 times faster here), else the single-threaded one.
+
+    The fallback is for an rclpy without ``rclpy.experimental``.
+    """
+    try:
+        from rclpy.experimental import EventsExecutor
+
+        return EventsExecutor(context=context)
+    except ImportError:  # pragma: no cover - older rclpy
+        from rclpy.executors import SingleThreadedExecutor
+
+        return SingleThreadedExecutor(context=context)
+
+
+def spin(node, slice_s=1.0):
+    """Spin ``node`` on :func:`make_executor` until its context shuts down (Ctrl-C).
+
+    The executor waits in slices of ``slice_s`` seconds: rclpy 7.1's EventsExecutor, waiting
+    with no timeout (its ``spin()``), never took a message or a service request from another
+    process here (one from this process arrived); with a timeout both arrive at once
+    (tests/test_msgs_dds.py). The slice only bounds how long an idle node waits to see a
+    shutdown.
+    """
+    import rclpy
+    from rclpy.task import Future
+
+    executor = make_executor(node.context)
+    executor.add_node(node)
+    never = Future()
+    try:
+        while rclpy.ok(context=node.context):
+            executor.spin_until_future_complete(never, timeout_sec=slice_s)
+    finally:
+        executor.shutdown(timeout_sec=0)
+        executor.remove_node(node)
+
+
 def run_node(node_class, prog, args=None):
     """``main()`` of every TRT node: init, build, spin until Ctrl-C, shut down; exit status.
 
@@ -151,7 +189,7 @@ def run_node(node_class, prog, args=None):
         return 2
     warm_logging()
     try:
-        rclpy.spin(node)
+        spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
