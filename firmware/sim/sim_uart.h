@@ -17,6 +17,7 @@
 #include <sim_avr.h>
 #include <sim_elf.h>
 #include <sim_irq.h>
+#include <avr_extint.h>
 #include <avr_uart.h>
 
 #define SIM_RXQ_SIZE 65536
@@ -94,6 +95,19 @@ static void sim_uart_no_stdio(avr_t *avr)
     }
 }
 
+/* No cycle-by-cycle polling of low-level external interrupts. simavr emulates a low-level INTn
+ * (ISC = 00, the reset default) by polling the pin every cycle while it is low, with an ioctl
+ * that walks every IO module. The firmware enables no INTn (its PPM input is PCINT2), but the
+ * pins also carry PWM and bus lines that sit low, so the poll ran nearly every cycle: 1,450
+ * host instructions per AVR cycle (callgrind), against about 100 without it. Firmware-visible
+ * behaviour is unchanged: only an enabled level-mode INTn would behave like a falling edge.
+ * simavr's reset turns the polling back on, so the harness loops call this again after one. */
+static void sim_no_level_poll(avr_t *avr)
+{
+    for (uint8_t i = 0; i < EXTINT_COUNT; i++)
+        avr_extint_set_strict_lvl_trig(avr, i, 0);
+}
+
 /* Read `elf`, make the `mcu` core at `freq` Hz and load the firmware; NULL (and a message on
  * stderr, prefixed with `who`) if the file or the core is unknown. */
 static avr_t *sim_load(const char *who, const char *elf, const char *mcu, unsigned long freq)
@@ -115,6 +129,7 @@ static avr_t *sim_load(const char *who, const char *elf, const char *mcu, unsign
     avr->log = 0;
     avr_load_firmware(avr, &fw);
     avr->frequency = (uint32_t)freq;
+    sim_no_level_poll(avr);
     return avr;
 }
 

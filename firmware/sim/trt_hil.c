@@ -1,8 +1,7 @@
 /*
  * trt_hil.c - hardware-in-the-loop harness: the TRT firmware in simavr with its UARTs on ptys.
  *
- * Loads the ELF, runs the ATmega2560 at 16 MHz (free-running; the plant is lock-step and waits
- * for every HIL_ACTUATOR_CONTROLS, so sim speed only sets the round-trip time) and exposes
+ * Loads the ELF, runs the ATmega2560 at 16 MHz, paced by the plant (below), and exposes
  *   UART1 (HIL link, 1,000,000 baud) as a pty, always;
  *   UART0 (telemetry, 115200 baud) as a second pty with --telemetry.
  * A bridge opens the pty slave like a USB serial port (pyserial, `port: /dev/pts/N`).
@@ -26,6 +25,19 @@
  * firmware output beyond the pty buffer is dropped (as a UART with no cable would).
  * Host bytes are pushed into the simulated UART as its receive FIFO accepts them (XON/XOFF irqs),
  * so the firmware sees them at the configured baud rate (as in trt_simavr.c).
+ *
+ * Pacing: the plant is lock-step (it waits for every HIL_ACTUATOR_CONTROLS), and the MCU must
+ * not run ahead of it, or the firmware would count loops without a HIL frame that the plant
+ * never had time to send. The harness reads time_usec of every HIL_SENSOR the host sends and
+ * lets the MCU run to at most LEAD_PERIODS control periods past that time (time offset taken
+ * at the first frame, and moved up if the MCU is past the bound when a frame arrives, so the
+ * bound never holds the MCU back after a gap); idle cycles are skipped (no wall-clock sleep).
+ * A frame not yet answered (no HIL_ACTUATOR_CONTROLS out since it came) lets the MCU run up to
+ * OWED_PERIODS past its arrival whatever the bound: receiving it, waiting for the next loop and
+ * the loop's work take up to about 2.3 periods, more than one period of plant time.
+ * While no HIL_SENSOR comes for GRACE_S of wall time (before the first one, a pulled cable, a
+ * stalled host), the bound moves on at real time instead, as a real board's clock would.
+ * At the bound the harness waits in poll() for host bytes.
  */
 #define _GNU_SOURCE
 #include <errno.h>
@@ -56,6 +68,59 @@ typedef struct {
 static pty_link_t links[2];
 static volatile sig_atomic_t stop_flag, unplug_flag;
 static const char *info_path;
+
+#define LEAD_PERIODS 2.5     /* control periods the MCU may run past the plant's HIL time */
+#define CONTROL_HZ 300.0     /* the firmware's loop rate */
+#define OWED_PERIODS 3.0     /* control periods an unanswered HIL_SENSOR may take */
+#define GRACE_S 0.25         /* s of wall time without a HIL_SENSOR before real-time pacing */
+#define MAVLINK_HIL_SENSOR 107u
+#define MAVLINK_HIL_ACTUATOR_CONTROLS 93u
+
+/* MAVLink 2 frame scanner for one message id: counts its frames and keeps the first 8 payload
+ * bytes as time_usec (the first field of both HIL_SENSOR and HIL_ACTUATOR_CONTROLS). */
+typedef struct {
+    uint32_t msgid;        /* the message id counted */
+    unsigned char hdr[10]; /* STX, len, incompat, compat, seq, sys, comp, msgid x3 */
+    unsigned char pay[8];
+    size_t n;              /* bytes of the current frame seen so far */
+    size_t total;          /* its length (header + payload + crc + signature), 0 = unknown */
+    int have_time;         /* a complete frame of msgid was seen since the last take */
+    uint64_t time_usec;
+    unsigned long frames;  /* frames of msgid seen */
+} hil_scan_t;
+
+static void hil_scan(hil_scan_t *sc, const unsigned char *buf, size_t n)
+{
+    for (size_t i = 0; i < n; i++) {
+        unsigned char c = buf[i];
+        if (sc->n == 0 && c != 0xFD)
+            continue; /* between frames */
+        if (sc->n < sizeof sc->hdr)
+            sc->hdr[sc->n] = c;
+        else if (sc->n - sizeof sc->hdr < sizeof sc->pay)
+            sc->pay[sc->n - sizeof sc->hdr] = c;
+        sc->n++;
+        if (sc->n == sizeof sc->hdr)
+            sc->total = sizeof sc->hdr + sc->hdr[1] + 2 + ((sc->hdr[2] & 1) ? 13 : 0);
+        if (sc->total && sc->n == sc->total) {
+            uint32_t msgid = sc->hdr[7] | (uint32_t)sc->hdr[8] << 8 | (uint32_t)sc->hdr[9] << 16;
+            if (msgid == sc->msgid) {
+                uint64_t t = 0;
+                size_t len = sc->hdr[1] < 8 ? sc->hdr[1] : 8; /* MAVLink 2 trims zero tails */
+                for (size_t k = 0; k < len; k++)
+                    t |= (uint64_t)sc->pay[k] << (8 * k);
+                sc->time_usec = t;
+                sc->have_time = 1;
+                sc->frames++;
+            }
+            sc->n = 0;
+            sc->total = 0;
+        }
+    }
+}
+
+static hil_scan_t scan = {.msgid = MAVLINK_HIL_SENSOR};                /* host -> MCU */
+static hil_scan_t answers = {.msgid = MAVLINK_HIL_ACTUATOR_CONTROLS};  /* MCU -> host */
 
 static double wall_s(void)
 {
@@ -156,6 +221,8 @@ static void out_hook(struct avr_irq_t *irq, uint32_t value, void *param)
         return;
     }
     l->ob[l->on++] = (unsigned char)value;
+    if (l == &links[1])
+        hil_scan(&answers, l->ob + l->on - 1, 1);
     if (l->on == sizeof l->ob)
         flush_out(l);
 }
@@ -173,11 +240,13 @@ static void read_in(pty_link_t *l)
             break; /* EAGAIN: nothing; EIO cannot happen while we hold the slave open */
         sim_rxq_put(&l->rx, buf, (size_t)n);
         l->rx_bytes += (unsigned long long)n;
+        if (l == &links[1])
+            hil_scan(&scan, buf, (size_t)n);
     }
 }
 
-/* Free-running: simavr's default sleep callback usleep()s the idle time to keep the MCU at
- * wall-clock speed; the HIL plant is lock-step, so idle cycles are skipped instead. */
+/* simavr's default sleep callback usleep()s the idle time to keep the MCU at wall-clock speed;
+ * here idle cycles are skipped and the pacing bound (see the header) sets the speed. */
 static void no_sleep(avr_t *avr, avr_cycle_count_t how_long)
 {
     (void)avr;
@@ -277,15 +346,49 @@ int main(int argc, char **argv)
         avr_cycle_count_t max_cycles = max_s > 0 ? (avr_cycle_count_t)(max_s * (double)freq) : 0;
         int state = cpu_Running;
         double t_start = wall_s();
+        const double cycles_per_period = (double)freq / CONTROL_HZ;
+        double offset = 0.0;            /* MCU cycle of plant time 0 (set at the first frame) */
+        int have_offset = 0;
+        double bound = 0.0;             /* MCU cycle the plant's last HIL time allows */
+        double bound_wall = t_start;    /* wall time of that frame (start: the boot) */
+        avr_cycle_count_t last_cycle = 0;
+        unsigned long waits = 0;
+        unsigned long answered = 0;     /* answers.frames when the last HIL_SENSOR came */
+        double owed_until = 0.0;        /* MCU cycle an unanswered frame may run to */
         while (!stop_flag) {
             int k;
-            for (k = 0; k < 2000; k++) {
-                state = avr_run(avr);
+            double now = wall_s();
+            double creep = now - bound_wall - GRACE_S; /* s of real-time pacing after a gap */
+            double allowed = bound + (creep > 0.0 ? creep * (double)freq : 0.0);
+            if (answers.frames == answered && owed_until > allowed)
+                allowed = owed_until; /* the last frame is not answered yet */
+            if ((double)avr->cycle >= allowed && links[1].rx.qt == links[1].rx.qh) {
+                /* at the bound with no host byte queued: wait for the plant (or the clock) */
+                struct pollfd pf[2];
+                int nf = 0;
+                double wait_s = creep > 0.0 ? ((double)avr->cycle - allowed) / (double)freq
+                                            : -creep;
+                int ms = (int)(wait_s * 1e3) + 1;
+                for (i = 0; i < 2; i++)
+                    if (links[i].used && links[i].master >= 0) {
+                        pf[nf].fd = links[i].master;
+                        pf[nf].events = POLLIN;
+                        nf++;
+                    }
+                poll(pf, (nfds_t)nf, ms > 50 ? 50 : ms);
+                waits++;
+            } else {
+                for (k = 0; k < 2000; k++) {
+                    state = avr_run(avr);
+                    if (state == cpu_Done || state == cpu_Crashed)
+                        break;
+                }
                 if (state == cpu_Done || state == cpu_Crashed)
                     break;
+                if (avr->cycle < last_cycle)
+                    sim_no_level_poll(avr); /* a (watchdog) reset turned the polling back on */
+                last_cycle = avr->cycle;
             }
-            if (state == cpu_Done || state == cpu_Crashed)
-                break;
             if (unplug_flag) {
                 unplug_flag = 0;
                 if (links[1].master >= 0) {
@@ -310,6 +413,19 @@ int main(int argc, char **argv)
                 if (l->on)
                     flush_out(l);
             }
+            if (scan.have_time) {
+                /* a HIL_SENSOR from the plant: the MCU may run LEAD_PERIODS past its time */
+                double plant = (double)scan.time_usec * 1e-6 * (double)freq;
+                scan.have_time = 0;
+                if (!have_offset || offset + plant + LEAD_PERIODS * cycles_per_period
+                                        < (double)avr->cycle)
+                    offset = (double)avr->cycle - plant; /* first frame, or after a gap */
+                have_offset = 1;
+                bound = offset + plant + LEAD_PERIODS * cycles_per_period;
+                bound_wall = wall_s();
+                answered = answers.frames;
+                owed_until = (double)avr->cycle + OWED_PERIODS * cycles_per_period;
+            }
             if (max_cycles && avr->cycle >= max_cycles)
                 break;
         }
@@ -318,9 +434,10 @@ int main(int argc, char **argv)
                 flush_out(&links[i]);
         fprintf(stderr,
                 "trt_hil: %llu cycles (%.3f s simulated in %.3f s wall), state %d, "
-                "UART1 rx %llu tx %llu dropped %llu bytes, replugs %lu\n",
+                "UART1 rx %llu tx %llu dropped %llu bytes, replugs %lu, pacing waits %lu\n",
                 (unsigned long long)avr->cycle, (double)avr->cycle / (double)freq,
-                wall_s() - t_start, state, links[1].rx_bytes, links[1].tx, links[1].dropped, replugs);
+                wall_s() - t_start, state, links[1].rx_bytes, links[1].tx, links[1].dropped, replugs,
+                waits);
     }
     for (i = 0; i < 2; i++) {
         if (links[i].link)
