@@ -15,8 +15,8 @@ import pathlib
 import numpy as np
 import pytest
 
-# The timeout is a hang guard, not a speed check: HIL ran at 0.19 x real time on one machine
-# here and at 0.07 x on a slower one, where the 24 s hover fixture alone takes about 6 minutes.
+# The timeout is a hang guard, not a speed check: HIL ran at 0.07 x real time on a slow machine
+# here before simavr's per-cycle interrupt polling was turned off (the fixture took 6 minutes).
 pytestmark = [pytest.mark.ros, pytest.mark.simavr, pytest.mark.timeout(1800)]
 
 HOVER_S = 20.0

@@ -8,7 +8,9 @@ Python estimator/controller/mapper replaced by the firmware:
     pilot --/trt/setpoint--> hil_transmitter --/trt/rc--> bridge --RC_CHANNELS_OVERRIDE--> UART1
 
 * The harness (``firmware/build/sim/trt_hil``, ``firmware/sim/trt_hil.c``) runs the ATmega2560
-  at 16 MHz free-running and exposes UART1 as a pty (a stable symlink in a temporary directory
+  at 16 MHz, paced by the plant (the MCU may run at most 2.5 control periods past the time of
+  the last HIL_SENSOR, or finish answering it; real time after 0.25 s of wall time without
+  one), and exposes UART1 as a pty (a stable symlink in a temporary directory
   points to it) and UART0 telemetry as a second pty, read here by :class:`TelemetryTap`
   (loop cycle counts, STATUSTEXT, HEARTBEAT state).
 * Lockstep: the plant advances a period only when the firmware's answer for it arrives, so the
