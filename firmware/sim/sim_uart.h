@@ -101,8 +101,9 @@ static void sim_uart_no_stdio(avr_t *avr)
  * pins also carry PWM and bus lines that sit low, so the poll ran nearly every cycle: 1,450
  * host instructions per AVR cycle (callgrind), against about 100 without it. Firmware-visible
  * behaviour is unchanged: only an enabled level-mode INTn would behave like a falling edge.
- * simavr's reset turns the polling back on, so the harness loops call this again after one. */
-static void sim_no_level_poll(avr_t *avr)
+ * simavr's reset turns the polling back on, so a harness calls this again after one. trt_hil
+ * uses it (it paces the MCU by the plant); trt_simavr does not (see firmware/README.md). */
+static inline void sim_no_level_poll(avr_t *avr)
 {
     for (uint8_t i = 0; i < EXTINT_COUNT; i++)
         avr_extint_set_strict_lvl_trig(avr, i, 0);
@@ -129,7 +130,6 @@ static avr_t *sim_load(const char *who, const char *elf, const char *mcu, unsign
     avr->log = 0;
     avr_load_firmware(avr, &fw);
     avr->frequency = (uint32_t)freq;
-    sim_no_level_poll(avr);
     return avr;
 }
 

@@ -319,6 +319,7 @@ int main(int argc, char **argv)
     avr = sim_load("trt_hil", elf, mcu, freq);
     if (!avr)
         return 1;
+    sim_no_level_poll(avr);
     avr->sleep = no_sleep;
 
     memset(&sa, 0, sizeof sa);
