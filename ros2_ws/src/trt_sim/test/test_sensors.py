@@ -168,7 +168,7 @@ def test_mag_and_baro_scalar_paths_match_the_array_models(params):
         assert np.allclose(got, ref_q, rtol=0, atol=c.lsb * 1.0001)
         exact += np.array_equal(got, ref_q)
         z = rng.uniform(-5.0, 400.0)
-        p_ref = float(pressure_from_altitude(b.ground_altitude + z, b))
+        p_ref = float(pressure_from_altitude(np.array([b.ground_altitude + z]), b)[0])
         assert math.isclose(ideal_baro.measure(z), p_ref, rel_tol=1e-14)
         p_q = float(np.round((p_ref + b.noise_std * ref_baro.standard_normal()) / b.lsb) * b.lsb)
         assert math.isclose(baro.measure(z), p_q, abs_tol=b.lsb * 1.0001)

@@ -52,7 +52,7 @@ class Reader:
 
     def __init__(self, msg_class, *fields):
         self.codec = codec(msg_class)
-        if 'header' in msg_class.get_fields_and_field_types():
+        if self.codec.has_field('header.stamp'):
             fields = ('header.stamp', *fields)
         self._slices = {f: self.codec.slot(f) for f in fields}
 

@@ -65,15 +65,18 @@ def quat_from_euler(phi, theta, psi):
     return quat_mul(quat_mul(qx, qy), qz)
 
 
+def _dcm_rows(w, x, y, z):
+    """Rows of ``C_b^n`` (body to world) of a unit quaternion, as tuples of Python floats."""
+    return ((1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)),
+            (2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)),
+            (2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)))
+
+
 def dcm_from_quat(q):
     """DCM ``C_b^n`` (body to world) of a ``[w, x, y, z]`` quaternion (normalised here)."""
     q = np.asarray(q, dtype=float)
-    w, x, y, z = (q / np.linalg.norm(q)).tolist()   # Python floats: the same IEEE arithmetic,
-    return np.array([                                # without numpy scalar overhead
-        [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
-        [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
-        [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
-    ])
+    # Python floats: the same IEEE arithmetic, without numpy scalar overhead
+    return np.array(_dcm_rows(*(q / np.linalg.norm(q)).tolist()))
 
 
 def rotate_to_body(q, v):
@@ -85,14 +88,9 @@ def rotate_to_body(q, v):
     """
     w, x, y, z = q
     n = math.sqrt(w * w + x * x + y * y + z * z)
-    w, x, y, z = w / n, x / n, y / n, z / n
+    r0, r1, r2 = _dcm_rows(w / n, x / n, y / n, z / n)
     v0, v1, v2 = v
-    return ((1 - 2 * (y * y + z * z)) * v0 + 2 * (x * y + w * z) * v1
-            + 2 * (x * z - w * y) * v2,
-            2 * (x * y - w * z) * v0 + (1 - 2 * (x * x + z * z)) * v1
-            + 2 * (y * z + w * x) * v2,
-            2 * (x * z + w * y) * v0 + 2 * (y * z - w * x) * v1
-            + (1 - 2 * (x * x + y * y)) * v2)
+    return tuple(r0[j] * v0 + r1[j] * v1 + r2[j] * v2 for j in range(3))
 
 
 def euler_from_quat(q):

@@ -17,7 +17,7 @@ import math
 import numpy as np
 
 from .params import default_params
-from .rotations import dcm_from_quat, rotate_to_body
+from .rotations import rotate_to_body
 
 G0 = 9.80665            # m/s^2, standard gravity (ISA)
 M_AIR = 0.0289644       # kg/mol, molar mass of dry air
@@ -26,11 +26,15 @@ R_GAS = 8.3144598       # J/(mol K)
 
 def specific_force(quat, accel_world, g):
     """Specific force (3,) in body axes, m/s^2: ``C_n^b (a_world + [0 0 g])`` (world z up)."""
-    return dcm_from_quat(quat).T @ (np.asarray(accel_world, float) + np.array([0.0, 0.0, g]))
+    ax, ay, az = np.asarray(accel_world, float).tolist()
+    return np.array(rotate_to_body(np.asarray(quat, float).tolist(), (ax, ay, az + g)))
 
 
 def _quantise(v, lsb, full_scale):
-    """Clip ``v`` to +-full_scale and round to multiples of ``lsb``."""
+    """Clip ``v`` to +-full_scale and round to multiples of ``lsb`` (array form).
+
+    The models use :func:`_quantise_float`; this is the reference test_sensors.py holds it to.
+    """
     return np.round(np.clip(v, -full_scale, full_scale) / lsb) * lsb
 
 
@@ -125,8 +129,9 @@ def pressure_from_altitude(h, baro_params=None):
     """ISA pressure (Pa) at altitude ``h`` m above sea level (troposphere)."""
     b = baro_params if baro_params is not None else default_params().sensors.baro
     expo = G0 * M_AIR / (R_GAS * b.lapse_rate)
-    return b.sea_level_pressure * (1.0 - b.lapse_rate * np.asarray(h, float)
-                                   / b.sea_level_temperature) ** expo
+    if not isinstance(h, float):      # arrays; a float stays a float (per-sample in Ms5611)
+        h = np.asarray(h, float)
+    return b.sea_level_pressure * (1.0 - b.lapse_rate * h / b.sea_level_temperature) ** expo
 
 
 def altitude_from_pressure(pressure, baro_params=None):
@@ -148,9 +153,7 @@ class Ms5611:
     def measure(self, z_world):
         """Return the pressure in Pa at world height ``z_world`` m."""
         c = self.cfg
-        h = c.ground_altitude + float(z_world)
-        p = c.sea_level_pressure * (1.0 - c.lapse_rate * h / c.sea_level_temperature) ** (
-            G0 * M_AIR / (R_GAS * c.lapse_rate))       # pressure_from_altitude, in floats
+        p = pressure_from_altitude(float(c.ground_altitude + z_world), c)
         if self.ideal:
             return p
         p += c.noise_std * float(self.rng.standard_normal())

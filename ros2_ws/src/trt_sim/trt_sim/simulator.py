@@ -15,7 +15,8 @@ import numpy as np
 
 from .integrator import FL_WIND, pack_params, run_steps
 from .params import default_params
-from .rotations import euler_from_quat, quat_from_euler, rotate_to_body
+from .rotations import euler_from_quat, quat_from_euler
+from .sensors import specific_force
 
 DEFAULT_DT = 1e-3  # s, 1 kHz physics (issue 3)
 
@@ -158,5 +159,5 @@ class Simulator:
         Before the first step the body is assumed at rest (reads ``+g`` on the body z axis when
         level).
         """
-        ax, ay, az = (0.0, 0.0, 0.0) if self._accel is None else self._accel.tolist()
-        return np.array(rotate_to_body(self._x[6:10].tolist(), (ax, ay, az + self.params.g)))
+        accel = (0.0, 0.0, 0.0) if self._accel is None else self._accel
+        return specific_force(self._x[6:10], accel, self.params.g)
