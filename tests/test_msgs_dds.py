@@ -19,6 +19,19 @@ def _types():
             if isinstance(cls, type) and hasattr(cls, 'get_fields_and_field_types')}
 
 
+def _stop(proc):
+    """SIGTERM a peer process; SIGKILL it if it has not exited within 10 s.
+
+    Seen once under load: the shutdown, not the messages, was slow.
+    """
+    proc.terminate()
+    try:
+        proc.wait(timeout=10)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        proc.wait()
+
+
 def test_package_defines_the_contract():
     """The interface package carries at least the messages the graph contract names."""
     assert EXPECTED_TYPES <= set(_types())
@@ -41,12 +54,7 @@ def test_every_message_crosses_processes(ros_env):
         listener = subprocess.run([sys.executable, str(PEER), 'listen', str(seed), '30'],
                                   env=ros_env, capture_output=True, text=True, timeout=60)
     finally:
-        talker.terminate()
-        try:
-            talker.wait(timeout=10)
-        except subprocess.TimeoutExpired:   # seen once under load: shutdown, not the messages
-            talker.kill()
-            talker.wait()
+        _stop(talker)
     assert listener.returncode == 0, listener.stderr[-2000:]
     got = json.loads(listener.stdout.strip().splitlines()[-1])
     for name, cls in _types().items():
@@ -117,12 +125,7 @@ def test_spin_takes_messages_and_requests_from_another_process(ros_env):
             counts.append(future.result().message)
         assert counts[-1] == '25', counts
     finally:
-        proc.terminate()
-        try:
-            proc.wait(timeout=10)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            proc.wait()
+        _stop(proc)
         ex.shutdown()
         node.destroy_node()
         rclpy.try_shutdown(context=ctx)
