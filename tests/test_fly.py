@@ -54,6 +54,29 @@ def test_bag_holds_every_message_published(domain, tmp_path):
     _check_outputs(tmp_path / 'run', summary)
 
 
+def test_realtime_flight_answers_every_sample_and_loses_nothing(domain, tmp_path):
+    """``--realtime``: the IMU goes out first and the rest after the command, none lost.
+
+    Every ground-truth and ``/clock`` period of the flight is in the bag (the plant's
+    deferred messages are published, the last one at the end of the run), and the bag holds
+    exactly what was published. No wall-time bound is checked (speed is for benchmarks/).
+    """
+    summary = fly('hover', out_dir=tmp_path / 'run', duration=1.5, realtime=True)
+    run = summary['run']
+    published = {t: n for t, n in run['published'].items() if t != '/parameter_events'}
+    for topic, n in published.items():
+        assert run['recorded'][topic] == n, topic
+    bag = bagio.read_bag(tmp_path / 'run' / 'bag',
+                         topics=['/trt/imu', '/trt/ground_truth', '/clock'])
+    stamps = {t: set((d['header.stamp.sec'] * 10**9 + d['header.stamp.nanosec']).tolist())
+              for t, d in bag.items() if t != '/clock'}
+    clock = set((bag['/clock']['clock.sec'] * 10**9 + bag['/clock']['clock.nanosec']).tolist())
+    assert len(stamps['/trt/imu']) == run['periods'] + 1
+    assert stamps['/trt/ground_truth'] == stamps['/trt/imu'] == clock
+    assert summary['metrics']['peak_roll_deg']['abs'] < 5.0          # it hovered
+    _check_outputs(tmp_path / 'run', summary)
+
+
 def test_attitude_scenario_matches_the_thesis_signs(domain, tmp_path):
     """Fig. 6.1 with ideal sensors on the thesis model: -roll moves +y, +pitch moves +x."""
     s = fly('attitude', out_dir=tmp_path / 'run', ideal_sensors=True,

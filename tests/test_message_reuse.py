@@ -8,7 +8,7 @@ from sensor_msgs.msg import FluidPressure, Imu, MagneticField
 from trt_control import conversions as ccv
 from trt_control.controller import ControllerStatus as CoreStatus
 from trt_control.controller import Setpoint
-from trt_msgs.msg import ActuatorCommand, Attitude, ControllerStatus, VehicleState
+from trt_msgs.msg import ActuatorCommand, Attitude, ControllerStatus, RcInput, VehicleState
 from trt_msgs.msg import Setpoint as SetpointMsg
 from trt_sim import conversions as cv
 
@@ -39,10 +39,11 @@ def test_plant_messages_equal_fresh_messages():
 
 
 def test_control_writers_equal_fresh_messages():
-    """Attitude, command, status and setpoint writers equal the functions' messages."""
+    """Attitude, command, status, RC and setpoint writers equal the functions' messages."""
     rng = np.random.default_rng(4)
     att, cmd = ccv.AttitudeWriter(), ccv.CommandWriter()
     status, setpoint = ccv.StatusWriter(), ccv.SetpointWriter()
+    rc = ccv.RcWriter()
     for i in range(50):
         t = int(rng.integers(0, 10**12))
         q, e, w = rng.normal(size=4), rng.normal(size=3), rng.normal(size=3)
@@ -65,6 +66,10 @@ def test_control_writers_equal_fresh_messages():
                 == ccv.status_msg(t, st))
         sp = Setpoint(roll=e[0], pitch=e[1], yaw_rate=e[2], thrust_scale=float(f[0]),
                       forward=w[0], sideways=w[1], altitude_hold=i % 2 == 0, altitude=w[2])
+        channels = rng.uniform(-1.2, 1.2, size=int(rng.integers(0, 12)))
+        data = rc.write(t, channels, i % 2 == 0, 2**32 + i)
+        assert (deserialize_message(data, RcInput)
+                == ccv.rc_msg(t, channels, i % 2 == 0, 2**32 + i))
         data = setpoint.write(t, sp)
         assert deserialize_message(data, SetpointMsg) == ccv.setpoint_msg(t, sp)
         assert ccv.setpoint_from_msg(data) == ccv.setpoint_from_msg(ccv.setpoint_msg(t, sp))

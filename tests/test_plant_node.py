@@ -109,6 +109,60 @@ def test_lockstep_holds_until_a_command_arrives():
         ex.shutdown()
 
 
+def _publish_log(plant):
+    """Make the plant's publishers append ``(topic, stamp [ns])`` to a list (no DDS)."""
+    log = []
+    stamp = {'/clock': cv.clock_to_ns, '/trt/imu': lambda d: cv.imu_to_arrays(d)[0],
+             '/trt/ground_truth': lambda d: cv.vehicle_state_to_arrays(d)['t_ns'],
+             '/trt/mag': lambda d: None, '/trt/baro': lambda d: None}
+    for pub in (plant._pub_clock, plant._pub_imu, plant._pub_mag, plant._pub_baro,
+                plant._pub_truth):
+        pub.publish = (lambda data, _t=pub.topic_name: log.append((_t, stamp[_t](data))))
+    return log
+
+
+def test_realtime_publishes_the_imu_first_and_the_rest_after_the_command():
+    """Real time: IMU sample, then (on its command, or at the next tick) the other streams."""
+    from rclpy.serialization import serialize_message
+    with ros_context() as ctx:
+        plant = _plant(ctx, mode='realtime', start_paused=True, ideal_sensors=True)
+        log = _publish_log(plant)
+        t1, t2 = plant.core.period_start_ns(1), plant.core.period_start_ns(2)
+        u = plant.core.hover_u
+
+        def command(t_ns):
+            plant._on_command(serialize_message(cv.actuator_command_msg(t_ns, u[:3], u[3:])))
+
+        plant.resume()
+        assert log == [('/trt/imu', 0)]
+        command(0)                                       # answered: the rest of period 0
+        assert [t for t, _ in log[1:]] == ['/clock', '/trt/ground_truth', '/trt/mag',
+                                           '/trt/baro']
+        assert {s for t, s in log[1:] if s is not None} == {0}
+        del log[:]
+        command(0)                                       # a second answer releases nothing
+        plant._tick()                                    # period 1: only its IMU sample
+        assert log == [('/trt/imu', t1)]
+        plant._tick()                                    # no command came: period 1's rest
+        assert log[1:] == [('/clock', t1), ('/trt/ground_truth', t1), ('/trt/imu', t2)]
+        command(t1)                                      # late: does not release period 2
+        assert log[-1] == ('/trt/imu', t2)
+        plant.publish_deferred()                         # the end of a run
+        assert log[-2:] == [('/clock', t2), ('/trt/ground_truth', t2)]
+        plant.destroy_node()
+
+
+def test_lockstep_publishes_clock_first_and_the_imu_last():
+    """Lockstep keeps one period's messages together: /clock, truth, mag, baro, IMU."""
+    with ros_context() as ctx:
+        plant = _plant(ctx, start_paused=True, ideal_sensors=True)
+        log = _publish_log(plant)
+        plant.resume()
+        assert [t for t, _ in log] == ['/clock', '/trt/ground_truth', '/trt/mag', '/trt/baro',
+                                      '/trt/imu']
+        plant.destroy_node()
+
+
 def test_bad_commands_are_rejected_counted_and_the_last_valid_one_held():
     """Every 10th command carries NaN: it is rejected, the run goes on with the held command."""
     with ros_context() as ctx:

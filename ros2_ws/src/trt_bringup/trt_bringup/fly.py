@@ -248,6 +248,7 @@ def _fly_composed(scn, params, progress, stack):
             loop_cpu = time.process_time() - cpu_loop
             progress.close()
             plant.paused = True
+            plant.publish_deferred()           # real time: the last period's other streams
             _drain(executor, recorder, counter)
             bag_counts = recorder.close()
         return {'sim_time_s': plant.core.time_ns * 1e-9, 'loop_wall_s': loop_wall,

@@ -26,7 +26,7 @@ from rosgraph_msgs.msg import Clock
 
 from trt_bringup.conversions import setpoint_to_msg
 from trt_bringup.pilot import ScriptedPilot
-from trt_control.conversions import clock_to_ns, rc_msg
+from trt_control.conversions import RcWriter, clock_to_ns
 from trt_control.setpoint import mapper_config_from, rc_from_setpoint
 from trt_msgs.msg import RcInput, Setpoint
 from trt_sim.node_params import spin, warm_logging
@@ -52,6 +52,7 @@ class PilotNode(Node):
         reliable = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
         if self.output == 'rc':
             self._mapper_config = mapper_config_from()
+            self._rc_writer = RcWriter()
             self._pub = self.create_publisher(RcInput, '/trt/rc', reliable)
         else:
             self._pub = self.create_publisher(
@@ -72,7 +73,7 @@ class PilotNode(Node):
             if self.output == 'rc':
                 self._frames = getattr(self, '_frames', 0) + 1
                 channels = rc_from_setpoint(values, self._mapper_config)
-                self._pub.publish(rc_msg(stamp_ns, channels, True, self._frames))
+                self._pub.publish(self._rc_writer.write(stamp_ns, channels, True, self._frames))
             else:
                 self._pub.publish(setpoint_to_msg(values, stamp_ns))
         if self.pilot.finished(t) and not self._done_logged:

@@ -26,7 +26,7 @@ from trt_sim.conversions import (
     writer,
 )
 
-__all__ = ['AttitudeWriter', 'CommandWriter', 'SetpointWriter', 'StatusWriter',
+__all__ = ['AttitudeWriter', 'CommandWriter', 'RcWriter', 'SetpointWriter', 'StatusWriter',
            'actuator_command_msg', 'attitude_msg', 'attitude_to_arrays', 'clock_to_ns',
            'imu_to_arrays', 'rc_msg', 'rc_to_arrays', 'setpoint_from_msg', 'setpoint_msg',
            'stamp_ns', 'status_msg', 'vehicle_state_to_arrays']
@@ -86,12 +86,17 @@ def rc_msg(t_ns, normalized, valid=True, frame_count=0):
     (2, 6, 7, 8...) map [0, 1] -> [1000, 2000] us.
     """
     n = [float(v) for v in normalized]
+    return RcInput(header=header(t_ns, ''), raw=_rc_pulses(n), normalized=n, valid=bool(valid),
+                   frame_count=int(frame_count) % 2**32)
+
+
+def _rc_pulses(normalized):
+    """Raw pulses [us] of normalized channels (the mapping :func:`rc_msg` documents)."""
     raw = []
-    for i, v in enumerate(n):
+    for i, v in enumerate(normalized):
         frac = (v + 1.0) / 2.0 if i in (0, 1, 3, 4, 5) else v
         raw.append(int(round(1000 + 1000 * min(max(frac, 0.0), 1.0))))
-    return RcInput(header=header(t_ns, ''), raw=raw, normalized=n, valid=bool(valid),
-                   frame_count=int(frame_count) % 2**32)
+    return raw
 
 
 def status_msg(t_ns, status):
@@ -148,6 +153,19 @@ class StatusWriter:
             [float(v) for v in status.integral], [bool(v) for v in status.saturated],
             bool(status.anti_windup_active), str(status.gain_set), int(status.gain_version),
             float(status.altitude_error), int(status.stale_inputs))
+
+
+class RcWriter:
+    """CDR bytes of :func:`rc_msg` (what the scripted pilot publishes)."""
+
+    def __init__(self):
+        self._w = writer(RcInput(header=header(0, '')),
+                         ('raw', 'normalized', 'valid', 'frame_count'))
+
+    def write(self, t_ns, normalized, valid=True, frame_count=0):
+        """Bytes of ``rc_msg(t_ns, normalized, valid, frame_count)``."""
+        n = [float(v) for v in normalized]
+        return self._w.write(t_ns, _rc_pulses(n), n, bool(valid), int(frame_count) % 2**32)
 
 
 class SetpointWriter:

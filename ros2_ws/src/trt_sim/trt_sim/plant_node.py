@@ -6,6 +6,14 @@ Subscribes ``/trt/actuator_command`` (trt_msgs/ActuatorCommand); publishes ``/cl
 ``~/reset`` (std_srvs/Trigger) and ``~/step`` (trt_msgs/Step: pause, resume, step N periods).
 Timing modes and command checks: see ``trt_sim.plant``. Messages go out as CDR bytes and the
 command comes in through a raw subscription (``trt_sim.cdr``; the same bytes on the wire).
+
+Order of a period's messages. Lockstep: ``/clock`` first, then ground truth, mag, baro and the
+IMU sample. Real time: the IMU sample first, and the period's other messages (stamped the
+same) once the command for that period has arrived, or at the next tick if none came. An
+executor takes events first in, first out, so this keeps the IMU -> estimator -> controller
+-> command path from queueing behind the recorder's, the pilot's and the clock subscribers'
+callbacks (as a flight controller runs its control loop first and logging in the slack). The
+altitude controller then sees a barometer sample one period later than in lockstep.
 """
 
 import pathlib
@@ -106,6 +114,8 @@ class PlantNode(Node):
         self._msgs = cv.PlantMessages()
         self._period_k = None           # period whose outputs are in self._period_out
         self._period_out = ()           # (publisher, message) of that period, in order
+        self._deferred = []             # real time: the period's messages after its command
+        self._period_has_imu = False    # the last pair of self._period_out is the IMU sample
         self._start_timer = self.create_timer(0.0, self._start_once)
 
     # ------------------------------------------------------------------ callbacks
@@ -121,6 +131,8 @@ class PlantNode(Node):
         u, armed, t_ns = cv.actuator_command_to_u(data)
         if self.lockstep and t_ns < self.core.time_ns:
             return  # answer to an earlier (resent) period
+        if not self.lockstep and t_ns >= self.core.time_ns:
+            self.publish_deferred()            # the period is answered: now its other streams
         if not self.core.submit(u, armed):
             self.get_logger().warning(
                 f'rejected actuator command ({self.core.stats.rejected} so far): '
@@ -197,15 +209,26 @@ class PlantNode(Node):
         """
         self._waiting_since_last_resend = False
         if self._period_k != self.core.k:
+            self.publish_deferred()            # real time: the last period got no command
             self._period_out = self._period_outputs()
             self._period_k = self.core.k
-        for pub, msg in self._period_out:
+        out = self._period_out
+        if not self.lockstep and self._period_has_imu:
+            out, self._deferred = out[-1:], list(out[:-1])
+        for pub, msg in out:
             pub.publish(msg)
         self.published_periods += 1
 
+    def publish_deferred(self):
+        """Real time: publish the current period's messages held back behind the IMU sample."""
+        deferred, self._deferred = self._deferred, []
+        for pub, msg in deferred:
+            pub.publish(msg)
+
     def _period_outputs(self):
-        """The current period's ``(publisher, message)`` pairs: /clock first, then what is due."""
+        """The current period's ``(publisher, message)`` pairs: /clock first, the IMU last."""
         out = self.core.outputs()
+        self._period_has_imu = 'imu' in out
         t = out['t_ns']
         m = self._msgs
         msgs = [(self._pub_clock, m.clock_msg(t))]
