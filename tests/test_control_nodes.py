@@ -165,6 +165,28 @@ def test_estimator_node_drops_bad_samples_and_never_propagates_them():
         assert abs(probe.attitude[-1].angular_velocity.y) < 1e-9
 
 
+def test_setpoint_mapper_timer_publishes_only_when_no_frame_came():
+    """One setpoint per RC frame; the timer adds one only for a tick with no frame since."""
+    from rclpy.serialization import serialize_message
+    with ros_context() as ctx:
+        mapper = SetpointMapperNode(context=ctx, parameter_overrides=[
+            Parameter('altitude_source', value='none')])
+        sent = []
+        mapper._pub.publish = sent.append
+        frame = serialize_message(cv.rc_msg(0, [0.0, 0.0, 0.5, 0.0, 0.0, 0.0, 0.0, 1.0]))
+        mapper._on_rc(frame)
+        mapper._on_timer()                     # a frame came since the last tick: nothing
+        assert len(sent) == 1
+        mapper._on_timer()                     # none since: the periodic setpoint
+        mapper._on_timer()
+        assert len(sent) == 3
+        mapper._on_rc(frame)
+        mapper._on_rc(frame)
+        mapper._on_timer()
+        assert len(sent) == 5
+        mapper.destroy_node()
+
+
 def test_setpoint_mapper_node_maps_sticks_and_handles_rc_loss():
     """Full right stick roll -> roll_gain rad; frames stop -> level and descending setpoint."""
     with ros_context() as ctx:
