@@ -1,0 +1,54 @@
+"""benchmarks/bench_graph_floor.py: the stand-in graph has ``trt fly``'s topology (no timing)."""
+
+import importlib.util
+import os
+import pathlib
+
+import pytest
+
+pytestmark = pytest.mark.ros
+
+BENCH = pathlib.Path(__file__).resolve().parents[1] / 'benchmarks' / 'bench_graph_floor.py'
+
+
+@pytest.fixture
+def floor(ros_env, monkeypatch):
+    """The benchmark module, on the test's own DDS domain."""
+    monkeypatch.setenv('ROS_DOMAIN_ID', ros_env['ROS_DOMAIN_ID'])
+    spec = importlib.util.spec_from_file_location('bench_graph_floor', BENCH)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def _rates(graph):
+    """Messages per period of every topic, propagated from one command per period."""
+    rate = {'/trt/actuator_command': 1.0}
+    for _ in graph:
+        for trigger, outputs, _others in graph.values():
+            if trigger in rate:
+                for topic, every in outputs:
+                    rate[topic] = rate[trigger] / every
+    return rate
+
+
+def test_payloads_are_the_real_nodes_bytes(floor):
+    """Each stand-in payload decodes as its topic's type."""
+    from rclpy.serialization import deserialize_message
+    types = floor.types()
+    for topic, data in floor.payloads().items():
+        deserialize_message(data, types[topic])
+
+
+@pytest.mark.parametrize('recorder', [True, False])
+def test_deliveries_per_period_follow_the_topology(floor, recorder):
+    """Counted deliveries per period = the rates of the subscribed topics (nothing dropped)."""
+    rate = _rates(floor.GRAPH)
+    assert set(rate) == set(floor.types())          # every topic is published by someone
+    others = [t for _trig, _outs, extra in floor.GRAPH.values() for t in extra]
+    counted = others + (list(floor.types()) + ['/clock'] if recorder else [])
+    expected = sum(rate[t] for t in counted)
+    r = floor.run(240, recorder=recorder)
+    assert r['periods'] == 240
+    assert r['deliveries_per_period'] == pytest.approx(expected, abs=0.1)
+    assert os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] == 'LOCALHOST'
