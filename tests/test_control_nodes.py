@@ -91,6 +91,41 @@ def test_every_period_is_served_once_and_stamped_like_the_clock():
         assert all(s.mode == MODE_ACTIVE for s in probe.status)
 
 
+def test_realtime_order_serves_a_period_whose_attitude_never_came():
+    """Real-time plant order (attitude, then the period's clock): a gap is served stale.
+
+    Periods 0 and 1 answered; period 2's attitude is lost (its clock tick comes at the next
+    tick, before period 3's attitude): period 2 is served without an attitude when period 3's
+    attitude arrives, so there is one command and one status per period.
+    """
+    from rclpy.serialization import deserialize_message
+
+    from trt_control import conversions as ccv
+    from trt_sim.conversions import PlantMessages
+    with ros_context() as ctx:
+        ctrl = ControllerNode(context=ctx, parameter_overrides=[
+            Parameter('altitude_source', value='none')])
+        sent = []
+        ctrl._pub_cmd.publish = sent.append
+        ctrl._pub_status.publish = lambda data: None
+        att, clock = ccv.AttitudeWriter(), PlantMessages()
+        t = [k * 3_333_333 for k in range(4)]
+
+        def attitude(k):
+            ctrl._on_attitude(att.write(t[k], (1.0, 0, 0, 0), (0.0,) * 3, (0.0,) * 3, True, 0))
+
+        for k in (0, 1):
+            attitude(k)
+            ctrl._on_clock(clock.clock_msg(t[k]))
+        ctrl._on_clock(clock.clock_msg(t[2]))          # no attitude for period 2
+        attitude(3)
+        stamps = [cv.stamp_ns(deserialize_message(d, ActuatorCommand).header.stamp)
+                  for d in sent]
+        assert stamps == t
+        assert ctrl.core.stale_inputs == 0             # one stale period is not yet stale
+        ctrl.destroy_node()
+
+
 def test_live_tuning_swaps_gains_between_two_periods_without_missing_one():
     """Setting lqr.q_diag re-solves the LQR; the swap shows in gain_version; no period lost."""
     with ros_context() as ctx:

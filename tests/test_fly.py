@@ -77,6 +77,25 @@ def test_realtime_flight_answers_every_sample_and_loses_nothing(domain, tmp_path
     _check_outputs(tmp_path / 'run', summary)
 
 
+@pytest.mark.parametrize('ideal', [False, True])
+def test_realtime_plant_sends_first_what_the_controller_reads(ideal):
+    """The stream the controller's attitude comes from is in the plant's ``realtime_first``.
+
+    Otherwise, in real time, that stream would wait for a command that waits for it, and each
+    command would reach the plant one period late.
+    """
+    from trt_bringup import scenario
+    from trt_bringup.fly import run_parameters
+    from trt_sim.node_params import load_defaults
+    from trt_sim.plant_node import CONFIG_DIR
+    params = run_parameters(scenario.load('hover'), ideal_sensors=ideal, realtime=True)
+    first = params['plant'].get(
+        'realtime_first', load_defaults(CONFIG_DIR / 'plant.yaml', 'plant')['realtime_first'])
+    source = params['controller'].get('attitude_source', 'estimator')
+    assert ('ground_truth' if source == 'ground_truth' else 'imu') in first
+    assert source == ('ground_truth' if ideal else 'estimator')
+
+
 def test_attitude_scenario_matches_the_thesis_signs(domain, tmp_path):
     """Fig. 6.1 with ideal sensors on the thesis model: -roll moves +y, +pitch moves +x."""
     s = fly('attitude', out_dir=tmp_path / 'run', ideal_sensors=True,

@@ -152,6 +152,50 @@ def test_realtime_publishes_the_imu_first_and_the_rest_after_the_command():
         plant.destroy_node()
 
 
+def test_realtime_pause_step_and_reset_send_what_was_held_back():
+    """Nothing waits for a command that cannot come: pause, step and reset publish the rest."""
+    with ros_context() as ctx:
+        plant = _plant(ctx, mode='realtime', start_paused=True, ideal_sensors=True)
+        log = _publish_log(plant)
+        k = plant.core.period_start_ns
+        plant.resume()
+        plant.pause()                                    # ~/step PAUSE does this
+        assert [t for t, _ in log] == ['/trt/imu', '/clock', '/trt/ground_truth', '/trt/mag',
+                                       '/trt/baro']
+        del log[:]
+        req, resp = Step.Request(action=Step.Request.ACTION_STEP, periods=3), Step.Response()
+        plant._on_step(req, resp)
+        clocks = [s for t, s in log if t == '/clock']
+        assert clocks == [k(1), k(2), k(3)] and resp.sim_time == pytest.approx(k(3) * 1e-9)
+        del log[:]
+        plant.resume()
+        plant._tick()                                    # period 4: its IMU sample only
+        assert log[-1] == ('/trt/imu', k(4))
+        plant._on_reset(Trigger.Request(), Trigger.Response())
+        assert ('/clock', k(4)) in log                   # before the reset, not after
+        plant.destroy_node()
+
+
+def test_realtime_first_names_the_streams_sent_before_the_command():
+    """``realtime_first: [ground_truth]`` (``--ideal-sensors``): truth first; bad names refused."""
+    from rclpy.serialization import serialize_message
+    with ros_context() as ctx:
+        plant = _plant(ctx, mode='realtime', start_paused=True,
+                       realtime_first=['ground_truth'])
+        log = _publish_log(plant)
+        plant.resume()
+        assert [t for t, _ in log] == ['/trt/ground_truth']
+        u = plant.core.hover_u
+        late = plant.core.period_start_ns(1)           # a command for a later period
+        plant._on_command(serialize_message(cv.actuator_command_msg(late, u[:3], u[3:])))
+        assert len(log) == 1
+        plant._on_command(serialize_message(cv.actuator_command_msg(0, u[:3], u[3:])))
+        assert [t for t, _ in log[1:]] == ['/clock', '/trt/mag', '/trt/baro', '/trt/imu']
+        plant.destroy_node()
+        with pytest.raises(ValueError, match='realtime_first: unknown streams'):
+            _plant(ctx, mode='realtime', realtime_first=['imu', 'gps'])
+
+
 def test_lockstep_publishes_clock_first_and_the_imu_last():
     """Lockstep keeps one period's messages together: /clock, truth, mag, baro, IMU."""
     with ros_context() as ctx:

@@ -27,7 +27,13 @@ from std_msgs.msg import UInt16MultiArray
 
 from trt_bridge import codec
 from trt_msgs.msg import ActuatorCommand, Attitude, LinkStats, RcInput
-from trt_sim.conversions import header, quaternion, vector3
+from trt_sim.conversions import (
+    STICK_CHANNELS,
+    header,
+    quaternion,
+    rc_pulses_from_normalized,
+    vector3,
+)
 from trt_sim.rotations import quat_from_euler
 
 BODY_FRAME = 'base_link'
@@ -35,7 +41,6 @@ PULSE_BASE_US = 1000            # [us] pulse width at 0 counts
 COUNTS_PER_US = 16              # [counts/us] timer counts (16 MHz, 1 count = 62.5 ns)
 UINT16_MAX = 0xFFFF
 RC_VALID_US = (800, 2200)       # [us] the firmware's valid range for channels 1..4
-STICK_CHANNELS = (0, 1, 3, 4, 5)  # centred channels: [-1, 1]; the others are [0, 1]
 TESLA_TO_GAUSS = 1.0e4
 PA_TO_HPA = 0.01
 FLT_MAX = 3.4028234663852886e38  # largest finite float32 (a PARAM value travels as REAL32)
@@ -301,15 +306,6 @@ def _override(chans, target_system, target_component):
     for i, v in enumerate(chans[:18]):
         raw[i] = min(max(int(v), 0), UINT16_MAX)
     return codec.RcChannelsOverride(int(target_system), int(target_component), tuple(raw))
-
-
-def rc_pulses_from_normalized(normalized):
-    """Pulse widths [us] for normalized channels (sticks [-1, 1], others [0, 1] -> 1000..2000)."""
-    out = []
-    for i, v in enumerate(normalized):
-        frac = (v + 1.0) / 2.0 if i in STICK_CHANNELS else v
-        out.append(int(round(1000 + 1000 * min(max(frac, 0.0), 1.0))))
-    return out
 
 
 def rc_override_from_input(msg, target_system=codec.FC_SYSID,

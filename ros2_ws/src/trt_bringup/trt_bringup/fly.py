@@ -76,6 +76,7 @@ def run_parameters(scn, seed=0, ideal_sensors=False, realtime=False, effects=Non
     if ideal_sensors:
         params['controller'].update({'attitude_source': 'ground_truth',
                                      'altitude_source': 'ground_truth'})
+        plant['realtime_first'] = ['ground_truth']   # what that controller waits for
         params['setpoint_mapper']['altitude_source'] = 'ground_truth'
     if out_dir is not None:
         params['recorder']['output'] = str(pathlib.Path(out_dir) / 'bag')
@@ -247,8 +248,7 @@ def _fly_composed(scn, params, progress, stack):
             loop_wall = time.monotonic() - t_loop
             loop_cpu = time.process_time() - cpu_loop
             progress.close()
-            plant.paused = True
-            plant.publish_deferred()           # real time: the last period's other streams
+            plant.pause()                      # real time: the last period's rest goes out
             _drain(executor, recorder, counter)
             bag_counts = recorder.close()
         return {'sim_time_s': plant.core.time_ns * 1e-9, 'loop_wall_s': loop_wall,

@@ -20,10 +20,11 @@ order.
 
 Flush timing: a chunk is written when it is full or ``flush_interval_s`` old. With
 ``flush_after`` (topic names; ``trt fly`` sets ``/trt/controller_status``) the time-based flush
-waits for the next message of one of those topics, the last of a control period (the
-controller publishes its status after the command, so the plant has the command already), so
-the few milliseconds of a flush fall between periods and not between an IMU sample and the
-command it causes (a discovery tick still flushes once ``2 * flush_interval_s`` have passed).
+waits for the next message of one of those topics: the controller publishes its status after
+the command, so the plant has the command already (in lockstep the status is the period's
+last message; in real time the plant's held-back messages follow it), and the few
+milliseconds of a flush do not fall between an IMU sample and the command it causes (a
+discovery tick still flushes once ``2 * flush_interval_s`` have passed).
 
 Discovery ticks are cheap: ``get_topic_names_and_types`` once, ``count_publishers`` per
 subscribed topic, and the publishers' QoS only for a topic whose publisher count changed.

@@ -6,9 +6,11 @@ Inputs: ``/trt/attitude`` (or ``/trt/ground_truth`` with ``attitude_source: grou
 subscriptions and CDR-bytes publishing (``trt_sim.cdr``).
 
 Timing: the control period is the plant's: each ``/clock`` tick opens a period, and the period is
-*served* (one call of ``Controller.update``, eq. 5.10) when the attitude stamped for it arrives.
-A period whose attitude does not come is served without one: when the next clock tick arrives
-(real time), or after ``input_timeout_s`` of wall time (lockstep, where the clock waits for us).
+*served* (one call of ``Controller.update``, eq. 5.10) when the attitude stamped for it arrives
+(the real-time plant sends a period's tick after the command, so there the attitude usually
+comes first and serves the period itself). A period whose attitude does not come is served
+without one: when a later clock tick or a later attitude arrives (real time), or after
+``input_timeout_s`` of wall time (lockstep, where the clock waits for us).
 After ``controller.stale_periods`` such periods the core enters its failsafe (level, slow
 descent; ``trt_control.controller``) and the status says ``MODE_FAILSAFE``. Until the estimator
 reports ``calibrated`` its attitude is not used (the controller holds its failsafe output).
@@ -124,6 +126,9 @@ class ControllerNode(Node):
             if t_ns == self.served_ns and self._last_cmd is not None:
                 self._pub_cmd.publish(self._last_cmd)     # lockstep resend: same answer
             return
+        if (self.pending_ns is not None and t_ns > self.pending_ns
+                and (self.served_ns is None or self.served_ns < self.pending_ns)):
+            self._serve(self.pending_ns, fresh=False)  # its attitude never came
         if usable:
             self.attitude = (t_ns, euler, rates)
         if self.pending_ns is None or t_ns >= self.pending_ns:

@@ -20,6 +20,7 @@ from trt_sim.conversions import (
     header,
     imu_to_arrays,
     quaternion,
+    rc_pulses_from_normalized,
     stamp_ns,
     vector3,
     vehicle_state_to_arrays,
@@ -85,18 +86,15 @@ def rc_msg(t_ns, normalized, valid=True, frame_count=0):
     Sticks (channels 0, 1, 3, 4, 5) map [-1, 1] -> [1000, 2000] us; throttle and switches
     (2, 6, 7, 8...) map [0, 1] -> [1000, 2000] us.
     """
+    raw, n, valid, frames = _rc_fields(normalized, valid, frame_count)
+    return RcInput(header=header(t_ns, ''), raw=raw, normalized=n, valid=valid,
+                   frame_count=frames)
+
+
+def _rc_fields(normalized, valid, frame_count):
+    """``(raw, normalized, valid, frame_count)`` of an RcInput, as :func:`rc_msg` sets them."""
     n = [float(v) for v in normalized]
-    return RcInput(header=header(t_ns, ''), raw=_rc_pulses(n), normalized=n, valid=bool(valid),
-                   frame_count=int(frame_count) % 2**32)
-
-
-def _rc_pulses(normalized):
-    """Raw pulses [us] of normalized channels (the mapping :func:`rc_msg` documents)."""
-    raw = []
-    for i, v in enumerate(normalized):
-        frac = (v + 1.0) / 2.0 if i in (0, 1, 3, 4, 5) else v
-        raw.append(int(round(1000 + 1000 * min(max(frac, 0.0), 1.0))))
-    return raw
+    return rc_pulses_from_normalized(n), n, bool(valid), int(frame_count) % 2**32
 
 
 def status_msg(t_ns, status):
@@ -164,8 +162,7 @@ class RcWriter:
 
     def write(self, t_ns, normalized, valid=True, frame_count=0):
         """Bytes of ``rc_msg(t_ns, normalized, valid, frame_count)``."""
-        n = [float(v) for v in normalized]
-        return self._w.write(t_ns, _rc_pulses(n), n, bool(valid), int(frame_count) % 2**32)
+        return self._w.write(t_ns, *_rc_fields(normalized, valid, frame_count))
 
 
 class SetpointWriter:

@@ -90,6 +90,18 @@ def stamp_ns(stamp):
     return int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
 
 
+STICK_CHANNELS = (0, 1, 3, 4, 5)  # RC channels centred at 0: [-1, 1]; the others are [0, 1]
+
+
+def rc_pulses_from_normalized(normalized):
+    """Pulse widths [us] for normalized channels (sticks [-1, 1], others [0, 1] -> 1000..2000)."""
+    out = []
+    for i, v in enumerate(normalized):
+        frac = (v + 1.0) / 2.0 if i in STICK_CHANNELS else v
+        out.append(int(round(1000 + 1000 * min(max(frac, 0.0), 1.0))))
+    return out
+
+
 def header(t_ns, frame_id):
     """``std_msgs/Header`` at ``t_ns`` nanoseconds in ``frame_id``."""
     return Header(stamp=time_msg(t_ns), frame_id=frame_id)

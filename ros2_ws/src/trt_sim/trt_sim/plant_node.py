@@ -8,12 +8,16 @@ Timing modes and command checks: see ``trt_sim.plant``. Messages go out as CDR b
 command comes in through a raw subscription (``trt_sim.cdr``; the same bytes on the wire).
 
 Order of a period's messages. Lockstep: ``/clock`` first, then ground truth, mag, baro and the
-IMU sample. Real time: the IMU sample first, and the period's other messages (stamped the
-same) once the command for that period has arrived, or at the next tick if none came. An
-executor takes events first in, first out, so this keeps the IMU -> estimator -> controller
--> command path from queueing behind the recorder's, the pilot's and the clock subscribers'
-callbacks (as a flight controller runs its control loop first and logging in the slack). The
-altitude controller then sees a barometer sample one period later than in lockstep.
+IMU sample. Real time: the streams named in ``realtime_first`` first (default the IMU sample;
+``trt fly --ideal-sensors`` names the ground truth, which its controller reads instead), and
+the period's other messages (stamped the same) once the command stamped for that period has
+arrived, or at the next tick if none came, or when the plant pauses, steps, resets or
+``publish_deferred`` is called. An executor takes events first in, first out, so this keeps
+the IMU -> estimator -> controller -> command path from queueing behind the recorder's, the
+pilot's and the clock subscribers' callbacks (as a flight controller runs its control loop
+first and logging in the slack). The altitude controller and the setpoint mapper then see
+each barometer sample one period later than in lockstep, and the controller gets a period's
+``/clock`` tick after its attitude.
 """
 
 import pathlib
@@ -34,6 +38,8 @@ from .params import load_params
 from .plant import PlantConfig, PlantCore
 
 CONFIG_DIR = pathlib.Path(__file__).resolve().parent / 'config'
+
+STREAMS = ('clock', 'ground_truth', 'mag', 'baro', 'imu')   # in lockstep order
 
 EFFECTS = ('motor_lag', 'servo_slew', 'servo_saturation', 'thrust_saturation', 'drag',
            'rotor_drag', 'rotor_gyro', 'ground', 'wind')
@@ -56,6 +62,8 @@ PARAM_SPECS = {
     'hold_s': ('s', 'vehicle held still for this long at the start (estimator calibration)',
                (0.0, 3600.0)),
     'start_paused': ('-', 'wait for ~/step RESUME before publishing period 0', None),
+    'realtime_first': ('-', "real time: streams sent before the period's command (clock, "
+                       'ground_truth, mag, baro, imu); the rest after it', None),
     **{f'effects.{e}': ('-', f'enable the {e} effect (thesis sec. 3.3)', None) for e in EFFECTS},
 }
 
@@ -115,7 +123,12 @@ class PlantNode(Node):
         self._period_k = None           # period whose outputs are in self._period_out
         self._period_out = ()           # (publisher, message) of that period, in order
         self._deferred = []             # real time: the period's messages after its command
-        self._period_has_imu = False    # the last pair of self._period_out is the IMU sample
+        self._period_names = ()         # stream name of each pair of self._period_out
+        self._first = set(self.values['realtime_first'])
+        unknown = self._first - set(STREAMS)
+        if unknown:
+            raise ValueError(f'realtime_first: unknown streams {sorted(unknown)}; expected '
+                             f'some of {list(STREAMS)}')
         self._start_timer = self.create_timer(0.0, self._start_once)
 
     # ------------------------------------------------------------------ callbacks
@@ -131,7 +144,7 @@ class PlantNode(Node):
         u, armed, t_ns = cv.actuator_command_to_u(data)
         if self.lockstep and t_ns < self.core.time_ns:
             return  # answer to an earlier (resent) period
-        if not self.lockstep and t_ns >= self.core.time_ns:
+        if not self.lockstep and t_ns == self.core.time_ns:
             self.publish_deferred()            # the period is answered: now its other streams
         if not self.core.submit(u, armed):
             self.get_logger().warning(
@@ -154,6 +167,7 @@ class PlantNode(Node):
 
     def _on_reset(self, request, response):
         """Put the vehicle back at its initial state (sim time keeps running forward)."""
+        self.publish_deferred()
         self.core.reset()
         self._period_k = None
         response.success = True
@@ -163,7 +177,7 @@ class PlantNode(Node):
     def _on_step(self, request, response):
         """Pause, resume, or advance N periods with the held command while paused."""
         if request.action == Step.Request.ACTION_PAUSE:
-            self.paused = True
+            self.pause()
         elif request.action == Step.Request.ACTION_RESUME:
             self.resume()
         elif request.action == Step.Request.ACTION_STEP:
@@ -179,6 +193,7 @@ class PlantNode(Node):
                 return response
             for _ in range(request.periods):
                 self._advance_and_publish()
+            self.publish_deferred()            # paused: nothing waits for a command
         else:
             response.success = False
             response.message = f'unknown action {request.action}'
@@ -188,6 +203,11 @@ class PlantNode(Node):
         response.message = 'paused' if self.paused else 'running'
         response.sim_time = self.core.time_ns / 1e9
         return response
+
+    def pause(self):
+        """Stop advancing; the current period's held messages (real time) go out now."""
+        self.paused = True
+        self.publish_deferred()
 
     def resume(self):
         """Leave pause (or the start-up hold) and publish the pending period."""
@@ -201,11 +221,12 @@ class PlantNode(Node):
         self._publish_outputs()
 
     def _publish_outputs(self):
-        """Publish /clock and every stream due at the current period.
+        """Publish the current period: every stream due (lockstep), or ``realtime_first``.
 
-        The outputs of a period are computed once (the sensor models draw their noise then);
-        a resend or a resume of the same period publishes the same messages again, so resends
-        never change a run.
+        In real time the rest waits in ``_deferred`` for :meth:`publish_deferred`. The outputs
+        of a period are computed once (the sensor models draw their noise then); a resend or a
+        resume of the same period publishes the same messages again, so resends never change
+        a run.
         """
         self._waiting_since_last_resend = False
         if self._period_k != self.core.k:
@@ -213,22 +234,24 @@ class PlantNode(Node):
             self._period_out = self._period_outputs()
             self._period_k = self.core.k
         out = self._period_out
-        if not self.lockstep and self._period_has_imu:
-            out, self._deferred = out[-1:], list(out[:-1])
+        if not self.lockstep and self._first & set(self._period_names):
+            first = [p for p, n in zip(out, self._period_names) if n in self._first]
+            self._deferred = [p for p, n in zip(out, self._period_names) if n not in self._first]
+            out = first
         for pub, msg in out:
             pub.publish(msg)
         self.published_periods += 1
 
     def publish_deferred(self):
-        """Real time: publish the current period's messages held back behind the IMU sample."""
+        """Real time: publish the current period's messages held back behind the first ones."""
         deferred, self._deferred = self._deferred, []
         for pub, msg in deferred:
             pub.publish(msg)
 
     def _period_outputs(self):
-        """The current period's ``(publisher, message)`` pairs: /clock first, the IMU last."""
+        """The current period's ``(publisher, message)`` pairs in ``STREAMS`` order."""
         out = self.core.outputs()
-        self._period_has_imu = 'imu' in out
+        self._period_names = tuple(n for n in STREAMS if n == 'clock' or n in out)
         t = out['t_ns']
         m = self._msgs
         msgs = [(self._pub_clock, m.clock_msg(t))]
