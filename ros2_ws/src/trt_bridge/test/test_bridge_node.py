@@ -123,8 +123,11 @@ def test_fc_telemetry_becomes_topics_with_the_right_values():
         st = json.loads(r.got['/trt/fc/status'][-1].data)
         assert st['armed'] and st['state'] == 'armed' and st['reset_flags'] == ['power']
         assert st['system_status_name'] == 'ACTIVE' and st['type'] == 15
+        # /trt/link_stats is a 1 Hz wall timer: its first message may predate the FC's first
+        # HEARTBEAT (1 Hz too), so wait for one published after it.
+        assert r.spin_until(lambda: r.got['/trt/link_stats'][-1].connected, timeout=5.0)
         ls = r.got['/trt/link_stats'][-1]
-        assert ls.connected and ls.frames_rx > 0 and ls.rx_bytes_per_s > 0
+        assert ls.frames_rx > 0 and ls.rx_bytes_per_s > 0
         assert ls.crc_errors == ls.sequence_gaps == ls.garbage_bytes == 0
         assert ls.reconnects == 0
 
