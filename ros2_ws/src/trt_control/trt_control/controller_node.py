@@ -126,19 +126,21 @@ class ControllerNode(Node):
             if t_ns == self.served_ns and self._last_cmd is not None:
                 self._pub_cmd.publish(self._last_cmd)     # lockstep resend: same answer
             return
-        if (self.pending_ns is not None and t_ns > self.pending_ns
-                and (self.served_ns is None or self.served_ns < self.pending_ns)):
-            self._serve(self.pending_ns, fresh=False)  # its attitude never came
+        self._serve_missed(t_ns)
         if usable:
             self.attitude = (t_ns, euler, rates)
         if self.pending_ns is None or t_ns >= self.pending_ns:
             self._serve(t_ns, fresh=usable)
 
+    def _serve_missed(self, t_ns):
+        """Serve the pending period without an attitude if ``t_ns`` is past it, unserved."""
+        if (self.pending_ns is not None and t_ns > self.pending_ns
+                and (self.served_ns is None or self.served_ns < self.pending_ns)):
+            self._serve(self.pending_ns, fresh=False)
+
     def _on_clock(self, msg):
         t_ns = cv.clock_to_ns(msg)
-        if self.pending_ns is not None and t_ns > self.pending_ns:
-            if self.served_ns is None or self.served_ns < self.pending_ns:
-                self._serve(self.pending_ns, fresh=False)
+        self._serve_missed(t_ns)
         if self.pending_ns is None or t_ns > self.pending_ns:
             self.pending_ns = t_ns
             self.pending_wall = self.get_clock_wall()

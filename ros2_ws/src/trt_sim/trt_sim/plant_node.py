@@ -234,10 +234,12 @@ class PlantNode(Node):
             self._period_out = self._period_outputs()
             self._period_k = self.core.k
         out = self._period_out
-        if not self.lockstep and self._first & set(self._period_names):
-            first = [p for p, n in zip(out, self._period_names) if n in self._first]
-            self._deferred = [p for p, n in zip(out, self._period_names) if n not in self._first]
-            out = first
+        if not self.lockstep:
+            first, rest = [], []
+            for pair, name in zip(out, self._period_names):
+                (first if name in self._first else rest).append(pair)
+            if first:                          # else nothing this period waits: send it all
+                out, self._deferred = first, rest
         for pub, msg in out:
             pub.publish(msg)
         self.published_periods += 1
