@@ -40,6 +40,7 @@ import argparse
 import contextlib
 import importlib.metadata
 import json
+import math
 import os
 import pathlib
 import platform
@@ -81,16 +82,36 @@ def _cpu_jiffies():
     return None
 
 
-def _with_steal(fn, *args):
-    """Run ``fn(*args)``; add ``host_steal_pct`` to its result dict.
+def python_loop_ms(n=300_000, repeat=3):
+    """Wall milliseconds of a fixed pure-Python float loop (the fastest of ``repeat``).
 
-    The share of the machine's CPU time the hypervisor gave to other guests while it ran
-    (``/proc/stat`` steal over all CPUs' time; on 2 cores a busy single thread is at most 50 %
-    of it). It says how much of a slow result is the shared host rather than this code.
+    A yardstick of the machine's speed at the moment of a measurement: on a shared VM it
+    changed by 1.6 times within minutes here while the steal time stayed under 0.5 %.
     """
+    best = math.inf
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        acc = 0.0
+        for i in range(n):
+            acc += math.sqrt(i * 0.5) * 1.0001
+        best = min(best, time.perf_counter() - t0)
+    return best * 1e3
+
+
+def _with_steal(fn, *args):
+    """Run ``fn(*args)``; add ``host_steal_pct`` and ``python_loop_ms`` to its result dict.
+
+    ``host_steal_pct``: the share of the machine's CPU time the hypervisor gave to other guests
+    while it ran (``/proc/stat`` steal over all CPUs' time; on 2 cores a busy single thread is
+    at most 50 % of it). ``python_loop_ms``: :func:`python_loop_ms` just before and just after,
+    averaged. Together they say how much of a slow result is the shared host rather than this
+    code.
+    """
+    loop_before = python_loop_ms()
     before = _cpu_jiffies()
     res = fn(*args)
     after = _cpu_jiffies()
+    res['python_loop_ms'] = (loop_before + python_loop_ms()) / 2
     if before and after and after[1] > before[1]:
         res['host_steal_pct'] = 100.0 * (after[0] - before[0]) / (after[1] - before[1])
     return res
@@ -98,7 +119,9 @@ def _with_steal(fn, *args):
 
 def _steal(r):
     pct = r.get('host_steal_pct')
-    return '' if pct is None else f'; host steal {pct:.1f} % of CPU time'
+    text = '' if pct is None else f'; host steal {pct:.1f} % of CPU time'
+    loop = r.get('python_loop_ms')
+    return text if loop is None else f'{text}; Python yardstick {loop:.0f} ms'
 
 
 @contextlib.contextmanager
@@ -121,6 +144,14 @@ def bench_composed(sim_s):
             'loop_realtime_factor': run['loop_realtime_factor'],
             'cpu_us_per_period': run['loop_cpu_s'] / run['periods'] * 1e6,
             'whole_run_realtime_factor': s['realtime_factor']}
+
+
+def bench_floor(periods):
+    """The graph's ROS floor (``bench_graph_floor.py``, with the recorder) at this moment."""
+    sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
+    import bench_graph_floor
+
+    return bench_graph_floor.run(periods, recorder=True)
 
 
 def bench_processes(sim_s):
@@ -354,6 +385,11 @@ def table(res):
         rows.append(f"| composed lockstep, hover {c['sim_s']:.0f} s sim: loop real-time factor "
                     f"| {_fmt(c['loop_realtime_factor'])}x ({c['cpu_us_per_period']:.0f} us CPU "
                     f"per 3.33 ms period{_steal(c)}) |")
+    f = res.get('floor')
+    if f:
+        rows.append(f"| ROS floor: stand-in nodes, same topics, no work, with the recorder "
+                    f"(`bench_graph_floor.py`) | {_fmt(f['realtime_factor'])}x "
+                    f"({f['us_per_period']:.0f} us per period{_steal(f)}) |")
     p = res.get('processes')
     if p:
         rows.append(f"| `--processes` lockstep: loop real-time factor | "
@@ -395,18 +431,21 @@ def main(argv=None):
                     help='seconds of the --realtime flight (default 20)')
     ap.add_argument('--minutes', type=float, default=10.0,
                     help='sim minutes of the memory flight (default 10)')
-    ap.add_argument('--skip', default='', help='comma list of processes,realtime,memory')
+    ap.add_argument('--skip', default='',
+                    help='comma list of composed,floor,processes,realtime,memory')
     ap.add_argument('--breakdown', action='store_true',
                     help='also time every callback and publish of a composed flight')
     ap.add_argument('--json', action='store_true', help='print one JSON object')
     args = ap.parse_args(argv)
     skip = {s.strip() for s in args.skip.split(',') if s.strip()}
-    unknown = skip - {'composed', 'processes', 'realtime', 'memory'}
+    unknown = skip - {'composed', 'floor', 'processes', 'realtime', 'memory'}
     if unknown:
         ap.error(f'--skip: unknown {sorted(unknown)}')
     res = {'machine': machine()}
     if 'composed' not in skip:
         res['composed'] = _with_steal(bench_composed, args.sim_s)
+    if 'floor' not in skip:
+        res['floor'] = _with_steal(bench_floor, int(round(args.sim_s * 300)))
     if 'processes' not in skip:
         res['processes'] = _with_steal(bench_processes, args.sim_s)
     if 'realtime' not in skip:

@@ -103,13 +103,6 @@ def run(periods, recorder=True):
     rclpy.init(context=ctx, domain_id=int(os.environ.get('ROS_DOMAIN_ID', '0')))
     nodes, state = [], {'periods': 0, 'received': 0}
     try:
-        if recorder:
-            rec = Node('recorder', context=ctx)
-            topics = list(msg_types) + ['/clock']
-            for topic in topics:
-                rec.create_subscription(msg_types[topic], topic, _count(state), GRAPH_QOS,
-                                        raw=True)
-            nodes.append(rec)
         for name, (trigger, outputs, others) in GRAPH.items():
             node = Node(name, context=ctx)
             pubs = [(node.create_publisher(msg_types[t], t, GRAPH_QOS), data[t], n)
@@ -121,10 +114,17 @@ def run(periods, recorder=True):
                 node.create_subscription(msg_types[topic], topic, _count(state), GRAPH_QOS,
                                          raw=True)
             nodes.append(node)
+        if recorder:                          # made last, as trt fly makes it
+            rec = Node('recorder', context=ctx)
+            topics = list(msg_types) + ['/clock']
+            for topic in topics:
+                rec.create_subscription(msg_types[topic], topic, _count(state), GRAPH_QOS,
+                                        raw=True)
+            nodes.append(rec)
         ex = make_executor(ctx)
         for node in nodes:
             ex.add_node(node)
-        plant = nodes[-len(GRAPH)]
+        plant = nodes[0]
         kick = plant.create_publisher(msg_types['/trt/actuator_command'],
                                       '/trt/actuator_command', GRAPH_QOS)
         heard = {s.topic_name for n in nodes for s in n.subscriptions}

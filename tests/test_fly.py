@@ -77,6 +77,79 @@ def test_realtime_flight_answers_every_sample_and_loses_nothing(domain, tmp_path
     _check_outputs(tmp_path / 'run', summary)
 
 
+def test_recorder_hears_each_message_after_the_next_stage(domain, tmp_path, monkeypatch):
+    """Each IMU sample reaches the estimator, and each command the plant, before the recorder.
+
+    Its subscriptions are made last, so its callbacks queue last: it never sits between a
+    message and the node that acts on it (in real time that would add its callback to the
+    IMU -> command latency). The first period is not checked: its messages can still arrive
+    through the DDS transport, in either order, a few milliseconds apart.
+    """
+    from trt_bringup.recorder_node import RecorderNode
+    from trt_control.estimator_node import EstimatorNode
+    from trt_sim.plant_node import PlantNode
+
+    seen = {'/trt/imu': [0, 0], '/trt/actuator_command': [0, 0]}
+    late = []
+
+    def consumer(cls, name, topic):
+        original = getattr(cls, name)
+
+        def wrapped(self, msg):
+            seen[topic][0] += 1
+            return original(self, msg)
+        monkeypatch.setattr(cls, name, wrapped)
+
+    consumer(EstimatorNode, '_on_imu', '/trt/imu')
+    consumer(PlantNode, '_on_command', '/trt/actuator_command')
+    on_message = RecorderNode._on_message
+
+    def recorded(self, topic, data):
+        if topic in seen:
+            seen[topic][1] += 1
+            if seen[topic][1] > max(seen[topic][0], 1):
+                late.append((topic, seen[topic][1]))
+        return on_message(self, topic, data)
+    monkeypatch.setattr(RecorderNode, '_on_message', recorded)
+    fly('hover', out_dir=tmp_path / 'run', duration=0.5)
+    assert all(n[1] >= 150 for n in seen.values()), seen
+    assert late == []
+
+
+def test_the_graph_waits_until_every_subscription_is_matched(domain):
+    """The plant starts only once each publisher has all the graph's readers of its topic.
+
+    A reader that can never match (reliable reader, best-effort writer) is a clear error.
+    """
+    import rclpy
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+    from std_msgs.msg import Empty
+
+    from trt_bringup.fly import _wait_for_graph
+    from trt_sim.node_params import make_executor
+
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx, domain_id=int(domain['ROS_DOMAIN_ID']))
+    try:
+        a, b = (rclpy.create_node(n, context=ctx) for n in ('a', 'b'))
+        ex = make_executor(ctx)
+        for n in (a, b):
+            ex.add_node(n)
+        best = QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT)
+        reliable = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE)
+        pub = a.create_publisher(Empty, '/trt/x', reliable)
+        for node in (a, b):
+            node.create_subscription(Empty, '/trt/x', lambda _m: None, best)
+        _wait_for_graph(ex, [a, b])
+        assert pub.get_subscription_count() == 2
+        a.create_publisher(Empty, '/trt/y', best)
+        b.create_subscription(Empty, '/trt/y', lambda _m: None, reliable)
+        with pytest.raises(RuntimeError, match=r"\['/trt/y'\]"):
+            _wait_for_graph(ex, [a, b], timeout_s=0.5)
+    finally:
+        rclpy.try_shutdown(context=ctx)
+
+
 @pytest.mark.parametrize('ideal', [False, True])
 def test_realtime_plant_sends_first_what_the_controller_reads(ideal):
     """The stream the controller's attitude comes from is in the plant's ``realtime_first``.

@@ -220,8 +220,6 @@ def _fly_composed(scn, params, progress, stack):
     nodes = []
     try:
         plant_params = dict(params['plant'], start_paused=True)
-        recorder = RecorderNode(context=ctx, parameter_overrides=_overrides(params['recorder']))
-        nodes.append(recorder)
         plant = PlantNode(context=ctx, parameter_overrides=_overrides(plant_params))
         nodes.append(plant)
         flight = stack(ctx, params)
@@ -229,12 +227,17 @@ def _fly_composed(scn, params, progress, stack):
         controller = next((n for n in flight if getattr(n, 'is_controller', False)), None)
         nodes.append(PilotNode(scenario=scn, context=ctx,
                                parameter_overrides=_overrides(params['pilot'])))
+        # The recorder last: the DDS matches its readers after the graph's own, so each
+        # message's callback for the node acting on it queues (and runs) before the
+        # recorder's; nothing is published before _wait_for_graph below.
+        recorder = RecorderNode(context=ctx, parameter_overrides=_overrides(params['recorder']))
+        nodes.append(recorder)
         counter = PublishCounter(nodes)
         executor = make_executor(ctx)
         for node in nodes:
             executor.add_node(node)
         _share_time_source(nodes)
-        _wait_for_recorder(executor, recorder, nodes)
+        _wait_for_graph(executor, nodes)
         warm_logging()
         end_ns = int(round(scn.duration_s * 1e9))
         done = _end_future(plant, end_ns, progress)
@@ -324,19 +327,28 @@ def _share_time_source(nodes):
             master.attach_clock(clock)
 
 
-def _wait_for_recorder(executor, recorder, nodes, timeout_s=10.0):
-    """Spin until the recorder's subscriptions are matched to every local publisher."""
-    wanted = {pub.topic_name for node in nodes if node is not recorder
-              for pub in node.publishers if pub.topic_name in recorder.subscribed}
+def _wait_for_graph(executor, nodes, timeout_s=10.0):
+    """Spin until every publisher is matched to all the graph's subscriptions of its topic.
+
+    Only then may the plant start: a first IMU sample published before the estimator's reader
+    is matched is not delivered to it (the plant would resend it after ``lockstep_resend_s``),
+    and a message the recorder's reader misses would be lost from the bag.
+    """
+    wanted = {}
+    for node in nodes:
+        for sub in node.subscriptions:
+            wanted[sub.topic_name] = wanted.get(sub.topic_name, 0) + 1
+    pubs = [pub for node in nodes for pub in node.publishers if pub.topic_name in wanted]
     deadline = time.monotonic() + timeout_s
-    while time.monotonic() < deadline:
-        matched = {pub.topic_name for node in nodes if node is not recorder
-                   for pub in node.publishers
-                   if pub.topic_name in wanted and pub.get_subscription_count() > 0}
-        if matched >= wanted:
+    while True:
+        short = sorted({p.topic_name for p in pubs
+                        if p.get_subscription_count() < wanted[p.topic_name]})
+        if not short:
             return
+        if time.monotonic() > deadline:
+            raise RuntimeError(f'publishers of {short} did not match all their local '
+                               f'subscriptions within {timeout_s:g} s')
         executor.spin_once(timeout_sec=0.01)
-    raise RuntimeError(f'recorder did not match publishers of {sorted(wanted - matched)}')
 
 
 def _drain(executor, recorder, counter, timeout_s=5.0):
