@@ -24,3 +24,20 @@ def ros_env():
     env['ROS_DOMAIN_ID'] = str(1 + (_BASE + next(_counter)) % 232)
     env['PYTHONUNBUFFERED'] = '1'
     return env
+
+
+@pytest.fixture
+def load_bench(ros_env, monkeypatch):
+    """``load_bench(name)``: the module ``benchmarks/<name>.py``, on the test's own DDS domain."""
+    import importlib.util
+    import pathlib
+
+    monkeypatch.setenv('ROS_DOMAIN_ID', ros_env['ROS_DOMAIN_ID'])
+    bench_dir = pathlib.Path(__file__).resolve().parents[1] / 'benchmarks'
+
+    def load(name):
+        spec = importlib.util.spec_from_file_location(name, bench_dir / f'{name}.py')
+        mod = importlib.util.module_from_spec(spec)
+        spec.loader.exec_module(mod)
+        return mod
+    return load

@@ -1,24 +1,16 @@
 """benchmarks/bench_graph_floor.py: the stand-in graph has ``trt fly``'s topology (no timing)."""
 
-import importlib.util
 import os
-import pathlib
 
 import pytest
 
 pytestmark = pytest.mark.ros
 
-BENCH = pathlib.Path(__file__).resolve().parents[1] / 'benchmarks' / 'bench_graph_floor.py'
-
 
 @pytest.fixture
-def floor(ros_env, monkeypatch):
+def floor(load_bench):
     """The benchmark module, on the test's own DDS domain."""
-    monkeypatch.setenv('ROS_DOMAIN_ID', ros_env['ROS_DOMAIN_ID'])
-    spec = importlib.util.spec_from_file_location('bench_graph_floor', BENCH)
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
+    return load_bench('bench_graph_floor')
 
 
 def _rates(graph):

@@ -1,23 +1,14 @@
 """benchmarks/bench_nodes.py: the nodes' callbacks run as a closed lockstep loop (no timing)."""
 
-import importlib.util
-import pathlib
-
 import pytest
 
 pytestmark = pytest.mark.ros
 
-BENCH = pathlib.Path(__file__).resolve().parents[1] / 'benchmarks' / 'bench_nodes.py'
-
 
 @pytest.fixture
-def bench(ros_env, monkeypatch):
+def bench(load_bench):
     """The benchmark module, on the test's own DDS domain."""
-    monkeypatch.setenv('ROS_DOMAIN_ID', ros_env['ROS_DOMAIN_ID'])
-    spec = importlib.util.spec_from_file_location('bench_nodes', BENCH)
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
+    return load_bench('bench_nodes')
 
 
 def test_the_loop_is_closed_and_every_message_is_recorded(bench):
