@@ -96,6 +96,7 @@ def run(periods, recorder=True):
     import rclpy
     from rclpy.node import Node
 
+    from trt_bringup.fly import wait_for_graph
     from trt_sim.node_params import GRAPH_QOS, make_executor
 
     data, msg_types = payloads(), types()
@@ -127,12 +128,7 @@ def run(periods, recorder=True):
         plant = nodes[0]
         kick = plant.create_publisher(msg_types['/trt/actuator_command'],
                                       '/trt/actuator_command', GRAPH_QOS)
-        heard = {s.topic_name for n in nodes for s in n.subscriptions}
-        deadline = time.monotonic() + 10.0
-        while time.monotonic() < deadline and not all(
-                p.get_subscription_count() for n in nodes for p in n.publishers
-                if p.topic_name in heard):
-            ex.spin_once(timeout_sec=0.01)
+        wait_for_graph(ex, nodes)               # as trt fly waits before the plant starts
         state['end'] = periods
         from rclpy.task import Future
         done = state['done'] = Future()

@@ -125,7 +125,7 @@ def test_the_graph_waits_until_every_subscription_is_matched(domain):
     from rclpy.qos import QoSProfile, ReliabilityPolicy
     from std_msgs.msg import Empty
 
-    from trt_bringup.fly import _wait_for_graph
+    from trt_bringup.fly import wait_for_graph
     from trt_sim.node_params import make_executor
 
     ctx = rclpy.Context()
@@ -140,12 +140,12 @@ def test_the_graph_waits_until_every_subscription_is_matched(domain):
         pub = a.create_publisher(Empty, '/trt/x', reliable)
         for node in (a, b):
             node.create_subscription(Empty, '/trt/x', lambda _m: None, best)
-        _wait_for_graph(ex, [a, b])
+        wait_for_graph(ex, [a, b])
         assert pub.get_subscription_count() == 2
         a.create_publisher(Empty, '/trt/y', best)
         b.create_subscription(Empty, '/trt/y', lambda _m: None, reliable)
         with pytest.raises(RuntimeError, match=r"\['/trt/y'\]"):
-            _wait_for_graph(ex, [a, b], timeout_s=0.5)
+            wait_for_graph(ex, [a, b], timeout_s=0.5)
     finally:
         rclpy.try_shutdown(context=ctx)
 

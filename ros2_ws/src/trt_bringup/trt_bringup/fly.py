@@ -229,7 +229,7 @@ def _fly_composed(scn, params, progress, stack):
                                parameter_overrides=_overrides(params['pilot'])))
         # The recorder last: the DDS matches its readers after the graph's own, so each
         # message's callback for the node acting on it queues (and runs) before the
-        # recorder's; nothing is published before _wait_for_graph below.
+        # recorder's; nothing is published before wait_for_graph below.
         recorder = RecorderNode(context=ctx, parameter_overrides=_overrides(params['recorder']))
         nodes.append(recorder)
         counter = PublishCounter(nodes)
@@ -237,7 +237,7 @@ def _fly_composed(scn, params, progress, stack):
         for node in nodes:
             executor.add_node(node)
         _share_time_source(nodes)
-        _wait_for_graph(executor, nodes)
+        wait_for_graph(executor, nodes)
         warm_logging()
         end_ns = int(round(scn.duration_s * 1e9))
         done = _end_future(plant, end_ns, progress)
@@ -327,7 +327,7 @@ def _share_time_source(nodes):
             master.attach_clock(clock)
 
 
-def _wait_for_graph(executor, nodes, timeout_s=10.0):
+def wait_for_graph(executor, nodes, timeout_s=10.0):
     """Spin until every publisher is matched to all the graph's subscriptions of its topic.
 
     Only then may the plant start: a first IMU sample published before the estimator's reader
