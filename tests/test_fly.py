@@ -240,3 +240,38 @@ def test_processes_mode_kill_estimator_enters_failsafe(domain, tmp_path):
     assert len(before) > 100 and set(before.tolist()) == {1}   # MODE_ACTIVE
     assert len(after) > 10 and set(after.tolist()) == {2}    # MODE_FAILSAFE
     _check_outputs(tmp_path / 'run', summary)
+
+
+def test_shared_time_source_is_one_raw_clock_subscription():
+    """Composed: one raw ``/clock`` subscription sets every sim-time node's clock."""
+    import rclpy
+    from graphtest import make_executor, ros_context, spin_until
+    from rclpy.parameter import Parameter
+    from rosgraph_msgs.msg import Clock
+
+    from trt_bringup.fly import _share_time_source
+    from trt_sim.node_params import GRAPH_QOS
+
+    with ros_context() as ctx:
+        sim = [Parameter('use_sim_time', value=True)]
+        nodes = [rclpy.create_node(f'n{i}', context=ctx, parameter_overrides=sim)
+                 for i in range(3)]
+        talker = rclpy.create_node('clock_talker', context=ctx)
+        ex = make_executor(ctx)
+        for n in (*nodes, talker):
+            ex.add_node(n)
+        try:
+            _share_time_source(nodes)
+            subs = [s for n in nodes for s in n.subscriptions if s.topic_name == '/clock']
+            assert len(subs) == 1 and subs[0].raw
+            pub = talker.create_publisher(Clock, '/clock', GRAPH_QOS)
+            assert spin_until(ex, lambda: pub.get_subscription_count() == 1)
+            msg = Clock()
+            msg.clock.sec, msg.clock.nanosec = 12, 345
+            pub.publish(msg)
+            assert spin_until(ex, lambda: all(
+                n.get_clock().now().nanoseconds == 12_000_000_345 for n in nodes))
+        finally:
+            ex.shutdown()
+            for n in (*nodes, talker):
+                n.destroy_node()

@@ -279,3 +279,25 @@ def test_bad_parameter_is_a_clear_error():
             _plant(ctx, mode='fast')
         with pytest.raises(ValueError, match='mag_rate_hz'):
             _plant(ctx, mag_rate_hz=7)
+
+
+def test_fast_command_check_accepts_exactly_what_check_command_accepts():
+    """command_ok (numba, per period) is True exactly when check_command gives no reason."""
+    from trt_sim.plant import PlantCore, command_ok
+
+    core = PlantCore()
+    a = core.params.actuators
+    fmax, tmax = a.thrust_max * (1 + 1e-9), a.tilt_limit * (1 + 1e-9)
+    rng = np.random.default_rng(12)
+    edge = [0.0, -0.0, -1e-300, a.thrust_max, fmax, math.nextafter(fmax, math.inf), math.nan,
+            math.inf, a.tilt_limit, tmax, math.nextafter(tmax, math.inf), -tmax]
+    accepted = 0
+    for k in range(4000):
+        u = np.concatenate([rng.uniform(-0.5, 1.2 * a.thrust_max, 3),
+                            rng.uniform(-1.2, 1.2, 3) * a.tilt_limit])
+        for i in rng.integers(0, 6, k % 3):
+            u[i] = edge[rng.integers(0, len(edge))]
+        ok = command_ok(u, fmax, tmax)
+        assert ok == (core.check_command(u) == ''), u
+        accepted += ok
+    assert 0 < accepted < 4000

@@ -316,3 +316,47 @@ def test_best_effort_publishers_are_recorded_best_effort(ctx, tmp_path, explicit
         rec.destroy_node()
         talker.destroy_node()
     assert counts == {topic: 20}
+
+
+def test_discovery_runs_after_flush_after_messages_not_on_the_tick(ctx, tmp_path):
+    """While ``flush_after`` messages flow, discovery follows them; the tick takes over after."""
+    import traceback
+
+    from rclpy.parameter import Parameter
+
+    rec = RecorderNode(output=tmp_path / 'bag', context=ctx, topics={
+        '/trt/actuator_command': 'trt_msgs/msg/ActuatorCommand'},
+        parameter_overrides=[Parameter('flush_after', value=['/trt/actuator_command']),
+                             Parameter('discovery_period_s', value=0.05)])
+    where = []
+    discover = rec.discover
+
+    def spy():
+        names = [f.name for f in traceback.extract_stack()]
+        where.append('message' if '_on_message' in names else 'tick')
+        discover()
+
+    rec.discover = spy
+    talker = rclpy.create_node('talker', context=ctx)
+    ex = SingleThreadedExecutor(context=ctx)
+    ex.add_node(rec)
+    ex.add_node(talker)
+    try:
+        cmd = talker.create_publisher(tm.ActuatorCommand, '/trt/actuator_command', 10)
+        assert spin_until(ex, lambda: cmd.get_subscription_count() == 1)
+        where.clear()
+        t_end = time.monotonic() + 0.6
+        late = None
+        while time.monotonic() < t_end:
+            cmd.publish(sample(tm.ActuatorCommand, 'c'))
+            if late is None and time.monotonic() > t_end - 0.4:     # a topic appears mid-flow
+                late = talker.create_publisher(tm.Setpoint, '/trt/setpoint', 10)
+            ex.spin_once(timeout_sec=0.01)
+        assert '/trt/setpoint' in rec.subscribed                  # found by the message path
+        assert where and set(where) == {'message'}, where
+        assert spin_until(ex, lambda: 'tick' in where, timeout_s=2.0)  # messages stopped: tick
+        rec.close()
+    finally:
+        ex.shutdown()
+        rec.destroy_node()
+        talker.destroy_node()

@@ -312,12 +312,13 @@ def _share_time_source(nodes):
     subscription (a delivery and a Python callback per tick per node). In one process one is
     enough: the first sim-time node's TimeSource keeps its subscription and the other nodes'
     clocks are attached to it (their own subscriptions are removed). Clock values are the
-    same; only the number of callbacks changes.
+    same; only the number of callbacks changes. That subscription is then made raw
+    (:func:`_raw_clock_source`).
     """
     sources = [n._time_source for n in nodes
                if getattr(n, '_time_source', None) is not None
                and n._time_source.ros_time_is_active]
-    if len(sources) < 2:
+    if not sources:
         return
     master = sources[0]
     for ts in sources[1:]:
@@ -325,6 +326,39 @@ def _share_time_source(nodes):
         ts.detach_node()
         for clock in clocks:
             master.attach_clock(clock)
+    _raw_clock_source(master)
+
+
+def _raw_clock_source(source):
+    """Give an rclpy ``TimeSource`` a raw ``/clock`` subscription (same QoS, same clock values).
+
+    rclpy's own callback takes a ``rosgraph_msgs/Clock`` object (a message and a ``Time`` built
+    in Python per tick); this one reads the stamp from the CDR bytes
+    (``recorder_node.clock_ns``) and sets the same override on the same clocks. Left as it is
+    if this rclpy's TimeSource lacks the attributes used.
+    """
+    from rclpy.clock import ClockType
+    from rclpy.time import Time
+    from rosgraph_msgs.msg import Clock
+
+    from trt_bringup.recorder_node import clock_ns
+
+    get_node = getattr(source, '_get_node', None)
+    old = getattr(source, '_clock_sub', None)
+    clocks = getattr(source, '_associated_clocks', None)
+    node = get_node() if get_node is not None else None
+    if node is None or old is None or clocks is None:
+        return
+
+    def on_clock(data):
+        t = Time(nanoseconds=clock_ns(data), clock_type=ClockType.ROS_TIME)
+        source._last_time_set = t
+        for clock in clocks:
+            clock.set_ros_time_override(t)
+
+    qos = old.qos_profile
+    node.destroy_subscription(old)
+    source._clock_sub = node.create_subscription(Clock, '/clock', on_clock, qos, raw=True)
 
 
 def wait_for_graph(executor, nodes, timeout_s=10.0):

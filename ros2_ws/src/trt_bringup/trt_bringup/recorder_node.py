@@ -24,10 +24,14 @@ waits for the next message of one of those topics: the controller publishes its 
 the command, so the plant has the command already (in lockstep the status is the period's
 last message; in real time the plant's held-back messages follow it), and the few
 milliseconds of a flush do not fall between an IMU sample and the command it causes (a
-discovery tick still flushes once ``2 * flush_interval_s`` have passed).
+discovery tick still flushes once ``2 * flush_interval_s`` have passed). Discovery moves there
+too: with ``flush_after`` it runs after such a message once ``discovery_period_s`` has passed,
+and the tick does it only when those messages have stopped for ``2 * discovery_period_s``.
 
-Discovery ticks are cheap: ``get_topic_names_and_types`` once, ``count_publishers`` per
-subscribed topic, and the publishers' QoS only for a topic whose publisher count changed.
+A discovery costs ``get_topic_names_and_types`` once, ``count_publishers`` per subscribed
+topic, and the publishers' QoS only for a topic whose publisher count changed: a few
+milliseconds with the graph's 11 topics here, too much to fall inside a real-time period's
+IMU -> command chain, which a wall-clock tick would at random.
 
 The bag file is created at the first message (constructor has no disk side effects);
 :meth:`RecorderNode.close` (called by ``destroy_node``, on SIGINT/SIGTERM in ``main``) writes
@@ -36,10 +40,12 @@ the index. A SIGKILL leaves a readable bag (see :mod:`trt_bringup.recorder`).
 
 import argparse
 import importlib
+import math
 import pathlib
 import struct
 import sys
 import threading
+import time
 
 import rclpy
 from rclpy.clock import Clock, ClockType
@@ -122,6 +128,8 @@ class RecorderNode(Node):
         self._failed = set()
         self._publisher_counts = {}    # topic -> publishers seen at the last QoS check
         self._closed = False
+        self._discovery_period = float(self.get_parameter('discovery_period_s').value)
+        self._last_discovery = -math.inf     # monotonic [s] of the last discovery
         for topic, msgtype in self._explicit.items():
             if msgtype:
                 self._subscribe(topic, msgtype)
@@ -234,8 +242,11 @@ class RecorderNode(Node):
             if topic not in self._writer._state.channels:
                 self._writer.add_topic(topic, self._subs[topic][1])
             self._writer.write(topic, stamp, data)
-            if topic in self._flush_after:
-                self._writer.maybe_flush()
+            if topic not in self._flush_after:
+                return
+            self._writer.maybe_flush()
+        if time.monotonic() - self._last_discovery >= self._discovery_period:
+            self._discover_now()
 
     def _on_clock(self, data):
         """Record a ``/clock`` message, then take its time as the sim-time receive clock.
@@ -246,11 +257,17 @@ class RecorderNode(Node):
         self._on_message('/clock', data)
         self._sim_now = (clock_ns(data) if self.get_clock().ros_time_is_active else None)
 
+    def _discover_now(self):
+        self._last_discovery = time.monotonic()
+        self.discover()
+
     def _tick(self):
         """Periodic (wall time): discovery, and flushing when messages stop arriving."""
         if self._closed:
             return
-        self.discover()
+        if (not self._flush_after
+                or time.monotonic() - self._last_discovery >= 2 * self._discovery_period):
+            self._discover_now()
         with self._lock:
             if not self._closed:
                 self._writer.maybe_flush(2.0 if self._flush_after else 1.0)

@@ -1,8 +1,9 @@
-"""The float fast paths of the estimator and controller equal the array formulation bit for bit.
+"""The fast paths of the estimator and controller equal the array formulation bit for bit.
 
-The cores compute on Python floats for speed (``trt fly`` runs them 300 times per sim second);
-the firmware is compared against these cores, so the results must be exactly those of the
-array equations in the module docstrings. These tests run both over random inputs.
+The cores compute in numba kernels (``filter_kernel``, ``active_kernel``) and on Python floats
+for speed (``trt fly`` runs them 300 times per sim second); the firmware is compared against
+these cores, so the results must be exactly those of the array equations in the module
+docstrings. These tests run both over random inputs.
 """
 
 import copy

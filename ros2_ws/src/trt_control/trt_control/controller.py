@@ -37,7 +37,10 @@ firmware of Appendix C does it, at a fixed rate (300 Hz, ``dt = 1 / loop_hz``). 
    ``failsafe_ramp_s``; integrators and ``e_psi`` frozen. Fresh attitude returns to ACTIVE.
 6. Disarmed: thrust 0, tilt 0, integrators reset.
 
-The class is pure (no ROS, no clock): the caller passes ``t`` [s].
+The class is pure (no ROS, no clock): the caller passes ``t`` [s]. Steps 3 and 4 run in one
+numba call (:func:`active_kernel`, the same operations in the same order as the equations
+above; test_fast_paths.py holds the two bit-identical), and :meth:`Controller.run_period` leaves
+its results in arrays, so a node's period makes no Python objects.
 """
 
 import math
@@ -46,6 +49,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from trt_control.lqr import NU, NX_FULL, GainSet
+from trt_sim.jit import njit
 
 MODE_DISARMED = 0
 MODE_ACTIVE = 1
@@ -172,9 +176,16 @@ class Controller:
         self.altitude = altitude
         self._gains = gains
         self._pending = None
+        self._packed_for = None         # the gain set self._packed was made from
+        self._sp = None                 # the setpoint as an array for the kernel
         self.gain_version = 0
         self.armed = bool(armed)
         self.reset()
+        # Load (or compile) the numba kernels now, on scratch arrays, not in the first period
+        # (tens of milliseconds: a real-time period, or a lockstep timeout).
+        finite6(np.zeros(6))
+        active_kernel(np.zeros(3), np.zeros(6), np.zeros(5), pack_gains(gains, self.config),
+                      0.0, 1.0, np.zeros(N_OUT))
 
     # ----------------------------------------------------------------- gains and state
     @property
@@ -197,13 +208,16 @@ class Controller:
         self.z = np.zeros(3)
         self.e_psi = 0.0
         self._t_att = None
-        self._att = np.zeros(3)
-        self._rates = np.zeros(3)
+        self._att6 = np.zeros(6)        # last usable [phi, theta, psi, p, q, r]
+        self._out = np.zeros(N_OUT)     # the last period's u, saturation flags, state error
+        self.u = self._out[O_U:O_U + NU]
+        self._period = None             # (mode, altitude error, thrust scale, t) of it
         self.stale_inputs = 0
         self._fs_t0 = None
         self._fs_s0 = 1.0
         self._last_scale = 1.0
         self._setpoint = Setpoint()
+        self._sp = None
         if self.altitude is not None:
             self.altitude.reset()
 
@@ -233,6 +247,25 @@ class Controller:
             ``(u, status)``: ``u = [F1, F2, F3, a1, a2, a3]`` [N, rad] (6,), and
             :class:`ControllerStatus`.
         """
+        att = None
+        if attitude_euler is not None:
+            att = np.asarray(attitude_euler, dtype=float).reshape(-1)
+            w = np.asarray(rates, dtype=float).reshape(-1) if rates is not None else None
+            att = (np.concatenate([att, w]) if att.shape == (3,) and w is not None
+                   and w.shape == (3,) else None)
+        self.run_period(t, att, setpoint, altitude, attitude_time)
+        return self.u.copy(), self.status()
+
+    def run_period(self, t, attitude, setpoint=None, altitude=None, attitude_time=None):
+        """:meth:`update` without making objects; returns the mode.
+
+        The results are left in ``u`` (6,) and the last period's fields (:meth:`status` builds
+        the :class:`ControllerStatus` from them).
+
+        ``attitude``: ``[phi, theta, psi, p, q, r]`` [rad, rad/s] float64 (6,), or None (no
+        new attitude; one with a NaN or Inf counts as none). The active
+        mode's arithmetic (steps 3 and 4) is one numba call, :func:`active_kernel`.
+        """
         cfg = self.config
         dt = cfg.dt
         if self._pending is not None:
@@ -243,26 +276,25 @@ class Controller:
             mask[list(pending.integrate)] = 1.0
             self.z = self.z * mask
         g = self._gains
+        if g is not self._packed_for:
+            self._packed = pack_gains(g, cfg)
+            self._packed_for = g
         if setpoint is not None:
             self._setpoint = setpoint.sanitized(self._setpoint)
+            self._sp = None
         sp = self._setpoint
+        if self._sp is None:
+            self._sp = np.array([sp.roll, sp.pitch, sp.yaw_rate, sp.forward, sp.sideways])
 
-        if attitude_euler is not None:
-            att = np.asarray(attitude_euler, dtype=float).reshape(-1)
-            w = np.asarray(rates, dtype=float).reshape(-1) if rates is not None else None
-            if (att.shape == (3,) and w is not None and w.shape == (3,)
-                    and all(map(math.isfinite, att.tolist()))
-                    and all(map(math.isfinite, w.tolist()))):
-                self._att, self._rates = att, w
-                self._t_att = float(t if attitude_time is None else attitude_time)
+        if attitude is not None and finite6(attitude):
+            self._att6[:] = attitude
+            self._t_att = float(t if attitude_time is None else attitude_time)
 
-        e = np.zeros(NX_FULL)
-        sat = (False,) * NU
-        anti_windup = False
+        out = self._out
         alt_err = 0.0
         if not self.armed:
             mode = MODE_DISARMED
-            u = np.zeros(NU)
+            out[:] = 0.0
             scale = 0.0
         elif self._t_att is None or (t - self._t_att) > (cfg.stale_periods - 0.5) * dt:
             mode = MODE_FAILSAFE
@@ -272,41 +304,57 @@ class Controller:
             ramp = 1.0 if cfg.failsafe_ramp_s == 0 else min(
                 1.0, max(0.0, (t - self._fs_t0) / cfg.failsafe_ramp_s))
             scale = self._fs_s0 + (cfg.failsafe_thrust_scale - self._fs_s0) * ramp
-            e[0:3] = self.z
+            out[:] = 0.0
+            out[O_E:O_E + 3] = self.z
             v = g.u0 - g.K[:, 0:3] @ self.z
             u, sat = self._shape(v, scale, 0.0, 0.0)
+            out[O_U:O_U + NU] = u
+            out[O_SAT:O_SAT + NU] = sat
         else:
             mode = MODE_ACTIVE
             self._fs_t0 = None
-            phi, theta, _psi = self._att
-            p, q, r = self._rates
-            e_r = r - sp.yaw_rate
-            e_psi = min(max(self.e_psi + e_r * dt, -cfg.yaw_error_limit), cfg.yaw_error_limit)
-            # Floats, same operations and order as the array form in the module docstring
-            # (np.clip and the masked sum elementwise); only K e stays a numpy product.
-            ang = (phi - sp.roll, theta - sp.pitch, e_psi)
-            lim = cfg.integral_limit
-            z_cand = [_clip(zi + (1.0 if i in g.integrate else 0.0) * ai * dt, -lim, lim)
-                      for i, (zi, ai) in enumerate(zip(self.z.tolist(), ang))]
-            e = np.array([*z_cand, *ang, p, q, e_r])
-            v = g.u0 - g.K @ e
             scale = sp.thrust_scale
             if sp.altitude_hold and altitude is not None and self.altitude is not None:
                 if math.isfinite(float(altitude)):
-                    scale = self.altitude.update(dt, sp.altitude, float(altitude), phi, theta)
+                    phi, theta = self._att6[0], self._att6[1]
+                    scale = self.altitude.update(dt, sp.altitude, float(altitude), float(phi),
+                                                 float(theta))
                     alt_err = sp.altitude - float(altitude)
-            u, sat = self._shape(v, scale, sp.forward, sp.sideways)
-            self.e_psi = e_psi
-            anti_windup = any(sat)
-            if not anti_windup:
-                self.z = np.array(z_cand)
+            self.e_psi = active_kernel(self.z, self._att6, self._sp, self._packed, self.e_psi,
+                                       scale, out)
         self._last_scale = scale if mode != MODE_DISARMED else 1.0
-        status = ControllerStatus(
-            mode=mode, state_error=e, integral=self.z.copy(), saturated=tuple(sat),
-            anti_windup_active=anti_windup, gain_set=g.name, gain_version=self.gain_version,
-            altitude_error=alt_err, stale_inputs=self.stale_inputs, thrust_scale=float(scale),
-            t=float(t))
-        return u, status
+        self.u = out[O_U:O_U + NU]
+        self._period = (mode, alt_err, float(scale), float(t))
+        return mode
+
+    def status(self):
+        """:class:`ControllerStatus` of the last period (None before the first)."""
+        if self._period is None:
+            return None
+        mode, alt_err, scale, t = self._period
+        out = self._out
+        sat = tuple(bool(v) for v in out[O_SAT:O_SAT + NU])
+        return ControllerStatus(
+            mode=mode, state_error=out[O_E:O_E + NX_FULL].copy(), integral=self.z.copy(),
+            saturated=sat, anti_windup_active=mode == MODE_ACTIVE and any(sat),
+            gain_set=self._gains.name, gain_version=self.gain_version, altitude_error=alt_err,
+            stale_inputs=self.stale_inputs, thrust_scale=scale, t=t)
+
+    def period_fields(self):
+        """The last period's fields, for writing its status without building one.
+
+        ``(mode, out, z, gain set name, gain_version, altitude error, stale_inputs)``; ``out``
+        (``O_U``, ``O_SAT``, ``O_E`` layout) and ``z`` are the live arrays (read them before
+        the next period).
+        """
+        mode, alt_err, _scale, _t = self._period
+        return (mode, self._out, self.z, self._gains.name, self.gain_version, alt_err,
+                self.stale_inputs)
+
+    @property
+    def last_mode(self):
+        """Mode of the last period (None before the first)."""
+        return None if self._period is None else self._period[0]
 
     def _shape(self, v, scale, forward, sideways):
         """SP_u and limits: thrust scale, feed-forward tilts, clipping; returns (u, saturated)."""
@@ -316,6 +364,82 @@ class Controller:
         lo, hi, tilt = cfg.thrust_min, cfg.thrust_max, cfg.tilt_limit
         u = [_clip(x, lo, hi) for x in raw[:3]] + [_clip(x, -tilt, tilt) for x in raw[3:]]
         return np.array(u), tuple(a != b for a, b in zip(u, raw))
+
+
+# Layout of the kernel's output array: u, saturated flags (1.0/0.0), state error e.
+O_U, O_SAT, O_E = 0, NU, 2 * NU
+N_OUT = 2 * NU + NX_FULL
+# Layout of pack_gains: K row-major, u0, integrate mask, then the config constants.
+P_K, P_U0, P_MASK = 0, NU * NX_FULL, NU * NX_FULL + NU
+P_CFG = P_MASK + 3          # dt, integral_limit, yaw_error_limit, thrust_min, thrust_max, tilt
+
+
+def pack_gains(gains, config):
+    """One float64 array of a gain set and the config for :func:`active_kernel`."""
+    mask = np.zeros(3)
+    mask[list(gains.integrate)] = 1.0
+    c = config
+    return np.concatenate([np.ravel(gains.K), gains.u0, mask,
+                           [c.dt, c.integral_limit, c.yaw_error_limit, c.thrust_min,
+                            c.thrust_max, c.tilt_limit]])
+
+
+@njit(cache=True)
+def finite6(x):
+    """True if all six entries are finite."""
+    for i in range(6):
+        if not math.isfinite(x[i]):
+            return False
+    return True
+
+
+@njit(cache=True)
+def _clip_k(x, lo, hi):
+    """:func:`_clip` in numba."""
+    if x < lo:
+        x = lo
+    if x > hi:
+        x = hi
+    return x
+
+
+@njit(cache=True)
+def active_kernel(z, att, sp, packed, e_psi, scale, out):
+    """Steps 3 and 4 of the module docstring (active mode); returns the new ``e_psi``.
+
+    ``z`` (3,) is updated in place unless an actuator saturated (anti-windup); ``att``
+    ``[phi, theta, psi, p, q, r]``; ``sp`` ``[roll, pitch, yaw_rate, forward, sideways]``;
+    ``packed`` from :func:`pack_gains`; ``scale`` the thrust scale. ``out`` gets ``u``, the
+    saturation flags and ``e`` (layout ``O_U``, ``O_SAT``, ``O_E``). The operations and their
+    order are those of the documented equations (test_controller.py holds the two equal).
+    """
+    dt, lim, ylim = packed[P_CFG], packed[P_CFG + 1], packed[P_CFG + 2]
+    lo, hi, tilt = packed[P_CFG + 3], packed[P_CFG + 4], packed[P_CFG + 5]
+    e_r = att[5] - sp[2]
+    x = e_psi + e_r * dt
+    x = -ylim if -ylim > x else x          # Python's max(x, -ylim), then min(x, ylim)
+    e_psi = ylim if ylim < x else x
+    e = out[O_E:O_E + 9]
+    e[3], e[4], e[5] = att[0] - sp[0], att[1] - sp[1], e_psi
+    for i in range(3):
+        e[i] = _clip_k(z[i] + packed[P_MASK + i] * e[3 + i] * dt, -lim, lim)
+    e[6], e[7], e[8] = att[3], att[4], e_r
+    K = packed[P_K:P_K + NU * NX_FULL].reshape((NU, NX_FULL))
+    v = packed[P_U0:P_U0 + NU] - np.dot(K, e)
+    raw = np.empty(NU)
+    raw[0], raw[1], raw[2] = v[0] * scale, v[1] * scale, v[2] * scale
+    raw[3], raw[4], raw[5] = v[3] + sp[3], v[4] + sp[3], v[5] - sp[4]
+    any_sat = False
+    for i in range(NU):
+        u = _clip_k(raw[i], lo, hi) if i < 3 else _clip_k(raw[i], -tilt, tilt)
+        out[O_U + i] = u
+        s = u != raw[i]
+        out[O_SAT + i] = 1.0 if s else 0.0
+        any_sat = any_sat or s
+    if not any_sat:
+        for i in range(3):
+            z[i] = e[i]
+    return e_psi
 
 
 def _clip(x, lo, hi):

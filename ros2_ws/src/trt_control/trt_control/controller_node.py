@@ -78,7 +78,7 @@ class ControllerNode(Node):
         self.altitude = AltitudeInput(self, self.values['altitude_source'])
         self.setpoint = None
         self._new_setpoint = False
-        self.attitude = None          # (t_ns, euler, rates) of the newest usable attitude
+        self.attitude = None          # (t_ns, [phi theta psi p q r]) of the newest usable one
         self.pending_ns = None        # clock period waiting to be served
         self.pending_wall = None
         self.served_ns = None
@@ -91,7 +91,7 @@ class ControllerNode(Node):
         self._last_cmd = None
         self._cmd_writer = cv.CommandWriter()
         self._status_writer = cv.StatusWriter()
-        self.last_status = None
+        self._att_reader = cv.AttitudeReader()
         if self.values['attitude_source'] == 'estimator':
             self.create_subscription(Attitude, '/trt/attitude', self._on_attitude, GRAPH_QOS,
                                      raw=True)
@@ -112,15 +112,22 @@ class ControllerNode(Node):
         self.setpoint = cv.setpoint_from_msg(msg)
         self._new_setpoint = True      # the core checks a setpoint once, when it is new
 
+    @property
+    def last_status(self):
+        """The core's ``ControllerStatus`` of the last period served (None before one)."""
+        return self.core.status() if self.periods else None
+
     def _on_attitude(self, msg):
-        t_ns, euler, rates, calibrated = cv.attitude_to_arrays(msg)
-        self._attitude_arrived(t_ns, euler, rates, calibrated)
+        t_ns = self._att_reader.read(msg)
+        sample = self._att_reader.sample
+        self._attitude_arrived(t_ns, sample, sample[6] != 0.0)
 
     def _on_truth(self, msg):
         g = cv.vehicle_state_to_arrays(msg)
-        self._attitude_arrived(g['t_ns'], g['euler'], g['omega'], True)
+        self._attitude_arrived(g['t_ns'], np.concatenate([g['euler'], g['omega']]), True)
 
-    def _attitude_arrived(self, t_ns, euler, rates, usable):
+    def _attitude_arrived(self, t_ns, attitude, usable):
+        """``attitude``: ``[phi, theta, psi, p, q, r]`` (the first six entries are used)."""
         """Keep a usable attitude and serve the period it answers (or resend for a repeat)."""
         if self.served_ns is not None and t_ns <= self.served_ns:
             if t_ns == self.served_ns and self._last_cmd is not None:
@@ -128,7 +135,7 @@ class ControllerNode(Node):
             return
         self._serve_missed(t_ns)
         if usable:
-            self.attitude = (t_ns, euler, rates)
+            self.attitude = (t_ns, attitude[:6].copy())
         if self.pending_ns is None or t_ns >= self.pending_ns:
             self._serve(t_ns, fresh=usable)
 
@@ -165,20 +172,19 @@ class ControllerNode(Node):
     def _serve(self, t_ns, fresh):
         """One control period at ``t_ns``: unpack, call the core, publish command and status."""
         if fresh and self.attitude is not None:
-            att_t, euler, rates = self.attitude
+            att_t, att = self.attitude
         else:
-            att_t, euler, rates = None, None, None
+            att_t, att = None, None
         setpoint, self._new_setpoint = (self.setpoint if self._new_setpoint else None), False
-        u, status = self.core.update(
-            t_ns * 1e-9, euler, rates, setpoint, self.altitude.value,
-            attitude_time=None if att_t is None else att_t * 1e-9)
+        core = self.core
+        core.run_period(t_ns * 1e-9, att, setpoint, self.altitude.value,
+                        attitude_time=None if att_t is None else att_t * 1e-9)
         self.served_ns = t_ns
         self.pending_ns = max(self.pending_ns or t_ns, t_ns)
         self.periods += 1
-        self._last_cmd = self._cmd_writer.write(t_ns, u[:3], u[3:], armed=self.core.armed)
+        self._last_cmd = self._cmd_writer.write_u(t_ns, core.u, core.armed)
         self._pub_cmd.publish(self._last_cmd)
-        self._pub_status.publish(self._status_writer.write(t_ns, status))
-        self.last_status = status
+        self._pub_status.publish(self._status_writer.write_period(t_ns, core))
 
     # ------------------------------------------------------------------ live tuning
     def _on_set_parameters(self, params):

@@ -10,10 +10,13 @@ of the same name builds (``trt_sim.conversions`` explains why).
 
 import numpy as np
 
-from trt_control.controller import Setpoint
+from trt_control.controller import MODE_ACTIVE, O_E, O_SAT, Setpoint
 from trt_msgs.msg import Attitude, ControllerStatus, RcInput
 from trt_msgs.msg import Setpoint as SetpointMsg
+from trt_sim import cdr_jit
 from trt_sim.conversions import (
+    RAW,
+    ImuReader,
     Reader,
     actuator_command_msg,
     clock_to_ns,
@@ -26,8 +29,11 @@ from trt_sim.conversions import (
     vehicle_state_to_arrays,
     writer,
 )
+from trt_sim.jit import njit
+from trt_sim.rotations import euler_into
 
-__all__ = ['AttitudeWriter', 'CommandWriter', 'RcWriter', 'SetpointWriter', 'StatusWriter',
+__all__ = ['AttitudeReader', 'AttitudeWriter', 'CommandWriter', 'ImuReader', 'RcWriter',
+           'SetpointWriter', 'StatusWriter',
            'actuator_command_msg', 'attitude_msg', 'attitude_to_arrays', 'clock_to_ns',
            'imu_to_arrays', 'rc_msg', 'rc_to_arrays', 'setpoint_from_msg', 'setpoint_msg',
            'stamp_ns', 'status_msg', 'vehicle_state_to_arrays']
@@ -52,6 +58,29 @@ def attitude_to_arrays(msg):
     v = r.slots(msg)
     return (r.stamp_ns(v), np.array(v[r['euler']]), np.array(v[r['angular_velocity']]),
             bool(v[r['calibrated'].start]))
+
+
+class AttitudeReader:
+    """Raw ``/trt/attitude`` bytes -> stamp [ns] and ``sample`` (7,) float64.
+
+    ``sample`` = euler [rad] (3), body rates [rad/s] (3), calibrated (1.0 / 0.0): what the
+    controller reads each period, by numba (``trt_sim.cdr_jit.TailReader``); other bytes go
+    through :func:`attitude_to_arrays` (which raises ``ValueError`` for truncated ones).
+    """
+
+    def __init__(self):
+        self._reader = cdr_jit.TailReader(_ATTITUDE.codec,
+                                          ('euler', 'angular_velocity', 'calibrated'))
+        self.sample = np.zeros(7)
+
+    def read(self, data):
+        """Stamp [ns] of ``data`` (CDR bytes or a message object); fills ``sample``."""
+        t_ns = -1 if not isinstance(data, RAW) else self._reader.read(data, self.sample)
+        if t_ns < 0:
+            t_ns, euler, rates, calibrated = attitude_to_arrays(data)
+            self.sample[:3], self.sample[3:6] = euler, rates
+            self.sample[6] = 1.0 if calibrated else 0.0
+        return t_ns
 
 
 def setpoint_from_msg(msg):
@@ -116,11 +145,76 @@ class AttitudeWriter:
         self._w = writer(attitude_msg(0, (1.0, 0.0, 0.0, 0.0), (0.0,) * 3, (0.0,) * 3, False, 0),
                          ('orientation', 'euler', 'angular_velocity', 'calibrated',
                           'dropped_samples'))
+        self._buf = cdr_jit.Buffer(self._w.codec, attitude_msg(
+            0, (1.0, 0.0, 0.0, 0.0), (0.0,) * 3, (0.0,) * 3, False, 0))
+        self._offs = np.array([self._buf.offset(f) for f in (
+            'header.stamp', 'orientation', 'euler', 'angular_velocity', 'calibrated',
+            'dropped_samples')], np.int64)
+        state = np.zeros(13)
+        state[0] = 1.0
+        self.write_state(0, state, False, 0)        # load the kernel now (cdr_jit.TailReader)
 
     def write(self, t_ns, q_wxyz, euler, rates, calibrated, dropped):
         """Bytes of ``attitude_msg(t_ns, q_wxyz, euler, rates, calibrated, dropped)``."""
         w, x, y, z = q_wxyz
         return self._w.write(t_ns, (x, y, z, w), euler, rates, bool(calibrated), int(dropped))
+
+    def write_state(self, t_ns, state, calibrated, dropped):
+        """:meth:`write` of an estimator ``state``, in one numba call.
+
+        ``state``: ``AttitudeEstimator.state`` (q, bias, bias integral, rates); the Euler
+        angles are computed from its q.
+        """
+        _write_attitude(self._buf.mem, self._offs, int(t_ns), state, bool(calibrated),
+                        int(dropped))
+        return self._buf.tobytes()
+
+
+@njit(cache=True)
+def _write_attitude(mem, offs, t_ns, s, calibrated, dropped):
+    """Kernel of :meth:`AttitudeWriter.write_state` (``offs``: field offsets in ``mem``)."""
+    cdr_jit.put_stamp(mem, offs[0], t_ns)
+    f = mem.view(np.float64)
+    o = offs[1] // 8
+    f[o], f[o + 1], f[o + 2], f[o + 3] = s[1], s[2], s[3], s[0]     # x y z w
+    euler_into(s[0:4], f[offs[2] // 8:offs[2] // 8 + 3])
+    o = offs[3] // 8
+    f[o], f[o + 1], f[o + 2] = s[10], s[11], s[12]
+    mem[offs[4]] = 1 if calibrated else 0
+    mem.view(np.uint32)[offs[5] // 4] = dropped
+
+
+@njit(cache=True)
+def _write_command(mem, offs, t_ns, u, armed):
+    """Kernel of :meth:`CommandWriter.write_u`."""
+    cdr_jit.put_stamp(mem, offs[0], t_ns)
+    f = mem.view(np.float64)
+    for i in range(3):
+        f[offs[1] // 8 + i] = u[i]
+        f[offs[2] // 8 + i] = u[3 + i]
+    mem[offs[3]] = 1 if armed else 0
+
+
+@njit(cache=True)
+def _write_status(mem, offs, t_ns, mode, out, z, version, alt_err, stale):
+    """Kernel of :meth:`StatusWriter.write_period` (``out``: the controller's output array)."""
+    cdr_jit.put_stamp(mem, offs[0], t_ns)
+    mem[offs[1]] = mode
+    f = mem.view(np.float64)
+    n_e = len(out) - O_E
+    for i in range(n_e):
+        f[offs[2] // 8 + i] = out[O_E + i]
+    for i in range(len(z)):
+        f[offs[3] // 8 + i] = z[i]
+    any_sat = False
+    for i in range(6):
+        s = out[O_SAT + i] != 0.0
+        mem[offs[4] + i] = 1 if s else 0
+        any_sat = any_sat or s
+    mem[offs[5]] = 1 if (mode == MODE_ACTIVE and any_sat) else 0
+    mem.view(np.uint32)[offs[6] // 4] = version
+    f[offs[7] // 8] = alt_err
+    mem.view(np.uint32)[offs[8] // 4] = stale
 
 
 class CommandWriter:
@@ -129,10 +223,21 @@ class CommandWriter:
     def __init__(self):
         self._w = writer(actuator_command_msg(0, (0.0,) * 3, (0.0,) * 3),
                          ('thrust', 'tilt', 'armed'))
+        self._buf = cdr_jit.Buffer(self._w.codec, actuator_command_msg(0, (0.0,) * 3,
+                                                                       (0.0,) * 3))
+        b = self._buf
+        self._offs = np.array([b.offset('header.stamp'), b.offset('thrust'), b.offset('tilt'),
+                               b.offset('armed')], np.int64)
+        self.write_u(0, np.zeros(6))                 # load the kernel now (cdr_jit.TailReader)
 
     def write(self, t_ns, thrust, tilt, armed=True):
         """Bytes of ``actuator_command_msg(t_ns, thrust, tilt, armed)``."""
         return self._w.write(t_ns, thrust, tilt, bool(armed))
+
+    def write_u(self, t_ns, u, armed=True):
+        """:meth:`write` of ``u = [F1 F2 F3 a1 a2 a3]`` (float64 (6,)) in one numba call."""
+        _write_command(self._buf.mem, self._offs, int(t_ns), u, bool(armed))
+        return self._buf.tobytes()
 
 
 class StatusWriter:
@@ -143,6 +248,34 @@ class StatusWriter:
 
     def __init__(self):
         self._w = writer(ControllerStatus(header=header(0, 'base_link')), self.FIELDS)
+        self._layouts = {}      # gain set name -> (Buffer, offsets) for write_period
+        self._layout('')        # load the kernel now (cdr_jit.TailReader)
+
+    def write_period(self, t_ns, controller):
+        """:meth:`write` of a ``Controller``'s last period (``period_fields``), one numba call.
+
+        The layout depends on the gain set's name (a string in the message): one buffer per
+        name seen.
+        """
+        mode, out, z, name, version, alt_err, stale = controller.period_fields()
+        buf, offs = self._layouts.get(name) or self._layout(name, len(out) - O_E, len(z))
+        _write_status(buf.mem, offs, int(t_ns), int(mode), out, z, int(version),
+                      float(alt_err), int(stale))
+        return buf.tobytes()
+
+    def _layout(self, name, n_e=9, n_z=3):
+        """The buffer and field offsets for gain set ``name`` (the kernel run once on it)."""
+        if len(self._layouts) >= 64:
+            self._layouts.clear()
+        buf = cdr_jit.Buffer(self._w.codec, ControllerStatus(
+            header=header(0, 'base_link'), state_error=[0.0] * n_e, integral=[0.0] * n_z,
+            gain_set=name))
+        offs = np.array([buf.offset(f) for f in (
+            'header.stamp', 'mode', 'state_error', 'integral', 'saturated',
+            'anti_windup_active', 'gain_version', 'altitude_error', 'stale_inputs')], np.int64)
+        _write_status(buf.mem, offs, 0, 0, np.zeros(O_E + n_e), np.zeros(n_z), 0, 0.0, 0)
+        self._layouts[name] = (buf, offs)
+        return buf, offs
 
     def write(self, t_ns, status):
         """Bytes of ``status_msg(t_ns, status)``."""

@@ -30,7 +30,9 @@ sample, with a fixed step ``dt`` (default ``1 / 300`` s, the firmware's ``1/Loop
 
 i.e. each sample rotates the estimate by the gyro increment plus ``k`` times the sine of the tilt
 error toward the measured gravity direction (0.5 % per sample: time constant
-``dt / k = 0.67 s`` at 300 Hz). Yaw is gyro-only (no magnetometer). All in float64.
+``dt / k = 0.67 s`` at 300 Hz). Yaw is gyro-only (no magnetometer). All in float64; the filter
+state is one array (``AttitudeEstimator.state``) that a numba kernel steps in place
+(:func:`filter_kernel`, bit-identical to the array equations; test_fast_paths.py).
 
 Mahony filter (stronger; Mahony et al. 2008, explicit complementary filter with bias): as
 above but ``e`` feeds a PI law on the rate: ``b_i = b_i - ki e dt`` (bias integral) and
@@ -45,6 +47,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from trt_sim.jit import njit
 from trt_sim.rotations import euler_from_quat, quat_from_euler  # noqa: F401 (re-exported)
 from trt_sim.rotations import quat_mul as _qmul
 
@@ -56,6 +59,66 @@ def up_in_body(q):
     """Predicted world 'up' direction in the body frame, ``C_b^n^T e_z`` of the quaternion."""
     w, x, y, z = q
     return np.array([2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)])
+
+
+# Layout of AttitudeEstimator.state.
+S_Q, S_BIAS, S_BI, S_RATES = slice(0, 4), slice(4, 7), slice(7, 10), slice(10, 13)
+N_STATE = 13
+
+
+@njit(cache=True)
+def filter_kernel(s, gx, gy, gz, ax, ay, az, dt, mahony, k, kp, ki, g):
+    """One complementary (``mahony`` False) or Mahony step on ``state`` ``s`` (in place).
+
+    The module docstring's equations with the operations in the order of
+    ``AttitudeEstimator._filter_step_arrays`` (elementwise IEEE arithmetic, the two norms
+    through ``numpy.dot`` as ``numpy.linalg.norm`` computes them), so the two agree bit for bit.
+    """
+    wx, wy, wz = gx - s[4], gy - s[5], gz - s[6]
+    qw, qx, qy, qz = s[0], s[1], s[2], s[3]
+    vx = 2 * (qx * qz - qw * qy)
+    vy = 2 * (qy * qz + qw * qx)
+    vz = 1 - 2 * (qx * qx + qy * qy)
+    a = np.empty(3)
+    a[0], a[1], a[2] = ax, ay, az
+    n = math.sqrt(np.dot(a, a))
+    if 0.5 * g <= n <= 1.5 * g:
+        ax, ay, az = ax / n, ay / n, az / n
+        ex = ay * vz - az * vy
+        ey = az * vx - ax * vz
+        ez = ax * vy - ay * vx
+    else:
+        ex = ey = ez = 0.0
+    if not mahony:
+        tx, ty, tz = wx * dt + k * ex, wy * dt + k * ey, wz * dt + k * ez
+        s[10], s[11], s[12] = wx, wy, wz
+    else:
+        ix, iy, iz = s[7] - ki * ex * dt, s[8] - ki * ey * dt, s[9] - ki * ez * dt
+        s[7], s[8], s[9] = ix, iy, iz
+        rx, ry, rz = wx - ix, wy - iy, wz - iz
+        tx, ty, tz = (rx + kp * ex) * dt, (ry + kp * ey) * dt, (rz + kp * ez) * dt
+        s[10], s[11], s[12] = rx, ry, rz
+    # q = q + 0.5 q (x) [0, theta]; q = q / |q|
+    dw = qw * 0.0 - qx * tx - qy * ty - qz * tz
+    dx = qw * tx + qx * 0.0 + qy * tz - qz * ty
+    dy = qw * ty - qx * tz + qy * 0.0 + qz * tx
+    dz = qw * tz + qx * ty - qy * tx + qz * 0.0
+    q = np.empty(4)
+    q[0], q[1], q[2], q[3] = qw + 0.5 * dw, qx + 0.5 * dx, qy + 0.5 * dy, qz + 0.5 * dz
+    nq = math.sqrt(np.dot(q, q))
+    for i in range(4):
+        s[i] = q[i] / nq
+
+
+@njit(cache=True)
+def step_kernel(s, sample, dt, mahony, k, kp, ki, g, gyro_range, acc_range):
+    """Range test (NaN and Inf fail it) then :func:`filter_kernel`; False: sample dropped."""
+    for i in range(3):
+        if not (abs(sample[i]) <= gyro_range and abs(sample[3 + i]) <= acc_range):
+            return False
+    filter_kernel(s, sample[0], sample[1], sample[2], sample[3], sample[4], sample[5], dt,
+                  mahony, k, kp, ki, g)
+    return True
 
 
 @dataclass(frozen=True)
@@ -106,19 +169,35 @@ class AttitudeEstimator:
         self.acc_range = float(acc_range)
         self.g = float(g)
         self.reset()
+        # Load (or compile) the numba kernels now, on a scratch state, not at the first sample
+        # after calibration (tens of milliseconds: a real-time period, or a lockstep timeout).
+        step_kernel(self.state.copy(), np.zeros(6), self.dt, self.filter == 'mahony',
+                    self.acc_gain, self.kp, self.ki, self.g, self.gyro_range, self.acc_range)
 
     def reset(self):
         """Forget calibration and attitude (back to the start-up state)."""
-        self.q = np.array([1.0, 0.0, 0.0, 0.0])
-        self.bias = np.zeros(3)
-        self.bias_integral = np.zeros(3)
-        self.rates = np.zeros(3)
+        self.state = np.zeros(N_STATE)
+        self.state[0] = 1.0              # q = [1, 0, 0, 0]: level, yaw 0
         self.calibrated = False
         self.dropped_samples = 0
         self.samples = 0
         self._sum_w = np.zeros(3)
         self._sum_a = np.zeros(3)
         self._n_cal = 0
+
+    # The filter's state lives in one array, ``state`` (the numba kernels update it in place);
+    # these are views of it, and assigning one writes into it.
+    q = property(lambda self: self.state[S_Q], lambda self, v: self.state.__setitem__(S_Q, v),
+                 doc='Attitude quaternion ``[w, x, y, z]``, body to world (a view of state).')
+    bias = property(lambda self: self.state[S_BIAS],
+                    lambda self, v: self.state.__setitem__(S_BIAS, v),
+                    doc='Calibrated gyro bias [rad/s] (3,) (a view of state).')
+    bias_integral = property(lambda self: self.state[S_BI],
+                             lambda self, v: self.state.__setitem__(S_BI, v),
+                             doc='Mahony bias integral [rad/s] (3,) (a view of state).')
+    rates = property(lambda self: self.state[S_RATES],
+                     lambda self, v: self.state.__setitem__(S_RATES, v),
+                     doc='Bias-corrected body rates [rad/s] (3,) of the last step (a view).')
 
     @property
     def euler(self):
@@ -176,49 +255,32 @@ class AttitudeEstimator:
         return self.output()
 
     def _filter_step(self, gyro, accel, dt):
-        """Complementary / Mahony step (module docstring) on Python floats.
+        """Complementary / Mahony step (module docstring) by :func:`filter_kernel` on ``state``.
 
-        The same operations in the same order as the array formulation (elementwise IEEE
-        arithmetic; the two norms through ``numpy.dot`` as ``numpy.linalg.norm`` computes
-        them), so the result is bit-for-bit that of :meth:`_filter_step_arrays`; 3- and
-        4-vectors are much cheaper as floats than as numpy arrays.
+        Bit for bit the array formulation :meth:`_filter_step_arrays` (test_estimator.py).
         """
         gx, gy, gz = gyro
-        bx, by, bz = self.bias.tolist()
-        wx, wy, wz = gx - bx, gy - by, gz - bz
-        qw, qx, qy, qz = self.q.tolist()
-        # v_p = up_in_body(q)
-        vx = 2 * (qx * qz - qw * qy)
-        vy = 2 * (qy * qz + qw * qx)
-        vz = 1 - 2 * (qx * qx + qy * qy)
-        a = np.array(accel)
-        n = math.sqrt(a.dot(a))
-        if 0.5 * self.g <= n <= 1.5 * self.g:
-            ax, ay, az = accel[0] / n, accel[1] / n, accel[2] / n
-            ex = ay * vz - az * vy
-            ey = az * vx - ax * vz
-            ez = ax * vy - ay * vx
-        else:
-            ex = ey = ez = 0.0
-        if self.filter == 'complementary':
-            k = self.acc_gain
-            tx, ty, tz = wx * dt + k * ex, wy * dt + k * ey, wz * dt + k * ez
-            self.rates = np.array([wx, wy, wz])
-        else:
-            ki, kp = self.ki, self.kp
-            ix, iy, iz = self.bias_integral.tolist()
-            ix, iy, iz = ix - ki * ex * dt, iy - ki * ey * dt, iz - ki * ez * dt
-            self.bias_integral = np.array([ix, iy, iz])
-            rx, ry, rz = wx - ix, wy - iy, wz - iz
-            tx, ty, tz = (rx + kp * ex) * dt, (ry + kp * ey) * dt, (rz + kp * ez) * dt
-            self.rates = np.array([rx, ry, rz])
-        # q = q + 0.5 q (x) [0, theta]; q = q / |q|
-        dw = qw * 0.0 - qx * tx - qy * ty - qz * tz
-        dx = qw * tx + qx * 0.0 + qy * tz - qz * ty
-        dy = qw * ty - qx * tz + qy * 0.0 + qz * tx
-        dz = qw * tz + qx * ty - qy * tx + qz * 0.0
-        q = np.array([qw + 0.5 * dw, qx + 0.5 * dx, qy + 0.5 * dy, qz + 0.5 * dz])
-        self.q = q / math.sqrt(q.dot(q))
+        ax, ay, az = accel
+        filter_kernel(self.state, gx, gy, gz, ax, ay, az, dt, self.filter == 'mahony',
+                      self.acc_gain, self.kp, self.ki, self.g)
+
+    def step(self, sample, dt):
+        """:meth:`update` for a node: ``sample`` = gyro [rad/s] then accel [m/s^2] (6,) float64.
+
+        Returns True when there is a new estimate (read it from ``state``; :meth:`output`
+        builds one), False for a dropped sample or while calibrating. Once calibrated, the
+        complementary and Mahony filters run in one numba call (:func:`step_kernel`: the range
+        test and :func:`filter_kernel`), with no Python objects made; anything else goes
+        through :meth:`update`, so both give the same state and counts.
+        """
+        if self.calibrated and self.filter != 'madgwick' and math.isfinite(dt) and dt > 0:
+            if step_kernel(self.state, sample, dt, self.filter == 'mahony', self.acc_gain,
+                           self.kp, self.ki, self.g, self.gyro_range, self.acc_range):
+                self.samples += 1
+                return True
+            self.dropped_samples += 1
+            return False
+        return self.update(sample[:3], sample[3:], dt) is not None
 
     def _filter_step_arrays(self, gyro, accel, dt):
         """Reference array formulation of :meth:`_filter_step` (kept for the equivalence test)."""
@@ -262,7 +324,7 @@ class AttitudeEstimator:
 
     def output(self):
         """Current estimate as :class:`EstimatorOutput`."""
-        return EstimatorOutput(q=self.q.copy(), euler=self.euler, rates=np.array(self.rates),
+        return EstimatorOutput(q=self.q.copy(), euler=self.euler, rates=self.rates.copy(),
                                calibrated=self.calibrated,
                                dropped_samples=self.dropped_samples)
 

@@ -34,29 +34,28 @@ class EstimatorNode(Node):
         self._last_used = None      # ns, newest sample the filter used (its dt)
         self._last_msg = None
         self._writer = cv.AttitudeWriter()
+        self._imu = cv.ImuReader()
         self._pub = self.create_publisher(Attitude, '/trt/attitude', GRAPH_QOS)
         self.create_subscription(Imu, '/trt/imu', self._on_imu, GRAPH_QOS, raw=True)
 
     def _on_imu(self, data):
         """Unpack the sample (CDR bytes), step the filter, publish the estimate."""
-        t_ns, gyro, accel = cv.imu_to_arrays(data)
+        t_ns = self._imu.read(data)
         if self._last_stamp is not None and t_ns <= self._last_stamp:
             if t_ns == self._last_stamp and self._last_msg is not None:
                 self._pub.publish(self._last_msg)      # lockstep resend: same answer
             return
         self._last_stamp = t_ns
         dt = self.nominal_dt if self._last_used is None else (t_ns - self._last_used) * 1e-9
-        out = self.core.update(gyro, accel, dt)
-        if out is not None:
+        core = self.core
+        if core.step(self._imu.sample, dt):
             self._last_used = t_ns
-        elif self.core.calibrated or self.values['publish_during_calibration']:
-            out = self.core.output()                   # dropped sample: previous estimate
-        else:
+        elif not (core.calibrated or self.values['publish_during_calibration']):
             return
-        self._last_msg = self._writer.write(t_ns, out.q, out.euler, out.rates, out.calibrated,
-                                            out.dropped_samples)
+        # else a dropped sample: the previous estimate again
+        self._last_msg = self._writer.write_state(t_ns, core.state, core.calibrated,
+                                                  core.dropped_samples)
         self._pub.publish(self._last_msg)
-
 
 def main(args=None):
     """Run the estimator node until Ctrl-C (``ros2 run`` entry point)."""

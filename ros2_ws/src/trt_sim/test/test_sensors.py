@@ -173,3 +173,37 @@ def test_mag_and_baro_scalar_paths_match_the_array_models(params):
         p_q = float(np.round((p_ref + b.noise_std * ref_baro.standard_normal()) / b.lsb) * b.lsb)
         assert math.isclose(baro.measure(z), p_q, abs_tol=b.lsb * 1.0001)
     assert exact >= 990                        # a differing LSB only where rounding ties
+
+
+def test_quantise_kernel_is_the_float_quantiser_bit_for_bit():
+    """The numba quantiser (IMU kernel) rounds, clips and keeps NaN and -0.0 as the float one."""
+    from trt_sim.sensors import _quantise_float, _quantise_k
+    lsb, fs = 0.001, 2.0
+    rng = np.random.default_rng(9)
+    special = [0.0, -0.0, 1e-9, -1e-9, 0.4 * lsb, -0.4 * lsb, 0.5 * lsb, -0.5 * lsb,
+               2.5 * lsb, -2.5 * lsb, 3.5 * lsb, fs, -fs, 1.5 * fs, math.inf, -math.inf,
+               math.nan]
+    values = [*special, *rng.normal(0, 1, 3000), *((rng.integers(-2000, 2000, 500) + 0.5) * lsb)]
+    for v in values:
+        got, ref = _quantise_k(float(v), lsb, fs), _quantise_float(float(v), lsb, fs)
+        assert got == ref or (math.isnan(got) and math.isnan(ref)), v
+        assert math.copysign(1, got) == math.copysign(1, ref), v
+
+
+def test_measure_state_is_measure_of_the_specific_force(params):
+    """The plant's per-period IMU call equals measure(omega, specific_force(q, a, g)) exactly."""
+    from trt_sim.rotations import rotate_to_body, rotate_to_body_k
+    rng = np.random.default_rng(10)
+    for ideal in (False, True):
+        a, b = Mpu6050(params, seed=4, ideal=ideal), Mpu6050(params, seed=4, ideal=ideal)
+        for k in range(800):
+            x = rng.normal(size=13) * (1.0, 10.0, 100.0)[k % 3]
+            x[6:10] = rng.normal(size=4)
+            acc = rng.normal(size=3) * 20
+            g1, a1 = a.measure(x[10:13], specific_force(x[6:10], acc, params.g), 1 / 300)
+            g2, a2 = b.measure_state(x, acc, params.g, 1 / 300)
+            assert g1.tobytes() == g2.tobytes() and a1.tobytes() == a2.tobytes(), (ideal, k)
+            out = np.empty(3)
+            rotate_to_body_k(x[6:10], *acc, out)
+            assert out.tolist() == list(rotate_to_body(x[6:10].tolist(), acc.tolist()))
+        assert a.gyro_bias.tobytes() == b.gyro_bias.tobytes()

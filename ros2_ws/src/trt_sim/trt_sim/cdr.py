@@ -210,6 +210,35 @@ class Codec:
             self._next_len[key] = off
         return off
 
+    def byte_offsets(self, values):
+        """Byte offset of each slot in the CDR bytes of ``values`` (header included).
+
+        ``values`` is a flat slot list (it fixes the string and sequence lengths). A scalar slot
+        gives its value's offset, a string slot its length field's, a sequence slot its first
+        element's (where it would be if empty). What :mod:`trt_sim.cdr_jit` writes and reads at.
+        """
+        offsets = []
+        offset = 0
+        var = iter(values[i] for i in self._var_slots)
+        for kind, _code, size, count in self._items:
+            if kind == _SCALAR:
+                offset += -offset % size
+                offsets.extend(4 + offset + size * j for j in range(count))
+                offset += size * count
+                continue
+            v = next(var)
+            offset += -offset % 4
+            if kind == _STR:
+                offsets.append(4 + offset)
+                offset += 4 + len(v.encode() if isinstance(v, str) else v) + 1
+            else:
+                offset += 4
+                if len(v):
+                    offset += -offset % size
+                offsets.append(4 + offset)
+                offset += size * len(v)
+        return offsets
+
     # ------------------------------------------------------------------ encode / decode
 
     def pack(self, values):

@@ -21,7 +21,9 @@ from std_msgs.msg import Header
 
 from trt_msgs.msg import ActuatorCommand, VehicleState
 
-from . import cdr
+from . import cdr, cdr_jit
+from .jit import njit
+from .rotations import euler_into
 
 WORLD_FRAME = 'world'
 BODY_FRAME = 'base_link'
@@ -187,14 +189,36 @@ class PlantMessages:
             vehicle_state_msg(0, zero, zero, (1.0, 0.0, 0.0, 0.0), zero, zero, zero, zero, zero),
             ('position', 'velocity', 'orientation', 'euler', 'angular_velocity', 'acceleration',
              'thrust', 'tilt'))
+        # The per-period messages are also filled in place by numba (trt_sim.cdr_jit).
+        self._clock_buf = cdr_jit.Buffer(codec(Clock), clock_msg(0))
+        self._clock_off = self._clock_buf.offset('clock')
+        self._imu_buf = cdr_jit.Buffer(codec(Imu), imu_msg(0, zero, zero))
+        self._imu_offs = np.array([self._imu_buf.offset(f) for f in (
+            'header.stamp', 'angular_velocity', 'linear_acceleration')], np.int64)
+        self._truth_buf = cdr_jit.Buffer(codec(VehicleState), vehicle_state_msg(
+            0, zero, zero, (1.0, 0.0, 0.0, 0.0), zero, zero, zero, zero, zero))
+        self._truth_offs = np.array([self._truth_buf.offset(f) for f in (
+            'header.stamp', 'position', 'velocity', 'orientation', 'euler', 'angular_velocity',
+            'acceleration', 'thrust', 'tilt')], np.int64)
+        # Load (or compile) the kernels now (cdr_jit.TailReader says why).
+        x0 = np.zeros(13)
+        x0[6] = 1.0
+        self.clock_msg(0)
+        self.imu_msg(0, x0[:3], x0[:3])
+        self.vehicle_state_from(0, x0, x0[:3], x0[:6])
 
     def clock_msg(self, t_ns):
         """``rosgraph_msgs/Clock`` for sim time ``t_ns`` [ns]."""
-        return self._clock.write(0, divmod(int(t_ns), NS_PER_S))
+        b = self._clock_buf
+        cdr_jit.put_stamp(b.mem, self._clock_off, int(t_ns))
+        return b.tobytes()
 
     def imu_msg(self, t_ns, gyro, accel):
-        """``sensor_msgs/Imu`` (see :func:`imu_msg`, zero variances)."""
-        return self._imu.write(t_ns, gyro, accel)
+        """``sensor_msgs/Imu`` (see :func:`imu_msg`, zero variances); gyro, accel (3,)."""
+        b = self._imu_buf
+        _write_imu(b.mem, self._imu_offs, int(t_ns), np.asarray(gyro, float),
+                   np.asarray(accel, float))
+        return b.tobytes()
 
     def mag_msg(self, t_ns, field_tesla):
         """``sensor_msgs/MagneticField`` [T] (see :func:`mag_msg`, zero variance)."""
@@ -210,6 +234,44 @@ class PlantMessages:
         w, x, y, z = q_wxyz
         return self._truth.write(t_ns, position, velocity, (x, y, z, w), euler, omega, accel,
                                  thrust, tilt)
+
+    def vehicle_state_from(self, t_ns, x, accel, actuator):
+        """:meth:`vehicle_state_msg` of a simulator state in one numba call.
+
+        ``x`` (13,) ``[pos, vel, quat wxyz, omega]``, ``accel`` world acceleration (3,)
+        [m/s^2], ``actuator`` ``[F1 F2 F3 a1 a2 a3]``; Euler angles from the quaternion
+        (``euler_from_quat``, bit for bit).
+        """
+        b = self._truth_buf
+        _write_truth(b.mem, self._truth_offs, int(t_ns), x, accel, actuator)
+        return b.tobytes()
+
+
+@njit(cache=True)
+def _write_imu(mem, offs, t_ns, gyro, accel):
+    """Kernel of :meth:`PlantMessages.imu_msg`."""
+    cdr_jit.put_stamp(mem, offs[0], t_ns)
+    f = mem.view(np.float64)
+    for i in range(3):
+        f[offs[1] // 8 + i] = gyro[i]
+        f[offs[2] // 8 + i] = accel[i]
+
+
+@njit(cache=True)
+def _write_truth(mem, offs, t_ns, x, accel, act):
+    """Kernel of :meth:`PlantMessages.vehicle_state_from`."""
+    cdr_jit.put_stamp(mem, offs[0], t_ns)
+    f = mem.view(np.float64)
+    for i in range(3):
+        f[offs[1] // 8 + i] = x[i]
+        f[offs[2] // 8 + i] = x[3 + i]
+        f[offs[5] // 8 + i] = x[10 + i]
+        f[offs[6] // 8 + i] = accel[i]
+        f[offs[7] // 8 + i] = act[i]
+        f[offs[8] // 8 + i] = act[3 + i]
+    o = offs[3] // 8
+    f[o], f[o + 1], f[o + 2], f[o + 3] = x[7], x[8], x[9], x[6]      # x y z w
+    euler_into(x[6:10], f[offs[4] // 8:offs[4] // 8 + 3])
 
 
 _COMMAND = Reader(ActuatorCommand, 'thrust', 'tilt', 'armed')
@@ -251,6 +313,49 @@ def imu_to_arrays(msg):
     v = r.slots(msg)
     return (r.stamp_ns(v), np.array(v[r['angular_velocity']]),
             np.array(v[r['linear_acceleration']]))
+
+
+class CommandReader:
+    """Raw ``/trt/actuator_command`` bytes -> stamp [ns] and ``sample`` (7,) float64.
+
+    ``sample`` = thrust [N] (3), tilt [rad] (3), armed (1.0 / 0.0), read by numba
+    (:class:`cdr_jit.TailReader`); other bytes go through :func:`actuator_command_to_u`
+    (which raises ``ValueError`` for truncated ones).
+    """
+
+    def __init__(self):
+        self._reader = cdr_jit.TailReader(codec(ActuatorCommand), ('thrust', 'tilt', 'armed'))
+        self.sample = np.zeros(7)
+
+    def read(self, data):
+        """Stamp [ns] of ``data`` (CDR bytes or a message object); fills ``sample``."""
+        t_ns = -1 if not isinstance(data, RAW) else self._reader.read(data, self.sample)
+        if t_ns < 0:
+            u, armed, t_ns = actuator_command_to_u(data)
+            self.sample[:6] = u
+            self.sample[6] = 1.0 if armed else 0.0
+        return t_ns
+
+
+class ImuReader:
+    """Raw ``/trt/imu`` bytes -> stamp [ns] and ``sample`` = gyro [rad/s], accel [m/s^2] (6,).
+
+    The estimator's per-sample reader: numba reads the bytes (:class:`cdr_jit.TailReader`)
+    into the reused ``sample`` array; bytes it does not take (another encoding) go through
+    :func:`imu_to_arrays`, which also raises ``ValueError`` for truncated ones.
+    """
+
+    def __init__(self):
+        self._reader = cdr_jit.TailReader(codec(Imu), ('angular_velocity', 'linear_acceleration'))
+        self.sample = np.zeros(6)
+
+    def read(self, data):
+        """Stamp [ns] of ``data`` (CDR bytes or a message object); fills ``sample``."""
+        t_ns = -1 if not isinstance(data, RAW) else self._reader.read(data, self.sample)
+        if t_ns < 0:
+            t_ns, gyro, accel = imu_to_arrays(data)
+            self.sample[:3], self.sample[3:] = gyro, accel
+        return t_ns
 
 
 def clock_to_ns(msg):

@@ -23,9 +23,9 @@ The numba functions take scalar math on preallocated arrays; ``pack_params`` fla
 import math
 
 import numpy as np
-from numba import njit
 
 from .dynamics import f as f_reference
+from .jit import njit
 
 # Indices into the packed parameter array P.
 I_M, I_G, I_KT = 0, 1, 2

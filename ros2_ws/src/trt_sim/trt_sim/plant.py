@@ -24,6 +24,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .jit import njit
 from .params import default_params
 from .sensors import SensorSuite
 from .simulator import Simulator, initial_state
@@ -93,6 +94,7 @@ class PlantCore:
         self.sensors = SensorSuite(self.params, seed=self.config.seed,
                                    ideal=self.config.ideal_sensors)
         self.hover_u = trim(self.params, 'trt').u0
+        command_ok(np.zeros(6), 1.0, 1.0)        # load the numba kernel now, not mid-flight
         self.stats = CommandStats()
         self.k = 0
         self._hold_end_ns = int(round(self.config.hold_s * NS_PER_S))
@@ -130,7 +132,12 @@ class PlantCore:
 
     def submit(self, u, armed=True):
         """Offer a command; returns True if accepted (then held), False if rejected (counted)."""
-        reason = self.check_command(u, armed)
+        u = np.asarray(u, dtype=float)
+        a = self.params.actuators
+        if u.shape == (6,) and command_ok(u, a.thrust_max * (1 + 1e-9), a.tilt_limit * (1 + 1e-9)):
+            reason = ''                        # the common case, without check_command's cost
+        else:
+            reason = self.check_command(u, armed)
         if reason:
             self.stats.rejected += 1
             self.stats.last_reject_reason = reason
@@ -183,20 +190,24 @@ class PlantCore:
         """What is due at the current period, as arrays in SI units.
 
         Keys (present only when due): ``imu`` (gyro rad/s, accel m/s^2), ``mag`` (T),
-        ``baro`` (Pa), ``ground_truth`` (dict of arrays); always ``t_ns``.
+        ``baro`` (Pa), ``ground_truth`` (``(x (13,), world acceleration (3,), actuator (6,))``,
+        see :meth:`ground_truth` for it by name); always ``t_ns``. The ``imu`` and
+        ``ground_truth`` arrays are live views that the next period overwrites (the plant node
+        serialises them at once).
         """
         c = self.config
         out = {'t_ns': self.time_ns}
         sim = self.sim
+        x, accel, act = sim.live_arrays()
         if self.due(c.imu_rate_hz):
-            out['imu'] = self.sensors.imu.measure(sim.omega, sim.specific_force_body,
-                                                  1.0 / c.imu_rate_hz)
+            out['imu'] = self.sensors.imu.measure_state(x, accel, self.params.g,
+                                                        1.0 / c.imu_rate_hz)
         if self.due(c.mag_rate_hz):
             out['mag'] = self.sensors.mag.measure(sim.quaternion)
         if self.due(c.baro_rate_hz):
             out['baro'] = self.sensors.baro.measure(sim.position[2])
         if self.due(c.ground_truth_rate_hz):
-            out['ground_truth'] = self.ground_truth()
+            out['ground_truth'] = (x, accel, act)
         return out
 
     def ground_truth(self):
@@ -207,3 +218,19 @@ class PlantCore:
                 'quaternion': sim.quaternion, 'euler': sim.attitude_euler,
                 'omega': sim.omega, 'acceleration': sim.acceleration_world,
                 'thrust': act[:3], 'tilt': act[3:]}
+
+
+@njit(cache=True)
+def command_ok(u, thrust_max, tilt_limit):
+    """True exactly when :meth:`PlantCore.check_command` accepts ``u`` (6,).
+
+    Finite, thrust in ``[0, thrust_max]``, ``|tilt| <= tilt_limit`` (the bounds given with
+    check_command's tolerance).
+    """
+    for i in range(6):
+        if not math.isfinite(u[i]):
+            return False
+    for i in range(3):
+        if u[i] < 0.0 or u[i] > thrust_max or abs(u[3 + i]) > tilt_limit:
+            return False
+    return True

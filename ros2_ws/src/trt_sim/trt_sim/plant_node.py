@@ -120,6 +120,7 @@ class PlantNode(Node):
         self._started = False
         self._waiting_since_last_resend = False
         self._msgs = cv.PlantMessages()
+        self._command = cv.CommandReader()
         self._period_k = None           # period whose outputs are in self._period_out
         self._period_out = ()           # (publisher, message) of that period, in order
         self._deferred = []             # real time: the period's messages after its command
@@ -141,12 +142,13 @@ class PlantNode(Node):
 
     def _on_command(self, data):
         """Check and hold a command (CDR); in lockstep it also releases the pending period."""
-        u, armed, t_ns = cv.actuator_command_to_u(data)
+        t_ns = self._command.read(data)
         if self.lockstep and t_ns < self.core.time_ns:
             return  # answer to an earlier (resent) period
         if not self.lockstep and t_ns == self.core.time_ns:
             self.publish_deferred()            # the period is answered: now its other streams
-        if not self.core.submit(u, armed):
+        sample = self._command.sample
+        if not self.core.submit(sample[:6], sample[6] != 0.0):
             self.get_logger().warning(
                 f'rejected actuator command ({self.core.stats.rejected} so far): '
                 f'{self.core.stats.last_reject_reason}; holding the last valid command',
@@ -258,10 +260,7 @@ class PlantNode(Node):
         m = self._msgs
         msgs = [(self._pub_clock, m.clock_msg(t))]
         if 'ground_truth' in out:
-            g = out['ground_truth']
-            msgs.append((self._pub_truth, m.vehicle_state_msg(
-                t, g['position'], g['velocity'], g['quaternion'], g['euler'], g['omega'],
-                g['acceleration'], g['thrust'], g['tilt'])))
+            msgs.append((self._pub_truth, m.vehicle_state_from(t, *out['ground_truth'])))
         if 'mag' in out:
             msgs.append((self._pub_mag, m.mag_msg(t, out['mag'])))
         if 'baro' in out:

@@ -9,6 +9,8 @@ import math
 
 import numpy as np
 
+from .jit import njit
+
 
 def rot_x(a):
     """Rotation matrix Rx(a) of eq. 3.1 (a in rad)."""
@@ -108,6 +110,35 @@ def euler_from_quat(q):
     c00 = 1 - 2 * (y * y + z * z)
     theta = math.asin(max(-1.0, min(1.0, c02)))
     return np.array([math.atan2(-c12, c22), theta, math.atan2(-c01, c00)])
+
+
+@njit(cache=True)
+def rotate_to_body_k(q, v0, v1, v2, out):
+    """:func:`rotate_to_body` of ``q`` (4,) and ``(v0, v1, v2)`` into ``out`` (3,), bit for bit."""
+    w, x, y, z = q[0], q[1], q[2], q[3]
+    n = math.sqrt(w * w + x * x + y * y + z * z)
+    w, x, y, z = w / n, x / n, y / n, z / n
+    r00, r01, r02 = 1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)
+    r10, r11, r12 = 2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)
+    r20, r21, r22 = 2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)
+    out[0] = r00 * v0 + r10 * v1 + r20 * v2
+    out[1] = r01 * v0 + r11 * v1 + r21 * v2
+    out[2] = r02 * v0 + r12 * v1 + r22 * v2
+
+
+@njit(cache=True)
+def euler_into(q, out):
+    """:func:`euler_from_quat` of ``q`` (4,) into ``out`` (3,), bit for bit, for numba kernels."""
+    n = math.sqrt(np.dot(q, q))
+    w, x, y, z = q[0] / n, q[1] / n, q[2] / n, q[3] / n
+    c02 = 2 * (x * z + w * y)
+    c12 = 2 * (y * z - w * x)
+    c22 = 1 - 2 * (x * x + y * y)
+    c01 = 2 * (x * y - w * z)
+    c00 = 1 - 2 * (y * y + z * z)
+    out[0] = math.atan2(-c12, c22)
+    out[1] = math.asin(max(-1.0, min(1.0, c02)))
+    out[2] = math.atan2(-c01, c00)
 
 
 def t_matrix(phi, theta, psi):

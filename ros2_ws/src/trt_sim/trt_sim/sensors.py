@@ -16,8 +16,9 @@ import math
 
 import numpy as np
 
+from .jit import njit
 from .params import default_params
-from .rotations import rotate_to_body
+from .rotations import rotate_to_body, rotate_to_body_k
 
 G0 = 9.80665            # m/s^2, standard gravity (ISA)
 M_AIR = 0.0289644       # kg/mol, molar mass of dry air
@@ -59,50 +60,100 @@ class Mpu6050:
         self.ideal = ideal
         self.rng = np.random.default_rng(seed)
         c = self.cfg
-        if ideal:
-            self._gb, self._ab = [0.0] * 3, [0.0] * 3
-        else:
-            self._gb = self.rng.normal(0.0, c.gyro_bias_std, 3).tolist()
-            self._ab = self.rng.normal(0.0, c.accel_bias_std, 3).tolist()
+        self._bias = np.zeros(6)        # gyro bias [rad/s] (3), accel bias [m/s^2] (3)
+        if not ideal:
+            self._bias[:3] = self.rng.normal(0.0, c.gyro_bias_std, 3)
+            self._bias[3:] = self.rng.normal(0.0, c.accel_bias_std, 3)
+        self._coef = np.array([c.gyro_bias_walk, c.accel_bias_walk, c.gyro_noise_density,
+                               c.accel_noise_density, c.gyro_lsb, c.gyro_range, c.accel_lsb,
+                               c.accel_range])
+        self._out = np.zeros(6)
+        # Load (or compile) the numba kernels now, on scratch arrays (no noise drawn).
+        x0 = np.zeros(13)
+        x0[6] = 1.0
+        imu_state_kernel(x0, np.zeros(3), 9.81, np.zeros(6), np.zeros(12), self._coef, 0.01,
+                         np.zeros(6))
 
     @property
     def gyro_bias(self):
         """Current gyro bias (3,) in rad/s (turn-on bias plus its random walk so far)."""
-        return np.array(self._gb)
+        return self._bias[:3].copy()
 
     @property
     def accel_bias(self):
         """Current accelerometer bias (3,) in m/s^2."""
-        return np.array(self._ab)
+        return self._bias[3:].copy()
 
     def measure(self, omega_body, specific_force_body, dt):
         """Return ``(gyro rad/s (3,), accel m/s^2 (3,))`` for one sample of period ``dt`` s.
 
         Per axis, in this order (the module docstring's model): bias walk ``b += sigma_w
-        sqrt(dt) n``, reading ``w + b + N / sqrt(dt) n``, clip and quantise. Scalar float
-        arithmetic with the same operations and order as the array form (test_sensors.py
-        holds them bit-identical): this runs every control period.
+        sqrt(dt) n``, reading ``w + b + N / sqrt(dt) n``, clip and quantise, in one numba
+        call (:func:`imu_kernel`; test_sensors.py holds it bit-identical to the array form).
         """
-        w = np.asarray(omega_body, float).tolist()
-        a = np.asarray(specific_force_body, float).tolist()
+        w = np.asarray(omega_body, float)
+        a = np.asarray(specific_force_body, float)
+        out = self._out
         if self.ideal:
-            return np.array(w), np.array(a)
-        c = self.cfg
-        sq = math.sqrt(dt)
-        # One draw of 12 normals is the same stream as four draws of 3, in this order: gyro
-        # bias walk, accel bias walk, gyro noise, accel noise.
-        n = self.rng.standard_normal(12).tolist()
-        kg, ka = c.gyro_bias_walk * sq, c.accel_bias_walk * sq
-        ng, na = c.gyro_noise_density / sq, c.accel_noise_density / sq
-        gb, ab = self._gb, self._ab
-        for i in range(3):
-            gb[i] = gb[i] + kg * n[i]
-            ab[i] = ab[i] + ka * n[3 + i]
-        glsb, grange, alsb, arange = c.gyro_lsb, c.gyro_range, c.accel_lsb, c.accel_range
-        return (np.array([_quantise_float(w[i] + gb[i] + ng * n[6 + i], glsb, grange)
-                          for i in range(3)]),
-                np.array([_quantise_float(a[i] + ab[i] + na * n[9 + i], alsb, arange)
-                          for i in range(3)]))
+            out[:3], out[3:] = w, a
+        else:
+            # One draw of 12 normals is the same stream as four draws of 3, in this order:
+            # gyro bias walk, accel bias walk, gyro noise, accel noise.
+            imu_kernel(w, a, self._bias, self.rng.standard_normal(12), self._coef, float(dt),
+                       out)
+        return out[:3].copy(), out[3:].copy()
+
+    def measure_state(self, x, accel_world, g, dt):
+        """:meth:`measure` of a simulator state ``x`` (13,) and world acceleration (3,) [m/s^2].
+
+        The specific force ``C_n^b (a + [0 0 g])`` (:func:`specific_force`, bit for bit) and the
+        body rates ``x[10:13]`` go straight to the kernel (what the plant calls each period).
+        The two arrays returned are views of one (6,) array that the next sample overwrites.
+        """
+        out = self._out
+        if self.ideal:
+            out[:3] = x[10:13]
+            out[3:] = specific_force(x[6:10], accel_world, g)
+            return out[:3], out[3:]
+        imu_state_kernel(x, accel_world, g, self._bias, self.rng.standard_normal(12),
+                         self._coef, float(dt), out)
+        return out[:3], out[3:]
+
+
+@njit(cache=True)
+def _quantise_k(v, lsb, full_scale):
+    """:func:`_quantise_float` in numba (``rint`` rounds halves to even, as ``round`` does)."""
+    if v != v:
+        return v
+    v = -full_scale if v < -full_scale else (full_scale if v > full_scale else v)
+    r = np.rint(v / lsb)
+    return r * lsb if r != 0.0 else 0.0 * v
+
+
+@njit(cache=True)
+def imu_kernel(w, a, bias, n, coef, dt, out):
+    """The arithmetic of :meth:`Mpu6050.measure`: ``bias`` (6,) walks in place, ``out`` (6,).
+
+    ``n``: 12 standard normals (gyro walk, accel walk, gyro noise, accel noise); ``coef``: bias
+    walks, noise densities, gyro LSB and range, accel LSB and range.
+    """
+    sq = math.sqrt(dt)
+    kg, ka = coef[0] * sq, coef[1] * sq
+    ng, na = coef[2] / sq, coef[3] / sq
+    for i in range(3):
+        bias[i] = bias[i] + kg * n[i]
+        bias[3 + i] = bias[3 + i] + ka * n[3 + i]
+    for i in range(3):
+        out[i] = _quantise_k(w[i] + bias[i] + ng * n[6 + i], coef[4], coef[5])
+        out[3 + i] = _quantise_k(a[i] + bias[3 + i] + na * n[9 + i], coef[6], coef[7])
+
+
+@njit(cache=True)
+def imu_state_kernel(x, accel, g, bias, n, coef, dt, out):
+    """:func:`imu_kernel` of a simulator state (rates ``x[10:13]``, specific force from q)."""
+    sf = np.empty(3)
+    rotate_to_body_k(x[6:10], accel[0], accel[1], accel[2] + g, sf)
+    imu_kernel(x[10:13], sf, bias, n, coef, dt, out)
 
 
 class Hmc5883l:

@@ -47,6 +47,7 @@ class Simulator:
         self._gust = np.zeros(3)
         self._v_prev = np.zeros(3)
         self._no_noise = np.zeros((0, 3))
+        self._zero3 = np.zeros(3)
         self.reset()
         # Load (or compile) the numba kernel now: a zero-step call on scratch copies. Otherwise
         # the first step() pays it, e.g. 100+ ms in the middle of a --realtime flight.
@@ -99,6 +100,14 @@ class Simulator:
         if n > 0:
             self.step(u, n)
         return max(n, 0)
+
+    def live_arrays(self):
+        """``(state (13,), acceleration_world (3,), actuator (6,))`` without copies.
+
+        The simulator's own arrays (zeros for the acceleration before the first step): the
+        next step overwrites them, so read them at once (the plant does, once per period).
+        """
+        return self._x, (self._zero3 if self._accel is None else self._accel), self._act
 
     @property
     def time(self):

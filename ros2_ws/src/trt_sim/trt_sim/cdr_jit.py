@@ -1,0 +1,197 @@
+"""CDR messages read and written by numba code: a period's messages with no Python objects.
+
+Why: unpacking a message into Python floats, calling a core on them and packing the answer
+again costs tens of microseconds per message in Python (most of a node's callback), and more
+when the graph's other code has pushed it out of the caches. The graph's per-period nodes
+instead keep each outgoing message in a :class:`Buffer` that a numba kernel fills in place, and
+copy each incoming one into a :class:`Buffer` a kernel reads. The bytes are the plain CDR of
+:mod:`trt_sim.cdr` (which gives the offsets: :meth:`trt_sim.cdr.Codec.byte_offsets`), so what
+goes on the wire is unchanged.
+
+Alignment: in a :class:`Buffer` the CDR bytes start 4 bytes into 8-byte-aligned memory, so a
+field CDR aligns to its size (counted from the end of the 4-byte encapsulation header) sits at a
+multiple of its size in ``mem``: kernels read and write it through ``mem.view(float64)[o // 8]``
+and the like, with ``o`` the field's offset in ``mem`` (:meth:`Buffer.offset`).
+
+Little endian only: :meth:`Buffer.load` refuses other bytes (a big-endian or XCDR2 peer), and the
+caller falls back to the :mod:`trt_sim.cdr` path, which handles them.
+"""
+
+import numpy as np
+
+from .jit import njit
+
+PAD = 4          # bytes of mem before the CDR bytes (so CDR's alignment is mem's alignment)
+
+
+class Buffer:
+    """One message's CDR bytes in aligned memory, for numba kernels (module docstring).
+
+    ``codec``: the type's :class:`trt_sim.cdr.Codec`. ``template``: a message object whose
+    strings and sequence lengths fix the layout (its values are the initial bytes), or None
+    for a receive buffer of ``capacity`` bytes that :meth:`load` fills.
+    """
+
+    def __init__(self, codec, template=None, capacity=1024):
+        self.codec = codec
+        if template is None:
+            self._offsets = None
+            data = b''
+            size = capacity
+        else:
+            values = codec.flatten(template)
+            data = codec.pack(values)
+            self._offsets = codec.byte_offsets(values)
+            size = len(data)
+        words = np.zeros((PAD + size + 7) // 8, np.float64)
+        self.mem = words.view(np.uint8)          # length a multiple of 8: every view works
+        self.mem[PAD:PAD + len(data)] = np.frombuffer(data, np.uint8)
+        self.size = len(data)
+
+    def offset(self, path):
+        """Offset in ``mem`` of field ``path``'s first slot (a template buffer only)."""
+        if self._offsets is None:
+            raise ValueError('a receive buffer has no fixed layout')
+        return PAD + self._offsets[self.codec.slot(path).start]
+
+    def load(self, data):
+        """Copy CDR ``data`` in; returns its length, or -1.
+
+        -1: not little-endian plain CDR, or too long (the caller then decodes it with
+        :mod:`trt_sim.cdr`).
+        """
+        return load(self.mem, data)
+
+    def tobytes(self):
+        """The message's CDR bytes (what a raw publisher sends)."""
+        return self.mem[PAD:PAD + self.size].tobytes()
+
+
+def load(mem, data):
+    """:meth:`Buffer.load` on a buffer's ``mem``."""
+    return load_kernel(mem, np.frombuffer(data, np.uint8))
+
+
+@njit(cache=True)
+def string_end(mem, o):
+    """Offset in ``mem`` just past the CDR string whose length field is at ``o``."""
+    return o + 4 + mem[o:o + 4].view(np.uint32)[0]
+
+
+@njit(cache=True)
+def align(o, size):
+    """``o`` rounded up to a multiple of ``size`` (offsets in ``mem`` keep CDR's alignment)."""
+    return o + (-o % size)
+
+
+@njit(cache=True)
+def put_stamp(mem, o, t_ns):
+    """Write ``builtin_interfaces/Time`` of ``t_ns`` [ns] at offset ``o``.
+
+    Floor division, as ``divmod`` in :class:`trt_sim.cdr.Writer`; seconds beyond int32 wrap
+    (there they raise).
+    """
+    mem.view(np.int32)[o // 4] = t_ns // 1_000_000_000
+    mem.view(np.uint32)[o // 4 + 1] = t_ns % 1_000_000_000
+
+
+@njit(cache=True)
+def get_stamp(mem, o):
+    """``builtin_interfaces/Time`` at offset ``o`` as ns."""
+    return (np.int64(mem.view(np.int32)[o // 4]) * 1_000_000_000
+            + np.int64(mem.view(np.uint32)[o // 4 + 1]))
+
+
+# slot kinds a TailReader / SlotWriter handles
+F64, BOOL, U32 = 0, 1, 2
+_KINDS = {'d': F64, '?': BOOL, 'I': U32}
+
+
+class TailReader:
+    """Fields of raw messages whose only string is ``header.frame_id``, read by numba.
+
+    ``read(data, out)`` puts the slots of ``fields`` (float64, bool or uint32 slots; bools as
+    1.0/0.0) into ``out`` (float64, one entry per slot in field order) and returns the header
+    stamp [ns], or -1 if ``data`` is not little-endian plain CDR, is truncated, or does not
+    fit the buffer: the caller then decodes it with :mod:`trt_sim.cdr` (which raises for
+    truncated bytes). The fields after the frame id must start with an 8-byte one (true of
+    the graph's messages: they go on with doubles), so their offsets from the 8-aligned end
+    of the string are fixed whatever its length.
+    """
+
+    def __init__(self, codec, fields, capacity=4096):
+        from std_msgs.msg import Header
+
+        template = codec.msg_class(header=Header(frame_id='base_link'))
+        values = codec.flatten(template)
+        layout = Buffer(codec, template)
+        fid = codec.slot('header.frame_id').start
+        if [i for i, k in enumerate(codec.slot_codes) if len(k) > 1 or k == 's'] != [fid]:
+            raise TypeError(f'{codec.type_name}: only header.frame_id may be variable')
+        if codec.slot_codes[fid + 1] not in ('d', 'q', 'Q'):
+            raise TypeError(f'{codec.type_name}: the field after the frame id is not 8 bytes')
+        self._fid = layout.offset('header.frame_id')
+        base = align_py(self._fid + 4 + len(values[fid]) + 1, 8)
+        rel, kinds = [], []
+        for f in fields:
+            sl = codec.slot(f)
+            for i in range(sl.start, sl.stop):
+                if codec.slot_codes[i] not in _KINDS or i <= fid:
+                    raise TypeError(f'{codec.type_name}.{f}: not a float64/bool/uint32 field '
+                                    'after the frame id')
+                rel.append(PAD + codec.byte_offsets(values)[i] - base)
+                kinds.append(_KINDS[codec.slot_codes[i]])
+        # one int64 array for the kernel (fewer arguments: numba's call cost is per argument)
+        self._plan = np.array([layout.offset('header.stamp'), self._fid, len(rel), *rel, *kinds],
+                              np.int64)
+        self._mem = Buffer(codec, capacity=capacity).mem
+        self.n_slots = len(rel)
+        # Load (or compile) the kernels now, not at the first message of a flight (a numba
+        # cache load takes tens of milliseconds: a real-time period, or a lockstep timeout).
+        self.read(codec.pack(values), np.zeros(self.n_slots))
+
+    def read(self, data, out):
+        """Stamp [ns] and ``out`` filled, or -1 (class docstring)."""
+        return read_tail(self._mem, np.frombuffer(data, np.uint8), self._plan, out)
+
+
+def align_py(o, size):
+    """:func:`align` for Python callers."""
+    return o + (-o % size)
+
+
+@njit(cache=True)
+def load_kernel(mem, src):
+    """Copy CDR bytes ``src`` into ``mem``; their length, or -1 (not LE plain CDR, too long)."""
+    n = len(src)
+    if n < 4 or src[0] != 0 or src[1] != 1 or src[2] != 0 or src[3] != 0 or n > len(mem) - PAD:
+        return -1
+    mem[PAD:PAD + n] = src
+    return n
+
+
+@njit(cache=True)
+def read_tail(mem, src, plan, out):
+    """The kernel of :meth:`TailReader.read` (``plan``: stamp, frame id, count, offsets, kinds)."""
+    n = load_kernel(mem, src)
+    if n < 0:
+        return -1
+    end = PAD + n
+    stamp_off, fid_off, count = plan[0], plan[1], plan[2]
+    if fid_off + 4 > end:
+        return -1
+    base = align(string_end(mem, fid_off), 8)
+    f = mem.view(np.float64)
+    u = mem.view(np.uint32)
+    for i in range(count):
+        o = base + plan[3 + i]
+        k = plan[3 + count + i]
+        if o + (8 if k == F64 else (1 if k == BOOL else 4)) > end:
+            return -1
+        if k == F64:
+            out[i] = f[o // 8]
+        elif k == BOOL:
+            out[i] = 1.0 if mem[o] else 0.0
+        else:
+            out[i] = u[o // 4]
+    return get_stamp(mem, stamp_off)

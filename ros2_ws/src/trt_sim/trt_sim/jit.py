@@ -1,0 +1,87 @@
+"""``njit`` for the graph's kernels: numba's on-disk cache, never stale across files.
+
+numba's cache (``cache=True``) checks only the file that defines a kernel: a kernel that calls
+a kernel of another file (``trt_control.conversions`` calls ``trt_sim.rotations.euler_into``,
+the readers call ``trt_sim.cdr_jit``) keeps the callee's old machine code after the callee's
+file is edited, silently. Kernels made with :func:`njit` here are cached in the usual place
+(``__pycache__`` beside the source) but stamped with a hash of every ``.py`` file of the
+``trt_sim`` and ``trt_control`` packages, so an edit anywhere in them makes every cached
+kernel stale and each is compiled again (about 30 s in all; ``scripts/setup`` does it once,
+``python -m trt_bringup.warm``).
+
+The stamp is numba's own mechanism (a cache locator's ``get_source_stamp``); the locator is
+registered in front of numba's for these packages' files only.
+"""
+
+import hashlib
+import importlib.util
+import pathlib
+
+import numba
+from numba.core import caching
+
+PACKAGES = ('trt_sim', 'trt_control')
+_stamp = None
+_files = None
+
+
+def package_files():
+    """The ``.py`` files (resolved paths, sorted) whose contents make the stamp."""
+    global _files
+    if _files is None:
+        _files = _find_files()
+    return _files
+
+
+def _find_files():
+    files = []
+    for name in PACKAGES:
+        if name == __package__:
+            dirs = [pathlib.Path(__file__).resolve().parent]
+        else:
+            spec = importlib.util.find_spec(name)
+            locations = (spec.submodule_search_locations or []) if spec else []
+            dirs = [pathlib.Path(d).resolve() for d in locations]
+        for d in dirs:
+            files.extend(p.resolve() for p in d.glob('*.py'))
+    return sorted(set(files))
+
+
+def sources_stamp(files=None):
+    """SHA-1 (hex) of the names and contents of ``files`` (default :func:`package_files`)."""
+    h = hashlib.sha1()
+    for path in (package_files() if files is None else files):
+        h.update(str(path.name).encode() + b'\0' + path.read_bytes() + b'\0')
+    return h.hexdigest()
+
+
+class PackageCacheLocator(caching.InTreeCacheLocator):
+    """numba's in-tree cache for these packages' kernels, stamped with :func:`sources_stamp`."""
+
+    @classmethod
+    def from_function(cls, py_func, py_file):
+        """This locator for a function defined in one of :data:`PACKAGES`, else None."""
+        if pathlib.Path(py_file).resolve() not in package_files():
+            return None
+        return super().from_function(py_func, py_file)
+
+    def get_source_stamp(self):
+        """The packages' stamp (numba compares it with the one saved beside the cache)."""
+        global _stamp
+        if _stamp is None:
+            _stamp = sources_stamp()
+        return _stamp
+
+
+def _register():
+    impl = getattr(caching, 'CacheImpl', None) or caching._CacheImpl     # numba >= 0.61 / older
+    classes = impl._locator_classes
+    if PackageCacheLocator not in classes:
+        classes.insert(0, PackageCacheLocator)
+
+
+def njit(*args, **kwargs):
+    """``numba.njit(cache=True)`` with the :class:`PackageCacheLocator` (same arguments)."""
+    _register()
+    kwargs.setdefault('cache', True)
+    return numba.njit(*args, **kwargs)

@@ -1,0 +1,189 @@
+"""The numba message paths (trt_sim.cdr_jit) read and write exactly what trt_sim.cdr does.
+
+The graph's per-period nodes read their inputs with ``*Reader.read`` and write their outputs with
+the kernel writers; these must give the same values and the same bytes as the reference
+``Codec``/``Writer`` path (itself checked against rclpy in test_cdr.py), for every frame-id length
+(the string moves everything after it), for messages reused period after period, and must hand
+other bytes (big endian, XCDR2, truncated) to the reference path.
+"""
+
+import random
+import struct
+
+import numpy as np
+import pytest
+from rclpy.serialization import serialize_message
+
+from trt_control import conversions as ccv
+from trt_control import lqr
+from trt_control.altitude import altitude_from_config
+from trt_control.controller import Controller, Setpoint, controller_config_from
+from trt_control.estimator import AttitudeEstimator
+from trt_msgs.msg import ActuatorCommand, ControllerStatus
+from trt_sim import cdr, cdr_jit
+from trt_sim import conversions as cv
+from trt_sim.rotations import euler_from_quat
+
+TYPES = [('sensor_msgs.msg', 'Imu'), ('trt_msgs.msg', 'VehicleState'),
+         ('trt_msgs.msg', 'Attitude'), ('trt_msgs.msg', 'ActuatorCommand'),
+         ('trt_msgs.msg', 'ControllerStatus'), ('trt_msgs.msg', 'Setpoint'),
+         ('rosgraph_msgs.msg', 'Clock'), ('sensor_msgs.msg', 'FluidPressure')]
+
+
+def _cls(module, name):
+    import importlib
+    return getattr(importlib.import_module(module), name)
+
+
+def _random_values(codec, rng):
+    out = []
+    for code in codec.slot_codes:
+        if code == 's':
+            out.append('x' * rng.randrange(0, 20))
+        elif code.startswith('seq:'):
+            out.append(tuple(float(i) if code[4:] == 'd' else bool(i % 2)
+                             for i in range(rng.randrange(0, 11))))
+        elif code == '?':
+            out.append(rng.random() < 0.5)
+        elif code in 'df':
+            out.append(float(np.float32(rng.uniform(-1e3, 1e3))))
+        else:
+            out.append(rng.randrange(0, 200))
+    return out
+
+
+@pytest.mark.parametrize('module,name', TYPES)
+def test_byte_offsets_point_at_every_slot(module, name):
+    """Each slot's offset unpacks to its value, for random string and sequence lengths."""
+    codec = cdr.Codec(_cls(module, name))
+    rng = random.Random(name)
+    for _ in range(100):
+        values = _random_values(codec, rng)
+        data = codec.pack(values)
+        for v, code, off in zip(values, codec.slot_codes, codec.byte_offsets(values)):
+            if code == 's':
+                n = struct.unpack_from('<I', data, off)[0]
+                assert data[off + 4:off + 4 + n] == v.encode() + b'\x00'
+            elif code.startswith('seq:'):
+                if v:
+                    assert struct.unpack_from(f'<{len(v)}{code[4:]}', data, off) == tuple(v)
+                assert off <= len(data)
+            else:
+                assert struct.unpack_from('<' + code, data, off)[0] == v
+
+
+def _frames():
+    return ['', 'a', 'base_link', 'x' * 7, 'y' * 8, 'z' * 13, 'w' * 17, 'imu_link/0']
+
+
+@pytest.mark.parametrize('frame', _frames())
+def test_readers_read_what_the_codec_reads(frame):
+    """ImuReader, AttitudeReader, CommandReader on rclpy's bytes, every alignment of the tail."""
+    rng = np.random.default_rng(len(frame))
+    imu, att, cmd = cv.ImuReader(), ccv.AttitudeReader(), cv.CommandReader()
+    for k in range(20):
+        t = int(rng.integers(0, 10**12))
+        v = rng.normal(size=6)
+        m = cv.imu_msg(t, v[:3], v[3:])
+        m.header.frame_id = frame
+        data = serialize_message(m)
+        assert imu.read(data) == t and imu.sample.tolist() == v.tolist()
+        a = ccv.attitude_msg(t, (1.0, 0.0, 0.0, 0.0), v[:3], v[3:], k % 2 == 0, k)
+        a.header.frame_id = frame
+        ref = ccv.attitude_to_arrays(serialize_message(a))
+        assert att.read(serialize_message(a)) == t == ref[0]
+        assert att.sample.tolist() == [*ref[1], *ref[2], 1.0 if ref[3] else 0.0]
+        c = cv.actuator_command_msg(t, np.abs(v[:3]), v[3:], armed=k % 3 != 0)
+        c.header.frame_id = frame
+        u, armed, t_ref = cv.actuator_command_to_u(serialize_message(c))
+        assert cmd.read(serialize_message(c)) == t == t_ref
+        assert cmd.sample.tolist() == [*u, 1.0 if armed else 0.0]
+
+
+def test_readers_hand_other_bytes_to_the_codec():
+    """Big endian goes through trt_sim.cdr; truncated bytes raise; message objects are read."""
+    codec = cv.codec(ActuatorCommand)
+    values = codec.flatten(cv.actuator_command_msg(5_000_000_123, (1.0, 2.0, 3.0),
+                                                   (0.1, 0.2, 0.3), armed=True))
+    st = codec._compile('>', (len('base_link') + 1,))[0]
+    be = cdr.ENCAPSULATION_BE + st.pack(*values[:2], 10, b'base_link', *values[3:])
+    reader = cdr_jit.TailReader(codec, ('thrust', 'tilt', 'armed'))
+    assert reader.read(be, np.zeros(7)) == -1
+    cmd = cv.CommandReader()
+    assert cmd.read(be) == 5_000_000_123
+    assert cmd.sample.tolist() == [1.0, 2.0, 3.0, 0.1, 0.2, 0.3, 1.0]
+    le = codec.pack(values)
+    assert reader.read(le[:60], np.zeros(7)) == -1
+    with pytest.raises(ValueError, match='ActuatorCommand'):
+        cmd.read(le[:60])
+    assert reader.read(le + bytes(8), np.zeros(7)) == 5_000_000_123   # rclpy's spare bytes
+    assert cmd.read(cv.actuator_command_msg(7, (1.0,) * 3, (0.0,) * 3)) == 7
+    long = cv.actuator_command_msg(9, (1.0,) * 3, (0.0,) * 3)
+    long.header.frame_id = 'f' * 5000                 # beyond the buffer: the codec reads it
+    assert cmd.read(serialize_message(long)) == 9
+    with pytest.raises(TypeError, match='only header.frame_id may be variable'):
+        cdr_jit.TailReader(cv.codec(ControllerStatus), ('mode',))
+
+
+def test_plant_truth_writer_is_the_field_writer():
+    """vehicle_state_from(x, accel, actuator) == vehicle_state_msg with the Euler of x's q."""
+    m = cv.PlantMessages()
+    rng = np.random.default_rng(2)
+    for _ in range(200):
+        t = int(rng.integers(0, 10**12))
+        x = rng.normal(size=13)
+        x[6:10] /= np.linalg.norm(x[6:10]) * rng.uniform(0.9, 1.1)   # near-unit, as RK4 gives
+        acc, act = rng.normal(size=3), rng.normal(size=6)
+        ref = m.vehicle_state_msg(t, x[0:3], x[3:6], x[6:10], euler_from_quat(x[6:10]),
+                                  x[10:13], acc, act[:3], act[3:])
+        assert m.vehicle_state_from(t, x, acc, act) == ref
+
+
+def test_estimator_writer_and_step_are_update_and_write():
+    """``step`` + ``write_state``: the bytes of ``update`` + ``write(output())``, drops too."""
+    rng = np.random.default_rng(4)
+    for filt in ('complementary', 'mahony', 'madgwick'):
+        a = AttitudeEstimator(filter=filt, calibrate_samples=20)
+        b = AttitudeEstimator(filter=filt, calibrate_samples=20)
+        assert a.q.tolist() == [1.0, 0.0, 0.0, 0.0]
+        wa, wb = ccv.AttitudeWriter(), ccv.AttitudeWriter()
+        for k in range(600):
+            s = np.r_[rng.normal(0, 0.3, 3), rng.normal(0, 1, 3) + [0, 0, 9.8]]
+            if k % 97 == 5:
+                s[rng.integers(0, 6)] = (np.nan, np.inf, 1e6)[k % 3]
+            dt = -1.0 if k % 131 == 7 else 1 / 300
+            ok = a.step(s, dt)
+            out = b.update(s[:3], s[3:], dt)
+            assert ok == (out is not None), (filt, k)
+            assert a.samples == b.samples and a.dropped_samples == b.dropped_samples
+            ref = b.output()
+            assert (wa.write_state(k, a.state, a.calibrated, a.dropped_samples)
+                    == wb.write(k, ref.q, ref.euler, ref.rates, ref.calibrated,
+                                ref.dropped_samples)), (filt, k)
+
+
+def test_controller_writers_are_the_status_and_command_writers():
+    """write_u / write_period give the bytes of write(status) in every mode and after renames."""
+    gains = lqr.design_from_config(None)
+    ctl = Controller(gains, controller_config_from(), altitude_from_config())
+    cw, sw = ccv.CommandWriter(), ccv.StatusWriter()
+    rng = np.random.default_rng(8)
+    modes = set()
+    for k in range(900):
+        t = k / 300
+        att = None if 300 <= k < 320 else np.r_[rng.normal(0, 0.3, 3), rng.normal(0, 2, 3)]
+        sp = (Setpoint(roll=rng.normal(0, 0.3), thrust_scale=rng.uniform(0.5, 1.6),
+                       forward=rng.normal(0, 0.5), altitude_hold=k > 600, altitude=1.0)
+              if k % 50 == 0 else None)
+        if k == 450:
+            ctl.set_gains(lqr.gains_from_matrix(gains.K * 1.1, gains.u0, name='renamed-set'))
+        if k == 700:
+            ctl.disarm()
+        ctl.run_period(t, att, sp, altitude=rng.uniform(0.5, 1.5))
+        status = ctl.status()
+        modes.add(status.mode)
+        t_ns = int(t * 1e9)
+        assert sw.write_period(t_ns, ctl) == sw.write(t_ns, status), k
+        assert cw.write_u(t_ns, ctl.u, ctl.armed) == cw.write(t_ns, ctl.u[:3], ctl.u[3:],
+                                                             ctl.armed), k
+    assert modes == {0, 1, 2}
