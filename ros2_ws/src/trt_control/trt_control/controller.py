@@ -394,16 +394,6 @@ def finite6(x):
 
 
 @njit(cache=True)
-def _clip_k(x, lo, hi):
-    """:func:`_clip` in numba."""
-    if x < lo:
-        x = lo
-    if x > hi:
-        x = hi
-    return x
-
-
-@njit(cache=True)
 def active_kernel(z, att, sp, packed, e_psi, scale, out):
     """Steps 3 and 4 of the module docstring (active mode); returns the new ``e_psi``.
 
@@ -449,6 +439,9 @@ def _clip(x, lo, hi):
     if x > hi:
         x = hi
     return x
+
+
+_clip_k = njit(cache=True)(_clip)      # the same function in numba (for active_kernel)
 
 
 def controller_config_from(cfg=None, params=None):

@@ -187,11 +187,7 @@ def _write_attitude(mem, offs, t_ns, s, calibrated, dropped):
 @njit(cache=True)
 def _write_command(mem, offs, t_ns, u, armed):
     """Kernel of :meth:`CommandWriter.write_u`."""
-    cdr_jit.put_stamp(mem, offs[0], t_ns)
-    f = mem.view(np.float64)
-    for i in range(3):
-        f[offs[1] // 8 + i] = u[i]
-        f[offs[2] // 8 + i] = u[3 + i]
+    cdr_jit.put_stamp_and_vectors(mem, offs, t_ns, u[:3], u[3:])
     mem[offs[3]] = 1 if armed else 0
 
 

@@ -96,6 +96,16 @@ def put_stamp(mem, o, t_ns):
 
 
 @njit(cache=True)
+def put_stamp_and_vectors(mem, offs, t_ns, a, b):
+    """Stamp ``t_ns`` at ``offs[0]``, 3 doubles of ``a`` at ``offs[1]`` and of ``b`` at offs[2]."""
+    put_stamp(mem, offs[0], t_ns)
+    f = mem.view(np.float64)
+    for i in range(3):
+        f[offs[1] // 8 + i] = a[i]
+        f[offs[2] // 8 + i] = b[i]
+
+
+@njit(cache=True)
 def get_stamp(mem, o):
     """``builtin_interfaces/Time`` at offset ``o`` as ns."""
     return (np.int64(mem.view(np.int32)[o // 4]) * 1_000_000_000

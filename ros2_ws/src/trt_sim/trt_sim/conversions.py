@@ -216,8 +216,8 @@ class PlantMessages:
     def imu_msg(self, t_ns, gyro, accel):
         """``sensor_msgs/Imu`` (see :func:`imu_msg`, zero variances); gyro, accel (3,)."""
         b = self._imu_buf
-        _write_imu(b.mem, self._imu_offs, int(t_ns), np.asarray(gyro, float),
-                   np.asarray(accel, float))
+        cdr_jit.put_stamp_and_vectors(b.mem, self._imu_offs, int(t_ns),
+                                      np.asarray(gyro, float), np.asarray(accel, float))
         return b.tobytes()
 
     def mag_msg(self, t_ns, field_tesla):
@@ -245,16 +245,6 @@ class PlantMessages:
         b = self._truth_buf
         _write_truth(b.mem, self._truth_offs, int(t_ns), x, accel, actuator)
         return b.tobytes()
-
-
-@njit(cache=True)
-def _write_imu(mem, offs, t_ns, gyro, accel):
-    """Kernel of :meth:`PlantMessages.imu_msg`."""
-    cdr_jit.put_stamp(mem, offs[0], t_ns)
-    f = mem.view(np.float64)
-    for i in range(3):
-        f[offs[1] // 8 + i] = gyro[i]
-        f[offs[2] // 8 + i] = accel[i]
 
 
 @njit(cache=True)
