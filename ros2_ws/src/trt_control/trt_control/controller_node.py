@@ -127,8 +127,11 @@ class ControllerNode(Node):
         self._attitude_arrived(g['t_ns'], np.concatenate([g['euler'], g['omega']]), True)
 
     def _attitude_arrived(self, t_ns, attitude, usable):
-        """``attitude``: ``[phi, theta, psi, p, q, r]`` (the first six entries are used)."""
-        """Keep a usable attitude and serve the period it answers (or resend for a repeat)."""
+        """Keep a usable attitude and serve the period it answers (or resend for a repeat).
+
+        ``attitude``: ``[phi, theta, psi, p, q, r]`` [rad, rad/s] (the first six entries are
+        used, copied).
+        """
         if self.served_ns is not None and t_ns <= self.served_ns:
             if t_ns == self.served_ns and self._last_cmd is not None:
                 self._pub_cmd.publish(self._last_cmd)     # lockstep resend: same answer

@@ -52,10 +52,11 @@ class EstimatorNode(Node):
             self._last_used = t_ns
         elif not (core.calibrated or self.values['publish_during_calibration']):
             return
-        # else a dropped sample: the previous estimate again
+        # (after a dropped sample this is the previous estimate again)
         self._last_msg = self._writer.write_state(t_ns, core.state, core.calibrated,
                                                   core.dropped_samples)
         self._pub.publish(self._last_msg)
+
 
 def main(args=None):
     """Run the estimator node until Ctrl-C (``ros2 run`` entry point)."""
