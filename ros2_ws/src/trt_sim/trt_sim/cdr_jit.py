@@ -13,8 +13,8 @@ field CDR aligns to its size (counted from the end of the 4-byte encapsulation h
 multiple of its size in ``mem``: kernels read and write it through ``mem.view(float64)[o // 8]``
 and the like, with ``o`` the field's offset in ``mem`` (:meth:`Buffer.offset`).
 
-Little endian only: :meth:`Buffer.load` refuses other bytes (a big-endian or XCDR2 peer), and the
-caller falls back to the :mod:`trt_sim.cdr` path, which handles them.
+Little endian only: :meth:`TailReader.read` refuses other bytes (a big-endian or XCDR2 peer),
+and the caller falls back to the :mod:`trt_sim.cdr` path, which handles them.
 """
 
 import numpy as np
@@ -29,7 +29,8 @@ class Buffer:
 
     ``codec``: the type's :class:`trt_sim.cdr.Codec`. ``template``: a message object whose
     strings and sequence lengths fix the layout (its values are the initial bytes), or None
-    for a receive buffer of ``capacity`` bytes that :meth:`load` fills.
+    for a receive buffer of ``capacity`` bytes that a reader's kernel fills
+    (:class:`TailReader`).
     """
 
     def __init__(self, codec, template=None, capacity=1024):
@@ -54,22 +55,9 @@ class Buffer:
             raise ValueError('a receive buffer has no fixed layout')
         return PAD + self._offsets[self.codec.slot(path).start]
 
-    def load(self, data):
-        """Copy CDR ``data`` in; returns its length, or -1.
-
-        -1: not little-endian plain CDR, or too long (the caller then decodes it with
-        :mod:`trt_sim.cdr`).
-        """
-        return load(self.mem, data)
-
     def tobytes(self):
         """The message's CDR bytes (what a raw publisher sends)."""
         return self.mem[PAD:PAD + self.size].tobytes()
-
-
-def load(mem, data):
-    """:meth:`Buffer.load` on a buffer's ``mem``."""
-    return load_kernel(mem, np.frombuffer(data, np.uint8))
 
 
 @njit(cache=True)
