@@ -7,9 +7,6 @@ the kernel writers; these must give the same values and the same bytes as the re
 other bytes (big endian, XCDR2, truncated) to the reference path.
 """
 
-import random
-import struct
-
 import numpy as np
 import pytest
 from rclpy.serialization import serialize_message
@@ -23,53 +20,6 @@ from trt_msgs.msg import ActuatorCommand, ControllerStatus
 from trt_sim import cdr, cdr_jit
 from trt_sim import conversions as cv
 from trt_sim.rotations import euler_from_quat
-
-TYPES = [('sensor_msgs.msg', 'Imu'), ('trt_msgs.msg', 'VehicleState'),
-         ('trt_msgs.msg', 'Attitude'), ('trt_msgs.msg', 'ActuatorCommand'),
-         ('trt_msgs.msg', 'ControllerStatus'), ('trt_msgs.msg', 'Setpoint'),
-         ('rosgraph_msgs.msg', 'Clock'), ('sensor_msgs.msg', 'FluidPressure')]
-
-
-def _cls(module, name):
-    import importlib
-    return getattr(importlib.import_module(module), name)
-
-
-def _random_values(codec, rng):
-    out = []
-    for code in codec.slot_codes:
-        if code == 's':
-            out.append('x' * rng.randrange(0, 20))
-        elif code.startswith('seq:'):
-            out.append(tuple(float(i) if code[4:] == 'd' else bool(i % 2)
-                             for i in range(rng.randrange(0, 11))))
-        elif code == '?':
-            out.append(rng.random() < 0.5)
-        elif code in 'df':
-            out.append(float(np.float32(rng.uniform(-1e3, 1e3))))
-        else:
-            out.append(rng.randrange(0, 200))
-    return out
-
-
-@pytest.mark.parametrize('module,name', TYPES)
-def test_byte_offsets_point_at_every_slot(module, name):
-    """Each slot's offset unpacks to its value, for random string and sequence lengths."""
-    codec = cdr.Codec(_cls(module, name))
-    rng = random.Random(name)
-    for _ in range(100):
-        values = _random_values(codec, rng)
-        data = codec.pack(values)
-        for v, code, off in zip(values, codec.slot_codes, codec.byte_offsets(values)):
-            if code == 's':
-                n = struct.unpack_from('<I', data, off)[0]
-                assert data[off + 4:off + 4 + n] == v.encode() + b'\x00'
-            elif code.startswith('seq:'):
-                if v:
-                    assert struct.unpack_from(f'<{len(v)}{code[4:]}', data, off) == tuple(v)
-                assert off <= len(data)
-            else:
-                assert struct.unpack_from('<' + code, data, off)[0] == v
 
 
 def _frames():

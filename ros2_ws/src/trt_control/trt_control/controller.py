@@ -176,16 +176,17 @@ class Controller:
         self.altitude = altitude
         self._gains = gains
         self._pending = None
-        self._packed_for = None         # the gain set self._packed was made from
         self._sp = None                 # the setpoint as an array for the kernel
         self.gain_version = 0
         self.armed = bool(armed)
         self.reset()
+        self._packed_for = gains        # the gain set self._packed was made from
+        self._packed = pack_gains(gains, self.config)
         # Load (or compile) the numba kernels now, on scratch arrays, not in the first period
         # (tens of milliseconds: a real-time period, or a lockstep timeout).
         finite6(np.zeros(6))
-        active_kernel(np.zeros(3), np.zeros(6), np.zeros(5), pack_gains(gains, self.config),
-                      0.0, 1.0, np.zeros(N_OUT))
+        active_kernel(np.zeros(3), np.zeros(6), np.zeros(5), self._packed, 0.0, 1.0,
+                      np.zeros(N_OUT))
 
     # ----------------------------------------------------------------- gains and state
     @property
@@ -351,11 +352,6 @@ class Controller:
         return (mode, self._out, self.z, self._gains.name, self.gain_version, alt_err,
                 self.stale_inputs)
 
-    @property
-    def last_mode(self):
-        """Mode of the last period (None before the first)."""
-        return None if self._period is None else self._period[0]
-
     def _shape(self, v, scale, forward, sideways):
         """SP_u and limits: thrust scale, feed-forward tilts, clipping; returns (u, saturated)."""
         cfg = self.config
@@ -409,7 +405,7 @@ def active_kernel(z, att, sp, packed, e_psi, scale, out):
     x = e_psi + e_r * dt
     x = -ylim if -ylim > x else x          # Python's max(x, -ylim), then min(x, ylim)
     e_psi = ylim if ylim < x else x
-    e = out[O_E:O_E + 9]
+    e = out[O_E:O_E + NX_FULL]
     e[3], e[4], e[5] = att[0] - sp[0], att[1] - sp[1], e_psi
     for i in range(3):
         e[i] = _clip_k(z[i] + packed[P_MASK + i] * e[3 + i] * dt, -lim, lim)

@@ -15,7 +15,7 @@ from trt_msgs.msg import Attitude, ControllerStatus, RcInput
 from trt_msgs.msg import Setpoint as SetpointMsg
 from trt_sim import cdr_jit
 from trt_sim.conversions import (
-    RAW,
+    FieldReader,
     ImuReader,
     Reader,
     actuator_command_msg,
@@ -60,28 +60,11 @@ def attitude_to_arrays(msg):
             bool(v[r['calibrated'].start]))
 
 
-class AttitudeReader:
-    """Raw ``/trt/attitude`` bytes -> stamp [ns] and ``sample`` (7,) float64.
-
-    ``sample`` = euler [rad] (3), body rates [rad/s] (3), calibrated (1.0 / 0.0): what the
-    controller reads each period, by numba (``trt_sim.cdr_jit.TailReader``); other bytes go
-    through :func:`attitude_to_arrays` (which raises ``ValueError`` for truncated ones).
-    """
+class AttitudeReader(FieldReader):
+    """``/trt/attitude``: ``sample`` = euler [rad] (3), rates [rad/s] (3), calibrated (1 / 0)."""
 
     def __init__(self):
-        self._reader = cdr_jit.TailReader(_ATTITUDE.codec,
-                                          ('euler', 'angular_velocity', 'calibrated'))
-        self.sample = np.zeros(7)
-
-    def read(self, data):
-        """Stamp [ns] of ``data`` (CDR bytes or a message object); fills ``sample``."""
-        t_ns = -1 if not isinstance(data, RAW) else self._reader.read(data, self.sample)
-        if t_ns < 0:
-            t_ns, euler, rates, calibrated = attitude_to_arrays(data)
-            self.sample[:3], self.sample[3:6] = euler, rates
-            self.sample[6] = 1.0 if calibrated else 0.0
-        return t_ns
-
+        super().__init__(Attitude, 'euler', 'angular_velocity', 'calibrated')
 
 def setpoint_from_msg(msg):
     """``trt_msgs/Setpoint`` (object or CDR) -> core :class:`~trt_control.controller.Setpoint`."""

@@ -71,6 +71,27 @@ def test_pack_is_what_rclpy_reads_and_unpack_reads_what_rclpy_writes(module, nam
         _same(codec.flatten(codec.build(values)), values)
 
 
+@pytest.mark.parametrize('module,name', TYPES)
+def test_byte_offsets_point_at_every_slot(module, name):
+    """Each slot's offset unpacks to its value, for random string and sequence lengths."""
+    import struct
+
+    codec = cdr.Codec(_cls(module, name))
+    rng = random.Random(name)
+    for _ in range(100):
+        values = _random_values(codec, rng)
+        data = codec.pack(values)
+        for v, code, off in zip(values, codec.slot_codes, codec.byte_offsets(values)):
+            if code == 's':
+                n = struct.unpack_from('<I', data, off)[0]
+                assert data[off + 4:off + 4 + n] == v.encode() + b'\x00'
+            elif code.startswith('seq:'):
+                if v:
+                    assert struct.unpack_from(f'<{len(v)}{code[4:]}', data, off) == tuple(v)
+                assert off <= len(data)
+            else:
+                _same([struct.unpack_from('<' + code, data, off)[0]], [v])
+
 def test_big_endian_and_bad_input():
     """Big-endian CDR decodes; other encapsulations and short data fail with the type named."""
     from sensor_msgs.msg import FluidPressure

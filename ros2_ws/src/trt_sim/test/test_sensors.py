@@ -188,6 +188,9 @@ def test_quantise_kernel_is_the_float_quantiser_bit_for_bit():
         got, ref = _quantise_k(float(v), lsb, fs), _quantise_float(float(v), lsb, fs)
         assert got == ref or (math.isnan(got) and math.isnan(ref)), v
         assert math.copysign(1, got) == math.copysign(1, ref), v
+    for v in (0.5, -0.5, 1.5, -1.5, 2.5, -2.5):            # exact halves: to even, both
+        assert _quantise_k(v, 1.0, 10.0) == _quantise_float(v, 1.0, 10.0) == 2 * round(v / 2)
+        assert math.copysign(1, _quantise_k(v, 1.0, 10.0)) == math.copysign(1, v)
 
 
 def test_measure_state_is_measure_of_the_specific_force(params):

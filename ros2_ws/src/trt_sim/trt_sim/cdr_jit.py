@@ -100,7 +100,7 @@ def get_stamp(mem, o):
             + np.int64(mem.view(np.uint32)[o // 4 + 1]))
 
 
-# slot kinds a TailReader / SlotWriter handles
+# slot kinds a TailReader reads
 F64, BOOL, U32 = 0, 1, 2
 _KINDS = {'d': F64, '?': BOOL, 'I': U32}
 
@@ -129,7 +129,8 @@ class TailReader:
         if codec.slot_codes[fid + 1] not in ('d', 'q', 'Q'):
             raise TypeError(f'{codec.type_name}: the field after the frame id is not 8 bytes')
         self._fid = layout.offset('header.frame_id')
-        base = align_py(self._fid + 4 + len(values[fid]) + 1, 8)
+        base = align(self._fid + 4 + len(values[fid]) + 1, 8)
+        offsets = codec.byte_offsets(values)
         rel, kinds = [], []
         for f in fields:
             sl = codec.slot(f)
@@ -137,7 +138,7 @@ class TailReader:
                 if codec.slot_codes[i] not in _KINDS or i <= fid:
                     raise TypeError(f'{codec.type_name}.{f}: not a float64/bool/uint32 field '
                                     'after the frame id')
-                rel.append(PAD + codec.byte_offsets(values)[i] - base)
+                rel.append(PAD + offsets[i] - base)
                 kinds.append(_KINDS[codec.slot_codes[i]])
         # one int64 array for the kernel (fewer arguments: numba's call cost is per argument)
         self._plan = np.array([layout.offset('header.stamp'), self._fid, len(rel), *rel, *kinds],
@@ -151,11 +152,6 @@ class TailReader:
     def read(self, data, out):
         """Stamp [ns] and ``out`` filled, or -1 (class docstring)."""
         return read_tail(self._mem, np.frombuffer(data, np.uint8), self._plan, out)
-
-
-def align_py(o, size):
-    """:func:`align` for Python callers."""
-    return o + (-o % size)
 
 
 @njit(cache=True)

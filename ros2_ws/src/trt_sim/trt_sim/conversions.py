@@ -181,8 +181,6 @@ class PlantMessages:
 
     def __init__(self):
         zero = (0.0, 0.0, 0.0)
-        self._clock = writer(clock_msg(0), ('clock',))
-        self._imu = writer(imu_msg(0, zero, zero), ('angular_velocity', 'linear_acceleration'))
         self._mag = writer(mag_msg(0, zero), ('magnetic_field',))
         self._baro = writer(baro_msg(0, 0.0), ('fluid_pressure',))
         self._truth = writer(
@@ -305,48 +303,43 @@ def imu_to_arrays(msg):
             np.array(v[r['linear_acceleration']]))
 
 
-class CommandReader:
-    """Raw ``/trt/actuator_command`` bytes -> stamp [ns] and ``sample`` (7,) float64.
+class FieldReader:
+    """Raw bytes of one message type -> header stamp [ns] and ``sample``, the slots of ``fields``.
 
-    ``sample`` = thrust [N] (3), tilt [rad] (3), armed (1.0 / 0.0), read by numba
-    (:class:`cdr_jit.TailReader`); other bytes go through :func:`actuator_command_to_u`
-    (which raises ``ValueError`` for truncated ones).
+    ``sample`` is one reused float64 array (bools as 1.0 / 0.0), filled by numba
+    (:class:`cdr_jit.TailReader`) from little-endian plain CDR; other bytes (another encoding)
+    and message objects go through :class:`Reader`, which also raises ``ValueError`` for
+    truncated bytes. What the nodes read each period with.
     """
 
-    def __init__(self):
-        self._reader = cdr_jit.TailReader(codec(ActuatorCommand), ('thrust', 'tilt', 'armed'))
-        self.sample = np.zeros(7)
+    def __init__(self, msg_class, *fields):
+        self._reader = cdr_jit.TailReader(codec(msg_class), fields)
+        self._ref = Reader(msg_class, *fields)
+        self._index = [i for f in fields for i in range(self._ref[f].start, self._ref[f].stop)]
+        self.sample = np.zeros(len(self._index))
 
     def read(self, data):
         """Stamp [ns] of ``data`` (CDR bytes or a message object); fills ``sample``."""
         t_ns = -1 if not isinstance(data, RAW) else self._reader.read(data, self.sample)
         if t_ns < 0:
-            u, armed, t_ns = actuator_command_to_u(data)
-            self.sample[:6] = u
-            self.sample[6] = 1.0 if armed else 0.0
+            values = self._ref.slots(data)
+            self.sample[:] = [values[i] for i in self._index]
+            t_ns = self._ref.stamp_ns(values)
         return t_ns
 
 
-class ImuReader:
-    """Raw ``/trt/imu`` bytes -> stamp [ns] and ``sample`` = gyro [rad/s], accel [m/s^2] (6,).
-
-    The estimator's per-sample reader: numba reads the bytes (:class:`cdr_jit.TailReader`)
-    into the reused ``sample`` array; bytes it does not take (another encoding) go through
-    :func:`imu_to_arrays`, which also raises ``ValueError`` for truncated ones.
-    """
+class CommandReader(FieldReader):
+    """``/trt/actuator_command``: ``sample`` = thrust [N] (3), tilt [rad] (3), armed (1 / 0)."""
 
     def __init__(self):
-        self._reader = cdr_jit.TailReader(codec(Imu), ('angular_velocity', 'linear_acceleration'))
-        self.sample = np.zeros(6)
+        super().__init__(ActuatorCommand, 'thrust', 'tilt', 'armed')
 
-    def read(self, data):
-        """Stamp [ns] of ``data`` (CDR bytes or a message object); fills ``sample``."""
-        t_ns = -1 if not isinstance(data, RAW) else self._reader.read(data, self.sample)
-        if t_ns < 0:
-            t_ns, gyro, accel = imu_to_arrays(data)
-            self.sample[:3], self.sample[3:] = gyro, accel
-        return t_ns
 
+class ImuReader(FieldReader):
+    """``/trt/imu``: ``sample`` = gyro [rad/s] (3), accel [m/s^2] (3) (the estimator's input)."""
+
+    def __init__(self):
+        super().__init__(Imu, 'angular_velocity', 'linear_acceleration')
 
 def clock_to_ns(msg):
     """``rosgraph_msgs/Clock`` (object or CDR) -> time [ns]."""

@@ -120,14 +120,7 @@ class Mpu6050:
         return out[:3], out[3:]
 
 
-@njit(cache=True)
-def _quantise_k(v, lsb, full_scale):
-    """:func:`_quantise_float` in numba (``rint`` rounds halves to even, as ``round`` does)."""
-    if v != v:
-        return v
-    v = -full_scale if v < -full_scale else (full_scale if v > full_scale else v)
-    r = np.rint(v / lsb)
-    return r * lsb if r != 0.0 else 0.0 * v
+_quantise_k = njit(cache=True)(_quantise_float)     # the same function in numba (IMU kernel)
 
 
 @njit(cache=True)
