@@ -7,6 +7,9 @@ the scenario set (seed, ideal sensors, timing mode, initial state, effects).
 
 Composed (default): every node in this process on one executor (rclpy's EventsExecutor, as
 ros2/examples ``composed.py`` composes nodes), sim time from the plant's ``/clock``, lockstep.
+Messages between the composed nodes skip the middleware while no other process listens
+(:mod:`trt_sim.intra_process`, as rclcpp's intra-process comms); ``dds=True`` sends them all
+through DDS.
 ``processes=True``: each node is its own OS process (the same console scripts ``ros2 run``
 starts) talking over DDS on localhost; this process only watches ``/clock`` and stops them.
 
@@ -168,13 +171,15 @@ def python_stack(ctx, params):
 
 def fly(scenario, out_dir=None, seed=0, ideal_sensors=False, realtime=False, processes=False,
         effects=None, progress=False, kill=None, duration=None, stack=python_stack,
-        params_hook=None):
+        params_hook=None, dds=False):
     """Fly ``scenario`` (a built-in name, YAML path or Scenario) and write the run's outputs.
 
     ``kill``: optional ``(node_name, t_sim_s)`` (``processes`` only): SIGKILL that node's process
     at that sim time (fault injection). ``duration``: override the scenario's duration [s].
     ``stack``: the composed flight stack factory (see :func:`python_stack`); ``params_hook``:
     optional ``f(params) -> None`` to adjust the per-node parameters (``trt hil`` uses both).
+    ``dds``: composed, but every message through the middleware (no intra-process delivery,
+    :mod:`trt_sim.intra_process`); for comparison and for debugging the DDS path.
     Returns the summary dict (also written to ``out_dir/summary.json``).
     """
     scn = scenario if isinstance(scenario, scenario_mod.Scenario) else scenario_mod.load(
@@ -187,6 +192,8 @@ def fly(scenario, out_dir=None, seed=0, ideal_sensors=False, realtime=False, pro
         scn = dataclasses.replace(scn, duration_s=float(duration))
     if kill is not None and not processes:
         raise ValueError('--kill needs --processes (a composed graph has one process)')
+    if dds and processes:
+        raise ValueError('--dds is for the composed graph (--processes always uses DDS)')
     out = pathlib.Path(out_dir) if out_dir is not None else default_out_dir(scn.name)
     if out.exists() and any(out.iterdir()):
         raise ValueError(f'output directory {out} exists and is not empty')
@@ -198,15 +205,17 @@ def fly(scenario, out_dir=None, seed=0, ideal_sensors=False, realtime=False, pro
     if processes:
         run = _fly_processes(scn, params, Progress(scn.duration_s, progress), kill)
     else:
-        run = _fly_composed(scn, params, Progress(scn.duration_s, progress), stack)
+        run = _fly_composed(scn, params, Progress(scn.duration_s, progress), stack,
+                            intra_process=not dds)
     wall = time.monotonic() - t0
     summary = _finish(scn, out, run, wall, dict(seed=seed, ideal_sensors=ideal_sensors,
                                                  realtime=realtime, processes=processes,
+                                                 dds=dds,
                                                  effects=params['plant']))
     return summary
 
 
-def _fly_composed(scn, params, progress, stack):
+def _fly_composed(scn, params, progress, stack, intra_process=True):
     """All nodes in this process on one executor; returns run facts."""
     import rclpy
 
@@ -232,11 +241,17 @@ def _fly_composed(scn, params, progress, stack):
         # recorder's; nothing is published before wait_for_graph below.
         recorder = RecorderNode(context=ctx, parameter_overrides=_overrides(params['recorder']))
         nodes.append(recorder)
-        counter = PublishCounter(nodes)
         executor = make_executor(ctx)
         for node in nodes:
             executor.add_node(node)
         _share_time_source(nodes)
+        bus = None
+        if intra_process:
+            from trt_sim.intra_process import IntraProcess
+
+            bus = IntraProcess(executor)
+            bus.attach(nodes)
+        counter = PublishCounter(nodes)
         wait_for_graph(executor, nodes)
         warm_logging()
         end_ns = int(round(scn.duration_s * 1e9))
@@ -262,7 +277,9 @@ def _fly_composed(scn, params, progress, stack):
                 'commands_rejected': plant.core.stats.rejected,
                 'controller_mode': getattr(getattr(controller, 'last_status', None),
                                            'mode_name', 'none'),
-                'executor': type(executor).__name__}
+                'executor': type(executor).__name__,
+                'intra_process': None if bus is None else {
+                    'delivered': bus.delivered, 'published_dds': bus.published_dds}}
     finally:
         for node in nodes:
             with contextlib.suppress(Exception):
@@ -274,7 +291,9 @@ def _end_future(plant, end_ns, progress):
     """A future the plant completes when it publishes the period starting at ``end_ns``.
 
     The executor then stops right after that callback (the lockstep loop ends at the same
-    period as a loop of ``spin_once`` checking the plant's time would). The progress bar is
+    period as a loop of ``spin_once`` checking the plant's time would), and the plant holds:
+    the command answering that period (delivered while the run drains) advances nothing, so a
+    run has the same periods whatever the executor has queued. The progress bar is
     advanced from the same hook (at most every 0.1 s of sim time).
     """
     from rclpy.task import Future
@@ -289,6 +308,7 @@ def _end_future(plant, end_ns, progress):
         if bar:
             progress.update(t_ns * 1e-9)
         if t_ns >= end_ns and not done.done():
+            plant.paused = True        # no further period, whatever the executor runs next
             done.set_result(t_ns)
 
     plant._publish_outputs = publish_outputs

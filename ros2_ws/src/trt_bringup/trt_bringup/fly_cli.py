@@ -25,7 +25,7 @@ def _fly(args):
         args.scenario, out_dir=args.out, seed=args.seed, ideal_sensors=args.ideal_sensors,
         realtime=args.realtime, processes=args.processes,
         effects=fly_mod.parse_effects(args.effects), progress=not args.json,
-        kill=_parse_kill(args.kill), duration=args.duration)
+        kill=_parse_kill(args.kill), duration=args.duration, dds=args.dds)
     if args.json:
         return summary
     print(render_table(summary))
@@ -78,6 +78,10 @@ def register(subparsers):
                    help='controller on ground truth, no estimator (model checks)')
     p.add_argument('--processes', action='store_true',
                    help='each node its own OS process over DDS (localhost)')
+    p.add_argument('--dds', action='store_true',
+                   help='composed, but every message through DDS (default: messages between '
+                        'the composed nodes skip the middleware while no other process '
+                        'listens)')
     p.add_argument('--kill', default=None, metavar='NODE@T',
                    help='fault injection (--processes): SIGKILL NODE at sim time T s')
     p.set_defaults(func=_fly)

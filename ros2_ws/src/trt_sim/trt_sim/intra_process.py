@@ -1,0 +1,215 @@
+"""Intra-process delivery for nodes composed on one executor (rclcpp's intra-process comms).
+
+rclcpp can hand a message from a publisher to the subscriptions of the same process without
+the middleware (``use_intra_process_comms``); rclpy cannot. In a composed graph every message
+then costs a DDS write, a listener event, a take and a Python callback per reader: about
+three quarters of a composed ``trt fly`` period here. :class:`IntraProcess` gives the nodes of
+one executor that shortcut and keeps what the middleware guarantees them:
+
+- **Same subscriptions, same callbacks.** The nodes are not changed: their publishers'
+  ``publish`` is wrapped after they are made (as ``trt_bringup.fly.PublishCounter`` wraps it
+  to count). A raw subscription gets the serialised CDR bytes, a typed one a message of its
+  own, deserialised at delivery from bytes taken at ``publish`` (so a publisher may reuse its
+  message object, as with DDS).
+- **Only when every matched reader is local.** A publisher asks the middleware how many
+  readers its writer has matched (at most every :data:`MATCH_CHECK_S` of wall time; the call
+  cost about 5 % of a period when made at every ``publish``). If that is more than the
+  compatible subscriptions of the composed nodes on the topic (a ``ros2 bag record``, an
+  ``rviz`` or a node in another process has joined), the message goes through DDS to all of
+  them, so nobody receives it twice and external tools see the graph as it is. A reader that
+  joins gets the messages published from at most that long after its match (DDS promises
+  nothing before it). Publishers with
+  transient-local durability, subscriptions whose callback takes a ``MessageInfo``, and
+  incompatible QoS pairs always use DDS.
+- **Executor order.** Deliveries run in executor tasks (``Executor.create_task``), in publish
+  order. A task delivers what was queued before it started; what its callbacks publish goes in
+  the next task, which the executor queues behind the events that arrived meanwhile (timers,
+  messages from other processes), as a DDS delivery would queue. A lockstep period is then a
+  few tasks, not a dozen middleware round trips.
+- **Keep-last depth per subscription.** Each subscription has its own queue of the QoS depth
+  (keep-all: unbounded), so a slow reader loses the oldest samples as it would with DDS. In a
+  composed graph the queue is drained by the next task, so nothing is lost.
+
+Subscriptions and publishers made or destroyed after :meth:`IntraProcess.attach` are seen: the
+nodes' ``create_*``/``destroy_*`` are wrapped to refresh the routes.
+"""
+
+import collections
+import math
+from time import monotonic
+
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSCompatibility, qos_check_compatible
+from rclpy.serialization import deserialize_message, serialize_message
+from rclpy.subscription import Subscription
+
+#: How often [s, wall] a publisher asks the middleware for its matched readers.
+MATCH_CHECK_S = 0.01
+
+
+class _Reader:
+    """One local subscription: its queue (QoS depth) and how it wants its data."""
+
+    __slots__ = ('subscription', 'callback', 'queue', 'msg_type', 'raw', 'alive')
+
+    def __init__(self, subscription):
+        qos = subscription.qos_profile
+        depth = None if qos.history == HistoryPolicy.KEEP_ALL else max(1, int(qos.depth))
+        self.subscription = subscription
+        self.callback = subscription.callback
+        self.queue = collections.deque(maxlen=depth)
+        self.msg_type = subscription.msg_type
+        self.raw = bool(subscription.raw)
+        self.alive = True
+
+    def deliver(self):
+        """Hand the oldest queued sample to the callback (nothing if the queue was cut)."""
+        if self.queue and self.alive:
+            data = self.queue.popleft()
+            self.callback(data if self.raw else deserialize_message(data, self.msg_type))
+
+
+class _Route:
+    """A publisher's local readers, valid while its matched-reader count stays the same."""
+
+    __slots__ = ('readers', 'matched', 'external', 'next_check')
+
+    def __init__(self):
+        self.readers = ()
+        self.matched = -1
+        self.external = True
+        self.next_check = -math.inf
+
+
+class IntraProcess:
+    """Deliver messages between the nodes of one executor without the middleware.
+
+    ``executor``: the executor the nodes spin on (its ``create_task`` schedules deliveries).
+    Call :meth:`attach` with the nodes once they are made, before other wrappers of
+    ``publish`` that should see every call (``PublishCounter``). ``delivered`` and
+    ``published_dds`` count deliveries and messages that went through DDS instead.
+    """
+
+    def __init__(self, executor):
+        self._executor = executor
+        self._nodes = []
+        self._routes = []                  # every _Route, to invalidate them at once
+        self._readers = {}                 # id(subscription) -> _Reader
+        self._ready = collections.deque()  # _Reader per queued sample, in publish order
+        self._scheduled = False
+        self.delivered = 0
+        self.published_dds = 0
+
+    def attach(self, nodes):
+        """Route the publishers of ``nodes`` (and those they make later) through this bus."""
+        for node in nodes:
+            if node in self._nodes:
+                continue
+            self._nodes.append(node)
+            for pub in list(node.publishers):
+                self._wrap_publisher(pub)
+            self._wrap_node(node)
+        self._invalidate()
+
+    # -- internals
+
+    def _wrap_node(self, node):
+        """Refresh the routes whenever ``node`` makes or destroys an endpoint."""
+        create_pub, create_sub = node.create_publisher, node.create_subscription
+        destroy_sub = node.destroy_subscription
+
+        def create_publisher(*args, **kwargs):
+            pub = create_pub(*args, **kwargs)
+            self._wrap_publisher(pub)
+            return pub
+
+        def create_subscription(*args, **kwargs):
+            sub = create_sub(*args, **kwargs)
+            self._invalidate()
+            return sub
+
+        def destroy_subscription(sub):
+            reader = self._readers.pop(id(sub), None)
+            if reader is not None:
+                reader.alive = False
+            self._invalidate()
+            return destroy_sub(sub)
+
+        node.create_publisher = create_publisher
+        node.create_subscription = create_subscription
+        node.destroy_subscription = destroy_subscription
+
+    def _invalidate(self):
+        for route in self._routes:
+            route.matched = -1
+            route.next_check = -math.inf
+
+    def _wrap_publisher(self, pub):
+        """Replace ``pub.publish`` by the intra-process path (volatile publishers only)."""
+        if pub.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL:
+            return
+        route = _Route()
+        self._routes.append(route)
+        topic = pub.topic_name
+        dds_publish = pub.publish
+        count = pub.get_subscription_count
+        msg_type = pub.msg_type
+        ready = self._ready
+
+        def publish(msg):
+            if monotonic() >= route.next_check:
+                matched = count()
+                if matched != route.matched:
+                    self._refresh(route, pub, topic, matched)
+                route.next_check = monotonic() + MATCH_CHECK_S
+            if route.external or not isinstance(msg, (bytes, msg_type)):
+                self.published_dds += 1
+                return dds_publish(msg)         # (a wrong type raises there, as before)
+            readers = route.readers
+            if not readers:
+                return None
+            data = msg if isinstance(msg, bytes) else serialize_message(msg)
+            for reader in readers:
+                reader.queue.append(data)
+                ready.append(reader)
+            if not self._scheduled:
+                self._scheduled = True
+                self._executor.create_task(self._drain)
+            return None
+
+        pub.publish = publish
+
+    def _refresh(self, route, pub, topic, matched):
+        """Recompute ``route`` for a publisher whose matched-reader count is ``matched``."""
+        readers, external = [], False
+        for node in self._nodes:
+            for sub in node.subscriptions:
+                if sub.topic_name != topic:
+                    continue
+                if not _compatible(pub, sub):
+                    continue
+                if sub._callback_type != Subscription.CallbackType.MessageOnly:
+                    external = True            # wants a MessageInfo: DDS for everyone
+                    continue
+                reader = self._readers.get(id(sub))
+                if reader is None or reader.subscription is not sub:
+                    reader = self._readers[id(sub)] = _Reader(sub)
+                readers.append(reader)
+        route.readers = tuple(readers)
+        route.external = external or matched > len(readers)
+        route.matched = matched
+
+    def _drain(self):
+        """Deliver what was queued before this task started (later samples: the next task)."""
+        self._scheduled = False
+        ready = self._ready
+        n = len(ready)
+        self.delivered += n
+        for _ in range(n):
+            ready.popleft().deliver()
+
+
+def _compatible(pub, sub):
+    """Same type and QoS the middleware would match."""
+    if sub.msg_type is not pub.msg_type:
+        return False
+    return qos_check_compatible(pub.qos_profile, sub.qos_profile)[0] != QoSCompatibility.ERROR

@@ -1,0 +1,268 @@
+"""Intra-process delivery (``trt_sim.intra_process``): what DDS would deliver, without DDS."""
+
+import os
+import time
+
+import pytest
+import rclpy
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.serialization import deserialize_message, serialize_message
+from std_msgs.msg import Empty, String, UInt32
+
+from trt_sim import intra_process
+from trt_sim.intra_process import IntraProcess
+from trt_sim.node_params import make_executor
+
+pytestmark = pytest.mark.ros
+
+RELIABLE = QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE,
+                      history=HistoryPolicy.KEEP_LAST)
+
+
+@pytest.fixture
+def graph(ros_env):
+    """``graph(n[, executor])``: a context on the test's domain, ``n`` nodes, their executor.
+
+    The executor defaults to the graph's (EventsExecutor).
+    """
+    contexts = []
+
+    def make(n=2, executor=make_executor):
+        ctx = rclpy.Context()
+        rclpy.init(context=ctx, domain_id=int(ros_env['ROS_DOMAIN_ID']))
+        contexts.append(ctx)
+        nodes = [rclpy.create_node(f'n{i}_{len(contexts)}', context=ctx) for i in range(n)]
+        ex = executor(context=ctx)
+        for node in nodes:
+            ex.add_node(node)
+        return nodes, ex
+    yield make
+    for ctx in contexts:
+        rclpy.try_shutdown(context=ctx)
+
+
+def _spin(executors, until, timeout_s=5.0):
+    deadline = time.monotonic() + timeout_s
+    while not until():
+        if time.monotonic() > deadline:
+            return False
+        for ex in executors:
+            ex.spin_once(timeout_sec=0.01)
+    return True
+
+
+def _counting(pub):
+    """Wrap ``pub.publish`` (the DDS path once the bus wraps it) to count its calls."""
+    calls = []
+    original = pub.publish
+
+    def publish(msg):
+        calls.append(msg)
+        return original(msg)
+    pub.publish = publish
+    return calls
+
+
+def _wait_matched(pub, n, executors):
+    assert _spin(executors, lambda: pub.get_subscription_count() == n), \
+        pub.get_subscription_count()
+
+
+def test_local_readers_get_every_message_once_without_dds(graph):
+    """Raw and typed readers get each message once, in order, and the DDS write never runs."""
+    (a, b), ex = graph()
+    pub = a.create_publisher(UInt32, '/trt/t', RELIABLE)
+    raw, typed = [], []
+    b.create_subscription(UInt32, '/trt/t', raw.append, RELIABLE, raw=True)
+    b.create_subscription(UInt32, '/trt/t', lambda m: typed.append(m.data), RELIABLE)
+    _wait_matched(pub, 2, [ex])
+    dds = _counting(pub)
+    bus = IntraProcess(ex)
+    bus.attach([a, b])
+    sent = UInt32()
+    for i in range(20):
+        if i % 2:
+            pub.publish(serialize_message(UInt32(data=i)))
+        else:
+            sent.data = i
+            pub.publish(sent)               # reused: the reader still sees the value sent
+            sent.data = 999
+    assert _spin([ex], lambda: len(raw) == 20 and len(typed) == 20)
+    assert [deserialize_message(d, UInt32).data for d in raw] == list(range(20))
+    assert typed == list(range(20))
+    assert all(isinstance(d, bytes) for d in raw)
+    assert dds == [] and bus.published_dds == 0 and bus.delivered == 40
+    for _ in range(20):
+        ex.spin_once(timeout_sec=0.01)
+    assert len(raw) == 20 and len(typed) == 20          # nothing came twice
+
+
+def test_an_outside_reader_switches_the_topic_to_dds(graph, monkeypatch):
+    """A reader in another participant gets everything; the local one still gets it once.
+
+    When it leaves, the topic goes back to intra-process delivery.
+    """
+    monkeypatch.setattr(intra_process, 'MATCH_CHECK_S', 0.0)
+    (a, b), ex = graph()
+    (c,), ex_out = graph(1)
+    pub = a.create_publisher(UInt32, '/trt/t', RELIABLE)
+    local, outside = [], []
+    b.create_subscription(UInt32, '/trt/t', lambda m: local.append(m.data), RELIABLE)
+    sub_out = c.create_subscription(UInt32, '/trt/t', lambda m: outside.append(m.data),
+                                    RELIABLE)
+    _wait_matched(pub, 2, [ex, ex_out])
+    bus = IntraProcess(ex)
+    bus.attach([a, b])
+    for i in range(10):
+        pub.publish(UInt32(data=i))
+    assert _spin([ex, ex_out], lambda: len(local) == 10 and len(outside) == 10)
+    assert bus.published_dds == 10 and bus.delivered == 0
+    c.destroy_subscription(sub_out)
+    _wait_matched(pub, 1, [ex, ex_out])
+    for i in range(10, 15):
+        pub.publish(UInt32(data=i))
+    assert _spin([ex], lambda: len(local) == 15)
+    for _ in range(20):
+        ex.spin_once(timeout_sec=0.01)
+    assert local == list(range(15)) and outside == list(range(10))
+    assert bus.published_dds == 10 and bus.delivered == 5
+
+
+@pytest.mark.parametrize('history,expected', [(HistoryPolicy.KEEP_LAST, list(range(7, 12))),
+                                              (HistoryPolicy.KEEP_ALL, list(range(12)))])
+def test_a_slow_reader_keeps_its_qos_depth(graph, history, expected):
+    """Keep-last 5: a reader that did not run during 12 publishes gets the newest 5."""
+    (a, b), ex = graph()
+    qos = QoSProfile(depth=5, history=history, reliability=ReliabilityPolicy.RELIABLE)
+    pub = a.create_publisher(UInt32, '/trt/t', QoSProfile(depth=50, history=history))
+    got = []
+    b.create_subscription(UInt32, '/trt/t', lambda m: got.append(m.data), qos)
+    IntraProcess(ex).attach([a, b])
+    for i in range(12):
+        pub.publish(UInt32(data=i))
+    _spin([ex], lambda: len(got) >= len(expected))
+    for _ in range(10):
+        ex.spin_once(timeout_sec=0.01)
+    assert got == expected
+
+
+def test_subscriptions_made_or_destroyed_after_attach(graph):
+    """A later subscription is served; a destroyed one gets nothing more, not even queued."""
+    (a, b), ex = graph()
+    pub = a.create_publisher(UInt32, '/trt/t', RELIABLE)
+    IntraProcess(ex).attach([a, b])
+    pub.publish(UInt32(data=0))                          # no reader yet: dropped, as DDS
+    got = []
+    sub = b.create_subscription(UInt32, '/trt/t', lambda m: got.append(m.data), RELIABLE)
+    pub.publish(UInt32(data=1))
+    assert _spin([ex], lambda: got == [1])
+    pub.publish(UInt32(data=2))
+    b.destroy_subscription(sub)
+    pub.publish(UInt32(data=3))
+    for _ in range(20):
+        ex.spin_once(timeout_sec=0.01)
+    assert got == [1]          # (3 may go to DDS while the old match lingers: to nobody)
+
+
+def test_message_info_readers_and_latched_publishers_use_dds(graph):
+    """A callback that takes a MessageInfo gets one through DDS; so does every reader then.
+
+    A transient-local publisher keeps its DDS ``publish`` (late joiners need its history).
+    On rclpy's SingleThreadedExecutor: the EventsExecutor of rclpy 7.1 fails on MessageInfo
+    callbacks ("null argument to internal routine"), with or without this bus.
+    """
+    from rclpy.executors import SingleThreadedExecutor
+
+    (a, b), ex = graph(executor=SingleThreadedExecutor)
+    pub = a.create_publisher(UInt32, '/trt/t', RELIABLE)
+    plain, infos = [], []
+    b.create_subscription(UInt32, '/trt/t', lambda m: plain.append(m.data), RELIABLE)
+    b.create_subscription(UInt32, '/trt/t', lambda m, info: infos.append(info), RELIABLE)
+    latched_qos = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+    latched = a.create_publisher(UInt32, '/trt/latched', latched_qos)
+    before = latched.publish
+    _wait_matched(pub, 2, [ex])
+    bus = IntraProcess(ex)
+    bus.attach([a, b])
+    assert latched.publish == before
+    for i in range(5):
+        pub.publish(UInt32(data=i))
+    assert _spin([ex], lambda: len(plain) == 5 and len(infos) == 5)
+    assert 'source_timestamp' in infos[0]
+    assert bus.published_dds == 5 and bus.delivered == 0
+
+
+def test_incompatible_qos_and_wrong_types_behave_as_with_dds(graph):
+    """A reliable reader of a best-effort writer gets nothing; a wrong type raises."""
+    (a, b), ex = graph()
+    best = QoSProfile(depth=5, reliability=ReliabilityPolicy.BEST_EFFORT)
+    pub = a.create_publisher(UInt32, '/trt/t', best)
+    got = []
+    b.create_subscription(UInt32, '/trt/t', lambda m: got.append(m.data), RELIABLE)
+    bus = IntraProcess(ex)
+    bus.attach([a, b])
+    pub.publish(UInt32(data=1))
+    for _ in range(20):
+        ex.spin_once(timeout_sec=0.01)
+    assert got == [] and bus.delivered == 0
+    with pytest.raises(TypeError):
+        pub.publish(String(data='no'))
+
+
+def test_deliveries_keep_publish_order_and_raise_in_the_executor(graph):
+    """Across topics a reader sees publish order; what a callback publishes comes after.
+
+    A callback's exception comes out of the executor's spin, as with DDS.
+    """
+    (a, b), ex = graph()
+    px = a.create_publisher(UInt32, '/trt/x', RELIABLE)
+    py = a.create_publisher(UInt32, '/trt/y', RELIABLE)
+    pz = b.create_publisher(UInt32, '/trt/z', RELIABLE)
+    seen = []
+
+    def on_x(m):
+        seen.append(('x', m.data))
+        pz.publish(UInt32(data=m.data * 10))
+    b.create_subscription(UInt32, '/trt/x', on_x, RELIABLE)
+    b.create_subscription(UInt32, '/trt/y', lambda m: seen.append(('y', m.data)), RELIABLE)
+    a.create_subscription(UInt32, '/trt/z', lambda m: seen.append(('z', m.data)), RELIABLE)
+    IntraProcess(ex).attach([a, b])
+    px.publish(UInt32(data=1))
+    py.publish(UInt32(data=2))
+    px.publish(UInt32(data=3))
+    assert _spin([ex], lambda: len(seen) == 5)
+    assert seen == [('x', 1), ('y', 2), ('x', 3), ('z', 10), ('z', 30)]
+
+    def boom(_m):
+        raise ValueError('boom in a callback')
+    b.create_subscription(Empty, '/trt/e', boom, RELIABLE)
+    pe = a.create_publisher(Empty, '/trt/e', RELIABLE)
+    pe.publish(Empty())
+    with pytest.raises(ValueError, match='boom in a callback'):
+        _spin([ex], lambda: False, timeout_s=1.0)
+
+
+def test_composed_flight_is_the_same_over_dds(ros_env, tmp_path):
+    """``trt fly`` composed: intra-process and ``--dds`` fly the same trajectory and bag."""
+    from trt_bringup.fly import fly
+
+    old = os.environ.get('ROS_DOMAIN_ID')
+    os.environ['ROS_DOMAIN_ID'] = ros_env['ROS_DOMAIN_ID']
+    try:
+        intra = fly('hover', out_dir=tmp_path / 'intra', duration=1.0)
+        dds = fly('hover', out_dir=tmp_path / 'dds', duration=1.0, dds=True)
+    finally:
+        if old is not None:
+            os.environ['ROS_DOMAIN_ID'] = old
+    assert ((tmp_path / 'intra' / 'trajectory.csv').read_text()
+            == (tmp_path / 'dds' / 'trajectory.csv').read_text())
+    for run in (intra['run'], dds['run']):
+        assert run['periods'] == 300
+        published = {t: n for t, n in run['published'].items() if t != '/parameter_events'}
+        assert {t: run['recorded'][t] for t in published} == published
+    assert intra['metrics'] == dds['metrics']
+    ip = intra['run']['intra_process']
+    assert ip['published_dds'] == 0 and ip['delivered'] > 5 * 300
+    assert dds['run']['intra_process'] is None
+    with pytest.raises(ValueError, match='--dds'):
+        fly('hover', out_dir=tmp_path / 'x', duration=1.0, dds=True, processes=True)
