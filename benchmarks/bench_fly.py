@@ -1,13 +1,16 @@
 """Speed of ``trt fly``: the whole ROS 2 graph (issue 5, "Speed").
 
 Usage: ``python benchmarks/bench_fly.py [--sim-s S] [--minutes N] [--realtime-s S]
-[--skip processes,realtime,memory] [--breakdown] [--json]`` (``source scripts/env.sh`` first).
+[--skip composed-dds,processes,realtime,memory] [--breakdown] [--json]`` (``source
+scripts/env.sh`` first).
 
 Measures, each on the ``hover`` scenario:
 
 - composed lockstep (the default of ``trt fly``): real-time factor of the spin loop
   (``run.loop_realtime_factor``: sim time / wall time from the plant's first period to the
   last) and the process CPU time per control period, over ``--sim-s`` (20) s of sim time;
+  ``composed-dds``: the same with ``trt fly --dds`` (every message through the middleware,
+  no intra-process delivery), right after it;
 - ``--processes`` lockstep: every node its own process over DDS. The run summary has only the
   whole wall time (start-up, discovery and the output files included), so two flights of
   different length are timed and the loop's factor is their sim-time difference over their
@@ -53,6 +56,7 @@ import time
 import numpy as np
 
 PERIOD_NS = 1_000_000_000 // 300
+MEASUREMENTS = ('composed', 'composed-dds', 'floor', 'processes', 'realtime', 'memory')
 
 
 def machine():
@@ -133,12 +137,12 @@ def _out_dir():
         shutil.rmtree(tmp, ignore_errors=True)
 
 
-def bench_composed(sim_s):
-    """Composed lockstep: loop real-time factor and CPU per period."""
+def bench_composed(sim_s, dds=False):
+    """Composed lockstep: loop real-time factor and CPU per period (``dds``: ``trt fly --dds``)."""
     from trt_bringup import fly
 
     with _out_dir() as out:
-        s = fly.fly('hover', out_dir=out, duration=sim_s)
+        s = fly.fly('hover', out_dir=out, duration=sim_s, dds=dds)
     run = s['run']
     return {'sim_s': run['sim_time_s'], 'loop_wall_s': run['loop_wall_s'],
             'loop_realtime_factor': run['loop_realtime_factor'],
@@ -385,6 +389,11 @@ def table(res):
         rows.append(f"| composed lockstep, hover {c['sim_s']:.0f} s sim: loop real-time factor "
                     f"| {_fmt(c['loop_realtime_factor'])}x ({c['cpu_us_per_period']:.0f} us CPU "
                     f"per 3.33 ms period{_steal(c)}) |")
+    c = res.get('composed-dds')
+    if c:
+        rows.append(f"| composed lockstep with `--dds` (every message through the middleware): "
+                    f"loop real-time factor | {_fmt(c['loop_realtime_factor'])}x "
+                    f"({c['cpu_us_per_period']:.0f} us CPU per period{_steal(c)}) |")
     f = res.get('floor')
     if f:
         rows.append(f"| ROS floor: stand-in nodes, same topics, no work, with the recorder "
@@ -432,18 +441,20 @@ def main(argv=None):
     ap.add_argument('--minutes', type=float, default=10.0,
                     help='sim minutes of the memory flight (default 10)')
     ap.add_argument('--skip', default='',
-                    help='comma list of composed,floor,processes,realtime,memory')
+                    help='comma list of ' + ','.join(MEASUREMENTS))
     ap.add_argument('--breakdown', action='store_true',
                     help='also time every callback and publish of a composed flight')
     ap.add_argument('--json', action='store_true', help='print one JSON object')
     args = ap.parse_args(argv)
     skip = {s.strip() for s in args.skip.split(',') if s.strip()}
-    unknown = skip - {'composed', 'floor', 'processes', 'realtime', 'memory'}
+    unknown = skip - set(MEASUREMENTS)
     if unknown:
         ap.error(f'--skip: unknown {sorted(unknown)}')
     res = {'machine': machine()}
     if 'composed' not in skip:
         res['composed'] = _with_steal(bench_composed, args.sim_s)
+    if 'composed-dds' not in skip:
+        res['composed-dds'] = _with_steal(bench_composed, args.sim_s, True)
     if 'floor' not in skip:
         res['floor'] = _with_steal(bench_floor, int(round(args.sim_s * 300)))
     if 'processes' not in skip:

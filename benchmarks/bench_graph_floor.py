@@ -21,7 +21,9 @@ publish what the real node would publish next:
 
 The lockstep loop then costs only rclpy, rmw_fastrtps and the executor: the fastest the
 composed graph can be on this machine without fewer messages or deliveries. Measured with and
-without the recorder, over ``--periods`` (6,000 = 20 s of sim time at 300 Hz) each.
+without the recorder, and with the recorder over ``trt_sim.intra_process`` (``trt fly``'s
+default: the DDS write, take and listener event skipped), over ``--periods`` (6,000 = 20 s of
+sim time at 300 Hz) each.
 """
 
 import argparse
@@ -91,8 +93,12 @@ GRAPH = {
 }
 
 
-def run(periods, recorder=True):
-    """Fly the stand-in graph for ``periods`` lockstep periods; returns timing facts."""
+def run(periods, recorder=True, intra=False):
+    """Fly the stand-in graph for ``periods`` lockstep periods; returns timing facts.
+
+    ``intra``: the nodes' messages go through ``trt_sim.intra_process`` (as in ``trt fly``'s
+    default), not the middleware.
+    """
     import rclpy
     from rclpy.node import Node
 
@@ -129,6 +135,10 @@ def run(periods, recorder=True):
         kick = plant.create_publisher(msg_types['/trt/actuator_command'],
                                       '/trt/actuator_command', GRAPH_QOS)
         wait_for_graph(ex, nodes)               # as trt fly waits before the plant starts
+        if intra:
+            from trt_sim.intra_process import IntraProcess
+
+            IntraProcess(ex).attach(nodes)
         state['end'] = periods
         from rclpy.task import Future
         done = state['done'] = Future()
@@ -143,7 +153,7 @@ def run(periods, recorder=True):
             node.destroy_node()
         rclpy.try_shutdown(context=ctx)
     n = state['periods']
-    return {'periods': n, 'recorder': recorder, 'wall_s': wall,
+    return {'periods': n, 'recorder': recorder, 'intra_process': intra, 'wall_s': wall,
             'realtime_factor': n * PERIOD_S / wall, 'us_per_period': wall / n * 1e6,
             'cpu_us_per_period': cpu / n * 1e6,
             'deliveries_per_period': state['received'] / n}
@@ -181,7 +191,8 @@ def main(argv=None):
     args = ap.parse_args(argv)
     if args.periods < 10:
         ap.error('--periods must be at least 10')
-    res = {'with_recorder': run(args.periods, True), 'without_recorder': run(args.periods, False)}
+    res = {'with_recorder': run(args.periods, True), 'without_recorder': run(args.periods, False),
+           'with_recorder_intra': run(args.periods, True, intra=True)}
     if args.json:
         print(json.dumps(res, indent=2))
         return 0
@@ -189,7 +200,8 @@ def main(argv=None):
     print('| stand-in graph (no work in the nodes), composed lockstep | result |')
     print('|---|---|')
     for key, label in (('with_recorder', 'with the recorder'),
-                       ('without_recorder', 'without the recorder')):
+                       ('without_recorder', 'without the recorder'),
+                       ('with_recorder_intra', 'with the recorder, intra-process delivery')):
         r = res[key]
         print(f"| {label} | {r['realtime_factor']:.1f} x real time at 300 Hz "
               f"({r['us_per_period']:.0f} us wall, {r['cpu_us_per_period']:.0f} us CPU per "

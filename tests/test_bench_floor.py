@@ -32,15 +32,15 @@ def test_payloads_are_the_real_nodes_bytes(floor):
         deserialize_message(data, types[topic])
 
 
-@pytest.mark.parametrize('recorder', [True, False])
-def test_deliveries_per_period_follow_the_topology(floor, recorder):
+@pytest.mark.parametrize('recorder,intra', [(True, False), (False, False), (True, True)])
+def test_deliveries_per_period_follow_the_topology(floor, recorder, intra):
     """Counted deliveries per period = the rates of the subscribed topics (nothing dropped)."""
     rate = _rates(floor.GRAPH)
     assert set(rate) == set(floor.types())          # every topic is published by someone
     others = [t for _trig, _outs, extra in floor.GRAPH.values() for t in extra]
     counted = others + (list(floor.types()) + ['/clock'] if recorder else [])
     expected = sum(rate[t] for t in counted)
-    r = floor.run(240, recorder=recorder)
+    r = floor.run(240, recorder=recorder, intra=intra)
     assert r['periods'] == 240
     assert r['deliveries_per_period'] == pytest.approx(expected, abs=0.1)
     assert os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] == 'LOCALHOST'

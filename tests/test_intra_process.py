@@ -1,6 +1,5 @@
 """Intra-process delivery (``trt_sim.intra_process``): what DDS would deliver, without DDS."""
 
-import os
 import time
 
 import pytest
@@ -128,6 +127,24 @@ def test_an_outside_reader_switches_the_topic_to_dds(graph, monkeypatch):
     assert bus.published_dds == 10 and bus.delivered == 5
 
 
+def test_close_gives_the_nodes_their_own_methods_back(graph):
+    """After ``close`` the publisher and node methods are the class's again: DDS as before."""
+    (a, b), ex = graph()
+    pub = a.create_publisher(UInt32, '/trt/t', RELIABLE)
+    got = []
+    b.create_subscription(UInt32, '/trt/t', lambda m: got.append(m.data), RELIABLE)
+    _wait_matched(pub, 1, [ex])
+    bus = IntraProcess(ex)
+    bus.attach([a, b])
+    assert 'publish' in vars(pub) and 'create_subscription' in vars(b)
+    bus.close()
+    assert 'publish' not in vars(pub)
+    assert not {'create_publisher', 'create_subscription', 'destroy_subscription'} & set(vars(b))
+    pub.publish(UInt32(data=7))
+    assert _spin([ex], lambda: got == [7])
+    assert bus.delivered == 0 and bus.published_dds == 0
+
+
 @pytest.mark.parametrize('history,expected', [(HistoryPolicy.KEEP_LAST, list(range(7, 12))),
                                               (HistoryPolicy.KEEP_ALL, list(range(12)))])
 def test_a_slow_reader_keeps_its_qos_depth(graph, history, expected):
@@ -242,18 +259,26 @@ def test_deliveries_keep_publish_order_and_raise_in_the_executor(graph):
         _spin([ex], lambda: False, timeout_s=1.0)
 
 
-def test_composed_flight_is_the_same_over_dds(ros_env, tmp_path):
-    """``trt fly`` composed: intra-process and ``--dds`` fly the same trajectory and bag."""
+def test_composed_flight_is_the_same_over_dds(ros_env, tmp_path, monkeypatch):
+    """``trt fly`` composed: intra-process and ``--dds`` fly the same trajectory and bag.
+
+    The flight closes its bus (a bus left wrapped kept its executor alive, which slowed the
+    next flight in the process).
+    """
     from trt_bringup.fly import fly
 
-    old = os.environ.get('ROS_DOMAIN_ID')
-    os.environ['ROS_DOMAIN_ID'] = ros_env['ROS_DOMAIN_ID']
-    try:
-        intra = fly('hover', out_dir=tmp_path / 'intra', duration=1.0)
-        dds = fly('hover', out_dir=tmp_path / 'dds', duration=1.0, dds=True)
-    finally:
-        if old is not None:
-            os.environ['ROS_DOMAIN_ID'] = old
+    buses = []
+    init = IntraProcess.__init__
+
+    def recording_init(self, executor):
+        init(self, executor)
+        buses.append(self)
+    monkeypatch.setattr(IntraProcess, '__init__', recording_init)
+    monkeypatch.setenv('ROS_DOMAIN_ID', ros_env['ROS_DOMAIN_ID'])
+    intra = fly('hover', out_dir=tmp_path / 'intra', duration=1.0)
+    dds = fly('hover', out_dir=tmp_path / 'dds', duration=1.0, dds=True)
+    assert len(buses) == 1
+    assert buses[0]._executor is None and not buses[0]._wrapped and not buses[0]._nodes
     assert ((tmp_path / 'intra' / 'trajectory.csv').read_text()
             == (tmp_path / 'dds' / 'trajectory.csv').read_text())
     for run in (intra['run'], dds['run']):

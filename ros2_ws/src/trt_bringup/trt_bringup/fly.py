@@ -227,6 +227,7 @@ def _fly_composed(scn, params, progress, stack, intra_process=True):
     ctx = rclpy.Context()
     rclpy.init(context=ctx, domain_id=int(os.environ.get('ROS_DOMAIN_ID', '0')))
     nodes = []
+    executor = bus = None
     try:
         plant_params = dict(params['plant'], start_paused=True)
         plant = PlantNode(context=ctx, parameter_overrides=_overrides(plant_params))
@@ -245,7 +246,6 @@ def _fly_composed(scn, params, progress, stack, intra_process=True):
         for node in nodes:
             executor.add_node(node)
         _share_time_source(nodes)
-        bus = None
         if intra_process:
             from trt_sim.intra_process import IntraProcess
 
@@ -281,6 +281,14 @@ def _fly_composed(scn, params, progress, stack, intra_process=True):
                 'intra_process': None if bus is None else {
                     'delivered': bus.delivered, 'published_dds': bus.published_dds}}
     finally:
+        # Nothing of this run may outlive it: an executor kept alive (here by the bus's
+        # reference cycle) kept a thread that slowed a later --realtime flight in the same
+        # process to 4 to 5 ms per 3.33 ms period (bench_fly.py runs one after the other).
+        if bus is not None:
+            bus.close()
+        if executor is not None:
+            with contextlib.suppress(Exception):
+                executor.shutdown(timeout_sec=1.0)
         for node in nodes:
             with contextlib.suppress(Exception):
                 node.destroy_node()

@@ -85,8 +85,9 @@ class IntraProcess:
 
     ``executor``: the executor the nodes spin on (its ``create_task`` schedules deliveries).
     Call :meth:`attach` with the nodes once they are made, before other wrappers of
-    ``publish`` that should see every call (``PublishCounter``). ``delivered`` and
-    ``published_dds`` count deliveries and messages that went through DDS instead.
+    ``publish`` that should see every call (``PublishCounter``), and :meth:`close` when done.
+    ``delivered`` and ``published_dds`` count deliveries and messages that went through DDS
+    instead.
     """
 
     def __init__(self, executor):
@@ -96,6 +97,7 @@ class IntraProcess:
         self._readers = {}                 # id(subscription) -> _Reader
         self._ready = collections.deque()  # _Reader per queued sample, in publish order
         self._scheduled = False
+        self._wrapped = []                 # (object, attribute names set on it)
         self.delivered = 0
         self.published_dds = 0
 
@@ -109,6 +111,23 @@ class IntraProcess:
                 self._wrap_publisher(pub)
             self._wrap_node(node)
         self._invalidate()
+
+    def close(self):
+        """Give the nodes back their own methods and drop every reference (idempotent).
+
+        The wrappers and the bus refer to each other (a reference cycle through the nodes), so
+        without this the bus, the nodes and their executor live until the garbage collector
+        runs, and an executor that lives on keeps a thread waking in the process.
+        """
+        for obj, names in self._wrapped:
+            for name in names:
+                obj.__dict__.pop(name, None)
+        self._wrapped.clear()
+        self._nodes.clear()
+        self._routes.clear()
+        self._readers.clear()
+        self._ready.clear()
+        self._executor = None
 
     # -- internals
 
@@ -137,6 +156,8 @@ class IntraProcess:
         node.create_publisher = create_publisher
         node.create_subscription = create_subscription
         node.destroy_subscription = destroy_subscription
+        self._wrapped.append((node, ('create_publisher', 'create_subscription',
+                                     'destroy_subscription')))
 
     def _invalidate(self):
         for route in self._routes:
@@ -177,6 +198,7 @@ class IntraProcess:
             return None
 
         pub.publish = publish
+        self._wrapped.append((pub, ('publish',)))
 
     def _refresh(self, route, pub, topic, matched):
         """Recompute ``route`` for a publisher whose matched-reader count is ``matched``."""
