@@ -12,8 +12,8 @@ one executor that shortcut and keeps what the middleware guarantees them:
   own, deserialised at delivery from bytes taken at ``publish`` (so a publisher may reuse its
   message object, as with DDS).
 - **Only when every matched reader is local.** A publisher asks the middleware how many
-  readers its writer has matched (at most every :data:`MATCH_CHECK_S` of wall time; the call
-  cost about 5 % of a period when made at every ``publish``). If that is more than the
+  readers its writer has matched (at most every :data:`MATCH_CHECK_S` of wall time: the call
+  took about 5 % of a composed period when made at every ``publish``, and 3 % every 10 ms). If that is more than the
   compatible subscriptions of the composed nodes on the topic (a ``ros2 bag record``, an
   ``rviz`` or a node in another process has joined), the message goes through DDS to all of
   them, so nobody receives it twice and external tools see the graph as it is. A reader that
@@ -22,10 +22,12 @@ one executor that shortcut and keeps what the middleware guarantees them:
   transient-local durability, subscriptions whose callback takes a ``MessageInfo``, and
   incompatible QoS pairs always use DDS.
 - **Executor order.** Deliveries run in executor tasks (``Executor.create_task``), in publish
-  order. A task delivers what was queued before it started; what its callbacks publish goes in
-  the next task, which the executor queues behind the events that arrived meanwhile (timers,
-  messages from other processes), as a DDS delivery would queue. A lockstep period is then a
-  few tasks, not a dozen middleware round trips.
+  order. A task delivers in rounds: what was queued when the round began, then what those
+  callbacks published, for at most :data:`ROUNDS_PER_TASK` rounds; the rest goes in the next
+  task, which the executor queues behind the events that arrived meanwhile (timers, messages
+  from other processes). A lockstep period is about five rounds, so timers and services
+  still run within every period; an IMU -> attitude -> command chain in real time is one
+  task. (One task per round cost about 6 % of a composed period: rclpy's ``Task`` is Python.)
 - **Keep-last depth per subscription.** Each subscription has its own queue of the QoS depth
   (keep-all: unbounded), so a slow reader loses the oldest samples as it would with DDS. In a
   composed graph the queue is drained by the next task, so nothing is lost.
@@ -36,6 +38,7 @@ nodes' ``create_*``/``destroy_*`` are wrapped to refresh the routes.
 
 import collections
 import math
+import threading
 from time import monotonic
 
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSCompatibility, qos_check_compatible
@@ -43,7 +46,9 @@ from rclpy.serialization import deserialize_message, serialize_message
 from rclpy.subscription import Subscription
 
 #: How often [s, wall] a publisher asks the middleware for its matched readers.
-MATCH_CHECK_S = 0.01
+MATCH_CHECK_S = 0.1
+#: Delivery rounds per executor task (a lockstep period is about five).
+ROUNDS_PER_TASK = 3
 
 
 class _Reader:
@@ -97,6 +102,7 @@ class IntraProcess:
         self._readers = {}                 # id(subscription) -> _Reader
         self._ready = collections.deque()  # _Reader per queued sample, in publish order
         self._scheduled = False
+        self._lock = threading.Lock()      # publishes may come from other threads
         self._wrapped = []                 # (object, attribute names set on it)
         self.delivered = 0
         self.published_dds = 0
@@ -174,7 +180,7 @@ class IntraProcess:
         dds_publish = pub.publish
         count = pub.get_subscription_count
         msg_type = pub.msg_type
-        ready = self._ready
+        ready, lock = self._ready, self._lock
 
         def publish(msg):
             if monotonic() >= route.next_check:
@@ -189,12 +195,13 @@ class IntraProcess:
             if not readers:
                 return None
             data = msg if isinstance(msg, bytes) else serialize_message(msg)
-            for reader in readers:
-                reader.queue.append(data)
-                ready.append(reader)
-            if not self._scheduled:
-                self._scheduled = True
-                self._executor.create_task(self._drain)
+            with lock:
+                for reader in readers:
+                    reader.queue.append(data)
+                    ready.append(reader)
+                if not self._scheduled:
+                    self._scheduled = True
+                    self._executor.create_task(self._drain)
             return None
 
         pub.publish = publish
@@ -221,13 +228,26 @@ class IntraProcess:
         route.matched = matched
 
     def _drain(self):
-        """Deliver what was queued before this task started (later samples: the next task)."""
-        self._scheduled = False
+        """Deliver up to :data:`ROUNDS_PER_TASK` rounds; what is left goes in the next task.
+
+        A round is what was queued when it began; what its callbacks publish is the next
+        round.
+        """
         ready = self._ready
-        n = len(ready)
-        self.delivered += n
-        for _ in range(n):
-            ready.popleft().deliver()
+        self._scheduled = True               # what the callbacks publish waits for a round
+        try:
+            for _ in range(ROUNDS_PER_TASK):
+                n = len(ready)
+                if not n:
+                    break
+                self.delivered += n
+                for _ in range(n):
+                    ready.popleft().deliver()
+        finally:
+            with self._lock:
+                self._scheduled = bool(ready)
+                if ready:
+                    self._executor.create_task(self._drain)
 
 
 def _compatible(pub, sub):
