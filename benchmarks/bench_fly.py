@@ -11,6 +11,8 @@ Measures, each on the ``hover`` scenario:
   last) and the process CPU time per control period, over ``--sim-s`` (20) s of sim time;
   ``composed-dds``: the same with ``trt fly --dds`` (every message through the middleware,
   no intra-process delivery), right after it;
+- the ROS floor (``bench_graph_floor.py`` with the recorder: the same topics, no work in the
+  nodes) over DDS (``floor``) and over the intra-process delivery (``floor-intra``);
 - ``--processes`` lockstep: every node its own process over DDS. The run summary has only the
   whole wall time (start-up, discovery and the output files included), so two flights of
   different length are timed and the loop's factor is their sim-time difference over their
@@ -56,7 +58,8 @@ import time
 import numpy as np
 
 PERIOD_NS = 1_000_000_000 // 300
-MEASUREMENTS = ('composed', 'composed-dds', 'floor', 'processes', 'realtime', 'memory')
+MEASUREMENTS = ('composed', 'composed-dds', 'floor', 'floor-intra', 'processes', 'realtime',
+                'memory')
 
 
 def machine():
@@ -150,12 +153,15 @@ def bench_composed(sim_s, dds=False):
             'whole_run_realtime_factor': s['realtime_factor']}
 
 
-def bench_floor(periods):
-    """The graph's ROS floor (``bench_graph_floor.py``, with the recorder) at this moment."""
+def bench_floor(periods, intra=False):
+    """The graph's ROS floor (``bench_graph_floor.py``, with the recorder) at this moment.
+
+    ``intra``: its messages through ``trt_sim.intra_process``, as ``trt fly``'s default.
+    """
     sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
     import bench_graph_floor
 
-    return bench_graph_floor.run(periods, recorder=True)
+    return bench_graph_floor.run(periods, recorder=True, intra=intra)
 
 
 def bench_processes(sim_s):
@@ -399,6 +405,11 @@ def table(res):
         rows.append(f"| ROS floor: stand-in nodes, same topics, no work, with the recorder "
                     f"(`bench_graph_floor.py`) | {_fmt(f['realtime_factor'])}x "
                     f"({f['us_per_period']:.0f} us per period{_steal(f)}) |")
+    f = res.get('floor-intra')
+    if f:
+        rows.append(f"| ROS floor as above, over the intra-process delivery of `trt fly` "
+                    f"| {_fmt(f['realtime_factor'])}x ({f['us_per_period']:.0f} us per "
+                    f"period{_steal(f)}) |")
     p = res.get('processes')
     if p:
         rows.append(f"| `--processes` lockstep: loop real-time factor | "
@@ -457,6 +468,8 @@ def main(argv=None):
         res['composed-dds'] = _with_steal(bench_composed, args.sim_s, True)
     if 'floor' not in skip:
         res['floor'] = _with_steal(bench_floor, int(round(args.sim_s * 300)))
+    if 'floor-intra' not in skip:
+        res['floor-intra'] = _with_steal(bench_floor, int(round(args.sim_s * 300)), True)
     if 'processes' not in skip:
         res['processes'] = _with_steal(bench_processes, args.sim_s)
     if 'realtime' not in skip:
