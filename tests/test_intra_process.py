@@ -259,6 +259,33 @@ def test_deliveries_keep_publish_order_and_raise_in_the_executor(graph):
         _spin([ex], lambda: False, timeout_s=1.0)
 
 
+def test_an_endless_exchange_leaves_room_for_timers(graph):
+    """Two nodes answering each other: a timer still runs between tasks, during the exchange.
+
+    (Stopped at 20,000 messages, so a bus that never yielded would fail rather than hang.)
+    """
+    (a, b), ex = graph()
+    ping = a.create_publisher(UInt32, '/trt/ping', RELIABLE)
+    pong = b.create_publisher(UInt32, '/trt/pong', RELIABLE)
+    last = [0]
+
+    def answer(pub):
+        def cb(m):
+            last[0] = m.data
+            if m.data < 20_000:
+                pub.publish(UInt32(data=m.data + 1))
+        return cb
+    b.create_subscription(UInt32, '/trt/ping', answer(pong), RELIABLE)
+    a.create_subscription(UInt32, '/trt/pong', answer(ping), RELIABLE)
+    ticks = []
+    a.create_timer(0.005, lambda: ticks.append(last[0]))
+    IntraProcess(ex).attach([a, b])
+    ping.publish(UInt32(data=0))
+    assert _spin([ex], lambda: last[0] >= 20_000, timeout_s=60)
+    during = sorted(set(t for t in ticks if 0 < t < 20_000))
+    assert len(during) >= 3, ticks
+
+
 def test_composed_flight_is_the_same_over_dds(ros_env, tmp_path, monkeypatch):
     """``trt fly`` composed: intra-process and ``--dds`` fly the same trajectory and bag.
 
