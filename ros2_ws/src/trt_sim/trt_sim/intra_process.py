@@ -12,15 +12,15 @@ one executor that shortcut and keeps what the middleware guarantees them:
   own, deserialised at delivery from bytes taken at ``publish`` (so a publisher may reuse its
   message object, as with DDS).
 - **Only when every matched reader is local.** A publisher asks the middleware how many
-  readers its writer has matched (at most every :data:`MATCH_CHECK_S` of wall time: the call
-  took about 5 % of a composed period when made at every ``publish``, and 3 % every 10 ms). If that is more than the
-  compatible subscriptions of the composed nodes on the topic (a ``ros2 bag record``, an
-  ``rviz`` or a node in another process has joined), the message goes through DDS to all of
-  them, so nobody receives it twice and external tools see the graph as it is. A reader that
-  joins gets the messages published from at most that long after its match (DDS promises
-  nothing before it). Publishers with
-  transient-local durability, subscriptions whose callback takes a ``MessageInfo``, and
-  incompatible QoS pairs always use DDS.
+  readers its writer has matched, at most every :data:`MATCH_CHECK_S` of wall time (the call
+  took about 5 % of a composed period when made at every ``publish``, and 3 % every 10 ms).
+  If that is more than the compatible subscriptions of the composed nodes on the topic (a
+  ``ros2 bag record``, an ``rviz`` or a node in another process has joined), the message goes
+  through DDS to all of them, so nobody receives it twice and external tools see the graph as
+  it is. A reader that joins gets the messages published from at most that long after its
+  match (DDS promises nothing before it). Publishers with transient-local durability,
+  subscriptions whose callback takes a ``MessageInfo``, and incompatible QoS pairs always use
+  DDS.
 - **Executor order.** Deliveries run in executor tasks (``Executor.create_task``), in publish
   order. A task delivers in rounds: what was queued when the round began, then what those
   callbacks published, for at most :data:`ROUNDS_PER_TASK` rounds; the rest goes in the next
