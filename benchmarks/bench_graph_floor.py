@@ -109,6 +109,7 @@ def run(periods, recorder=True, intra=False):
     ctx = rclpy.Context()
     rclpy.init(context=ctx, domain_id=int(os.environ.get('ROS_DOMAIN_ID', '0')))
     nodes, state = [], {'periods': 0, 'received': 0}
+    ex = bus = None
     try:
         for name, (trigger, outputs, others) in GRAPH.items():
             node = Node(name, context=ctx)
@@ -138,7 +139,8 @@ def run(periods, recorder=True, intra=False):
         if intra:
             from trt_sim.intra_process import IntraProcess
 
-            IntraProcess(ex).attach(nodes)
+            bus = IntraProcess(ex)
+            bus.attach(nodes)
         state['end'] = periods
         from rclpy.task import Future
         done = state['done'] = Future()
@@ -147,8 +149,11 @@ def run(periods, recorder=True, intra=False):
         while not done.done():
             ex.spin_until_future_complete(done, timeout_sec=1.0)
         wall, cpu = time.perf_counter() - t0, time.process_time() - c0
-        ex.shutdown(timeout_sec=0)
     finally:
+        if bus is not None:
+            bus.close()
+        if ex is not None:
+            ex.shutdown(timeout_sec=0)
         for node in nodes:
             node.destroy_node()
         rclpy.try_shutdown(context=ctx)

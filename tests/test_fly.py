@@ -242,6 +242,29 @@ def test_processes_mode_kill_estimator_enters_failsafe(domain, tmp_path):
     _check_outputs(tmp_path / 'run', summary)
 
 
+def test_the_plant_holds_at_the_end_period():
+    """The end hook holds the plant at the period that ends the run, then completes."""
+    from trt_bringup.fly import Progress, _end_future
+
+    class Plant:
+        paused = False
+
+        def __init__(self):
+            self.core = type('Core', (), {'time_ns': 0})()
+            self.published = 0
+
+        def _publish_outputs(self):
+            self.published += 1
+
+    plant = Plant()
+    done = _end_future(plant, 10, Progress(1.0, False))
+    plant._publish_outputs()
+    assert not done.done() and not plant.paused
+    plant.core.time_ns = 10
+    plant._publish_outputs()
+    assert done.done() and plant.paused and plant.published == 2
+
+
 def test_shared_time_source_is_one_raw_clock_subscription():
     """Composed: one raw ``/clock`` subscription sets every sim-time node's clock."""
     import rclpy

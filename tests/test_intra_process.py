@@ -134,15 +134,20 @@ def test_close_gives_the_nodes_their_own_methods_back(graph):
     got = []
     b.create_subscription(UInt32, '/trt/t', lambda m: got.append(m.data), RELIABLE)
     _wait_matched(pub, 1, [ex])
+    mine = _counting(pub)                        # a wrapper of the user's, set before attach
+    theirs = pub.publish
     bus = IntraProcess(ex)
     bus.attach([a, b])
     assert 'publish' in vars(pub) and 'create_subscription' in vars(b)
+    leftover = pub.publish
     bus.close()
-    assert 'publish' not in vars(pub)
+    assert pub.publish is theirs
     assert not {'create_publisher', 'create_subscription', 'destroy_subscription'} & set(vars(b))
     pub.publish(UInt32(data=7))
     assert _spin([ex], lambda: got == [7])
-    assert bus.delivered == 0 and bus.published_dds == 0
+    leftover(UInt32(data=8))                     # a wrapper kept elsewhere: DDS after close
+    assert _spin([ex], lambda: got == [7, 8])
+    assert bus.delivered == 0 and bus.published_dds == 1 and len(mine) == 2
 
 
 @pytest.mark.parametrize('history,expected', [(HistoryPolicy.KEEP_LAST, list(range(7, 12))),
@@ -154,13 +159,14 @@ def test_a_slow_reader_keeps_its_qos_depth(graph, history, expected):
     pub = a.create_publisher(UInt32, '/trt/t', QoSProfile(depth=50, history=history))
     got = []
     b.create_subscription(UInt32, '/trt/t', lambda m: got.append(m.data), qos)
-    IntraProcess(ex).attach([a, b])
+    bus = IntraProcess(ex)
+    bus.attach([a, b])
     for i in range(12):
         pub.publish(UInt32(data=i))
     _spin([ex], lambda: len(got) >= len(expected))
     for _ in range(10):
         ex.spin_once(timeout_sec=0.01)
-    assert got == expected
+    assert got == expected and bus.delivered == len(expected)
 
 
 def test_subscriptions_made_or_destroyed_after_attach(graph):
@@ -182,19 +188,18 @@ def test_subscriptions_made_or_destroyed_after_attach(graph):
 
 
 def test_message_info_readers_and_latched_publishers_use_dds(graph):
-    """A callback that takes a MessageInfo gets one through DDS; so does every reader then.
+    """A callback that takes a MessageInfo puts its topic on DDS, for every reader.
 
     A transient-local publisher keeps its DDS ``publish`` (late joiners need its history).
-    On rclpy's SingleThreadedExecutor: the EventsExecutor of rclpy 7.1 fails on MessageInfo
-    callbacks ("null argument to internal routine"), with or without this bus.
+    The MessageInfo reader is destroyed before the executor runs: the EventsExecutor of rclpy
+    7.1 fails on MessageInfo callbacks ("null argument to internal routine"), with or without
+    this bus; the messages already sent through DDS still reach the plain reader.
     """
-    from rclpy.executors import SingleThreadedExecutor
-
-    (a, b), ex = graph(executor=SingleThreadedExecutor)
+    (a, b), ex = graph()
     pub = a.create_publisher(UInt32, '/trt/t', RELIABLE)
-    plain, infos = [], []
+    plain = []
     b.create_subscription(UInt32, '/trt/t', lambda m: plain.append(m.data), RELIABLE)
-    b.create_subscription(UInt32, '/trt/t', lambda m, info: infos.append(info), RELIABLE)
+    with_info = b.create_subscription(UInt32, '/trt/t', lambda m, info: None, RELIABLE)
     latched_qos = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
     latched = a.create_publisher(UInt32, '/trt/latched', latched_qos)
     before = latched.publish
@@ -204,9 +209,27 @@ def test_message_info_readers_and_latched_publishers_use_dds(graph):
     assert latched.publish == before
     for i in range(5):
         pub.publish(UInt32(data=i))
-    assert _spin([ex], lambda: len(plain) == 5 and len(infos) == 5)
-    assert 'source_timestamp' in infos[0]
     assert bus.published_dds == 5 and bus.delivered == 0
+    b.destroy_subscription(with_info)
+    assert _spin([ex], lambda: len(plain) == 5)
+    for _ in range(10):
+        ex.spin_once(timeout_sec=0.01)
+    assert plain == list(range(5))
+
+
+def test_only_on_the_events_executor_and_its_own_nodes(graph):
+    """Other executors are refused (order, callback groups); so are nodes spun elsewhere."""
+    from rclpy.executors import MultiThreadedExecutor, SingleThreadedExecutor
+
+    (a, b), ex = graph()
+    for cls in (SingleThreadedExecutor, MultiThreadedExecutor):
+        other = cls(context=a.context)
+        with pytest.raises(ValueError, match='EventsExecutor'):
+            IntraProcess(other)
+        other.shutdown()
+    (c,), _ex2 = graph(1)
+    with pytest.raises(ValueError, match='does not spin'):
+        IntraProcess(ex).attach([a, c])
 
 
 def test_incompatible_qos_and_wrong_types_behave_as_with_dds(graph):
@@ -224,6 +247,14 @@ def test_incompatible_qos_and_wrong_types_behave_as_with_dds(graph):
     assert got == [] and bus.delivered == 0
     with pytest.raises(TypeError):
         pub.publish(String(data='no'))
+    # Fast DDS refuses a second type on a topic in one participant; the check by hand:
+    fake = type('Endpoint', (), {})
+    p, q = fake(), fake()
+    p.msg_type, p.qos_profile, q.qos_profile = UInt32, RELIABLE, RELIABLE
+    q.msg_type = String
+    assert not intra_process._compatible(p, q)
+    q.msg_type = UInt32
+    assert intra_process._compatible(p, q)
 
 
 def test_deliveries_keep_publish_order_and_raise_in_the_executor(graph):
@@ -257,6 +288,55 @@ def test_deliveries_keep_publish_order_and_raise_in_the_executor(graph):
     pe.publish(Empty())
     with pytest.raises(ValueError, match='boom in a callback'):
         _spin([ex], lambda: False, timeout_s=1.0)
+    px.publish(UInt32(data=4))                  # the bus still delivers afterwards
+    assert _spin([ex], lambda: seen[-1] == ('z', 40))
+
+
+def test_a_destroyed_publisher_raises_as_in_rclpy(graph):
+    """``publish`` after ``destroy_publisher`` fails as rclpy's does, nothing is delivered."""
+    (a, b), ex = graph()
+    pub = a.create_publisher(UInt32, '/trt/t', RELIABLE)
+    got = []
+    b.create_subscription(UInt32, '/trt/t', lambda m: got.append(m.data), RELIABLE)
+    bus = IntraProcess(ex)
+    bus.attach([a, b])
+    pub.publish(UInt32(data=1))
+    assert _spin([ex], lambda: got == [1])
+    a.destroy_publisher(pub)
+    bus.attach([a])                             # (a refresh must not bring it back)
+    with pytest.raises(Exception, match='destruction was requested'):
+        pub.publish(UInt32(data=2))
+    for _ in range(10):
+        ex.spin_once(timeout_sec=0.01)
+    assert got == [1] and bus.delivered == 1
+
+
+def test_publishes_from_threads_arrive_once_each_in_order(graph):
+    """Three threads publishing at once: every sample once, each thread's in its order."""
+    import threading
+
+    (a, b), ex = graph()
+    keep_all = QoSProfile(depth=10, history=HistoryPolicy.KEEP_ALL)
+    pub = a.create_publisher(UInt32, '/trt/t', keep_all)
+    got = []
+    b.create_subscription(UInt32, '/trt/t', lambda m: got.append(m.data), keep_all)
+    IntraProcess(ex).attach([a, b])
+    n = 2000
+
+    def send(base):
+        for i in range(n):
+            pub.publish(UInt32(data=base + i))
+    threads = [threading.Thread(target=send, args=(k * 100_000,)) for k in range(3)]
+    for t in threads:
+        t.start()
+    done = _spin([ex], lambda: len(got) >= 3 * n and not any(t.is_alive() for t in threads),
+                 timeout_s=60)
+    for t in threads:
+        t.join()
+    assert done and len(got) == 3 * n
+    for k in range(3):
+        mine = [v - k * 100_000 for v in got if k * 100_000 <= v < (k + 1) * 100_000]
+        assert mine == list(range(n))
 
 
 def test_an_endless_exchange_leaves_room_for_timers(graph):

@@ -246,9 +246,9 @@ def _fly_composed(scn, params, progress, stack, intra_process=True):
         for node in nodes:
             executor.add_node(node)
         _share_time_source(nodes)
-        if intra_process:
-            from trt_sim.intra_process import IntraProcess
+        from trt_sim.intra_process import IntraProcess
 
+        if intra_process and IntraProcess.supports(executor):
             bus = IntraProcess(executor)
             bus.attach(nodes)
         counter = PublishCounter(nodes)

@@ -29,8 +29,15 @@ one executor that shortcut and keeps what the middleware guarantees them:
   still run within every period; an IMU -> attitude -> command chain in real time is one
   task. (One task per round cost about 6 % of a composed period: rclpy's ``Task`` is Python.)
 - **Keep-last depth per subscription.** Each subscription has its own queue of the QoS depth
-  (keep-all: unbounded), so a slow reader loses the oldest samples as it would with DDS. In a
-  composed graph the queue is drained by the next task, so nothing is lost.
+  (keep-all: unbounded), so a slow reader loses the oldest samples as it would with DDS (the
+  newest then takes the oldest's place in the delivery order; only an overflowing reader can
+  see two topics out of publish order, which DDS does not order anyway). In a composed graph
+  the queue is drained by the next task, so nothing is lost.
+- **Not carried over:** deadline and lifespan QoS (an intra-process sample never reaches the
+  DDS reader, so its deadline events do not fire), and a local reader that DDS has not matched
+  yet hides one outside reader from the count until it is matched.
+- **The EventsExecutor only** (:meth:`IntraProcess.supports`); ``trt fly`` uses DDS on any
+  other executor.
 
 Subscriptions and publishers made or destroyed after :meth:`IntraProcess.attach` are seen: the
 nodes' ``create_*``/``destroy_*`` are wrapped to refresh the routes.
@@ -96,6 +103,9 @@ class IntraProcess:
     """
 
     def __init__(self, executor):
+        if not self.supports(executor):
+            raise ValueError(f"intra-process delivery needs rclpy's EventsExecutor (one queue "
+                             f'for tasks and messages, one thread), not {type(executor).__name__}')
         self._executor = executor
         self._nodes = []
         self._routes = []                  # every _Route, to invalidate them at once
@@ -103,12 +113,32 @@ class IntraProcess:
         self._ready = collections.deque()  # _Reader per queued sample, in publish order
         self._scheduled = False
         self._lock = threading.Lock()      # publishes may come from other threads
-        self._wrapped = []                 # (object, attribute names set on it)
+        self._wrapped = []                 # (object, attribute, was set before, its value)
+        self._pub_routes = {}              # id(publisher) -> _Route
+        self._closed = False
         self.delivered = 0
         self.published_dds = 0
 
+    @staticmethod
+    def supports(executor):
+        """True for an executor this bus keeps the middleware's order on (the EventsExecutor).
+
+        The EventsExecutor runs tasks and message events from one FIFO queue in one thread, so
+        a topic going back from DDS to intra-process delivery keeps its order and callback
+        groups need no care. rclpy's wait-set executors take tasks before messages (a DDS
+        backlog would come after newer intra-process samples), and the multi-threaded one
+        would run callbacks outside their callback groups.
+        """
+        return type(executor).__name__ == 'EventsExecutor'
+
     def attach(self, nodes):
-        """Route the publishers of ``nodes`` (and those they make later) through this bus."""
+        """Route the publishers of ``nodes`` (and those they make later) through this bus.
+
+        Every node must already be added to this bus's executor (``ValueError`` otherwise).
+        """
+        for node in nodes:
+            if node.executor is not self._executor:
+                raise ValueError(f"node {node.get_name()} does not spin on this bus's executor")
         for node in nodes:
             if node in self._nodes:
                 continue
@@ -119,28 +149,42 @@ class IntraProcess:
         self._invalidate()
 
     def close(self):
-        """Give the nodes back their own methods and drop every reference (idempotent).
+        """Give the nodes back their methods as before :meth:`attach`; drop every reference.
+
+        Idempotent. Samples still queued are dropped; a publish through a wrapper kept
+        elsewhere goes to DDS. Wrappers set on the same attributes after ``attach`` (the
+        ``PublishCounter``) go too.
 
         The wrappers and the bus refer to each other (a reference cycle through the nodes), so
         without this the bus, the nodes and their executor live until the garbage collector
         runs, and an executor that lives on keeps a thread waking in the process.
         """
-        for obj, names in self._wrapped:
-            for name in names:
+        self._closed = True
+        for obj, name, had, previous in reversed(self._wrapped):
+            if had:
+                obj.__dict__[name] = previous
+            else:
                 obj.__dict__.pop(name, None)
         self._wrapped.clear()
         self._nodes.clear()
         self._routes.clear()
         self._readers.clear()
         self._ready.clear()
+        self._pub_routes.clear()
         self._executor = None
 
     # -- internals
 
+    def _set(self, obj, name, value):
+        """Set ``obj.name = value``, remembering what :meth:`close` restores."""
+        had = name in obj.__dict__
+        self._wrapped.append((obj, name, had, obj.__dict__.get(name)))
+        setattr(obj, name, value)
+
     def _wrap_node(self, node):
         """Refresh the routes whenever ``node`` makes or destroys an endpoint."""
         create_pub, create_sub = node.create_publisher, node.create_subscription
-        destroy_sub = node.destroy_subscription
+        destroy_pub, destroy_sub = node.destroy_publisher, node.destroy_subscription
 
         def create_publisher(*args, **kwargs):
             pub = create_pub(*args, **kwargs)
@@ -152,6 +196,13 @@ class IntraProcess:
             self._invalidate()
             return sub
 
+        def destroy_publisher(pub):
+            route = self._pub_routes.pop(id(pub), None)
+            if route is not None:              # its publish goes to rclpy, which raises
+                self._routes.remove(route)
+                route.external, route.next_check = True, math.inf
+            return destroy_pub(pub)
+
         def destroy_subscription(sub):
             reader = self._readers.pop(id(sub), None)
             if reader is not None:
@@ -159,11 +210,10 @@ class IntraProcess:
             self._invalidate()
             return destroy_sub(sub)
 
-        node.create_publisher = create_publisher
-        node.create_subscription = create_subscription
-        node.destroy_subscription = destroy_subscription
-        self._wrapped.append((node, ('create_publisher', 'create_subscription',
-                                     'destroy_subscription')))
+        self._set(node, 'create_publisher', create_publisher)
+        self._set(node, 'create_subscription', create_subscription)
+        self._set(node, 'destroy_publisher', destroy_publisher)
+        self._set(node, 'destroy_subscription', destroy_subscription)
 
     def _invalidate(self):
         for route in self._routes:
@@ -188,7 +238,7 @@ class IntraProcess:
                 if matched != route.matched:
                     self._refresh(route, pub, topic, matched)
                 route.next_check = monotonic() + MATCH_CHECK_S
-            if route.external or not isinstance(msg, (bytes, msg_type)):
+            if route.external or self._closed or not isinstance(msg, (bytes, msg_type)):
                 self.published_dds += 1
                 return dds_publish(msg)         # (a wrong type raises there, as before)
             readers = route.readers
@@ -197,15 +247,17 @@ class IntraProcess:
             data = msg if isinstance(msg, bytes) else serialize_message(msg)
             with lock:
                 for reader in readers:
-                    reader.queue.append(data)
-                    ready.append(reader)
+                    queue = reader.queue
+                    if len(queue) != queue.maxlen:
+                        ready.append(reader)       # (a full keep-last queue: no new entry)
+                    queue.append(data)
                 if not self._scheduled:
                     self._scheduled = True
                     self._executor.create_task(self._drain)
             return None
 
-        pub.publish = publish
-        self._wrapped.append((pub, ('publish',)))
+        self._set(pub, 'publish', publish)
+        self._pub_routes[id(pub)] = route
 
     def _refresh(self, route, pub, topic, matched):
         """Recompute ``route`` for a publisher whose matched-reader count is ``matched``."""
