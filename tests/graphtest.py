@@ -29,14 +29,16 @@ def ros_context():
 
 
 def spin_until(executor, predicate, timeout_s=10.0):
-    """Spin ``executor`` until ``predicate()`` is true or ``timeout_s`` wall seconds pass."""
+    """Spin ``executor`` (or a list of them, in turn) until ``predicate()`` or ``timeout_s``."""
     import time
 
+    executors = executor if isinstance(executor, (list, tuple)) else [executor]
     deadline = time.monotonic() + timeout_s
     while not predicate():
         if time.monotonic() > deadline:
             return False
-        executor.spin_once(timeout_sec=0.01)
+        for ex in executors:
+            ex.spin_once(timeout_sec=0.01)
     return True
 
 

@@ -1,9 +1,8 @@
 """Intra-process delivery (``trt_sim.intra_process``): what DDS would deliver, without DDS."""
 
-import time
-
 import pytest
 import rclpy
+from graphtest import spin_until
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import deserialize_message, serialize_message
 from std_msgs.msg import Empty, String, UInt32
@@ -40,14 +39,18 @@ def graph(ros_env):
         rclpy.try_shutdown(context=ctx)
 
 
-def _spin(executors, until, timeout_s=5.0):
-    deadline = time.monotonic() + timeout_s
-    while not until():
-        if time.monotonic() > deadline:
-            return False
-        for ex in executors:
-            ex.spin_once(timeout_sec=0.01)
-    return True
+def _one_topic(graph, pub_qos=RELIABLE, sub_qos=RELIABLE):
+    """Nodes a, b, a bus on both; a publishes UInt32 on /trt/t, b's reader keeps the values.
+
+    Returns ``(a, b, ex, pub, got, bus)``.
+    """
+    (a, b), ex = graph()
+    pub = a.create_publisher(UInt32, '/trt/t', pub_qos)
+    got = []
+    b.create_subscription(UInt32, '/trt/t', lambda m: got.append(m.data), sub_qos)
+    bus = IntraProcess(ex)
+    bus.attach([a, b])
+    return a, b, ex, pub, got, bus
 
 
 def _counting(pub):
@@ -63,7 +66,7 @@ def _counting(pub):
 
 
 def _wait_matched(pub, n, executors):
-    assert _spin(executors, lambda: pub.get_subscription_count() == n), \
+    assert spin_until(executors, lambda: pub.get_subscription_count() == n), \
         pub.get_subscription_count()
 
 
@@ -86,7 +89,7 @@ def test_local_readers_get_every_message_once_without_dds(graph):
             sent.data = i
             pub.publish(sent)               # reused: the reader still sees the value sent
             sent.data = 999
-    assert _spin([ex], lambda: len(raw) == 20 and len(typed) == 20)
+    assert spin_until([ex], lambda: len(raw) == 20 and len(typed) == 20)
     assert [deserialize_message(d, UInt32).data for d in raw] == list(range(20))
     assert typed == list(range(20))
     assert all(isinstance(d, bytes) for d in raw)
@@ -114,13 +117,13 @@ def test_an_outside_reader_switches_the_topic_to_dds(graph, monkeypatch):
     bus.attach([a, b])
     for i in range(10):
         pub.publish(UInt32(data=i))
-    assert _spin([ex, ex_out], lambda: len(local) == 10 and len(outside) == 10)
+    assert spin_until([ex, ex_out], lambda: len(local) == 10 and len(outside) == 10)
     assert bus.published_dds == 10 and bus.delivered == 0
     c.destroy_subscription(sub_out)
     _wait_matched(pub, 1, [ex, ex_out])
     for i in range(10, 15):
         pub.publish(UInt32(data=i))
-    assert _spin([ex], lambda: len(local) == 15)
+    assert spin_until([ex], lambda: len(local) == 15)
     for _ in range(20):
         ex.spin_once(timeout_sec=0.01)
     assert local == list(range(15)) and outside == list(range(10))
@@ -144,9 +147,9 @@ def test_close_gives_the_nodes_their_own_methods_back(graph):
     assert pub.publish is theirs
     assert not {'create_publisher', 'create_subscription', 'destroy_subscription'} & set(vars(b))
     pub.publish(UInt32(data=7))
-    assert _spin([ex], lambda: got == [7])
+    assert spin_until([ex], lambda: got == [7])
     leftover(UInt32(data=8))                     # a wrapper kept elsewhere: DDS after close
-    assert _spin([ex], lambda: got == [7, 8])
+    assert spin_until([ex], lambda: got == [7, 8])
     assert bus.delivered == 0 and bus.published_dds == 1 and len(mine) == 2
 
 
@@ -154,16 +157,11 @@ def test_close_gives_the_nodes_their_own_methods_back(graph):
                                               (HistoryPolicy.KEEP_ALL, list(range(12)))])
 def test_a_slow_reader_keeps_its_qos_depth(graph, history, expected):
     """Keep-last 5: a reader that did not run during 12 publishes gets the newest 5."""
-    (a, b), ex = graph()
     qos = QoSProfile(depth=5, history=history, reliability=ReliabilityPolicy.RELIABLE)
-    pub = a.create_publisher(UInt32, '/trt/t', QoSProfile(depth=50, history=history))
-    got = []
-    b.create_subscription(UInt32, '/trt/t', lambda m: got.append(m.data), qos)
-    bus = IntraProcess(ex)
-    bus.attach([a, b])
+    _a, _b, ex, pub, got, bus = _one_topic(graph, QoSProfile(depth=50, history=history), qos)
     for i in range(12):
         pub.publish(UInt32(data=i))
-    _spin([ex], lambda: len(got) >= len(expected))
+    spin_until([ex], lambda: len(got) >= len(expected))
     for _ in range(10):
         ex.spin_once(timeout_sec=0.01)
     assert got == expected and bus.delivered == len(expected)
@@ -178,7 +176,7 @@ def test_subscriptions_made_or_destroyed_after_attach(graph):
     got = []
     sub = b.create_subscription(UInt32, '/trt/t', lambda m: got.append(m.data), RELIABLE)
     pub.publish(UInt32(data=1))
-    assert _spin([ex], lambda: got == [1])
+    assert spin_until([ex], lambda: got == [1])
     pub.publish(UInt32(data=2))
     b.destroy_subscription(sub)
     pub.publish(UInt32(data=3))
@@ -211,7 +209,7 @@ def test_message_info_readers_and_latched_publishers_use_dds(graph):
         pub.publish(UInt32(data=i))
     assert bus.published_dds == 5 and bus.delivered == 0
     b.destroy_subscription(with_info)
-    assert _spin([ex], lambda: len(plain) == 5)
+    assert spin_until([ex], lambda: len(plain) == 5)
     for _ in range(10):
         ex.spin_once(timeout_sec=0.01)
     assert plain == list(range(5))
@@ -234,13 +232,8 @@ def test_only_on_the_events_executor_and_its_own_nodes(graph):
 
 def test_incompatible_qos_and_wrong_types_behave_as_with_dds(graph):
     """A reliable reader of a best-effort writer gets nothing; a wrong type raises."""
-    (a, b), ex = graph()
     best = QoSProfile(depth=5, reliability=ReliabilityPolicy.BEST_EFFORT)
-    pub = a.create_publisher(UInt32, '/trt/t', best)
-    got = []
-    b.create_subscription(UInt32, '/trt/t', lambda m: got.append(m.data), RELIABLE)
-    bus = IntraProcess(ex)
-    bus.attach([a, b])
+    _a, _b, ex, pub, got, bus = _one_topic(graph, pub_qos=best)
     pub.publish(UInt32(data=1))
     for _ in range(20):
         ex.spin_once(timeout_sec=0.01)
@@ -278,7 +271,7 @@ def test_deliveries_keep_publish_order_and_raise_in_the_executor(graph):
     px.publish(UInt32(data=1))
     py.publish(UInt32(data=2))
     px.publish(UInt32(data=3))
-    assert _spin([ex], lambda: len(seen) == 5)
+    assert spin_until([ex], lambda: len(seen) == 5)
     assert seen == [('x', 1), ('y', 2), ('x', 3), ('z', 10), ('z', 30)]
 
     def boom(_m):
@@ -287,21 +280,16 @@ def test_deliveries_keep_publish_order_and_raise_in_the_executor(graph):
     pe = a.create_publisher(Empty, '/trt/e', RELIABLE)
     pe.publish(Empty())
     with pytest.raises(ValueError, match='boom in a callback'):
-        _spin([ex], lambda: False, timeout_s=1.0)
+        spin_until([ex], lambda: False, timeout_s=1.0)
     px.publish(UInt32(data=4))                  # the bus still delivers afterwards
-    assert _spin([ex], lambda: seen[-1] == ('z', 40))
+    assert spin_until([ex], lambda: seen[-1] == ('z', 40))
 
 
 def test_a_destroyed_publisher_raises_as_in_rclpy(graph):
     """``publish`` after ``destroy_publisher`` fails as rclpy's does, nothing is delivered."""
-    (a, b), ex = graph()
-    pub = a.create_publisher(UInt32, '/trt/t', RELIABLE)
-    got = []
-    b.create_subscription(UInt32, '/trt/t', lambda m: got.append(m.data), RELIABLE)
-    bus = IntraProcess(ex)
-    bus.attach([a, b])
+    a, _b, ex, pub, got, bus = _one_topic(graph)
     pub.publish(UInt32(data=1))
-    assert _spin([ex], lambda: got == [1])
+    assert spin_until([ex], lambda: got == [1])
     a.destroy_publisher(pub)
     bus.attach([a])                             # (a refresh must not bring it back)
     with pytest.raises(Exception, match='destruction was requested'):
@@ -315,12 +303,8 @@ def test_publishes_from_threads_arrive_once_each_in_order(graph):
     """Three threads publishing at once: every sample once, each thread's in its order."""
     import threading
 
-    (a, b), ex = graph()
     keep_all = QoSProfile(depth=10, history=HistoryPolicy.KEEP_ALL)
-    pub = a.create_publisher(UInt32, '/trt/t', keep_all)
-    got = []
-    b.create_subscription(UInt32, '/trt/t', lambda m: got.append(m.data), keep_all)
-    IntraProcess(ex).attach([a, b])
+    _a, _b, ex, pub, got, _bus = _one_topic(graph, keep_all, keep_all)
     n = 2000
 
     def send(base):
@@ -329,7 +313,7 @@ def test_publishes_from_threads_arrive_once_each_in_order(graph):
     threads = [threading.Thread(target=send, args=(k * 100_000,)) for k in range(3)]
     for t in threads:
         t.start()
-    done = _spin([ex], lambda: len(got) >= 3 * n and not any(t.is_alive() for t in threads),
+    done = spin_until([ex], lambda: len(got) >= 3 * n and not any(t.is_alive() for t in threads),
                  timeout_s=60)
     for t in threads:
         t.join()
@@ -361,7 +345,7 @@ def test_an_endless_exchange_leaves_room_for_timers(graph):
     a.create_timer(0.005, lambda: ticks.append(last[0]))
     IntraProcess(ex).attach([a, b])
     ping.publish(UInt32(data=0))
-    assert _spin([ex], lambda: last[0] >= 20_000, timeout_s=60)
+    assert spin_until([ex], lambda: last[0] >= 20_000, timeout_s=60)
     during = sorted(set(t for t in ticks if 0 < t < 20_000))
     assert len(during) >= 3, ticks
 
