@@ -281,9 +281,10 @@ def _fly_composed(scn, params, progress, stack, intra_process=True):
                 'intra_process': None if bus is None else {
                     'delivered': bus.delivered, 'published_dds': bus.published_dds}}
     finally:
-        # Nothing of this run may outlive it: an executor kept alive (here by the bus's
-        # reference cycle) kept a thread that slowed a later --realtime flight in the same
-        # process to 4 to 5 ms per 3.33 ms period (bench_fly.py runs one after the other).
+        # Nothing of this run may outlive it: its executor, kept alive by the bus's reference
+        # cycle, slowed a later --realtime flight in the same process to 4 to 5 ms per
+        # 3.33 ms period (bench_fly.py runs one after the other); closing the bus or shutting
+        # the executor down each fixed it.
         if bus is not None:
             bus.close()
         if executor is not None:

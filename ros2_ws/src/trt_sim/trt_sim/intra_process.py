@@ -157,7 +157,7 @@ class IntraProcess:
 
         The wrappers and the bus refer to each other (a reference cycle through the nodes), so
         without this the bus, the nodes and their executor live until the garbage collector
-        runs, and an executor that lives on keeps a thread waking in the process.
+        runs; an executor left alive that way slowed a later real-time flight in the process.
         """
         self._closed = True
         for obj, name, had, previous in reversed(self._wrapped):
