@@ -66,6 +66,7 @@ class AttitudeReader(FieldReader):
     def __init__(self):
         super().__init__(Attitude, 'euler', 'angular_velocity', 'calibrated')
 
+
 def setpoint_from_msg(msg):
     """``trt_msgs/Setpoint`` (object or CDR) -> core :class:`~trt_control.controller.Setpoint`."""
     r = _SETPOINT

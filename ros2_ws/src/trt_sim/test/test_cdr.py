@@ -92,6 +92,7 @@ def test_byte_offsets_point_at_every_slot(module, name):
             else:
                 _same([struct.unpack_from('<' + code, data, off)[0]], [v])
 
+
 def test_big_endian_and_bad_input():
     """Big-endian CDR decodes; other encapsulations and short data fail with the type named."""
     from sensor_msgs.msg import FluidPressure

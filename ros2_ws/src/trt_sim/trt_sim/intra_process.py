@@ -108,13 +108,12 @@ class IntraProcess:
                              f'for tasks and messages, one thread), not {type(executor).__name__}')
         self._executor = executor
         self._nodes = []
-        self._routes = []                  # every _Route, to invalidate them at once
         self._readers = {}                 # id(subscription) -> _Reader
         self._ready = collections.deque()  # _Reader per queued sample, in publish order
         self._scheduled = False
         self._lock = threading.Lock()      # publishes may come from other threads
         self._wrapped = []                 # (object, attribute, was set before, its value)
-        self._pub_routes = {}              # id(publisher) -> _Route
+        self._routes = {}                  # id(publisher) -> its _Route
         self._closed = False
         self.delivered = 0
         self.published_dds = 0
@@ -167,10 +166,9 @@ class IntraProcess:
                 obj.__dict__.pop(name, None)
         self._wrapped.clear()
         self._nodes.clear()
-        self._routes.clear()
         self._readers.clear()
         self._ready.clear()
-        self._pub_routes.clear()
+        self._routes.clear()
         self._executor = None
 
     # -- internals
@@ -197,9 +195,8 @@ class IntraProcess:
             return sub
 
         def destroy_publisher(pub):
-            route = self._pub_routes.pop(id(pub), None)
+            route = self._routes.pop(id(pub), None)
             if route is not None:              # its publish goes to rclpy, which raises
-                self._routes.remove(route)
                 route.external, route.next_check = True, math.inf
             return destroy_pub(pub)
 
@@ -216,7 +213,7 @@ class IntraProcess:
         self._set(node, 'destroy_subscription', destroy_subscription)
 
     def _invalidate(self):
-        for route in self._routes:
+        for route in self._routes.values():
             route.matched = -1
             route.next_check = -math.inf
 
@@ -225,7 +222,6 @@ class IntraProcess:
         if pub.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL:
             return
         route = _Route()
-        self._routes.append(route)
         topic = pub.topic_name
         dds_publish = pub.publish
         count = pub.get_subscription_count
@@ -257,7 +253,7 @@ class IntraProcess:
             return None
 
         self._set(pub, 'publish', publish)
-        self._pub_routes[id(pub)] = route
+        self._routes[id(pub)] = route
 
     def _refresh(self, route, pub, topic, matched):
         """Recompute ``route`` for a publisher whose matched-reader count is ``matched``."""
