@@ -89,6 +89,26 @@ def test_plant_truth_writer_is_the_field_writer():
         assert m.vehicle_state_from(t, x, acc, act) == ref
 
 
+def test_plant_period_bytes_are_the_per_message_writers():
+    """period_bytes: for every ``due`` mask, each stream due is its own writer's bytes."""
+    from trt_sim.sensors import DUE_BARO, DUE_IMU, DUE_MAG, DUE_TRUTH
+    m, ref = cv.PlantMessages(), cv.PlantMessages()
+    rng = np.random.default_rng(3)
+    for k in range(400):
+        due = k % 16
+        t = int(rng.integers(0, 10**12))
+        x = rng.normal(size=13)
+        acc, act, r = rng.normal(size=3), rng.normal(size=6), rng.normal(size=10)
+        got = m.period_bytes(t, due, x, acc, act, r)
+        want = (ref.clock_msg(t),
+                ref.vehicle_state_from(t, x, acc, act) if due & DUE_TRUTH else None,
+                ref.mag_msg(t, r[6:9]) if due & DUE_MAG else None,
+                ref.baro_msg(t, r[9]) if due & DUE_BARO else None,
+                ref.imu_msg(t, r[0:3], r[3:6]) if due & DUE_IMU else None)
+        assert got == want, k
+    assert cv.PERIOD_STREAMS == ('clock', 'ground_truth', 'mag', 'baro', 'imu')
+
+
 def test_estimator_writer_and_step_are_update_and_write():
     """``step`` + ``write_state``: the bytes of ``update`` + ``write(output())``, drops too."""
     rng = np.random.default_rng(4)

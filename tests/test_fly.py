@@ -294,6 +294,12 @@ def test_shared_time_source_is_one_raw_clock_subscription():
             pub.publish(msg)
             assert spin_until(ex, lambda: all(
                 n.get_clock().now().nanoseconds == 12_000_000_345 for n in nodes))
+            source = nodes[0]._time_source
+            assert source._last_time_set.nanoseconds == 12_000_000_345
+            late = rclpy.create_node('late', context=ctx, parameter_overrides=sim)
+            source.attach_clock(late.get_clock())  # a clock attached later starts there
+            assert late.get_clock().now().nanoseconds == 12_000_000_345
+            late.destroy_node()
         finally:
             ex.shutdown()
             for n in (*nodes, talker):

@@ -109,6 +109,24 @@ def test_lockstep_holds_until_a_command_arrives():
         ex.shutdown()
 
 
+def test_lockstep_resend_is_timed_from_the_last_publish():
+    """Resend ticks that queued up back to back do not resend a period just published."""
+    import time
+    with ros_context() as ctx:
+        plant = _plant(ctx, lockstep_resend_s=0.2)
+        log = _publish_log(plant)
+        plant.resume()                                   # period 0 out
+        n = len(log)
+        for _ in range(3):
+            plant._resend()                              # (ticks that waited in a queue)
+        assert len(log) == n
+        time.sleep(0.21)
+        plant._resend()
+        assert len(log) == 2 * n and log[n:] == log[:n]  # the same period again
+        plant._resend()
+        assert len(log) == 2 * n
+
+
 def _publish_log(plant):
     """Make the plant's publishers append ``(topic, stamp [ns])`` to a list (no DDS)."""
     log = []

@@ -10,6 +10,7 @@ import sys
 import time
 
 import pytest
+import yaml
 from mcap.reader import make_reader
 from rosbags.rosbag2 import Reader, ReaderError
 from rosbags.typesys import Stores, get_typestore
@@ -173,7 +174,6 @@ def test_metadata_yaml_reads_back_equal():
     """
     import random
 
-    import yaml
 
     rng = random.Random(0)
     alphabet = 'ab/_:"\\ #-éü{}[],&*!|>%@`\'' + 'xyz'
@@ -211,3 +211,58 @@ def test_deferred_flush_waits_for_the_caller(tmp_path):
     w.close()
     counts, _rolls, _defs = _read(tmp_path / 'bag')
     assert counts == {'/trt/setpoint': 201}
+
+
+def _metadata_count(bag):
+    meta = yaml.safe_load((bag / 'metadata.yaml').read_text())
+    return meta['rosbag2_bagfile_information']['message_count']
+
+
+def test_metadata_follows_the_chunks_at_most_once_per_interval(tmp_path, monkeypatch):
+    """Chunks flushed in quick succession rewrite metadata.yaml once; a later flush catches up."""
+    bag = tmp_path / 'bag'
+    rewrites = []
+    real = recorder._write_metadata_yaml
+    monkeypatch.setattr(recorder, '_write_metadata_yaml',
+                        lambda *a: (rewrites.append(1), real(*a)))
+    w = recorder.BagWriter(bag, flush_interval_s=0.3, auto_flush=False, chunk_bytes=1024)
+    w.add_topic('/trt/setpoint', 'trt_msgs/msg/Setpoint')
+    time.sleep(0.31)
+    for i in range(300):                                  # many full chunks, within 0.3 s
+        w.write('/trt/setpoint', i, _setpoint(i))
+    chunks = w._pos // 1024
+    assert chunks > 10 and len(rewrites) <= 3             # add_topic, one or two flushes
+    assert _metadata_count(bag) < 300                     # behind, by at most the interval
+    time.sleep(0.31)
+    w.maybe_flush()                                       # the last chunk, and metadata
+    assert _metadata_count(bag) == 300
+    n = len(rewrites)
+    w.maybe_flush(factor=0.0)                             # nothing new: no rewrite
+    assert len(rewrites) == n
+    w.close()
+    assert _metadata_count(bag) == 300
+
+
+def test_message_indexes_are_in_log_time_order(tmp_path):
+    """Messages written out of time order: each index sorted by time (ties by offset)."""
+    bag = tmp_path / 'bag'
+    w = recorder.BagWriter(bag)
+    w.add_topic('/trt/setpoint', 'trt_msgs/msg/Setpoint')
+    stamps = [50, 10, 30, 10, 70, 20, 20, 90, 0]
+    for i, t in enumerate(stamps):
+        w.write('/trt/setpoint', t, _setpoint(i))
+    assert w.counts == {'/trt/setpoint': len(stamps)}    # the chunk still in memory counts
+    w.close()
+    with open(bag / 'bag.mcap', 'rb') as f:
+        reader = make_reader(f, validate_crcs=True)
+        times = [m.log_time for _s, _c, m in reader.iter_messages(log_time_order=True)]
+        summary = reader.get_summary()
+    assert times == sorted(stamps)
+    (index,) = summary.chunk_indexes
+    assert (index.message_start_time, index.message_end_time) == (0, 90)
+    assert summary.statistics.message_start_time == 0
+    assert summary.statistics.message_end_time == 90
+    with Reader(bag) as r:                                # the rosbags reader: time order too
+        rolls = [TS.deserialize_cdr(raw, c.msgtype).roll for c, _t, raw in r.messages()]
+    order = sorted(range(len(stamps)), key=lambda i: (stamps[i], i))
+    assert rolls == pytest.approx([0.001 * i for i in order])

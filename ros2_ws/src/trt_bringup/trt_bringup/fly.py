@@ -362,11 +362,17 @@ def _raw_clock_source(source):
     """Give an rclpy ``TimeSource`` a raw ``/clock`` subscription (same QoS, same clock values).
 
     rclpy's own callback takes a ``rosgraph_msgs/Clock`` object (a message and a ``Time`` built
-    in Python per tick); this one reads the stamp from the CDR bytes
-    (``recorder_node.clock_ns``) and sets the same override on the same clocks. Left as it is
-    if this rclpy's TimeSource lacks the attributes used.
+    in Python per tick) and sets each clock through ``Clock.set_ros_time_override``, which
+    checks the type and takes the clock's handle as a context manager. This one reads the
+    stamp from the CDR bytes (``recorder_node.clock_ns``), makes the C time point once and
+    sets it on each clock's handle directly: the same override on the same clocks, about a
+    quarter of the time (23 against 6 us for six clocks here). The handles are used from the
+    executor's thread, which is also the one that destroys the nodes (and their clocks), so
+    the context manager's guard is not needed. Left as it is if this rclpy's TimeSource lacks
+    the attributes used.
     """
     from rclpy.clock import ClockType
+    from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
     from rclpy.time import Time
     from rosgraph_msgs.msg import Clock
 
@@ -378,12 +384,14 @@ def _raw_clock_source(source):
     node = get_node() if get_node is not None else None
     if node is None or old is None or clocks is None:
         return
+    ros_time = ClockType.ROS_TIME
 
     def on_clock(data):
-        t = Time(nanoseconds=clock_ns(data), clock_type=ClockType.ROS_TIME)
-        source._last_time_set = t
+        t = Time.__new__(Time)                # Time(nanoseconds=..., ROS_TIME) without checks
+        t._time_handle = handle = _rclpy.rcl_time_point_t(clock_ns(data), ros_time)
+        source._last_time_set = t             # what the TimeSource gives clocks attached later
         for clock in clocks:
-            clock.set_ros_time_override(t)
+            clock.handle.set_ros_time_override(handle)
 
     qos = old.qos_profile
     node.destroy_subscription(old)

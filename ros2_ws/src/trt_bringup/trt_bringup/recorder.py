@@ -13,8 +13,11 @@ definitions and RIHS01 type hashes, CDR payloads) but keeps the file readable at
 - after every chunk the writer appends a *provisional tail*, ``DataEnd`` plus a ``Footer`` with
   ``summary_start = 0`` and the end magic, and the next chunk overwrites it. A footer without a
   summary is valid MCAP: readers (rosbags, the ``mcap`` package, Foxglove) scan the data section;
-- ``metadata.yaml`` is rewritten atomically (temp file + rename) whenever a topic is added and
-  at every chunk, so it always lists every topic in the file (counts as of the last chunk);
+- ``metadata.yaml`` is rewritten atomically (temp file + rename) whenever a topic is added, so
+  it always lists every topic in the file, and at a flush once ``flush_interval_s`` has passed
+  since its last rewrite (counts at most that old, or as of the last flush when messages stop;
+  the rename alone took about 2 ms here, which at every 256 KiB chunk of a fast lockstep run
+  was 2 us per message);
 - ``close()`` writes the full summary (schemas, channels, chunk indexes, statistics, summary
   offsets) and the rosbag2 metadata record, then the final ``metadata.yaml``: an indexed file,
   as ``ros2 bag record`` leaves.
@@ -39,6 +42,9 @@ import pathlib
 import struct
 import time
 import zlib
+from array import array
+
+import numpy as np
 
 MAGIC = b'\x89MCAP0\r\n'
 OP_HEADER, OP_FOOTER, OP_SCHEMA, OP_CHANNEL, OP_MESSAGE = 0x01, 0x02, 0x03, 0x04, 0x05
@@ -171,6 +177,7 @@ TAIL_LEN = len(_tail())
 #: Message record header: opcode, record length, channel id, sequence, log and publish time.
 _MESSAGE_HEAD = struct.Struct('<BQHIQQ')
 _MESSAGE_FIXED = 2 + 4 + 8 + 8      # bytes of the message body before the payload
+_LOG_TIME_AT = 1 + 8 + 2 + 4        # offset of the log time in a message record
 
 
 class _State:
@@ -180,7 +187,7 @@ class _State:
         self.schemas = {}       # name -> (id, encoding, text, rihs01)
         self.channels = {}      # topic -> (id, schema id, msgtype, qos text)
         self.chunk_indexes = []  # ChunkIndex record bodies
-        self.counts = {}        # channel id -> messages written (in chunks on disk or pending)
+        self.counts = {}        # channel id -> messages in chunks written to the file
         self.start = _MAX_TS
         self.end = 0
 
@@ -189,23 +196,44 @@ class _State:
         return {topic: self.counts.get(c[0], 0) for topic, c in self.channels.items()}
 
 
-def _chunk_blob(state, chunk_start, buf, msgs, t_start, t_end):
-    """Chunk record plus its message-index records; appends the ChunkIndex to ``state``."""
+def _chunk_blob(state, chunk_start, buf, msgs):
+    """Chunk record plus its message-index records; counts the chunk in ``state``.
+
+    ``msgs``: channel id -> ``array('Q')`` of the offsets in ``buf`` of that channel's message
+    records. Their log times are read back from the records (the writer keeps one number per
+    message); each index lists ``(log time, offset)`` sorted by time, then offset. Appends the
+    ChunkIndex to ``state`` and adds the messages to its counts and time range.
+    """
     data = bytes(buf)
+    raw = np.frombuffer(data, np.uint8)
+    at = np.arange(_LOG_TIME_AT, _LOG_TIME_AT + 8)
+    times = {}
+    for cid, offs in msgs.items():
+        off = np.frombuffer(offs, np.uint64).astype(np.int64)
+        ts = np.ascontiguousarray(raw[off[:, None] + at]).view('<u8').ravel()
+        if len(ts) > 1 and np.any(ts[1:] < ts[:-1]):
+            order = np.argsort(ts, kind='stable')          # offsets already increase
+            ts, off = ts[order], off[order]
+        times[cid] = (ts, off)
+    t_start = min(int(ts[0]) if len(ts) else _MAX_TS for ts, _ in times.values())
+    t_end = max(int(ts[-1]) if len(ts) else 0 for ts, _ in times.values())
     body = (_u64(t_start) + _u64(t_end) + _u64(len(data)) + _u32(zlib.crc32(data)) + _str('')
             + _u64(len(data)) + data)
     chunk = _record(OP_CHUNK, body)
     parts = [chunk]
     offsets = {}
     pos = chunk_start + len(chunk)
-    for cid in sorted(msgs):
-        entries = sorted(msgs[cid])
-        flat = [v for entry in entries for v in entry]
-        rec = _record(OP_MESSAGE_INDEX, _u16(cid) + _u32(16 * len(entries))
-                      + struct.pack(f'<{len(flat)}Q', *flat))
+    for cid in sorted(times):
+        ts, off = times[cid]
+        pairs = np.empty((len(ts), 2), '<u8')
+        pairs[:, 0], pairs[:, 1] = ts, off
+        rec = _record(OP_MESSAGE_INDEX, _u16(cid) + _u32(16 * len(ts)) + pairs.tobytes())
         offsets[cid] = pos
         pos += len(rec)
         parts.append(rec)
+        state.counts[cid] = state.counts.get(cid, 0) + len(ts)
+    state.start = min(state.start, t_start)
+    state.end = max(state.end, t_end)
     index_len = pos - chunk_start - len(chunk)
     offset_map = b''.join(_u16(c) + _u64(o) for c, o in offsets.items())
     state.chunk_indexes.append(
@@ -365,6 +393,8 @@ class BagWriter:
         self._file = None
         self._closed = False
         self._seq = 0
+        self._metadata_stale = False    # chunks written since metadata.yaml was
+        self._last_metadata = -float('inf')
         self._reset_chunk()
 
     # -- lifecycle
@@ -390,7 +420,7 @@ class BagWriter:
         self._pos = 0
         self._put(head + _tail())
         self._last_flush = time.monotonic()
-        _write_metadata_yaml(self.path, self._state, self.mcap_path.name)
+        self._write_metadata()
 
     def close(self):
         """Write the pending chunk, the full index/summary and the final ``metadata.yaml``.
@@ -408,7 +438,7 @@ class BagWriter:
         self._file.close()
         self._file = None
         self._closed = True
-        _write_metadata_yaml(self.path, self._state, self.mcap_path.name)
+        self._write_metadata()
 
     def __enter__(self):
         """Open the bag."""
@@ -430,7 +460,10 @@ class BagWriter:
     @property
     def counts(self):
         """Topic name -> messages written so far (including the chunk still in memory)."""
-        return self._state.topic_counts()
+        counts = self._state.topic_counts()
+        for topic, (cid, *_rest) in self._state.channels.items():
+            counts[topic] += len(self._chunk_msgs.get(cid, ()))
+        return counts
 
     def add_topic(self, topic, msgtype):
         """Register ``topic`` of ``msgtype`` (``pkg/msg/Name``); returns its channel id.
@@ -460,7 +493,7 @@ class BagWriter:
         # Schema/channel records go to the top level of the data section, before the chunk
         # that first uses them (the pending chunk is written after them).
         self._put(records + _tail())
-        _write_metadata_yaml(self.path, state, self.mcap_path.name)
+        self._write_metadata()
         return cid
 
     def write(self, topic, timestamp_ns, data, publish_time_ns=None):
@@ -477,24 +510,14 @@ class BagWriter:
         ts = int(timestamp_ns)
         pub = ts if publish_time_ns is None else int(publish_time_ns)
         chunk = self._chunk
-        entries = self._chunk_msgs.get(cid)
-        if entries is None:
-            entries = self._chunk_msgs[cid] = []
-        entries.append((ts, len(chunk)))
+        offsets = self._chunk_msgs.get(cid)
+        if offsets is None:
+            offsets = self._chunk_msgs[cid] = array('Q')
+        offsets.append(len(chunk))
         chunk += _MESSAGE_HEAD.pack(OP_MESSAGE, _MESSAGE_FIXED + len(data), cid,
                                     self._seq & 0xFFFFFFFF, ts, pub)
         chunk += data
         self._seq += 1
-        if ts < self._chunk_start_t:
-            self._chunk_start_t = ts
-        if ts > self._chunk_end_t:
-            self._chunk_end_t = ts
-        state = self._state
-        state.counts[cid] += 1
-        if ts < state.start:
-            state.start = ts
-        if ts > state.end:
-            state.end = ts
         if len(chunk) >= self.chunk_bytes:
             self.flush()
         elif self.auto_flush and time.monotonic() - self._last_flush >= self.flush_interval_s:
@@ -510,24 +533,28 @@ class BagWriter:
         """Write the chunk in memory (with indexes and a provisional tail) and metadata.yaml."""
         if self._file is None:
             return
-        self._last_flush = time.monotonic()
+        self._last_flush = now = time.monotonic()
         if self._flush_chunk(write_tail=True):
-            _write_metadata_yaml(self.path, self._state, self.mcap_path.name)
+            self._metadata_stale = True
+        if self._metadata_stale and now - self._last_metadata >= self.flush_interval_s:
+            self._write_metadata()
+
+    def _write_metadata(self):
+        _write_metadata_yaml(self.path, self._state, self.mcap_path.name)
+        self._metadata_stale = False
+        self._last_metadata = time.monotonic()
 
     # -- internals
 
     def _reset_chunk(self):
         self._chunk = bytearray()
-        self._chunk_msgs = {}
-        self._chunk_start_t = _MAX_TS
-        self._chunk_end_t = 0
+        self._chunk_msgs = {}           # channel id -> array('Q') of record offsets in _chunk
 
     def _flush_chunk(self, write_tail):
         """Write the pending chunk if it holds messages; True if something was written."""
         if not self._chunk_msgs:
             return False
-        blob = _chunk_blob(self._state, self._pos, self._chunk, self._chunk_msgs,
-                           self._chunk_start_t, self._chunk_end_t)
+        blob = _chunk_blob(self._state, self._pos, self._chunk, self._chunk_msgs)
         self._reset_chunk()
         self._put(blob + _tail() if write_tail else blob, keep_tail=write_tail)
         if self.fsync:

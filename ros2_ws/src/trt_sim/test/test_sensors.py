@@ -210,3 +210,40 @@ def test_measure_state_is_measure_of_the_specific_force(params):
             rotate_to_body_k(x[6:10], *acc, out)
             assert out.tolist() == list(rotate_to_body(x[6:10].tolist(), acc.tolist()))
         assert a.gyro_bias.tobytes() == b.gyro_bias.tobytes()
+
+
+def test_normal_stream_is_the_generator_stream_in_order():
+    """take(n) calls give the values of standard_normal(n) calls, across block refills."""
+    from trt_sim.sensors import NormalStream
+    sizes = np.random.default_rng(1).integers(1, 30, 400).tolist() + [100, 1, 250]
+    for block in (1, 7, 64, 1200):
+        stream, ref = NormalStream(np.random.default_rng(8), block), np.random.default_rng(8)
+        for n in sizes:
+            assert stream.take(n).tolist() == ref.standard_normal(n).tolist(), (block, n)
+
+
+def test_sample_state_is_each_model_on_the_same_stream(params):
+    """One sample_state call: the models due, bit for bit as measure_state / measure."""
+    from trt_sim.sensors import DUE_BARO, DUE_IMU, DUE_MAG
+    rng = np.random.default_rng(12)
+    for ideal in (False, True):
+        suite, ref = SensorSuite(params, seed=6, ideal=ideal), SensorSuite(params, seed=6,
+                                                                             ideal=ideal)
+        last = np.zeros(10)
+        for k in range(600):
+            due = k % 8
+            x = rng.normal(size=13) * (1.0, 10.0, 100.0)[k % 3]
+            x[6:10] = rng.normal(size=4)
+            acc = rng.normal(size=3) * 20
+            got = suite.sample_state(x, acc, params.g, due, 1 / 300).copy()
+            want = last.copy()
+            if due & DUE_IMU:
+                gyro, accel = ref.imu.measure_state(x, acc, params.g, 1 / 300)
+                want[0:3], want[3:6] = gyro, accel
+            if due & DUE_MAG:
+                want[6:9] = ref.mag.measure(x[6:10])
+            if due & DUE_BARO:
+                want[9] = ref.baro.measure(x[2])
+            assert got.tobytes() == want.tobytes(), (ideal, k)
+            last = got
+        assert suite.imu.gyro_bias.tobytes() == ref.imu.gyro_bias.tobytes()

@@ -60,6 +60,24 @@ class Buffer:
         return self.mem[PAD:PAD + self.size].tobytes()
 
 
+def share_memory(buffers):
+    """Move ``buffers`` into one array; returns it and each buffer's start in it.
+
+    Each buffer's ``mem`` becomes a view of the shared array (same bytes, same alignment: the
+    starts are multiples of 8), so one kernel call can fill several messages (numba's call
+    cost is per argument). Offsets in the shared array are ``start + buffer.offset(path)``.
+    """
+    starts, total = [], 0
+    for b in buffers:
+        starts.append(total)
+        total += len(b.mem)
+    shared = np.zeros(total // 8, np.float64).view(np.uint8)
+    for b, start in zip(buffers, starts):
+        shared[start:start + len(b.mem)] = b.mem
+        b.mem = shared[start:start + len(b.mem)]
+    return shared, starts
+
+
 @njit(cache=True)
 def string_end(mem, o):
     """Offset in ``mem`` just past the CDR string whose length field is at ``o``."""
@@ -91,6 +109,14 @@ def put_stamp_and_vectors(mem, offs, t_ns, a, b):
     for i in range(3):
         f[offs[1] // 8 + i] = a[i]
         f[offs[2] // 8 + i] = b[i]
+
+
+@njit(cache=True)
+def put_doubles(mem, o, values):
+    """Write ``values`` (float64) as consecutive doubles from offset ``o`` (a multiple of 8)."""
+    f = mem.view(np.float64)
+    for i in range(len(values)):
+        f[o // 8 + i] = values[i]
 
 
 @njit(cache=True)

@@ -24,6 +24,7 @@ from trt_msgs.msg import ActuatorCommand, VehicleState
 from . import cdr, cdr_jit
 from .jit import njit
 from .rotations import euler_into
+from .sensors import DUE_BARO, DUE_IMU, DUE_MAG, DUE_TRUTH
 
 WORLD_FRAME = 'world'
 BODY_FRAME = 'base_link'
@@ -181,50 +182,66 @@ class PlantMessages:
 
     def __init__(self):
         zero = (0.0, 0.0, 0.0)
-        self._mag = writer(mag_msg(0, zero), ('magnetic_field',))
-        self._baro = writer(baro_msg(0, 0.0), ('fluid_pressure',))
         self._truth = writer(
             vehicle_state_msg(0, zero, zero, (1.0, 0.0, 0.0, 0.0), zero, zero, zero, zero, zero),
             ('position', 'velocity', 'orientation', 'euler', 'angular_velocity', 'acceleration',
              'thrust', 'tilt'))
-        # The per-period messages are also filled in place by numba (trt_sim.cdr_jit).
+        # The per-period messages are filled in place by numba (trt_sim.cdr_jit), all five in
+        # one call (period_bytes): their buffers share one memory.
         self._clock_buf = cdr_jit.Buffer(codec(Clock), clock_msg(0))
-        self._clock_off = self._clock_buf.offset('clock')
-        self._imu_buf = cdr_jit.Buffer(codec(Imu), imu_msg(0, zero, zero))
-        self._imu_offs = np.array([self._imu_buf.offset(f) for f in (
-            'header.stamp', 'angular_velocity', 'linear_acceleration')], np.int64)
         self._truth_buf = cdr_jit.Buffer(codec(VehicleState), vehicle_state_msg(
             0, zero, zero, (1.0, 0.0, 0.0, 0.0), zero, zero, zero, zero, zero))
-        self._truth_offs = np.array([self._truth_buf.offset(f) for f in (
-            'header.stamp', 'position', 'velocity', 'orientation', 'euler', 'angular_velocity',
-            'acceleration', 'thrust', 'tilt')], np.int64)
+        self._mag_buf = cdr_jit.Buffer(codec(MagneticField), mag_msg(0, zero))
+        self._baro_buf = cdr_jit.Buffer(codec(FluidPressure), baro_msg(0, 0.0))
+        self._imu_buf = cdr_jit.Buffer(codec(Imu), imu_msg(0, zero, zero))
+        self._buffers = (self._clock_buf, self._truth_buf, self._mag_buf, self._baro_buf,
+                         self._imu_buf)                         # PERIOD_STREAMS order
+        self._mem, starts = cdr_jit.share_memory(self._buffers)
+        fields = (('clock',), ('header.stamp', 'position', 'velocity', 'orientation', 'euler',
+                               'angular_velocity', 'acceleration', 'thrust', 'tilt'),
+                  ('header.stamp', 'magnetic_field'), ('header.stamp', 'fluid_pressure'),
+                  ('header.stamp', 'angular_velocity', 'linear_acceleration'))
+        offs = [[start + b.offset(f) for f in names]
+                for b, start, names in zip(self._buffers, starts, fields)]
+        self._clock_off = offs[0][0]
+        self._truth_offs = np.array(offs[1], np.int64)
+        self._mag_offs = np.array(offs[2], np.int64)
+        self._baro_offs = np.array(offs[3], np.int64)
+        self._imu_offs = np.array(offs[4], np.int64)
+        self._period_offs = np.array([o for group in offs for o in group], np.int64)
         # Load (or compile) the kernels now (cdr_jit.TailReader says why).
         x0 = np.zeros(13)
         x0[6] = 1.0
         self.clock_msg(0)
         self.imu_msg(0, x0[:3], x0[:3])
+        self.mag_msg(0, x0[:3])
+        self.baro_msg(0, 0.0)
         self.vehicle_state_from(0, x0, x0[:3], x0[:6])
+        self.period_bytes(0, 0, x0, x0[:3], x0[:6], np.zeros(10))
 
     def clock_msg(self, t_ns):
         """``rosgraph_msgs/Clock`` for sim time ``t_ns`` [ns]."""
         b = self._clock_buf
-        cdr_jit.put_stamp(b.mem, self._clock_off, int(t_ns))
+        cdr_jit.put_stamp(self._mem, self._clock_off, int(t_ns))
         return b.tobytes()
 
     def imu_msg(self, t_ns, gyro, accel):
         """``sensor_msgs/Imu`` (see :func:`imu_msg`, zero variances); gyro, accel (3,)."""
-        b = self._imu_buf
-        cdr_jit.put_stamp_and_vectors(b.mem, self._imu_offs, int(t_ns),
+        cdr_jit.put_stamp_and_vectors(self._mem, self._imu_offs, int(t_ns),
                                       np.asarray(gyro, float), np.asarray(accel, float))
-        return b.tobytes()
+        return self._imu_buf.tobytes()
 
     def mag_msg(self, t_ns, field_tesla):
         """``sensor_msgs/MagneticField`` [T] (see :func:`mag_msg`, zero variance)."""
-        return self._mag.write(t_ns, field_tesla)
+        cdr_jit.put_stamp(self._mem, self._mag_offs[0], int(t_ns))
+        cdr_jit.put_doubles(self._mem, self._mag_offs[1], np.asarray(field_tesla, float))
+        return self._mag_buf.tobytes()
 
     def baro_msg(self, t_ns, pressure_pa):
         """``sensor_msgs/FluidPressure`` [Pa] (see :func:`baro_msg`, zero variance)."""
-        return self._baro.write(t_ns, float(pressure_pa))
+        cdr_jit.put_stamp(self._mem, self._baro_offs[0], int(t_ns))
+        cdr_jit.put_doubles(self._mem, self._baro_offs[1], np.array([float(pressure_pa)]))
+        return self._baro_buf.tobytes()
 
     def vehicle_state_msg(self, t_ns, position, velocity, q_wxyz, euler, omega, accel, thrust,
                           tilt):
@@ -240,9 +257,29 @@ class PlantMessages:
         [m/s^2], ``actuator`` ``[F1 F2 F3 a1 a2 a3]``; Euler angles from the quaternion
         (``euler_from_quat``, bit for bit).
         """
-        b = self._truth_buf
-        _write_truth(b.mem, self._truth_offs, int(t_ns), x, accel, actuator)
-        return b.tobytes()
+        _write_truth(self._mem, self._truth_offs, int(t_ns), x, accel, actuator)
+        return self._truth_buf.tobytes()
+
+    def period_bytes(self, t_ns, due, x, accel, actuator, readings):
+        """A plant period's messages (:meth:`PlantCore.sample_period`'s values) in one call.
+
+        Returns a tuple in ``PERIOD_STREAMS`` order (clock, ground truth, mag, baro, IMU): the
+        CDR bytes of each stream whose ``DUE_*`` bit is set in ``due`` (the clock always),
+        None for the others. Each is what :meth:`clock_msg`, :meth:`vehicle_state_from`,
+        :meth:`mag_msg`, :meth:`baro_msg` and :meth:`imu_msg` give for the same values.
+        """
+        _write_period(self._mem, self._period_offs, int(t_ns), due, x, accel, actuator,
+                      readings)
+        b = self._buffers
+        return (b[0].tobytes(),
+                b[1].tobytes() if due & DUE_TRUTH else None,
+                b[2].tobytes() if due & DUE_MAG else None,
+                b[3].tobytes() if due & DUE_BARO else None,
+                b[4].tobytes() if due & DUE_IMU else None)
+
+
+#: The streams of :meth:`PlantMessages.period_bytes`, in its (the lockstep) order.
+PERIOD_STREAMS = ('clock', 'ground_truth', 'mag', 'baro', 'imu')
 
 
 @njit(cache=True)
@@ -260,6 +297,25 @@ def _write_truth(mem, offs, t_ns, x, accel, act):
     o = offs[3] // 8
     f[o], f[o + 1], f[o + 2], f[o + 3] = x[7], x[8], x[9], x[6]      # x y z w
     euler_into(x[6:10], f[offs[4] // 8:offs[4] // 8 + 3])
+
+
+@njit(cache=True)
+def _write_period(mem, offs, t_ns, due, x, accel, act, r):
+    """Kernel of :meth:`PlantMessages.period_bytes`.
+
+    ``offs``: offsets in the shared memory, clock 1, truth 9, mag 2, baro 2, IMU 3.
+    """
+    cdr_jit.put_stamp(mem, offs[0], t_ns)
+    if due & DUE_TRUTH:
+        _write_truth(mem, offs[1:10], t_ns, x, accel, act)
+    if due & DUE_MAG:
+        cdr_jit.put_stamp(mem, offs[10], t_ns)
+        cdr_jit.put_doubles(mem, offs[11], r[6:9])
+    if due & DUE_BARO:
+        cdr_jit.put_stamp(mem, offs[12], t_ns)
+        cdr_jit.put_doubles(mem, offs[13], r[9:10])
+    if due & DUE_IMU:
+        cdr_jit.put_stamp_and_vectors(mem, offs[14:17], t_ns, r[0:3], r[3:6])
 
 
 _COMMAND = Reader(ActuatorCommand, 'thrust', 'tilt', 'armed')

@@ -216,12 +216,13 @@ def _actuator_update(act, u, dt, P, flags, out):
 
 
 @njit(cache=True)
-def run_steps(x, act, u, n, dt, P, flags, gust, gust_noise, v_prev):
+def run_steps(x, act, u, n, dt, P, flags, gust, gust_noise, v_prev, accel):
     """Advance state ``x`` (13,) and actuator ``act`` (6,) in place by ``n`` RK4 steps of ``dt``.
 
     ``u`` (6,) command held over the steps; ``gust`` (3,) gust state (m/s, world, in place);
     ``gust_noise`` (n, 3) standard normals (or (0, 3) when wind is off); ``v_prev`` (3,) receives
-    the world velocity before the last step (for the IMU's mean acceleration).
+    the world velocity before the last step and ``accel`` (3,) the mean world acceleration over
+    it, ``(v - v_prev) / dt`` [m/s^2] (what the IMU senses); both untouched when ``n`` is 0.
     """
     k1 = np.empty(13)
     k2 = np.empty(13)
@@ -274,6 +275,9 @@ def run_steps(x, act, u, n, dt, P, flags, gust, gust_noise, v_prev):
             x[2] = P[I_GROUND]
             for i in (3, 4, 5, 10, 11, 12):
                 x[i] = 0.0
+    if n > 0:
+        for i in range(3):
+            accel[i] = (x[3 + i] - v_prev[i]) / dt
 
 
 def deriv_fast(x, u, params, wind_world=(0.0, 0.0, 0.0), alpha_dot=(0.0, 0.0, 0.0)):

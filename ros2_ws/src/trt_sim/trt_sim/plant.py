@@ -26,7 +26,7 @@ import numpy as np
 
 from .jit import njit
 from .params import default_params
-from .sensors import SensorSuite
+from .sensors import DUE_BARO, DUE_IMU, DUE_MAG, DUE_TRUTH, SensorSuite
 from .simulator import Simulator, initial_state
 from .trim import trim
 
@@ -98,6 +98,11 @@ class PlantCore:
         self.stats = CommandStats()
         self.k = 0
         self._hold_end_ns = int(round(self.config.hold_s * NS_PER_S))
+        c = self.config
+        self._streams = tuple((bit, c.decimation(rate)) for bit, rate in (
+            (DUE_IMU, c.imu_rate_hz), (DUE_MAG, c.mag_rate_hz), (DUE_BARO, c.baro_rate_hz),
+            (DUE_TRUTH, c.ground_truth_rate_hz)))
+        self._imu_dt = 1.0 / c.imu_rate_hz
         self.reset()
 
     # ------------------------------------------------------------------ time
@@ -191,24 +196,40 @@ class PlantCore:
 
         Keys (present only when due): ``imu`` (gyro rad/s, accel m/s^2), ``mag`` (T),
         ``baro`` (Pa), ``ground_truth`` (``(x (13,), world acceleration (3,), actuator (6,))``,
-        see :meth:`ground_truth` for it by name); always ``t_ns``. The ``imu`` and
-        ``ground_truth`` arrays are live views that the next period overwrites (the plant node
-        serialises them at once).
+        see :meth:`ground_truth` for it by name); always ``t_ns``. The arrays are live views
+        that the next period overwrites. Draws the sensors' noise: call once per period
+        (:meth:`sample_period` is the same without the dict).
         """
-        c = self.config
-        out = {'t_ns': self.time_ns}
-        sim = self.sim
-        x, accel, act = sim.live_arrays()
-        if self.due(c.imu_rate_hz):
-            out['imu'] = self.sensors.imu.measure_state(x, accel, self.params.g,
-                                                        1.0 / c.imu_rate_hz)
-        if self.due(c.mag_rate_hz):
-            out['mag'] = self.sensors.mag.measure(sim.quaternion)
-        if self.due(c.baro_rate_hz):
-            out['baro'] = self.sensors.baro.measure(sim.position[2])
-        if self.due(c.ground_truth_rate_hz):
+        t_ns, due, x, accel, act, r = self.sample_period()
+        out = {'t_ns': t_ns}
+        if due & DUE_IMU:
+            out['imu'] = (r[0:3], r[3:6])
+        if due & DUE_MAG:
+            out['mag'] = r[6:9]
+        if due & DUE_BARO:
+            out['baro'] = float(r[9])
+        if due & DUE_TRUTH:
             out['ground_truth'] = (x, accel, act)
         return out
+
+    def sample_period(self):
+        """The current period's samples: ``(t_ns, due, x, accel, actuator, readings)``.
+
+        ``due``: bits ``DUE_IMU | DUE_MAG | DUE_BARO | DUE_TRUTH`` of the streams with a sample
+        at this period (each at its rate). ``x`` (13,), ``accel`` (3,) world acceleration
+        [m/s^2] and ``actuator`` (6,) are the simulator's live arrays; ``readings`` (10,) is
+        :meth:`SensorSuite.sample_state`'s (gyro, accel, field, pressure; entries of streams not
+        due are stale). All in one numba call for the sensors, so the plant node's period is a
+        few calls; it draws the sensors' noise, so call it once per period.
+        """
+        k = self.k
+        due = 0
+        for bit, decimation in self._streams:
+            if k % decimation == 0:
+                due |= bit
+        x, accel, act = self.sim.live_arrays()
+        readings = self.sensors.sample_state(x, accel, self.params.g, due, self._imu_dt)
+        return self.time_ns, due, x, accel, act, readings
 
     def ground_truth(self):
         """Ground-truth state: position, velocity, quaternion, Euler, rates, accel, actuators."""

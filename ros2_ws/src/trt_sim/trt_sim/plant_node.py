@@ -20,8 +20,10 @@ each barometer sample one period later than in lockstep, and the controller gets
 ``/clock`` tick after its attitude.
 """
 
+import math
 import pathlib
 import sys
+from time import monotonic
 
 import numpy as np
 from rclpy.node import Node
@@ -39,7 +41,7 @@ from .plant import PlantConfig, PlantCore
 
 CONFIG_DIR = pathlib.Path(__file__).resolve().parent / 'config'
 
-STREAMS = ('clock', 'ground_truth', 'mag', 'baro', 'imu')   # in lockstep order
+STREAMS = cv.PERIOD_STREAMS    # ('clock', 'ground_truth', 'mag', 'baro', 'imu'): lockstep order
 
 EFFECTS = ('motor_lag', 'servo_slew', 'servo_saturation', 'thrust_saturation', 'drag',
            'rotor_drag', 'rotor_gyro', 'ground', 'wind')
@@ -107,18 +109,22 @@ class PlantNode(Node):
         self._pub_mag = self.create_publisher(MagneticField, '/trt/mag', GRAPH_QOS)
         self._pub_baro = self.create_publisher(FluidPressure, '/trt/baro', GRAPH_QOS)
         self._pub_truth = self.create_publisher(VehicleState, '/trt/ground_truth', GRAPH_QOS)
+        self._stream_pubs = (self._pub_clock, self._pub_truth, self._pub_mag, self._pub_baro,
+                             self._pub_imu)                    # STREAMS order
         self.create_subscription(ActuatorCommand, '/trt/actuator_command', self._on_command,
                                  GRAPH_QOS, raw=True)
         self.create_service(Trigger, '~/reset', self._on_reset)
         self.create_service(Step, '~/step', self._on_step)
         period = 1.0 / self.core.config.control_rate_hz
         if self.lockstep:
-            self._resend_timer = self.create_timer(self.values['lockstep_resend_s'],
+            # checked twice per resend interval: a resend comes 1 to 1.5 intervals after
+            self._resend_timer = self.create_timer(self.values['lockstep_resend_s'] / 2,
                                                    self._resend)
         else:
             self.create_timer(period, self._tick)
         self._started = False
-        self._waiting_since_last_resend = False
+        self._resend_s = float(self.values['lockstep_resend_s'])
+        self._last_publish = -math.inf      # monotonic [s] of the last period published
         self._msgs = cv.PlantMessages()
         self._command = cv.CommandReader()
         self._period_k = None           # period whose outputs are in self._period_out
@@ -162,10 +168,15 @@ class PlantNode(Node):
             self._advance_and_publish()
 
     def _resend(self):
-        """Lockstep: while waiting for a command, resend the pending period's outputs."""
-        if self._started and not self.paused and self._waiting_since_last_resend:
+        """Lockstep: resend the pending period's outputs once ``lockstep_resend_s`` has passed.
+
+        Timed from the last publish (wall time), not by counting timer ticks: ticks that
+        queued up while the executor was busy (the graph's start-up) would otherwise run back
+        to back and resend a period that was only just published.
+        """
+        if (self._started and not self.paused
+                and monotonic() - self._last_publish >= self._resend_s):
             self._publish_outputs()
-        self._waiting_since_last_resend = True
 
     def _on_reset(self, request, response):
         """Put the vehicle back at its initial state (sim time keeps running forward)."""
@@ -230,7 +241,7 @@ class PlantNode(Node):
         resume of the same period publishes the same messages again, so resends never change
         a run.
         """
-        self._waiting_since_last_resend = False
+        self._last_publish = monotonic()
         if self._period_k != self.core.k:
             self.publish_deferred()            # real time: the last period got no command
             self._period_out = self._period_outputs()
@@ -254,21 +265,10 @@ class PlantNode(Node):
 
     def _period_outputs(self):
         """The current period's ``(publisher, message)`` pairs in ``STREAMS`` order."""
-        out = self.core.outputs()
-        self._period_names = tuple(n for n in STREAMS if n == 'clock' or n in out)
-        t = out['t_ns']
-        m = self._msgs
-        msgs = [(self._pub_clock, m.clock_msg(t))]
-        if 'ground_truth' in out:
-            msgs.append((self._pub_truth, m.vehicle_state_from(t, *out['ground_truth'])))
-        if 'mag' in out:
-            msgs.append((self._pub_mag, m.mag_msg(t, out['mag'])))
-        if 'baro' in out:
-            msgs.append((self._pub_baro, m.baro_msg(t, out['baro'])))
-        if 'imu' in out:
-            gyro, accel = out['imu']
-            msgs.append((self._pub_imu, m.imu_msg(t, gyro, accel)))
-        return msgs
+        data = self._msgs.period_bytes(*self.core.sample_period())
+        self._period_names = tuple(n for n, d in zip(STREAMS, data) if d is not None)
+        return [(pub, d) for pub, d in zip(self._stream_pubs, data) if d is not None]
+
 
 def main(args=None):
     """Run the plant node until Ctrl-C (``ros2 run`` entry point)."""

@@ -1,7 +1,10 @@
 """Sensor models of the MultiWii Mega board (thesis sec. 2.2): MPU6050, HMC5883L, MS5611.
 
-All noise comes from one seeded ``numpy.random.Generator`` per model, so a run is reproducible.
+All noise comes from one seeded ``numpy.random.Generator`` per model, so a run is reproducible
+(drawn in blocks, :class:`NormalStream`: the same values in the same order as draws per sample).
 ``ideal=True`` turns off noise, bias, clipping and quantisation: the outputs are then the truth.
+The arithmetic of each model is one numba kernel, which the plant calls for all three at once
+(:meth:`SensorSuite.sample_state`, one call per control period).
 
 - MPU6050 gyro: ``w_m = q(clip(w + b_g + n_g))``, ``n_g ~ N(0, (N_g / sqrt(dt))^2)`` with ``N_g``
   the noise density (rad/s/sqrt(Hz)) and ``dt`` the sample period; ``b_g`` a turn-on bias
@@ -23,6 +26,38 @@ from .rotations import rotate_to_body, rotate_to_body_k
 G0 = 9.80665            # m/s^2, standard gravity (ISA)
 M_AIR = 0.0289644       # kg/mol, molar mass of dry air
 R_GAS = 8.3144598       # J/(mol K)
+
+#: Bits of a plant period's ``due`` (``PlantCore.sample_period``): the streams with a sample at
+#: that period. :meth:`SensorSuite.sample_state` reads the first three; ground truth is the last.
+DUE_IMU, DUE_MAG, DUE_BARO, DUE_TRUTH = 1, 2, 4, 8
+_NO_NOISE = np.zeros(0)
+
+
+class NormalStream:
+    """The standard normals of one generator, drawn ``block`` at a time and handed out in order.
+
+    ``take(n)`` returns the next ``n`` values of the generator's stream: the values that
+    ``rng.standard_normal(n)`` calls in the same order would give (numpy fills an array one
+    value after the other, so one draw of 1,200 is 100 draws of 12), for a fraction of the cost
+    of a draw per sample (about 3 us here, a tenth of a plant period's sensor work). The view
+    returned is valid until the next ``take``. Nothing else may draw from ``rng`` meanwhile.
+    """
+
+    def __init__(self, rng, block=1200):
+        self.rng = rng
+        self._block = int(block)
+        self._buf = _NO_NOISE
+        self._pos = 0
+
+    def take(self, n):
+        """The next ``n`` standard normals (a view of the block)."""
+        pos = self._pos
+        if pos + n > len(self._buf):
+            fresh = self.rng.standard_normal(max(self._block, n))
+            self._buf = np.concatenate((self._buf[pos:], fresh))    # the leftover comes first
+            pos = 0
+        self._pos = pos + n
+        return self._buf[pos:pos + n]
 
 
 def specific_force(quat, accel_world, g):
@@ -67,6 +102,7 @@ class Mpu6050:
         self._coef = np.array([c.gyro_bias_walk, c.accel_bias_walk, c.gyro_noise_density,
                                c.accel_noise_density, c.gyro_lsb, c.gyro_range, c.accel_lsb,
                                c.accel_range])
+        self._normals = NormalStream(self.rng)     # after the turn-on bias: the same stream
         self._out = np.zeros(6)
         # Load (or compile) the numba kernels now, on scratch arrays (no noise drawn).
         x0 = np.zeros(13)
@@ -97,10 +133,9 @@ class Mpu6050:
         if self.ideal:
             out[:3], out[3:] = w, a
         else:
-            # One draw of 12 normals is the same stream as four draws of 3, in this order:
-            # gyro bias walk, accel bias walk, gyro noise, accel noise.
-            imu_kernel(w, a, self._bias, self.rng.standard_normal(12), self._coef, float(dt),
-                       out)
+            # 12 normals of the stream, in this order: gyro bias walk, accel bias walk, gyro
+            # noise, accel noise.
+            imu_kernel(w, a, self._bias, self._normals.take(12), self._coef, float(dt), out)
         return out[:3].copy(), out[3:].copy()
 
     def measure_state(self, x, accel_world, g, dt):
@@ -115,8 +150,8 @@ class Mpu6050:
             out[:3] = x[10:13]
             out[3:] = specific_force(x[6:10], accel_world, g)
             return out[:3], out[3:]
-        imu_state_kernel(x, accel_world, g, self._bias, self.rng.standard_normal(12),
-                         self._coef, float(dt), out)
+        imu_state_kernel(x, accel_world, g, self._bias, self._normals.take(12), self._coef,
+                         float(dt), out)
         return out[:3], out[3:]
 
 
@@ -156,17 +191,31 @@ class Hmc5883l:
         self.cfg = (params if params is not None else default_params()).sensors.mag
         self.ideal = ideal
         self.rng = np.random.default_rng(seed)
-        self._field = np.asarray(self.cfg.earth_field, float).tolist()   # T, world
+        self._normals = NormalStream(self.rng)
+        c = self.cfg
+        self._coef = np.array([*np.asarray(c.earth_field, float).tolist(), c.noise_std, c.lsb,
+                               c.range])
+        mag_kernel(np.array([1.0, 0.0, 0.0, 0.0]), self._coef, _NO_NOISE, np.empty(3))  # load
 
     def measure(self, quat):
         """Return the field (3,) in T, body axes, for attitude ``quat`` ([w x y z] body->world)."""
-        c = self.cfg
-        m = rotate_to_body(np.asarray(quat, float).tolist(), self._field)
-        if self.ideal:
-            return np.array(m)
-        n = self.rng.standard_normal(3).tolist()
-        return np.array([_quantise_float(m[i] + c.noise_std * n[i], c.lsb, c.range)
-                         for i in range(3)])
+        out = np.empty(3)
+        mag_kernel(np.asarray(quat, float), self._coef,
+                   _NO_NOISE if self.ideal else self._normals.take(3), out)
+        return out
+
+
+@njit(cache=True)
+def mag_kernel(q, coef, n, out):
+    """The arithmetic of :meth:`Hmc5883l.measure` into ``out`` (3,) [T].
+
+    ``coef``: earth field (3, world, T), noise std [T], LSB [T], range [T]; ``n``: 3 standard
+    normals, or none for the ideal sensor (the rotated field itself).
+    """
+    rotate_to_body_k(q, coef[0], coef[1], coef[2], out)
+    if len(n):
+        for i in range(3):
+            out[i] = _quantise_k(out[i] + coef[3] * n[i], coef[4], coef[5])
 
 
 def pressure_from_altitude(h, baro_params=None):
@@ -193,19 +242,35 @@ class Ms5611:
         self.cfg = (params if params is not None else default_params()).sensors.baro
         self.ideal = ideal
         self.rng = np.random.default_rng(seed)
+        self._normals = NormalStream(self.rng)
+        c = self.cfg
+        self._coef = np.array([c.ground_altitude, c.sea_level_pressure, c.lapse_rate,
+                               c.sea_level_temperature, G0 * M_AIR / (R_GAS * c.lapse_rate),
+                               c.noise_std, c.lsb])
+        baro_kernel(0.0, self._coef, _NO_NOISE)          # load (or compile) the kernel now
 
     def measure(self, z_world):
         """Return the pressure in Pa at world height ``z_world`` m."""
-        c = self.cfg
-        p = pressure_from_altitude(float(c.ground_altitude + z_world), c)
-        if self.ideal:
-            return p
-        p += c.noise_std * float(self.rng.standard_normal())
-        return float(round(p / c.lsb) * c.lsb)
+        return baro_kernel(float(z_world), self._coef,
+                           _NO_NOISE if self.ideal else self._normals.take(1))
 
     def altitude(self, pressure):
         """World height (m) from a pressure reading (Pa), the inverse of ``measure``."""
         return float(altitude_from_pressure(pressure, self.cfg)) - self.cfg.ground_altitude
+
+
+@njit(cache=True)
+def baro_kernel(z, coef, n):
+    """The arithmetic of :meth:`Ms5611.measure` [Pa]: :func:`pressure_from_altitude`, bit for bit.
+
+    ``coef``: ground altitude [m], ISA p0 [Pa], lapse rate [K/m], T0 [K], the ISA exponent,
+    noise std [Pa], LSB [Pa]; ``n``: one standard normal, or none for the ideal sensor.
+    """
+    p = coef[1] * (1.0 - coef[2] * (coef[0] + z) / coef[3]) ** coef[4]
+    if not len(n):
+        return p
+    p += coef[5] * n[0]
+    return round(p / coef[6]) * coef[6]
 
 
 class SensorSuite:
@@ -219,6 +284,12 @@ class SensorSuite:
         self.mag = Hmc5883l(p, np.random.default_rng(s_mag), ideal)
         self.baro = Ms5611(p, np.random.default_rng(s_baro), ideal)
 
+        self._coef = np.concatenate((self.imu._coef, self.mag._coef, self.baro._coef))
+        self.out = np.zeros(10)
+        x0 = np.zeros(13)
+        x0[6] = 1.0
+        self.sample_state(x0, np.zeros(3), 9.81, 0, 0.01)    # load the kernel (nothing due)
+
     def sample(self, sim, dt):
         """Return a dict of readings from simulator ``sim`` for sample period ``dt`` s.
 
@@ -229,3 +300,38 @@ class SensorSuite:
         pressure = self.baro.measure(sim.position[2])
         return {'gyro': gyro, 'accel': accel, 'mag': self.mag.measure(sim.quaternion),
                 'pressure': pressure, 'baro_altitude': self.baro.altitude(pressure)}
+
+    def sample_state(self, x, accel_world, g, due, dt):
+        """The models due this period, of a simulator state, in one numba call (the plant's).
+
+        ``x`` (13,) state, ``accel_world`` (3,) [m/s^2], ``g`` [m/s^2], ``due`` bits of
+        ``DUE_IMU | DUE_MAG | DUE_BARO``, ``dt`` the IMU sample period [s]. Returns
+        ``out`` (10,): gyro [rad/s] (3), accel [m/s^2] (3), field [T] (3), pressure [Pa],
+        each the value of ``measure_state`` / ``measure`` for the same state and stream
+        (entries of models not due keep their last value). The array is reused.
+        """
+        imu, mag, baro = self.imu, self.mag, self.baro
+        n_imu = imu._normals.take(12) if due & DUE_IMU and not imu.ideal else _NO_NOISE
+        n_mag = mag._normals.take(3) if due & DUE_MAG and not mag.ideal else _NO_NOISE
+        n_baro = baro._normals.take(1) if due & DUE_BARO and not baro.ideal else _NO_NOISE
+        suite_kernel(x, accel_world, float(g), float(dt), due, imu._bias, n_imu, n_mag, n_baro,
+                     self._coef, self.out)
+        return self.out
+
+
+@njit(cache=True)
+def suite_kernel(x, accel, g, dt, due, bias, n_imu, n_mag, n_baro, coef, out):
+    """The kernel of :meth:`SensorSuite.sample_state` (no noise given: that model is ideal).
+
+    ``coef``: the IMU's 8 coefficients, the magnetometer's 6, the barometer's 7.
+    """
+    if due & DUE_IMU:
+        if len(n_imu):
+            imu_state_kernel(x, accel, g, bias, n_imu, coef[0:8], dt, out[0:6])
+        else:
+            out[0:3] = x[10:13]
+            rotate_to_body_k(x[6:10], accel[0], accel[1], accel[2] + g, out[3:6])
+    if due & DUE_MAG:
+        mag_kernel(x[6:10], coef[8:14], n_mag, out[6:9])
+    if due & DUE_BARO:
+        out[9] = baro_kernel(x[2], coef[14:21], n_baro)

@@ -28,6 +28,14 @@ def initial_state(position=(0.0, 0.0, 0.0), euler=(0.0, 0.0, 0.0), velocity=(0.0
                            quat_from_euler(*euler), np.asarray(omega, float)])
 
 
+def _checked(u):
+    """``u`` as a (6,) float array of finite values, or ``ValueError``."""
+    u = np.asarray(u, dtype=float)
+    if u.shape != (6,) or not all(map(math.isfinite, u.tolist())):
+        raise ValueError('u: expected 6 finite values [F1, F2, F3, a1, a2, a3]')
+    return u
+
+
 class Simulator:
     """Fixed-step RK4 plant of eq. 3.5 to 3.10 with the optional effects of sec. 3.3.
 
@@ -48,11 +56,12 @@ class Simulator:
         self._v_prev = np.zeros(3)
         self._no_noise = np.zeros((0, 3))
         self._zero3 = np.zeros(3)
+        self._acc = np.zeros(3)        # mean world acceleration of the last step (run_steps)
         self.reset()
         # Load (or compile) the numba kernel now: a zero-step call on scratch copies. Otherwise
         # the first step() pays it, e.g. 100+ ms in the middle of a --realtime flight.
         run_steps(self._x.copy(), self._act.copy(), np.zeros(6), 0, self.dt, self._P, self._flags,
-                  self._gust.copy(), self._no_noise, self._v_prev.copy())
+                  self._gust.copy(), self._no_noise, self._v_prev.copy(), np.zeros(3))
 
     def reset(self, x0=None, actuator0=None, time=0.0):
         """Reset to state ``x0`` (13,) (default: rest at the origin, level) and actuator (6,).
@@ -81,24 +90,27 @@ class Simulator:
         n_steps = int(n_steps)
         if n_steps < 0:
             raise ValueError(f'n_steps: must be >= 0, got {n_steps}')
-        u = np.asarray(u, dtype=float)
-        if u.shape != (6,) or not all(map(math.isfinite, u.tolist())):
-            raise ValueError('u: expected 6 finite values [F1, F2, F3, a1, a2, a3]')
-        if n_steps == 0:
-            return self._x.copy()
-        noise = (self._rng.standard_normal((n_steps, 3)) if self._flags[FL_WIND]
-                 else self._no_noise)
-        run_steps(self._x, self._act, u, n_steps, self.dt, self._P, self._flags, self._gust,
-                  noise, self._v_prev)
-        self._steps += n_steps
-        self._accel = (self._x[3:6] - self._v_prev) / self.dt
+        self._run(_checked(u), n_steps)
         return self._x.copy()
 
+    def _run(self, u, n):
+        """``n`` >= 0 steps of a checked command ``u`` (6,) float array."""
+        if n == 0:
+            return
+        noise = self._rng.standard_normal((n, 3)) if self._flags[FL_WIND] else self._no_noise
+        run_steps(self._x, self._act, u, n, self.dt, self._P, self._flags, self._gust, noise,
+                  self._v_prev, self._acc)
+        self._steps += n
+        self._accel = self._acc
+
     def advance_to(self, u, t_target):
-        """Step with ``u`` until ``time`` is the tick nearest ``t_target`` (s); return steps."""
+        """Step with ``u`` until ``time`` is the tick nearest ``t_target`` (s); return steps.
+
+        ``u`` is checked as in :meth:`step` (without its copy of the state).
+        """
         n = int(round((t_target - self._t0) / self.dt)) - self._steps
         if n > 0:
-            self.step(u, n)
+            self._run(_checked(u), n)
         return max(n, 0)
 
     def live_arrays(self):
