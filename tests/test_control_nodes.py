@@ -201,24 +201,45 @@ def test_estimator_node_drops_bad_samples_and_never_propagates_them():
 
 
 def test_setpoint_mapper_timer_publishes_only_when_no_frame_came():
-    """One setpoint per RC frame; the timer adds one only for a tick with no frame since."""
+    """One setpoint per RC frame; a tick adds one only with no frame for 1.5 timer periods.
+
+    Ticks decide by the node's clock: late ticks back to back at one instant give at most one
+    setpoint (the timer is 50 Hz: 20 ms).
+    """
     from rclpy.serialization import serialize_message
     with ros_context() as ctx:
         mapper = SetpointMapperNode(context=ctx, parameter_overrides=[
             Parameter('altitude_source', value='none')])
+        now = [0]
+        mapper._now_ns = lambda: now[0]
         sent = []
         mapper._pub.publish = sent.append
         frame = serialize_message(cv.rc_msg(0, [0.0, 0.0, 0.5, 0.0, 0.0, 0.0, 0.0, 1.0]))
-        mapper._on_rc(frame)
-        mapper._on_timer()                     # a frame came since the last tick: nothing
-        assert len(sent) == 1
-        mapper._on_timer()                     # none since: the periodic setpoint
+        ms = 1_000_000
+        for k in range(10):                    # frames at the timer's rate, ticks late
+            now[0] = 20 * ms * k
+            mapper._on_rc(frame)
+            now[0] += 7 * ms
+            mapper._on_timer()
+            mapper._on_timer()
+        assert len(sent) == 10                 # one per frame only
+        now[0] = 180 * ms + 29 * ms            # 29 ms after the last frame: still recent
         mapper._on_timer()
-        assert len(sent) == 3
-        mapper._on_rc(frame)
-        mapper._on_rc(frame)
+        assert len(sent) == 10
+        now[0] = 180 * ms + 31 * ms            # then the periodic setpoint, once per instant
         mapper._on_timer()
-        assert len(sent) == 5
+        mapper._on_timer()
+        mapper._on_timer()
+        assert len(sent) == 11
+        now[0] += 20 * ms
+        mapper._on_timer()
+        assert len(sent) == 12
+        now[0] += 5 * ms
+        mapper._on_rc(frame)
+        mapper._on_rc(frame)
+        now[0] += 5 * ms
+        mapper._on_timer()                     # frames 5 ms ago: nothing more
+        assert len(sent) == 14
         mapper.destroy_node()
 
 

@@ -42,7 +42,6 @@ import argparse
 import importlib
 import math
 import pathlib
-import struct
 import sys
 import threading
 import time
@@ -54,6 +53,7 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from trt_bringup.recorder import BagWriter, make_typestore
+from trt_sim.conversions import clock_to_ns as clock_ns
 from trt_sim.node_params import spin, warm_logging
 
 QOS_DEPTH = 1000
@@ -66,12 +66,6 @@ def message_class(msgtype):
         return getattr(importlib.import_module(f'{pkg}.{sub}'), name)
     except (ValueError, ImportError, AttributeError) as exc:
         raise ValueError(f'cannot import message type {msgtype!r}: {exc}') from None
-
-
-def clock_ns(data):
-    """Time [ns] in a serialised ``rosgraph_msgs/Clock`` (CDR: 4-byte header, sec, nanosec)."""
-    sec, nanosec = struct.unpack_from('<iI' if data[1] & 1 else '>iI', data, 4)
-    return sec * 1_000_000_000 + nanosec
 
 
 def parse_topics(entries):

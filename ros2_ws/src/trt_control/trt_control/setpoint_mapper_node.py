@@ -5,9 +5,12 @@ gains, deadband and expo as ``receiver.*`` parameters, two channels for forward/
 feed-forward (sec. 5.6) and an altitude-hold switch; mapping and RC-loss action (no valid frame
 for ``receiver.rc_timeout_s``: level attitude and a slow descent) in ``trt_control.setpoint``.
 A setpoint is published for every RC frame, and on a ``publish_rate_hz`` timer (sim time when
-``use_sim_time`` is set) whenever no frame came since the timer's last tick, so RC loss is
+``use_sim_time`` is set) at a tick with no frame in the last 1.5 timer periods, so RC loss is
 noticed even when no frame arrives at all, and frames at the timer's rate do not give two
-setpoints per frame. Raw subscription and CDR-bytes publishing (``trt_sim.cdr``).
+setpoints per frame. The tick decides by the node's clock, not by counting ticks: in a fast
+lockstep run ticks can come late and back to back at one sim instant (an executor busy for
+several periods, ``trt_sim.intra_process``), and they then give at most one setpoint. Raw
+subscription and CDR-bytes publishing (``trt_sim.cdr``).
 """
 
 import sys
@@ -30,7 +33,9 @@ class SetpointMapperNode(Node):
         self.core = SetpointMapper(mapper_config_from(core_config(self.values)))
         self.altitude = AltitudeInput(self, self.values['altitude_source'])
         self.frames = 0
-        self._frame_since_tick = False
+        self._period_ns = int(round(1e9 / float(self.values['publish_rate_hz'])))
+        self._last_frame_ns = None     # node clock [ns] of the last RC frame
+        self._last_tick_ns = None      # node clock [ns] of the last timer tick
         self._writer = cv.SetpointWriter()
         self._pub = self.create_publisher(Setpoint, '/trt/setpoint', GRAPH_QOS)
         self.create_subscription(RcInput, '/trt/rc', self._on_rc, GRAPH_QOS, raw=True)
@@ -43,17 +48,18 @@ class SetpointMapperNode(Node):
         """Map one RC frame and publish the setpoint."""
         _t, valid, normalized = cv.rc_to_arrays(msg)
         self.frames += 1
-        self._frame_since_tick = True
-        t_ns = self._now_ns()
+        t_ns = self._last_frame_ns = self._now_ns()
         sp = self.core.update(t_ns * 1e-9, valid, normalized, self.altitude.value)
         self._pub.publish(self._writer.write(t_ns, sp))
 
     def _on_timer(self):
         """Periodic setpoint when frames have stopped (and RC-loss detection then)."""
-        if self._frame_since_tick:
-            self._frame_since_tick = False     # the frame's own setpoint is the latest
-            return
         t_ns = self._now_ns()
+        if t_ns == self._last_tick_ns:
+            return                             # a late tick at the same instant as the last
+        self._last_tick_ns = t_ns
+        if self._last_frame_ns is not None and t_ns - self._last_frame_ns < self._period_ns * 1.5:
+            return                             # the frame's own setpoint is the latest
         sp = self.core.update(t_ns * 1e-9, altitude=self.altitude.value)
         self._pub.publish(self._writer.write(t_ns, sp))
 

@@ -171,3 +171,24 @@ def test_writer_takes_lists_tuples_and_arrays_alike():
     assert (msg.header.stamp.sec, msg.header.stamp.nanosec) == (1, 500_000_001)
     assert [msg.angular_velocity.x, msg.angular_velocity.y, msg.angular_velocity.z] == gyro
     assert msg.linear_acceleration.z == 1e300
+
+
+def test_clock_to_ns_reads_both_byte_orders_and_hands_the_rest_on(monkeypatch):
+    """/clock: plain CDR either order by struct; objects, other encodings, short bytes: Reader."""
+    import struct
+
+    import rclpy.serialization
+    from rosgraph_msgs.msg import Clock
+
+    from trt_sim import conversions as cv
+
+    for t in (0, 1, 999_999_999, 1_000_000_000, 123_456_789_012, 2**31 * 10**9 - 1):
+        le = serialize_message(cv.clock_msg(t))
+        be = cdr.ENCAPSULATION_BE + struct.pack('>iI', t // 10**9, t % 10**9)
+        assert cv.clock_to_ns(le) == cv.clock_to_ns(be) == cv.clock_to_ns(cv.clock_msg(t)) == t
+    seen = []
+    monkeypatch.setattr(rclpy.serialization, 'deserialize_message',
+                        lambda raw, cls: seen.append(raw[:2]) or Clock())
+    assert cv.clock_to_ns(b'\x00\x07\x00\x00' + le[4:]) == 0 and seen == [b'\x00\x07']
+    with pytest.raises(ValueError, match='Clock'):
+        cv.clock_to_ns(le[:10])

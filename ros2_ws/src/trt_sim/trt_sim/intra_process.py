@@ -23,11 +23,16 @@ one executor that shortcut and keeps what the middleware guarantees them:
   DDS.
 - **Executor order.** Deliveries run in executor tasks (``Executor.create_task``), in publish
   order. A task delivers in rounds: what was queued when the round began, then what those
-  callbacks published, for at most :data:`ROUNDS_PER_TASK` rounds; the rest goes in the next
-  task, which the executor queues behind the events that arrived meanwhile (timers, messages
-  from other processes). A lockstep period is about five rounds, so timers and services
-  still run within every period; an IMU -> attitude -> command chain in real time is one
-  task. (One task per round cost about 6 % of a composed period: rclpy's ``Task`` is Python.)
+  callbacks published, until nothing is left or :data:`TASK_BUDGET_S` (2 ms) of wall time
+  has passed; the rest goes in the next task, which the executor queues behind the events
+  that arrived meanwhile (timers, services, messages from other processes). So those wait
+  at most about 2 ms: in real time a period's IMU -> attitude -> command chain is one task
+  and the queue then empties, but a lockstep run never empties it, and its timers (sim-time
+  ones too) run every 2 ms of wall time, several periods of sim time apart at 10 x real
+  time. Yielding costs: a task boundary cost about 75 us of main-thread CPU here (a composed
+  lockstep hover with one round per task, about 4.3 more boundaries per period, took 320 us
+  more CPU per period than with the budget), so a budget of 3 rounds per task (about one
+  boundary a period) had a composed period at about 480 us, the time budget at 250 to 380.
 - **Keep-last depth per subscription.** Each subscription has its own queue of the QoS depth
   (keep-all: unbounded), so a slow reader loses the oldest samples as it would with DDS (the
   newest then takes the oldest's place in the delivery order; only an overflowing reader can
@@ -54,8 +59,8 @@ from rclpy.subscription import Subscription
 
 #: How often [s, wall] a publisher asks the middleware for its matched readers.
 MATCH_CHECK_S = 0.1
-#: Delivery rounds per executor task (a lockstep period is about five).
-ROUNDS_PER_TASK = 3
+#: Wall time [s] one delivery task may take before it yields to the executor's other events.
+TASK_BUDGET_S = 0.002
 
 
 class _Reader:
@@ -276,21 +281,22 @@ class IntraProcess:
         route.matched = matched
 
     def _drain(self):
-        """Deliver up to :data:`ROUNDS_PER_TASK` rounds; what is left goes in the next task.
+        """Deliver round after round for up to :data:`TASK_BUDGET_S`; the rest in a new task.
 
         A round is what was queued when it began; what its callbacks publish is the next
-        round.
+        round. The budget is checked after each round.
         """
         ready = self._ready
         self._scheduled = True               # what the callbacks publish waits for a round
+        deadline = monotonic() + TASK_BUDGET_S
         try:
-            for _ in range(ROUNDS_PER_TASK):
+            while ready:
                 n = len(ready)
-                if not n:
-                    break
                 self.delivered += n
                 for _ in range(n):
                     ready.popleft().deliver()
+                if monotonic() >= deadline:
+                    break
         finally:
             with self._lock:
                 self._scheduled = bool(ready)
