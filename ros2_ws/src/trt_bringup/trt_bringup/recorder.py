@@ -209,6 +209,8 @@ def _chunk_blob(state, chunk_start, buf, msgs):
     at = np.arange(_LOG_TIME_AT, _LOG_TIME_AT + 8)
     times = {}
     for cid, offs in msgs.items():
+        if not len(offs):
+            continue
         off = np.frombuffer(offs, np.uint64).astype(np.int64)
         ts = np.ascontiguousarray(raw[off[:, None] + at]).view('<u8').ravel()
         if len(ts) > 1 and np.any(ts[1:] < ts[:-1]):
@@ -395,7 +397,9 @@ class BagWriter:
         self._seq = 0
         self._metadata_stale = False    # chunks written since metadata.yaml was
         self._last_metadata = -float('inf')
-        self._reset_chunk()
+        self._chunk = bytearray()       # message records of the chunk in memory
+        self._chunk_msgs = {}           # channel id -> array('Q') of record offsets in _chunk
+        self._writers = {}              # topic -> message_writer(topic)
 
     # -- lifecycle
 
@@ -504,24 +508,44 @@ class BagWriter:
         the chunk buffer with one header pack and one append (indexes and CRC are made when
         the chunk is written).
         """
-        if self._file is None:
-            raise ValueError('bag is not open' if not self._closed else 'bag is closed')
-        cid = self._state.channels[topic][0]
+        write = self._writers.get(topic)
+        if write is None:
+            write = self.message_writer(topic)
         ts = int(timestamp_ns)
-        pub = ts if publish_time_ns is None else int(publish_time_ns)
+        write(ts, data, ts if publish_time_ns is None else int(publish_time_ns))
+
+    def message_writer(self, topic):
+        """``write(timestamp_ns, data, publish_time_ns=None)`` for one registered ``topic``.
+
+        :meth:`write` without its per-call lookups, for a caller that writes one topic from
+        one place (the recorder node's callback per topic): times are ints [ns]. The chunk
+        buffer and the topic's offset array stay the same objects across flushes, which
+        empty them in place.
+        """
+        cid = self._state.channels[topic][0]
+        write = self._writers.get(topic)
+        if write is not None:
+            return write
+        offsets = self._chunk_msgs.setdefault(cid, array('Q'))
         chunk = self._chunk
-        offsets = self._chunk_msgs.get(cid)
-        if offsets is None:
-            offsets = self._chunk_msgs[cid] = array('Q')
-        offsets.append(len(chunk))
-        chunk += _MESSAGE_HEAD.pack(OP_MESSAGE, _MESSAGE_FIXED + len(data), cid,
-                                    self._seq & 0xFFFFFFFF, ts, pub)
-        chunk += data
-        self._seq += 1
-        if len(chunk) >= self.chunk_bytes:
-            self.flush()
-        elif self.auto_flush and time.monotonic() - self._last_flush >= self.flush_interval_s:
-            self.flush()
+        pack = _MESSAGE_HEAD.pack
+
+        def write(timestamp_ns, data, publish_time_ns=None):
+            if self._file is None:
+                raise ValueError('bag is not open' if not self._closed else 'bag is closed')
+            offsets.append(len(chunk))
+            chunk.extend(pack(OP_MESSAGE, _MESSAGE_FIXED + len(data), cid,
+                              self._seq & 0xFFFFFFFF, timestamp_ns,
+                              timestamp_ns if publish_time_ns is None else publish_time_ns))
+            chunk.extend(data)
+            self._seq += 1
+            if len(chunk) >= self.chunk_bytes:
+                self.flush()
+            elif self.auto_flush and time.monotonic() - self._last_flush >= self.flush_interval_s:
+                self.flush()
+
+        self._writers[topic] = write
+        return write
 
     def maybe_flush(self, factor=1.0):
         """Flush if ``factor * flush_interval_s`` of wall time has passed since the last flush."""
@@ -547,12 +571,14 @@ class BagWriter:
     # -- internals
 
     def _reset_chunk(self):
-        self._chunk = bytearray()
-        self._chunk_msgs = {}           # channel id -> array('Q') of record offsets in _chunk
+        """Empty the chunk buffer and offset arrays in place (message_writer holds them)."""
+        self._chunk.clear()
+        for offsets in self._chunk_msgs.values():
+            del offsets[:]
 
     def _flush_chunk(self, write_tail):
         """Write the pending chunk if it holds messages; True if something was written."""
-        if not self._chunk_msgs:
+        if not self._chunk:
             return False
         blob = _chunk_blob(self._state, self._pos, self._chunk, self._chunk_msgs)
         self._reset_chunk()

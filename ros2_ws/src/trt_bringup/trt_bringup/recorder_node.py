@@ -118,6 +118,7 @@ class RecorderNode(Node):
                                  auto_flush=not self._flush_after)
         self._lock = threading.Lock()
         self._subs = {}          # topic -> (subscription, type, reliability)
+        self._writes = {}        # topic -> the bag's message_writer of it (after its first)
         self._sim_now = None     # ns, sim time of the last /clock received (sim time only)
         self._failed = set()
         self._publisher_counts = {}    # topic -> publishers seen at the last QoS check
@@ -233,9 +234,11 @@ class RecorderNode(Node):
         with self._lock:
             if self._closed:
                 return
-            if topic not in self._writer._state.channels:
+            write = self._writes.get(topic)
+            if write is None:                  # the topic's first message
                 self._writer.add_topic(topic, self._subs[topic][1])
-            self._writer.write(topic, stamp, data)
+                write = self._writes[topic] = self._writer.message_writer(topic)
+            write(stamp, data)
             if topic not in self._flush_after:
                 return
             self._writer.maybe_flush()

@@ -114,3 +114,19 @@ def test_rc_from_setpoint_is_the_mappers_inverse(roll, pitch, yaw, scale, fwd, s
     assert got.altitude_hold == hold
     if hold:
         assert got.altitude == pytest.approx(alt, abs=1e-9)
+
+
+def test_unshape_stick_inverts_shape_stick_to_rounding():
+    """Every expo (0 linear .. 1 cubic) and deadband, tiny and full deflections, both signs."""
+    from trt_control.setpoint import shape_stick, unshape_stick
+
+    ys = [1.0, 0.5, 1e-3, 1e-9, 1e-15, 0.999999, 0.123456789]
+    for expo in (0.0, 1e-12, 0.3, 0.5, 1.0 - 1e-12, 1.0):
+        for deadband in (0.0, 0.02, 0.2):
+            for y in ys + [-v for v in ys]:
+                x = unshape_stick(y, deadband, expo)
+                assert -1.0 <= x <= 1.0 and math.copysign(1.0, x) == math.copysign(1.0, y)
+                assert abs(shape_stick(x, deadband, expo) - y) <= 4e-16 + 1e-15 * abs(y), (
+                    y, deadband, expo)
+    assert unshape_stick(0.0, 0.1, 0.5) == 0.0
+    assert unshape_stick(3.0, 0.0, 0.5) == 1.0 and unshape_stick(-3.0, 0.0, 0.5) == -1.0

@@ -38,22 +38,31 @@ MIN_CHANNELS = 7
 def unshape_stick(y, deadband=0.0, expo=0.0):
     """Inverse of :func:`shape_stick`: the stick value in [-1, 1] that gives ``y`` in [-1, 1].
 
-    Solves ``(1 - expo) d + expo d^3 = |y|`` for d in [0, 1] by bisection (the left side is
-    monotonic for expo in [0, 1]; 60 halvings reach 1e-18), then undoes the deadband. Used by
-    the scripted pilot to fly through the mapper.
+    Solves ``(1 - expo) d + expo d^3 = |y|`` for d in [0, 1] by Newton's method from an upper
+    bound of the root (``|y| / (1 - expo)`` and ``(|y| / expo)^(1/3)`` both are, the left
+    side being increasing and convex for d >= 0, so the iterates fall monotonically onto the
+    root), stopping when an iterate no longer falls (at the root to rounding, in about six
+    steps where 60 halvings of a bisection took ten times as long: the scripted pilot inverts
+    five sticks per RC frame). Then undoes the deadband.
     """
     y = min(max(float(y), -1.0), 1.0)
     if y == 0.0:
         return 0.0
     a = abs(y)
-    lo, hi = 0.0, 1.0
-    for _ in range(60):
-        d = 0.5 * (lo + hi)
-        if (1.0 - expo) * d + expo * d ** 3 < a:
-            lo = d
-        else:
-            hi = d
-    d = 0.5 * (lo + hi)
+    e = float(expo)
+    d = 1.0
+    if e < 1.0:
+        d = min(d, a / (1.0 - e))
+    if e > 0.0:
+        d = min(d, (a / e) ** (1.0 / 3.0))
+    for _ in range(100):
+        f = (1.0 - e) * d + e * d * d * d - a
+        if f <= 0.0:
+            break                              # at (or, by rounding, just under) the root
+        nxt = d - f / ((1.0 - e) + 3.0 * e * d * d)
+        if not nxt < d:
+            break
+        d = nxt
     return math.copysign(deadband + d * (1.0 - deadband), y)
 
 
