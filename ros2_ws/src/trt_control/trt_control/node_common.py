@@ -11,7 +11,7 @@ import pathlib
 from sensor_msgs.msg import FluidPressure
 
 from trt_msgs.msg import VehicleState
-from trt_sim.conversions import Reader
+from trt_sim.conversions import FieldReader, Reader
 from trt_sim.node_params import (
     GRAPH_QOS,
     declare_all,
@@ -19,6 +19,7 @@ from trt_sim.node_params import (
     load_defaults,
     unflatten,
 )
+from trt_sim.params import default_params
 from trt_sim.sensors import altitude_from_pressure
 
 CONFIG_DIR = pathlib.Path(__file__).resolve().parent / 'config'
@@ -67,7 +68,6 @@ def core_config(values):
     return cfg
 
 
-_BARO = Reader(FluidPressure, 'fluid_pressure')
 _TRUTH_Z = Reader(VehicleState, 'position.z')
 
 
@@ -80,14 +80,16 @@ class AltitudeInput:
                              f'{source!r}')
         self.value = None
         if source == 'baro':
+            self._baro = FieldReader(FluidPressure, 'fluid_pressure')
+            self._baro_params = default_params().sensors.baro
             node.create_subscription(FluidPressure, '/trt/baro', self._on_baro, qos, raw=True)
         elif source == 'ground_truth':
             node.create_subscription(VehicleState, '/trt/ground_truth', self._on_truth, qos,
                                      raw=True)
 
     def _on_baro(self, msg):
-        v = _BARO.slots(msg)
-        self.value = float(altitude_from_pressure(v[_BARO['fluid_pressure'].start]))
+        self._baro.read(msg)
+        self.value = altitude_from_pressure(float(self._baro.sample[0]), self._baro_params)
 
     def _on_truth(self, msg):
         self.value = float(_TRUTH_Z.slots(msg)[_TRUTH_Z['position.z'].start])

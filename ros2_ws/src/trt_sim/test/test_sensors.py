@@ -247,3 +247,15 @@ def test_sample_state_is_each_model_on_the_same_stream(params):
             assert got.tobytes() == want.tobytes(), (ideal, k)
             last = got
         assert suite.imu.gyro_bias.tobytes() == ref.imu.gyro_bias.tobytes()
+
+
+def test_altitude_from_a_float_pressure_is_a_float_of_the_array_form(params):
+    """The scalar path (the altitude inputs' per-sample call) is the 0-d array form exactly."""
+    b = params.sensors.baro
+    rng = np.random.default_rng(13)
+    for p in rng.uniform(60000.0, 110000.0, 3000).tolist():
+        h = altitude_from_pressure(p, b)
+        assert type(h) is float
+        assert h == float(altitude_from_pressure(np.asarray(p), b))
+    assert np.allclose(altitude_from_pressure(pressure_from_altitude(np.array([0.0, 2.0]), b), b),
+                       [0.0, 2.0], atol=1e-6)

@@ -228,10 +228,17 @@ def pressure_from_altitude(h, baro_params=None):
 
 
 def altitude_from_pressure(pressure, baro_params=None):
-    """ISA altitude (m above sea level) of ``pressure`` Pa; inverse of pressure_from_altitude."""
+    """ISA altitude (m above sea level) of ``pressure`` Pa; inverse of pressure_from_altitude.
+
+    A float gives a float, in scalar arithmetic (the altitude inputs of the controller and
+    the mapper call it per barometer sample); arrays give arrays.
+    """
     b = baro_params if baro_params is not None else default_params().sensors.baro
     expo = G0 * M_AIR / (R_GAS * b.lapse_rate)
-    ratio = (np.asarray(pressure, float) / b.sea_level_pressure) ** (1.0 / expo)
+    if isinstance(pressure, float):
+        ratio = (pressure / b.sea_level_pressure) ** (1.0 / expo)
+    else:
+        ratio = (np.asarray(pressure, float) / b.sea_level_pressure) ** (1.0 / expo)
     return b.sea_level_temperature / b.lapse_rate * (1.0 - ratio)
 
 
