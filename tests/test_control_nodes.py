@@ -240,6 +240,9 @@ def test_setpoint_mapper_timer_publishes_only_when_no_frame_came():
         now[0] += 5 * ms
         mapper._on_timer()                     # frames 5 ms ago: nothing more
         assert len(sent) == 14
+        now[0] = 0                             # the clock went back (a new sim): no recent
+        mapper._on_timer()                     # frame then
+        assert len(sent) == 15
         mapper.destroy_node()
 
 

@@ -266,3 +266,24 @@ def test_message_indexes_are_in_log_time_order(tmp_path):
         rolls = [TS.deserialize_cdr(raw, c.msgtype).roll for c, _t, raw in r.messages()]
     order = sorted(range(len(stamps)), key=lambda i: (stamps[i], i))
     assert rolls == pytest.approx([0.001 * i for i in order])
+
+
+def test_a_write_that_fails_leaves_the_bag_as_it_was(tmp_path):
+    """A bad time or payload raises before anything is kept; the bag closes complete."""
+    import struct
+    bag = tmp_path / 'bag'
+    w = recorder.BagWriter(bag, chunk_bytes=4096)
+    w.add_topic('/trt/setpoint', 'trt_msgs/msg/Setpoint')
+    w.write('/trt/setpoint', 1, _setpoint(1))
+    with pytest.raises(struct.error):
+        w.write('/trt/setpoint', -5, _setpoint(2))        # log times are unsigned
+    with pytest.raises(TypeError):
+        w.write('/trt/setpoint', 3, None)
+    for i in range(100):
+        w.write('/trt/setpoint', 10 + i, _setpoint(i))   # several chunks
+    assert w.counts == {'/trt/setpoint': 101}
+    w.close()
+    counts, rolls, _ = _read(bag)
+    assert counts == {'/trt/setpoint': 101}
+    assert rolls == pytest.approx([0.001] + [0.001 * i for i in range(100)])
+    assert not recorder.needs_repair(bag)

@@ -533,10 +533,11 @@ class BagWriter:
         def write(timestamp_ns, data, publish_time_ns=None):
             if self._file is None:
                 raise ValueError('bag is not open' if not self._closed else 'bag is closed')
-            offsets.append(len(chunk))
-            chunk.extend(pack(OP_MESSAGE, _MESSAGE_FIXED + len(data), cid,
-                              self._seq & 0xFFFFFFFF, timestamp_ns,
-                              timestamp_ns if publish_time_ns is None else publish_time_ns))
+            head = pack(OP_MESSAGE, _MESSAGE_FIXED + len(data), cid, self._seq & 0xFFFFFFFF,
+                        timestamp_ns,
+                        timestamp_ns if publish_time_ns is None else publish_time_ns)
+            offsets.append(len(chunk))         # (after the pack: a bad time raises before)
+            chunk.extend(head)
             chunk.extend(data)
             self._seq += 1
             if len(chunk) >= self.chunk_bytes:
@@ -554,7 +555,11 @@ class BagWriter:
             self.flush()
 
     def flush(self):
-        """Write the chunk in memory (with indexes and a provisional tail) and metadata.yaml."""
+        """Write the chunk in memory (with indexes and a provisional tail).
+
+        metadata.yaml is rewritten too if a chunk went out since its last rewrite and
+        ``flush_interval_s`` has passed since then (module docstring).
+        """
         if self._file is None:
             return
         self._last_flush = now = time.monotonic()

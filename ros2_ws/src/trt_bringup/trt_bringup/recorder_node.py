@@ -53,7 +53,7 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from trt_bringup.recorder import BagWriter, make_typestore
-from trt_sim.conversions import clock_to_ns as clock_ns
+from trt_sim.cdr import time_ns_at
 from trt_sim.node_params import spin, warm_logging
 
 QOS_DEPTH = 1000
@@ -66,6 +66,22 @@ def message_class(msgtype):
         return getattr(importlib.import_module(f'{pkg}.{sub}'), name)
     except (ValueError, ImportError, AttributeError) as exc:
         raise ValueError(f'cannot import message type {msgtype!r}: {exc}') from None
+
+
+def clock_ns(data):
+    """Time [ns] in a serialised ``rosgraph_msgs/Clock`` (CDR: 4-byte header, sec, nanosec).
+
+    Plain CDR in one ``struct`` call (``trt_sim.cdr.time_ns_at``); other encapsulations
+    through rclpy's deserialiser.
+    """
+    t_ns = time_ns_at(data, 4)
+    if t_ns is None:
+        from rclpy.serialization import deserialize_message
+        from rosgraph_msgs.msg import Clock
+
+        stamp = deserialize_message(bytes(data), Clock).clock
+        t_ns = stamp.sec * 1_000_000_000 + stamp.nanosec
+    return t_ns
 
 
 def parse_topics(entries):

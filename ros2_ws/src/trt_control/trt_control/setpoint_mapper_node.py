@@ -58,7 +58,8 @@ class SetpointMapperNode(Node):
         if t_ns == self._last_tick_ns:
             return                             # a late tick at the same instant as the last
         self._last_tick_ns = t_ns
-        if self._last_frame_ns is not None and t_ns - self._last_frame_ns < self._period_ns * 1.5:
+        if (self._last_frame_ns is not None
+                and 0 <= t_ns - self._last_frame_ns < self._period_ns * 1.5):
             return                             # the frame's own setpoint is the latest
         sp = self.core.update(t_ns * 1e-9, altitude=self.altitude.value)
         self._pub.publish(self._writer.write(t_ns, sp))

@@ -259,3 +259,5 @@ def test_altitude_from_a_float_pressure_is_a_float_of_the_array_form(params):
         assert h == float(altitude_from_pressure(np.asarray(p), b))
     assert np.allclose(altitude_from_pressure(pressure_from_altitude(np.array([0.0, 2.0]), b), b),
                        [0.0, 2.0], atol=1e-6)
+    assert math.isnan(altitude_from_pressure(-1.0, b))         # not complex
+    assert math.isnan(altitude_from_pressure(math.nan, b))

@@ -48,6 +48,22 @@ _SCALAR, _STR, _SEQ = 0, 1, 2
 MAX_LAYOUTS = 256   # cached layouts per type (one per string/sequence length combination)
 
 
+_TIME = (struct.Struct('>iI'), struct.Struct('<iI'))     # builtin_interfaces/Time, BE / LE
+
+
+def time_ns_at(data, offset):
+    """``builtin_interfaces/Time`` [ns] at byte ``offset`` of plain CDR ``data``, or None.
+
+    Either byte order, in one ``struct`` call (``/clock`` is read this way by four nodes per
+    period in a composed graph); None for another encapsulation or too few bytes, which the
+    caller decodes another way.
+    """
+    if len(data) >= offset + 8 and data[0] == 0 and data[1] < 2:
+        sec, nanosec = _TIME[data[1]].unpack_from(data, offset)
+        return sec * 1_000_000_000 + nanosec
+    return None
+
+
 class EncodingError(ValueError):
     """The bytes are not plain CDR (another encapsulation, e.g. XCDR2 from another RMW)."""
 

@@ -11,7 +11,6 @@ per message in rclpy).
 """
 
 import math
-import struct
 
 import numpy as np
 from builtin_interfaces.msg import Time
@@ -398,20 +397,18 @@ class ImuReader(FieldReader):
     def __init__(self):
         super().__init__(Imu, 'angular_velocity', 'linear_acceleration')
 
-_CLOCK_BODY = (struct.Struct('>iI'), struct.Struct('<iI'))   # CDR big / little endian
-
-
 def clock_to_ns(msg):
     """``rosgraph_msgs/Clock`` (object or CDR) -> time [ns].
 
-    Plain CDR bytes (either byte order) are read with one ``struct`` call: four nodes read
-    every ``/clock`` tick in a composed graph, and the generic path costs several times more.
-    Other bytes (another encapsulation, truncated) and objects go through :class:`Reader`.
+    Plain CDR bytes (either byte order) are read with one ``struct`` call
+    (:func:`trt_sim.cdr.time_ns_at`); other bytes (another encapsulation, truncated) and
+    objects go through :class:`Reader`.
     """
-    if isinstance(msg, bytes) and len(msg) >= 12 and msg[0] == 0 and msg[1] < 2:
-        sec, nanosec = _CLOCK_BODY[msg[1]].unpack_from(msg, 4)
-    else:
-        sec, nanosec = _CLOCK.slots(msg)
+    if isinstance(msg, bytes):
+        t_ns = cdr.time_ns_at(msg, 4)
+        if t_ns is not None:
+            return t_ns
+    sec, nanosec = _CLOCK.slots(msg)
     return sec * NS_PER_S + nanosec
 
 

@@ -60,7 +60,8 @@ PARAM_SPECS = {
     'initial_position': ('m', 'initial position, world frame z up', None),
     'initial_attitude_deg': ('deg', 'initial roll, pitch, yaw (thesis eq. 3.2 convention)', None),
     'vehicle_config': ('-', "vehicle YAML path; '' = trt_sim/config/vehicle.yaml", None),
-    'lockstep_resend_s': ('s', 'wall time between resends of a pending period', (0.01, 60.0)),
+    'lockstep_resend_s': ('s', 'wall time from a publish to a resend of the pending period '
+                          '(resent 1 to 1.5 times this after)', (0.01, 60.0)),
     'hold_s': ('s', 'vehicle held still for this long at the start (estimator calibration)',
                (0.0, 3600.0)),
     'start_paused': ('-', 'wait for ~/step RESUME before publishing period 0', None),

@@ -236,6 +236,8 @@ def altitude_from_pressure(pressure, baro_params=None):
     b = baro_params if baro_params is not None else default_params().sensors.baro
     expo = G0 * M_AIR / (R_GAS * b.lapse_rate)
     if isinstance(pressure, float):
+        if pressure < 0.0:
+            return math.nan                    # as numpy's power gives (Python's: complex)
         ratio = (pressure / b.sea_level_pressure) ** (1.0 / expo)
     else:
         ratio = (np.asarray(pressure, float) / b.sea_level_pressure) ** (1.0 / expo)
@@ -277,6 +279,8 @@ def baro_kernel(z, coef, n):
     if not len(n):
         return p
     p += coef[5] * n[0]
+    if not math.isfinite(p):
+        return p                               # (numba's round of NaN or Inf is undefined)
     return round(p / coef[6]) * coef[6]
 
 

@@ -17,4 +17,4 @@ controller:
 setpoint_mapper:
   ros__parameters:
     altitude_source: baro        # baro | ground_truth | none (RC-loss descent, hold latch)
-    publish_rate_hz: 50.0        # Hz sim time: setpoint timer, for ticks with no RC frame since
+    publish_rate_hz: 50.0        # Hz sim time: setpoint timer (ticks with no RC frame in 1.5 periods)

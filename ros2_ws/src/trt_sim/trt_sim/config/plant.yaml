@@ -14,7 +14,7 @@ plant:
     initial_position: [0.0, 0.0, 1.0]   # m, world frame z up
     initial_attitude_deg: [0.0, 0.0, 0.0]  # deg, roll pitch yaw (eq. 3.2 convention)
     vehicle_config: ''          # path to a vehicle YAML; '' = trt_sim/config/vehicle.yaml
-    lockstep_resend_s: 0.5      # s wall: resend the pending period's outputs while waiting
+    lockstep_resend_s: 0.5      # s wall: resend the pending period this long (to 1.5 x) after its publish
     hold_s: 0.0                 # s, vehicle held still at the start (estimator calibration)
     start_paused: false         # true: publish nothing until ~/step RESUME (recorders first)
     realtime_first: [imu]       # realtime: streams sent before the command; the rest after it
