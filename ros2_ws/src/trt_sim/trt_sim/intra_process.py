@@ -29,10 +29,11 @@ one executor that shortcut and keeps what the middleware guarantees them:
   at most about 2 ms: in real time a period's IMU -> attitude -> command chain is one task
   and the queue then empties, but a lockstep run never empties it, and its timers (sim-time
   ones too) run every 2 ms of wall time, several periods of sim time apart at 10 x real
-  time. Yielding costs: a task boundary cost about 75 us of main-thread CPU here (a composed
-  lockstep hover with one round per task, about 4.3 more boundaries per period, took 320 us
-  more CPU per period than with the budget), so a budget of 3 rounds per task (about one
-  boundary a period) had a composed period at about 480 us, the time budget at 250 to 380.
+  time. Yielding costs: a task boundary cost about 110 us of main-thread CPU here (a composed
+  lockstep hover with one round per task, three boundaries per period, took 320 us more CPU
+  per period than with the budget, which has one every seven or so periods), so a budget of
+  3 rounds per task (one boundary a period) had a composed period at about 480 us, the time
+  budget at 250 to 380.
 - **Keep-last depth per subscription.** Each subscription has its own queue of the QoS depth
   (keep-all: unbounded), so a slow reader loses the oldest samples as it would with DDS (the
   newest then takes the oldest's place in the delivery order; only an overflowing reader can
