@@ -217,8 +217,8 @@ def _chunk_blob(state, chunk_start, buf, msgs):
             order = np.argsort(ts, kind='stable')          # offsets already increase
             ts, off = ts[order], off[order]
         times[cid] = (ts, off)
-    t_start = min(int(ts[0]) if len(ts) else _MAX_TS for ts, _ in times.values())
-    t_end = max(int(ts[-1]) if len(ts) else 0 for ts, _ in times.values())
+    t_start = min(int(ts[0]) for ts, _ in times.values())      # (each sorted, none empty)
+    t_end = max(int(ts[-1]) for ts, _ in times.values())
     body = (_u64(t_start) + _u64(t_end) + _u64(len(data)) + _u32(zlib.crc32(data)) + _str('')
             + _u64(len(data)) + data)
     chunk = _record(OP_CHUNK, body)

@@ -187,10 +187,6 @@ class PlantCore:
         self.held_u = self.hover_u.copy()
 
     # ------------------------------------------------------------------ outputs
-    def due(self, rate_hz):
-        """True if a stream at ``rate_hz`` has a sample at the current period."""
-        return self.k % self.config.decimation(rate_hz) == 0
-
     def outputs(self):
         """What is due at the current period, as arrays in SI units.
 

@@ -117,15 +117,14 @@ class PlantNode(Node):
         self.create_service(Trigger, '~/reset', self._on_reset)
         self.create_service(Step, '~/step', self._on_step)
         period = 1.0 / self.core.config.control_rate_hz
+        self._resend_s = float(self.values['lockstep_resend_s'])
+        self._last_publish = -math.inf      # monotonic [s] of the last period published
         if self.lockstep:
             # checked twice per resend interval: a resend comes 1 to 1.5 intervals after
-            self._resend_timer = self.create_timer(self.values['lockstep_resend_s'] / 2,
-                                                   self._resend)
+            self._resend_timer = self.create_timer(self._resend_s / 2, self._resend)
         else:
             self.create_timer(period, self._tick)
         self._started = False
-        self._resend_s = float(self.values['lockstep_resend_s'])
-        self._last_publish = -math.inf      # monotonic [s] of the last period published
         self._msgs = cv.PlantMessages()
         self._command = cv.CommandReader()
         self._period_k = None           # period whose outputs are in self._period_out
