@@ -17,6 +17,8 @@ output is saturated in the direction of the error (conditional integration). Wit
 
 import math
 
+from trt_control.controller import clamp
+
 
 class AltitudeController:
     """PID altitude hold producing ``thrust_scale`` (sec. 5.7).
@@ -66,12 +68,12 @@ class AltitudeController:
         if self.tilt_compensation:
             c = math.cos(phi) * math.cos(theta)
             s = s / max(c, 0.5)
-        out = min(max(s, self.scale_min), self.scale_max)
+        out = clamp(s, self.scale_min, self.scale_max)
         self.saturated = out != s
         pushing_out = (s > self.scale_max and e > 0) or (s < self.scale_min and e < 0)
         if not pushing_out:
-            self.integral = min(max(self.integral + self.ki * e * dt, -self.integral_limit),
-                                self.integral_limit)
+            self.integral = clamp(self.integral + self.ki * e * dt, -self.integral_limit,
+                                  self.integral_limit)
         return out
 
 

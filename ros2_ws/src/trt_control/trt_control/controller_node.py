@@ -183,7 +183,8 @@ class ControllerNode(Node):
         core.run_period(t_ns * 1e-9, att, setpoint, self.altitude.value,
                         attitude_time=None if att_t is None else att_t * 1e-9)
         self.served_ns = t_ns
-        self.pending_ns = max(self.pending_ns or t_ns, t_ns)
+        pending = self.pending_ns or t_ns
+        self.pending_ns = pending if pending > t_ns else t_ns
         self.periods += 1
         self._last_cmd = self._cmd_writer.write_u(t_ns, core.u, core.armed)
         self._pub_cmd.publish(self._last_cmd)

@@ -35,8 +35,8 @@ from trt_sim.rotations import euler_into
 __all__ = ['AttitudeReader', 'AttitudeWriter', 'CommandWriter', 'ImuReader', 'RcWriter',
            'SetpointWriter', 'StatusWriter',
            'actuator_command_msg', 'attitude_msg', 'attitude_to_arrays', 'clock_to_ns',
-           'imu_to_arrays', 'rc_msg', 'rc_to_arrays', 'setpoint_from_msg', 'setpoint_msg',
-           'stamp_ns', 'status_msg', 'vehicle_state_to_arrays']
+           'imu_to_arrays', 'rc_frame', 'rc_msg', 'rc_to_arrays', 'setpoint_from_msg',
+           'setpoint_msg', 'stamp_ns', 'status_msg', 'vehicle_state_to_arrays']
 
 SETPOINT_FIELDS = ('roll', 'pitch', 'yaw_rate', 'thrust_scale', 'forward', 'sideways',
                    'altitude_hold', 'altitude')
@@ -87,10 +87,19 @@ def setpoint_msg(t_ns, sp):
 
 def rc_to_arrays(msg):
     """``trt_msgs/RcInput`` (object or CDR) -> (t [ns], valid, normalized channels (n,))."""
+    t_ns, valid, normalized = rc_frame(msg)
+    return t_ns, valid, np.asarray(normalized, dtype=float)
+
+
+def rc_frame(msg):
+    """``trt_msgs/RcInput`` (object or CDR) -> (t [ns], valid, normalized channels (tuple)).
+
+    What the setpoint mapper takes: the channels as Python floats (the mapper's per-channel
+    arithmetic costs several times as much on numpy scalars).
+    """
     r = _RC
     v = r.slots(msg)
-    return (r.stamp_ns(v), bool(v[r['valid'].start]),
-            np.asarray(v[r['normalized'].start], dtype=float))
+    return r.stamp_ns(v), bool(v[r['valid'].start]), tuple(v[r['normalized'].start])
 
 
 def rc_msg(t_ns, normalized, valid=True, frame_count=0):
@@ -286,5 +295,6 @@ class SetpointWriter:
 
     def write(self, t_ns, sp):
         """Bytes of ``setpoint_msg(t_ns, sp)``."""
-        return self._w.write(t_ns, *(float(getattr(sp, f)) for f in SETPOINT_FIELDS[:6]),
+        return self._w.write(t_ns, float(sp.roll), float(sp.pitch), float(sp.yaw_rate),
+                             float(sp.thrust_scale), float(sp.forward), float(sp.sideways),
                              bool(sp.altitude_hold), float(sp.altitude))

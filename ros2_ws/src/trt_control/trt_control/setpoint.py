@@ -28,7 +28,7 @@ descent: with an altitude estimate, altitude hold with the setpoint ramping down
 import math
 from dataclasses import dataclass
 
-from trt_control.controller import Setpoint
+from trt_control.controller import Setpoint, clamp
 
 CH_ROLL, CH_PITCH, CH_THROTTLE, CH_YAW, CH_FORWARD, CH_SIDEWAYS, CH_ALT_HOLD, CH_ARM = range(8)
 CH_ALT_KNOB = 8          # optional altitude knob [0, 1] -> [0, altitude_range] m while holding
@@ -45,7 +45,7 @@ def unshape_stick(y, deadband=0.0, expo=0.0):
     steps where 60 halvings of a bisection took ten times as long: the scripted pilot inverts
     five sticks per RC frame). Then undoes the deadband.
     """
-    y = min(max(float(y), -1.0), 1.0)
+    y = clamp(float(y), -1.0, 1.0)
     if y == 0.0:
         return 0.0
     a = abs(y)
@@ -82,18 +82,18 @@ def rc_from_setpoint(sp, config, armed=True):
     n[CH_ROLL] = stick(sp['roll'], c.roll_gain)
     n[CH_PITCH] = stick(sp['pitch'], c.pitch_gain)
     n[CH_YAW] = stick(sp['yaw_rate'], c.yaw_gain)
-    n[CH_THROTTLE] = min(max(float(sp['thrust_scale']) / c.thrust_gain, 0.0), 1.0)
+    n[CH_THROTTLE] = clamp(float(sp['thrust_scale']) / c.thrust_gain, 0.0, 1.0)
     n[CH_FORWARD] = stick(sp['forward'], c.forward_gain)
     n[CH_SIDEWAYS] = stick(sp['sideways'], c.sideways_gain)
     n[CH_ALT_HOLD] = 1.0 if sp.get('altitude_hold') else 0.0
     n[CH_ARM] = 1.0 if armed else 0.0
-    n[CH_ALT_KNOB] = min(max(float(sp.get('altitude', 0.0)) / c.altitude_range, 0.0), 1.0)
+    n[CH_ALT_KNOB] = clamp(float(sp.get('altitude', 0.0)) / c.altitude_range, 0.0, 1.0)
     return n
 
 
 def shape_stick(x, deadband=0.0, expo=0.0):
     """Deadband then expo on a stick value in [-1, 1] (see module docstring); returns [-1, 1]."""
-    x = min(max(float(x), -1.0), 1.0)
+    x = clamp(float(x), -1.0, 1.0)
     a = abs(x)
     if a <= deadband:
         return 0.0
@@ -167,7 +167,7 @@ class SetpointMapper:
         """True for a frame flagged valid with at least 7 finite channels."""
         if not valid or normalized is None or len(normalized) < MIN_CHANNELS:
             return False
-        return all(math.isfinite(float(v)) for v in normalized)
+        return all(map(math.isfinite, normalized))
 
     def update(self, t, valid=None, normalized=None, altitude=None):
         """Process an RC frame at time ``t`` [s] (or just a clock tick with ``normalized=None``).
@@ -209,13 +209,13 @@ class SetpointMapper:
         def stick(i):
             return shape_stick(n[i], c.deadband, c.expo) if len(n) > i else 0.0
 
-        throttle = min(max(float(n[CH_THROTTLE]), 0.0), 1.0)
+        throttle = clamp(float(n[CH_THROTTLE]), 0.0, 1.0)
         hold = float(n[CH_ALT_HOLD]) > 0.5
         if hold and not self._hold_prev:
             self._hold_alt = (float(altitude) if altitude is not None and math.isfinite(altitude)
                               else c.default_altitude)
         if hold and len(n) > CH_ALT_KNOB:
-            knob = min(max(float(n[CH_ALT_KNOB]), 0.0), 1.0)
+            knob = clamp(float(n[CH_ALT_KNOB]), 0.0, 1.0)
             self._hold_alt = knob * c.altitude_range
         self._hold_prev = hold
         return Setpoint(roll=c.roll_gain * stick(CH_ROLL), pitch=c.pitch_gain * stick(CH_PITCH),

@@ -46,7 +46,7 @@ class SetpointMapperNode(Node):
 
     def _on_rc(self, msg):
         """Map one RC frame and publish the setpoint."""
-        _t, valid, normalized = cv.rc_to_arrays(msg)
+        _t, valid, normalized = cv.rc_frame(msg)
         self.frames += 1
         t_ns = self._last_frame_ns = self._now_ns()
         sp = self.core.update(t_ns * 1e-9, valid, normalized, self.altitude.value)

@@ -173,6 +173,59 @@ def test_writer_takes_lists_tuples_and_arrays_alike():
     assert msg.linear_acceleration.z == 1e300
 
 
+@pytest.mark.parametrize('module,name', TYPES)
+def test_writer_refills_in_place_what_pack_gives_across_length_changes(module, name):
+    """300 writes per type of random values to every field (strings and sequences changing
+    length now and then, some writes giving only the first fields): each is the bytes
+    ``pack`` gives for the values written so far, and rclpy reads them back."""
+    cls = _cls(module, name)
+    codec = cdr.Codec(cls)
+    rng = random.Random(name)
+    paths = ['.'.join(path) for path, _kind, _slot, _count in codec._fields
+             if path[:2] != ('header', 'stamp')]
+    w = cdr.Writer(codec, cls(), paths)
+    expected = codec.flatten(cls())
+    stamp = codec.slot('header.stamp').start if codec.has_field('header.stamp') else None
+    for k in range(300):
+        t_ns = rng.randrange(0, 2**31 * 10**9)
+        n = len(paths) if k % 3 else rng.randrange(0, len(paths) + 1)
+        same_lengths = k % 4 != 0
+        values = []
+        for p in paths[:n]:
+            sl = codec.slot(p)
+            if codec.spans(p):
+                x = [_value(c, rng) for c in codec.slot_codes[sl]]
+                expected[sl] = x
+                x = __import__('numpy').array(x) if k % 5 == 0 and x and all(
+                    isinstance(v, float) for v in x) else x
+            else:
+                x = _value(codec.slot_codes[sl.start], rng)
+                old = expected[sl.start]
+                if same_lengths and isinstance(x, str):
+                    x = ''.join(rng.choice('abc') for _ in old)
+                elif same_lengths and isinstance(x, tuple):
+                    x = tuple(_value(codec.slot_codes[sl.start][4:], rng) for _ in old)
+                expected[sl.start] = x
+            values.append(x)
+        if stamp is not None:
+            expected[stamp], expected[stamp + 1] = divmod(t_ns, 1_000_000_000)
+        data = w.write(t_ns, *values)
+        assert data == codec.pack(expected)
+        _same(codec.flatten(deserialize_message(data, cls)), expected)
+
+
+def test_writer_refuses_wrong_lengths_and_nested_variable_fields():
+    from sensor_msgs.msg import Imu
+    from trt_msgs.msg import RcInput
+    w = cdr.Writer(cdr.Codec(Imu), Imu(), ('angular_velocity', 'orientation_covariance'))
+    with pytest.raises(ValueError, match='3 values was given 2'):
+        w.write(0, [1.0, 2.0])
+    with pytest.raises(ValueError, match='9 values was given 4'):
+        w.write(0, [1.0, 2.0, 3.0], [0.0] * 4)
+    with pytest.raises(TypeError, match='header'):
+        cdr.Writer(cdr.Codec(RcInput), RcInput(), ('header',))
+
+
 def test_clock_to_ns_reads_both_byte_orders_and_hands_the_rest_on(monkeypatch):
     """/clock: plain CDR either order by struct; objects, other encodings, short bytes: Reader."""
     import struct

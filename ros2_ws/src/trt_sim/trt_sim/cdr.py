@@ -94,6 +94,7 @@ class Codec:
             else:
                 self._var_slots.append(len(self.slot_codes))
                 self.slot_codes.append('s' if kind == _STR else f'seq:{code}')
+        self._var_set = frozenset(self._var_slots)
         self._structs = {}      # (endian, shape) -> (struct.Struct, rebuild plan)
         self._next_len = {}     # (endian, prefix shape) -> offset of the next length field
         if not self._var_slots:
@@ -261,27 +262,39 @@ class Codec:
         """CDR bytes (little endian, with the encapsulation header) of the flat ``values``."""
         if not self._var_slots:
             return ENCAPSULATION_LE + self._structs[('<', ())][0].pack(*values)
-        args = []
-        shape = []
-        last = 0
-        for i in self._var_slots:
-            args.extend(values[last:i])
-            v = values[i]
+        st, args, _positions = self.pack_args(values)
+        return ENCAPSULATION_LE + st.pack(*args)
+
+    def pack_args(self, values):
+        """What :meth:`pack` packs: ``(struct, args, positions)`` for the flat ``values``.
+
+        ``st.pack(*args)`` is the CDR after the encapsulation header; ``positions[i]`` is the
+        index in ``args`` of slot ``i``'s value (a string's bytes, a sequence's first
+        element; a string or sequence length sits just before it). :class:`Writer` refills
+        ``args`` in place.
+        """
+        args, shape, positions = [], [], []
+        var = self._var_set
+        for i, v in enumerate(values):
+            if i not in var:
+                positions.append(len(args))
+                args.append(v)
+                continue
             if isinstance(v, str):
                 v = v.encode()
             if isinstance(v, bytes):
                 shape.append(len(v) + 1)
                 args.append(len(v) + 1)
+                positions.append(len(args))
                 args.append(v)
             else:
                 shape.append(len(v))
                 args.append(len(v))
+                positions.append(len(args))
                 args.extend(v)
-            last = i + 1
-        args.extend(values[last:])
         shape = tuple(shape)
         entry = self._structs.get(('<', shape)) or self._compile('<', shape)
-        return ENCAPSULATION_LE + entry[0].pack(*args)
+        return entry[0], args, positions
 
     def unpack(self, data):
         """Flat slot list of CDR ``data`` (as a raw subscription delivers it).
@@ -354,34 +367,101 @@ class Codec:
         return msg
 
 
+# what a Writer field is: one slot, a fixed array or nested message, a sequence, a string
+_ONE, _FIXED, _SEQUENCE_FIELD, _STRING_FIELD = 0, 1, 2, 3
+
+
 class Writer:
     """CDR bytes of one message type, refilled per call: what a publisher of it sends.
 
     ``template``: a message object; its fields are the constant part (frame id, covariances).
     ``fields``: the dotted paths :meth:`write` sets, in its argument order. ``header.stamp``
     (when the type has a header) is set from ``t_ns`` [ns].
+
+    A write refills the ``struct`` arguments of the last message in place
+    (:meth:`Codec.pack_args`) and packs them: one ``struct`` call, no flat list rebuilt. A
+    string or sequence field given a new length changes the layout: that write decodes the
+    last message, sets the values and packs them anew (the slower path), and later writes
+    of the new lengths are fast again.
     """
 
     def __init__(self, codec, template, fields=()):
         self.codec = codec
-        self.values = codec.flatten(template)
         self._stamp = (codec.slot('header.stamp').start
                        if codec.has_field('header.stamp') else None)
         self._slots = [(codec.slot(f), codec.spans(f)) for f in fields]
+        var = codec._var_set
+        for f, (sl, spans) in zip(fields, self._slots):
+            if spans and var.intersection(range(sl.start, sl.stop)):
+                raise TypeError(f'{codec.type_name}.{f}: a nested field with a string or '
+                                'sequence in it cannot be written (write its fields)')
+        self._layout(codec.flatten(template))
+
+    def _layout(self, values):
+        """Set the struct, its arguments and the fields' places from the flat ``values``."""
+        st, args, pos = self.codec.pack_args(values)
+        plan = []
+        for sl, spans in self._slots:
+            i = sl.start
+            if spans:
+                plan.append((_FIXED, pos[i], sl.stop - sl.start))
+            elif i in self.codec._var_set:
+                kind = _STRING_FIELD if isinstance(values[i], (str, bytes)) else _SEQUENCE_FIELD
+                plan.append((kind, pos[i], args[pos[i] - 1] - (kind == _STRING_FIELD)))
+            else:
+                plan.append((_ONE, pos[i], 1))
+        self._struct, self._args, self._plan = st, args, plan
+        self._stamp_pos = None if self._stamp is None else pos[self._stamp]
+        self._last = ENCAPSULATION_LE + st.pack(*args)
 
     def write(self, t_ns, *values):
         """Bytes of the template with the stamp ``t_ns`` [ns] and ``values`` for the fields.
 
-        A multi-slot field takes any sequence; a numpy array goes through its ``tolist()``
-        (three times cheaper to pack than its numpy scalars).
+        A fixed array or nested field takes any sequence of its length (``ValueError``
+        otherwise); a numpy array goes through its ``tolist()`` (three times cheaper to pack
+        than its numpy scalars). Fields not given keep the last write's values.
         """
-        v = self.values
+        args = self._args
+        if self._stamp_pos is not None:
+            p = self._stamp_pos
+            args[p], args[p + 1] = divmod(int(t_ns), 1_000_000_000)
+        for (kind, p, n), x in zip(self._plan, values):
+            if kind == _ONE:
+                args[p] = x
+                continue
+            if kind == _STRING_FIELD:
+                if isinstance(x, str):
+                    x = x.encode()
+                if len(x) != n:
+                    return self._relayout(t_ns, values)
+                args[p] = x
+                continue
+            tolist = getattr(x, 'tolist', None)
+            if tolist is not None:
+                x = tolist()
+            if len(x) != n:
+                if kind == _FIXED:
+                    raise ValueError(f'{self.codec.type_name}: a field of {n} values was '
+                                     f'given {len(x)}')
+                return self._relayout(t_ns, values)
+            args[p:p + n] = x
+        self._last = data = ENCAPSULATION_LE + self._struct.pack(*args)
+        return data
+
+    def _relayout(self, t_ns, values):
+        """A write that changes a string's or sequence's length (see the class docstring)."""
+        v = self.codec.unpack(self._last)
         if self._stamp is not None:
             v[self._stamp], v[self._stamp + 1] = divmod(int(t_ns), 1_000_000_000)
         for (sl, spans), x in zip(self._slots, values):
+            tolist = getattr(x, 'tolist', None)
+            x = x if tolist is None else tolist()
             if spans:
-                tolist = getattr(x, 'tolist', None)
-                v[sl] = x if tolist is None else tolist()
+                if len(x) != sl.stop - sl.start:
+                    raise ValueError(f'{self.codec.type_name}: a field of '
+                                     f'{sl.stop - sl.start} values was given {len(x)}')
+                v[sl] = x
             else:
                 v[sl.start] = x
-        return self.codec.pack(v)
+        self._layout(v)
+        return self._last

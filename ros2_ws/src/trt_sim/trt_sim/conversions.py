@@ -101,7 +101,9 @@ def rc_pulses_from_normalized(normalized):
     out = []
     for i, v in enumerate(normalized):
         frac = (v + 1.0) / 2.0 if i in STICK_CHANNELS else v
-        out.append(int(round(1000 + 1000 * min(max(frac, 0.0), 1.0))))
+        # clipped to [0, 1] as min(max(frac, 0), 1) (NaN passes), without the builtins' cost
+        frac = 0.0 if frac < 0.0 else (1.0 if frac > 1.0 else frac)
+        out.append(int(round(1000 + 1000 * frac)))
     return out
 
 

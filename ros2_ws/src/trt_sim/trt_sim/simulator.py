@@ -111,7 +111,7 @@ class Simulator:
         n = int(round((t_target - self._t0) / self.dt)) - self._steps
         if n > 0:
             self._run(_checked(u), n)
-        return max(n, 0)
+        return n if n > 0 else 0
 
     def live_arrays(self):
         """``(state (13,), acceleration_world (3,), actuator (6,))`` without copies.
