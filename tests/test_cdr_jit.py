@@ -38,6 +38,9 @@ def test_readers_read_what_the_codec_reads(frame):
         m.header.frame_id = frame
         data = serialize_message(m)
         assert imu.read(data) == t and imu.sample.tolist() == v.tolist()
+        for other in (bytearray(data), memoryview(data)):     # wrapped, not passed as bytes
+            imu.sample[:] = 0.0
+            assert imu.read(other) == t and imu.sample.tolist() == v.tolist()
         a = ccv.attitude_msg(t, (1.0, 0.0, 0.0, 0.0), v[:3], v[3:], k % 2 == 0, k)
         a.header.frame_id = frame
         ref = ccv.attitude_to_arrays(serialize_message(a))

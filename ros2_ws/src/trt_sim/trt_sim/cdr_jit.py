@@ -45,9 +45,14 @@ class Buffer:
             self._offsets = codec.byte_offsets(values)
             size = len(data)
         words = np.zeros((PAD + size + 7) // 8, np.float64)
-        self.mem = words.view(np.uint8)          # length a multiple of 8: every view works
-        self.mem[PAD:PAD + len(data)] = np.frombuffer(data, np.uint8)
         self.size = len(data)
+        self.use_memory(words.view(np.uint8))    # length a multiple of 8: every view works
+        self.mem[PAD:PAD + len(data)] = np.frombuffer(data, np.uint8)
+
+    def use_memory(self, mem):
+        """Make ``mem`` (8-byte aligned, ``len(self.mem)`` bytes) the buffer's memory."""
+        self.mem = mem
+        self._bytes = mem[PAD:PAD + self.size]   # the view tobytes copies (no slice per call)
 
     def offset(self, path):
         """Offset in ``mem`` of field ``path``'s first slot (a template buffer only)."""
@@ -57,7 +62,7 @@ class Buffer:
 
     def tobytes(self):
         """The message's CDR bytes (what a raw publisher sends)."""
-        return self.mem[PAD:PAD + self.size].tobytes()
+        return self._bytes.tobytes()
 
 
 def share_memory(buffers):
@@ -74,7 +79,7 @@ def share_memory(buffers):
     shared = np.zeros(total // 8, np.float64).view(np.uint8)
     for b, start in zip(buffers, starts):
         shared[start:start + len(b.mem)] = b.mem
-        b.mem = shared[start:start + len(b.mem)]
+        b.use_memory(shared[start:start + len(b.mem)])
     return shared, starts
 
 
@@ -171,22 +176,35 @@ class TailReader:
                               np.int64)
         self._mem = Buffer(codec, capacity=capacity).mem
         self.n_slots = len(rel)
-        # Load (or compile) the kernels now, not at the first message of a flight (a numba
-        # cache load takes tens of milliseconds: a real-time period, or a lockstep timeout).
-        self.read(codec.pack(values), np.zeros(self.n_slots))
+        # Load (or compile) the kernels now, for bytes and for other buffers, not at the first
+        # message of a flight (a numba cache load takes tens of milliseconds: a real-time
+        # period, or a lockstep timeout).
+        data = codec.pack(values)
+        self.read(data, np.zeros(self.n_slots))
+        self.read(bytearray(data), np.zeros(self.n_slots))
 
     def read(self, data, out):
-        """Stamp [ns] and ``out`` filled, or -1 (class docstring)."""
-        return read_tail(self._mem, np.frombuffer(data, np.uint8), self._plan, out)
+        """Stamp [ns] and ``out`` filled, or -1 (class docstring).
+
+        ``bytes`` (what a raw subscription delivers) go to the kernel as they are: wrapping
+        them in an array first cost as much as the kernel call. Other buffers are wrapped.
+        """
+        src = data if type(data) is bytes else np.frombuffer(data, np.uint8)
+        return read_tail(self._mem, src, self._plan, out)
 
 
 @njit(cache=True)
 def load_kernel(mem, src):
-    """Copy CDR bytes ``src`` into ``mem``; their length, or -1 (not LE plain CDR, too long)."""
+    """Copy CDR bytes ``src`` into ``mem``; their length, or -1 (not LE plain CDR, too long).
+
+    ``src``: ``bytes`` or a uint8 array (numba cannot slice-assign from ``bytes``, hence the
+    loop).
+    """
     n = len(src)
     if n < 4 or src[0] != 0 or src[1] != 1 or src[2] != 0 or src[3] != 0 or n > len(mem) - PAD:
         return -1
-    mem[PAD:PAD + n] = src
+    for i in range(n):
+        mem[PAD + i] = src[i]
     return n
 
 
