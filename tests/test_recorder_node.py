@@ -106,6 +106,45 @@ def test_counts_and_content_in_process(ctx, tmp_path):
         assert got[topic] == sent[topic], topic
 
 
+def test_topics_are_registered_before_their_first_message(ctx, tmp_path, monkeypatch):
+    """register_topics puts the subscribed topics into the bag before any message.
+
+    (Discovery and ``trt fly`` call it before the plant starts.) Their first messages then
+    write no schema or channel record; a type rosbags cannot read is reported, not recorded.
+    """
+    bag = tmp_path / 'bag'
+    topics = {t: _typename(c) for t, c in TOPICS.items()}
+    rec = RecorderNode(output=bag, topics=topics, context=ctx)
+    talker = rclpy.create_node('talker', context=ctx)
+    ex = SingleThreadedExecutor(context=ctx)
+    ex.add_node(rec)
+    ex.add_node(talker)
+    try:
+        assert not bag.exists()
+        rec.register_topics()
+        assert set(rec._writer.topics) == set(topics)              # in the bag, no messages
+        added = []
+        monkeypatch.setattr(rec._writer, 'add_topic', lambda *a: added.append(a))
+        pubs = _publishers(talker, TOPICS)
+        assert spin_until(ex, lambda: all(p.get_subscription_count() for p in pubs.values()))
+        for topic, pub in pubs.items():
+            pub.publish(sample(pub.msg_type, topic))
+        assert spin_until(ex, lambda: rec.counts == {t: 1 for t in pubs}), rec.counts
+        assert added == []
+        monkeypatch.undo()
+        first = next(iter(topics))
+        rec._unregistered.add(first)
+        monkeypatch.setattr(rec._writer, 'add_topic',
+                            lambda *a: (_ for _ in ()).throw(ValueError('no definition')))
+        rec.register_topics()
+        monkeypatch.undo()
+        assert first not in rec.subscribed and first in rec._failed
+    finally:
+        ex.shutdown()
+        rec.destroy_node()
+        talker.destroy_node()
+
+
 def _metadata_total(bag):
     try:
         meta = yaml.safe_load((bag / 'metadata.yaml').read_text())

@@ -287,3 +287,31 @@ def test_a_write_that_fails_leaves_the_bag_as_it_was(tmp_path):
     assert counts == {'/trt/setpoint': 101}
     assert rolls == pytest.approx([0.001] + [0.001 * i for i in range(100)])
     assert not recorder.needs_repair(bag)
+
+
+def test_short_writes_and_many_parts_still_give_the_same_file(tmp_path, monkeypatch):
+    """Short ``writev`` calls, and fewer buffers per call than parts, give the same file.
+
+    Byte for byte the one whole writes give (chunks, indexes, CRCs, summary).
+    """
+    _write(tmp_path / 'whole' / 'bag', 400, chunk_bytes=4096)
+    real = os.writev
+    calls = []
+
+    def short(fd, buffers):
+        calls.append(len(buffers))
+        first = bytes(buffers[0])[:7]                  # at most 7 bytes of the first buffer
+        return real(fd, [first])
+
+    monkeypatch.setattr(recorder.os, 'writev', short)
+    _write(tmp_path / 'short' / 'bag', 400, chunk_bytes=4096)
+    assert max(calls) > 2
+    calls.clear()
+    monkeypatch.setattr(recorder, '_IOV_MAX', 2)
+    _write(tmp_path / 'few' / 'bag', 400, chunk_bytes=4096)
+    assert max(calls) == 2 and len(calls) > 400
+    whole = (tmp_path / 'whole' / 'bag' / 'bag.mcap').read_bytes()
+    assert (tmp_path / 'short' / 'bag' / 'bag.mcap').read_bytes() == whole
+    assert (tmp_path / 'few' / 'bag' / 'bag.mcap').read_bytes() == whole
+    with open(tmp_path / 'few' / 'bag' / 'bag.mcap', 'rb') as f:
+        assert sum(1 for _ in make_reader(f, validate_crcs=True).iter_messages()) == 800

@@ -253,6 +253,7 @@ def _fly_composed(scn, params, progress, stack, intra_process=True):
             bus.attach(nodes)
         counter = PublishCounter(nodes)
         wait_for_graph(executor, nodes)
+        recorder.register_topics()             # not at the first period's messages
         warm_logging()
         end_ns = int(round(scn.duration_s * 1e9))
         done = _end_future(plant, end_ns, progress)

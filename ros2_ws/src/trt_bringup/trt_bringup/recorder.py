@@ -178,6 +178,7 @@ TAIL_LEN = len(_tail())
 _MESSAGE_HEAD = struct.Struct('<BQHIQQ')
 _MESSAGE_FIXED = 2 + 4 + 8 + 8      # bytes of the message body before the payload
 _LOG_TIME_AT = 1 + 8 + 2 + 4        # offset of the log time in a message record
+_IOV_MAX = 1024                     # buffers per writev call (Linux IOV_MAX)
 
 
 class _State:
@@ -197,15 +198,16 @@ class _State:
 
 
 def _chunk_blob(state, chunk_start, buf, msgs):
-    """Chunk record plus its message-index records; counts the chunk in ``state``.
+    """Chunk record plus its message-index records, as a list of parts; counts the chunk.
 
     ``msgs``: channel id -> ``array('Q')`` of the offsets in ``buf`` of that channel's message
     records. Their log times are read back from the records (the writer keeps one number per
     message); each index lists ``(log time, offset)`` sorted by time, then offset. Appends the
-    ChunkIndex to ``state`` and adds the messages to its counts and time range.
+    ChunkIndex to ``state`` and adds the messages to its counts and time range. ``buf``
+    itself is one of the parts (not copied: the caller writes the parts before it reuses
+    ``buf``); the rest are the record headers and indexes.
     """
-    data = bytes(buf)
-    raw = np.frombuffer(data, np.uint8)
+    raw = np.frombuffer(buf, np.uint8)
     at = np.arange(_LOG_TIME_AT, _LOG_TIME_AT + 8)
     times = {}
     for cid, offs in msgs.items():
@@ -217,14 +219,16 @@ def _chunk_blob(state, chunk_start, buf, msgs):
             order = np.argsort(ts, kind='stable')          # offsets already increase
             ts, off = ts[order], off[order]
         times[cid] = (ts, off)
+    del raw                                  # (an exported bytearray cannot be resized)
     t_start = min(int(ts[0]) for ts, _ in times.values())      # (each sorted, none empty)
     t_end = max(int(ts[-1]) for ts, _ in times.values())
-    body = (_u64(t_start) + _u64(t_end) + _u64(len(data)) + _u32(zlib.crc32(data)) + _str('')
-            + _u64(len(data)) + data)
-    chunk = _record(OP_CHUNK, body)
-    parts = [chunk]
+    n = len(buf)
+    head = (_u64(t_start) + _u64(t_end) + _u64(n) + _u32(zlib.crc32(buf)) + _str('')
+            + _u64(n))
+    chunk_len = 1 + 8 + len(head) + n
+    parts = [bytes([OP_CHUNK]) + _u64(len(head) + n) + head, buf]
     offsets = {}
-    pos = chunk_start + len(chunk)
+    pos = chunk_start + chunk_len
     for cid in sorted(times):
         ts, off = times[cid]
         pairs = np.empty((len(ts), 2), '<u8')
@@ -236,13 +240,13 @@ def _chunk_blob(state, chunk_start, buf, msgs):
         state.counts[cid] = state.counts.get(cid, 0) + len(ts)
     state.start = min(state.start, t_start)
     state.end = max(state.end, t_end)
-    index_len = pos - chunk_start - len(chunk)
+    index_len = pos - chunk_start - chunk_len
     offset_map = b''.join(_u16(c) + _u64(o) for c, o in offsets.items())
     state.chunk_indexes.append(
-        _u64(t_start) + _u64(t_end) + _u64(chunk_start) + _u64(len(chunk))
+        _u64(t_start) + _u64(t_end) + _u64(chunk_start) + _u64(chunk_len)
         + _u32(len(offset_map)) + offset_map + _u64(index_len) + _str('')
-        + _u64(len(data)) + _u64(len(data)))
-    return b''.join(parts)
+        + _u64(n) + _u64(n))
+    return parts
 
 
 def _metadata_dict(state, mcap_name):
@@ -422,7 +426,7 @@ class BagWriter:
         self._file = open(self.mcap_path, 'xb', buffering=0)  # noqa: SIM115 (kept open)
         head = MAGIC + _record(OP_HEADER, _str('ros2') + _str(LIBRARY))
         self._pos = 0
-        self._put(head + _tail())
+        self._put([head, _tail()])
         self._last_flush = time.monotonic()
         self._write_metadata()
 
@@ -436,7 +440,7 @@ class BagWriter:
         self.open()
         self._flush_chunk(write_tail=False)
         blob = _summary_blob(self._state, self._pos, self.mcap_path.name)
-        self._put(blob, keep_tail=False)
+        self._put([blob], keep_tail=False)
         if self.fsync:
             os.fsync(self._file.fileno())
         self._file.close()
@@ -496,7 +500,7 @@ class BagWriter:
         records += _channel_record(cid, sid, topic, '[]')
         # Schema/channel records go to the top level of the data section, before the chunk
         # that first uses them (the pending chunk is written after them).
-        self._put(records + _tail())
+        self._put([records, _tail()])
         self._write_metadata()
         return cid
 
@@ -585,26 +589,40 @@ class BagWriter:
         """Write the pending chunk if it holds messages; True if something was written."""
         if not self._chunk:
             return False
-        blob = _chunk_blob(self._state, self._pos, self._chunk, self._chunk_msgs)
-        self._reset_chunk()
-        self._put(blob + _tail() if write_tail else blob, keep_tail=write_tail)
+        parts = _chunk_blob(self._state, self._pos, self._chunk, self._chunk_msgs)
+        try:
+            self._put(parts + [_tail()] if write_tail else parts, keep_tail=write_tail)
+        finally:
+            self._reset_chunk()
         if self.fsync:
             os.fsync(self._file.fileno())
         return True
 
-    def _put(self, blob, keep_tail=True):
-        """Write ``blob`` at the data position in one call (overwriting the provisional tail).
+    def _put(self, parts, keep_tail=True):
+        """Write the bytes ``parts`` at the data position (overwriting the provisional tail).
 
-        With ``keep_tail`` the blob ends with a provisional tail, which the next write replaces.
+        One ``writev`` call in the common case (no copy joins them first). With ``keep_tail``
+        the parts end with a provisional tail, which the next write replaces.
         """
         f = self._file
         f.seek(self._pos)
-        view = memoryview(blob)
-        while view:
-            n = f.write(view)
-            view = view[n:]
+        views = [memoryview(p).cast('B') for p in parts if len(p)]
+        total = sum(len(v) for v in views)
+        fd = f.fileno()
+        try:
+            while views:
+                n = os.writev(fd, views[:_IOV_MAX])
+                while views and n >= len(views[0]):
+                    n -= len(views[0])
+                    views.pop(0)
+                if n:
+                    views[0] = views[0][n:]
+        finally:
+            for v in views:
+                v.release()
+        f.seek(0, os.SEEK_CUR)
         f.truncate()
-        self._pos += len(blob) - (TAIL_LEN if keep_tail else 0)
+        self._pos += total - (TAIL_LEN if keep_tail else 0)
 
 
 # ----------------------------------------------------------------------------- repair

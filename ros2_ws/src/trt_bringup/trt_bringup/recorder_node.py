@@ -135,6 +135,7 @@ class RecorderNode(Node):
         self._lock = threading.Lock()
         self._subs = {}          # topic -> (subscription, type, reliability)
         self._writes = {}        # topic -> the bag's message_writer of it (after its first)
+        self._unregistered = set()   # topics subscribed but not yet in the bag
         self._sim_now = None     # ns, sim time of the last /clock received (sim time only)
         self._failed = set()
         self._publisher_counts = {}    # topic -> publishers seen at the last QoS check
@@ -173,6 +174,28 @@ class RecorderNode(Node):
             if wanted:
                 msgtype = self._explicit.get(topic) or types[0]
                 self._subscribe(topic, msgtype)
+        self.register_topics()
+
+    def register_topics(self):
+        """Put the subscribed topics not yet in the bag into it (schema and channel records).
+
+        A few milliseconds per topic. Done by discovery (the node's timer) and by ``trt fly``
+        before the plant starts, so that it does not happen at a topic's first message (as
+        it still does for a topic subscribed and heard between two discoveries): there, in
+        the graph's first period, it delayed the attitude past the controller's input
+        timeout in some runs, which then answered period 0 twice.
+        """
+        with self._lock:
+            if self._closed:
+                return
+            for topic in sorted(self._unregistered):
+                try:
+                    self._writer.add_topic(topic, self._subs[topic][1])
+                except ValueError as exc:          # no definition rosbags can read
+                    self._failed.add(topic)
+                    self.destroy_subscription(self._subs.pop(topic)[0])
+                    self.get_logger().error(f'not recording {topic}: {exc}')
+            self._unregistered.clear()
 
     def close(self):
         """Flush and close the bag (index, footer, metadata.yaml); returns the counts. Idempotent.
@@ -216,6 +239,7 @@ class RecorderNode(Node):
             lambda data, t=topic: self._on_message(t, data))
         sub = self.create_subscription(cls, topic, callback, qos, raw=True)
         self._subs[topic] = (sub, msgtype, reliability)
+        self._unregistered.add(topic)
 
     def _adapt_qos(self, topic):
         """Re-subscribe best effort if a reliable reader sees only best-effort publishers.
@@ -252,7 +276,9 @@ class RecorderNode(Node):
                 return
             write = self._writes.get(topic)
             if write is None:                  # the topic's first message
-                self._writer.add_topic(topic, self._subs[topic][1])
+                if topic in self._unregistered:   # heard before register_topics ran
+                    self._writer.add_topic(topic, self._subs[topic][1])
+                    self._unregistered.discard(topic)
                 write = self._writes[topic] = self._writer.message_writer(topic)
             write(stamp, data)
             if topic not in self._flush_after:

@@ -175,9 +175,11 @@ def test_writer_takes_lists_tuples_and_arrays_alike():
 
 @pytest.mark.parametrize('module,name', TYPES)
 def test_writer_refills_in_place_what_pack_gives_across_length_changes(module, name):
-    """300 writes per type of random values to every field (strings and sequences changing
-    length now and then, some writes giving only the first fields): each is the bytes
-    ``pack`` gives for the values written so far, and rclpy reads them back."""
+    """Each write is the bytes ``pack`` gives for the values written so far.
+
+    300 writes per type of random values to every field (strings and sequences changing
+    length now and then, some writes giving only the first fields); rclpy reads them back.
+    """
     cls = _cls(module, name)
     codec = cdr.Codec(cls)
     rng = random.Random(name)
@@ -216,6 +218,7 @@ def test_writer_refills_in_place_what_pack_gives_across_length_changes(module, n
 
 def test_writer_refuses_wrong_lengths_and_nested_variable_fields():
     from sensor_msgs.msg import Imu
+
     from trt_msgs.msg import RcInput
     w = cdr.Writer(cdr.Codec(Imu), Imu(), ('angular_velocity', 'orientation_covariance'))
     with pytest.raises(ValueError, match='3 values was given 2'):
