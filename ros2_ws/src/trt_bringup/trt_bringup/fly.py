@@ -345,15 +345,24 @@ def _share_time_source(nodes):
     same; only the number of callbacks changes. That subscription is then made raw
     (:func:`_raw_clock_source`).
     """
-    sources = [n._time_source for n in nodes
-               if getattr(n, '_time_source', None) is not None
-               and n._time_source.ros_time_is_active]
-    if not sources:
+    sim = [n for n in nodes if getattr(n, '_time_source', None) is not None
+           and n._time_source.ros_time_is_active]
+    if not sim:
         return
-    master = sources[0]
-    for ts in sources[1:]:
+    master = sim[0]._time_source
+    shared = getattr(sim[0], '_clock', None)
+    for node in sim[1:]:
+        ts = node._time_source
         clocks = list(ts._associated_clocks)
         ts.detach_node()
+        own = getattr(node, '_clock', None)
+        if (shared is not None and own in clocks
+                and not any(t.clock is own for t in node.timers)):
+            # No timer runs on the node's own clock: the node takes the shared clock, so
+            # one override per tick serves both (the same values; a timer the node makes
+            # later runs on the shared clock).
+            node._clock = shared
+            clocks.remove(own)
         for clock in clocks:
             master.attach_clock(clock)
     _raw_clock_source(master)
