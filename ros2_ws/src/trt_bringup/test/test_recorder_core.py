@@ -292,26 +292,61 @@ def test_a_write_that_fails_leaves_the_bag_as_it_was(tmp_path):
 def test_short_writes_and_many_parts_still_give_the_same_file(tmp_path, monkeypatch):
     """Short ``writev`` calls, and fewer buffers per call than parts, give the same file.
 
-    Byte for byte the one whole writes give (chunks, indexes, CRCs, summary).
+    Byte for byte the one whole writes give (chunks, indexes, CRCs, summary); the short
+    writes end inside the first buffer or a few bytes into the second.
     """
-    _write(tmp_path / 'whole' / 'bag', 400, chunk_bytes=4096)
+    kw = dict(chunk_bytes=4096, auto_flush=False)        # chunks by size only: no wall clock
+    _write(tmp_path / 'whole' / 'bag', 400, **kw)
     real = os.writev
     calls = []
 
     def short(fd, buffers):
         calls.append(len(buffers))
-        first = bytes(buffers[0])[:7]                  # at most 7 bytes of the first buffer
-        return real(fd, [first])
+        first = bytes(buffers[0])
+        if len(calls) % 2 and len(buffers) > 1:        # the first buffer and 3 bytes more
+            return real(fd, [first, bytes(buffers[1])[:3]])
+        return real(fd, [first[:7]])                    # at most 7 bytes of the first one
 
     monkeypatch.setattr(recorder.os, 'writev', short)
-    _write(tmp_path / 'short' / 'bag', 400, chunk_bytes=4096)
+    _write(tmp_path / 'short' / 'bag', 400, **kw)
     assert max(calls) > 2
     calls.clear()
     monkeypatch.setattr(recorder, '_IOV_MAX', 2)
-    _write(tmp_path / 'few' / 'bag', 400, chunk_bytes=4096)
+    _write(tmp_path / 'few' / 'bag', 400, **kw)
     assert max(calls) == 2 and len(calls) > 400
     whole = (tmp_path / 'whole' / 'bag' / 'bag.mcap').read_bytes()
     assert (tmp_path / 'short' / 'bag' / 'bag.mcap').read_bytes() == whole
     assert (tmp_path / 'few' / 'bag' / 'bag.mcap').read_bytes() == whole
     with open(tmp_path / 'few' / 'bag' / 'bag.mcap', 'rb') as f:
         assert sum(1 for _ in make_reader(f, validate_crcs=True).iter_messages()) == 800
+
+
+def test_a_failed_chunk_write_keeps_the_chunk_for_the_next_flush(tmp_path, monkeypatch):
+    """A full disk in the middle of a chunk's write: nothing is lost or indexed twice."""
+    import errno
+    bag = tmp_path / 'bag'
+    w = _write(bag, 100, close=False, chunk_bytes=10**9, auto_flush=False)
+    real = os.writev
+    fail = [True]
+
+    def full(fd, buffers):
+        if fail[0]:
+            fail[0] = False
+            real(fd, [bytes(buffers[0])[:5]])           # part of it went out, then ENOSPC
+            raise OSError(errno.ENOSPC, 'No space left on device')
+        return real(fd, buffers)
+
+    monkeypatch.setattr(recorder.os, 'writev', full)
+    with pytest.raises(OSError, match='No space'):
+        w.flush()
+    assert w.counts == {'/trt/setpoint': 100, '/clock': 100}
+    for i in range(100, 150):
+        w.write('/trt/setpoint', i * 10_000_000, _setpoint(i))
+    w.close()
+    counts, rolls, _ = _read(bag)
+    assert counts == {'/trt/setpoint': 150, '/clock': 100}
+    assert rolls == pytest.approx([0.001 * i for i in range(150)])
+    with open(bag / 'bag.mcap', 'rb') as f:
+        reader = make_reader(f, validate_crcs=True)
+        assert reader.get_summary().statistics.message_count == 250
+        assert sum(1 for _ in reader.iter_messages()) == 250

@@ -341,9 +341,11 @@ def _share_time_source(nodes):
     Every node with ``use_sim_time`` has its own rclpy TimeSource, each a ``/clock``
     subscription (a delivery and a Python callback per tick per node). In one process one is
     enough: the first sim-time node's TimeSource keeps its subscription and the other nodes'
-    clocks are attached to it (their own subscriptions are removed). Clock values are the
-    same; only the number of callbacks changes. That subscription is then made raw
-    (:func:`_raw_clock_source`).
+    clocks are attached to it (their own subscriptions are removed). A node with no timer on
+    its own clock takes the first node's clock object instead, so one override per tick
+    serves both; call this before anything keeps a node's ``get_clock()`` (the graph's nodes
+    ask for it at each use). Clock values are the same; only the number of callbacks and
+    overrides changes. That subscription is then made raw (:func:`_raw_clock_source`).
     """
     sim = [n for n in nodes if getattr(n, '_time_source', None) is not None
            and n._time_source.ros_time_is_active]
@@ -357,7 +359,7 @@ def _share_time_source(nodes):
         ts.detach_node()
         own = getattr(node, '_clock', None)
         if (shared is not None and own in clocks
-                and not any(t.clock is own for t in node.timers)):
+                and not any(t.clock is own for n in nodes for t in n.timers)):
             # No timer runs on the node's own clock: the node takes the shared clock, so
             # one override per tick serves both (the same values; a timer the node makes
             # later runs on the shared clock).

@@ -24,8 +24,10 @@ definitions and RIHS01 type hashes, CDR payloads) but keeps the file readable at
 
 A SIGKILL loses at most the messages of the chunk still in memory (at most ``flush_interval_s``
 of wall time, or ``chunk_bytes``). Each chunk, its indexes and the tail go to the OS in one
-``write`` call; the page cache keeps them when the process dies (power loss needs ``fsync``,
-``fsync=True``). If a kill lands inside that one call the tail is torn; :func:`repair` (run by
+``writev`` call (more only if the OS writes less); the page cache keeps them when the process
+dies (power loss needs ``fsync``, ``fsync=True``). A write that fails (a full disk) keeps the
+chunk in memory for the next flush and leaves the bag's index as it was. If a kill lands inside
+a write the tail is torn; :func:`repair` (run by
 ``trt plot`` / :func:`trt_bringup.bagio.open_bag`) then cuts the file at the last complete chunk
 and writes a full index and ``metadata.yaml``, so the bag becomes exactly what a clean close
 would have left minus the lost messages.
@@ -210,16 +212,18 @@ def _chunk_blob(state, chunk_start, buf, msgs):
     raw = np.frombuffer(buf, np.uint8)
     at = np.arange(_LOG_TIME_AT, _LOG_TIME_AT + 8)
     times = {}
-    for cid, offs in msgs.items():
-        if not len(offs):
-            continue
-        off = np.frombuffer(offs, np.uint64).astype(np.int64)
-        ts = np.ascontiguousarray(raw[off[:, None] + at]).view('<u8').ravel()
-        if len(ts) > 1 and np.any(ts[1:] < ts[:-1]):
-            order = np.argsort(ts, kind='stable')          # offsets already increase
-            ts, off = ts[order], off[order]
-        times[cid] = (ts, off)
-    del raw                                  # (an exported bytearray cannot be resized)
+    try:
+        for cid, offs in msgs.items():
+            if not len(offs):
+                continue
+            off = np.frombuffer(offs, np.uint64).astype(np.int64)
+            ts = np.ascontiguousarray(raw[off[:, None] + at]).view('<u8').ravel()
+            if len(ts) > 1 and np.any(ts[1:] < ts[:-1]):
+                order = np.argsort(ts, kind='stable')          # offsets already increase
+                ts, off = ts[order], off[order]
+            times[cid] = (ts, off)
+    finally:
+        del raw                              # (an exported bytearray cannot be resized)
     t_start = min(int(ts[0]) for ts, _ in times.values())      # (each sorted, none empty)
     t_end = max(int(ts[-1]) for ts, _ in times.values())
     n = len(buf)
@@ -589,11 +593,18 @@ class BagWriter:
         """Write the pending chunk if it holds messages; True if something was written."""
         if not self._chunk:
             return False
-        parts = _chunk_blob(self._state, self._pos, self._chunk, self._chunk_msgs)
+        state = self._state
+        before = (dict(state.counts), len(state.chunk_indexes), state.start, state.end)
+        parts = _chunk_blob(state, self._pos, self._chunk, self._chunk_msgs)
         try:
             self._put(parts + [_tail()] if write_tail else parts, keep_tail=write_tail)
-        finally:
-            self._reset_chunk()
+        except BaseException:
+            # Not written: the index forgets the chunk, which stays in memory for the next
+            # flush (the file is cut back to the data position by the next write).
+            state.counts, n, state.start, state.end = before
+            del state.chunk_indexes[n:]
+            raise
+        self._reset_chunk()
         if self.fsync:
             os.fsync(self._file.fileno())
         return True
@@ -620,8 +631,7 @@ class BagWriter:
         finally:
             for v in views:
                 v.release()
-        f.seek(0, os.SEEK_CUR)
-        f.truncate()
+        f.truncate()                           # (at the OS position: the file is unbuffered)
         self._pos += total - (TAIL_LEN if keep_tail else 0)
 
 

@@ -33,7 +33,8 @@ topic, and the publishers' QoS only for a topic whose publisher count changed: a
 milliseconds with the graph's 11 topics here, too much to fall inside a real-time period's
 IMU -> command chain, which a wall-clock tick would at random.
 
-The bag file is created at the first message (constructor has no disk side effects);
+The bag file is created when the first subscribed topics go into it (:meth:`register_topics`,
+at the first discovery or message; the constructor has no disk side effects);
 :meth:`RecorderNode.close` (called by ``destroy_node``, on SIGINT/SIGTERM in ``main``) writes
 the index. A SIGKILL leaves a readable bag (see :mod:`trt_bringup.recorder`).
 """
@@ -186,16 +187,26 @@ class RecorderNode(Node):
         timeout in some runs, which then answered period 0 twice.
         """
         with self._lock:
-            if self._closed:
+            if self._closed or not self._unregistered:
                 return
+            self._writer.open()                # (its errors are not a topic's)
             for topic in sorted(self._unregistered):
-                try:
-                    self._writer.add_topic(topic, self._subs[topic][1])
-                except ValueError as exc:          # no definition rosbags can read
-                    self._failed.add(topic)
+                if not self._register(topic):
                     self.destroy_subscription(self._subs.pop(topic)[0])
-                    self.get_logger().error(f'not recording {topic}: {exc}')
-            self._unregistered.clear()
+
+    def _register(self, topic):
+        """Put ``topic`` into the bag (the lock held); False if rosbags cannot read its type.
+
+        A topic that fails is logged and not recorded.
+        """
+        self._unregistered.discard(topic)
+        try:
+            self._writer.add_topic(topic, self._subs[topic][1])
+            return True
+        except ValueError as exc:              # no definition rosbags can read
+            self._failed.add(topic)
+            self.get_logger().error(f'not recording {topic}: {exc}')
+            return False
 
     def close(self):
         """Flush and close the bag (index, footer, metadata.yaml); returns the counts. Idempotent.
@@ -205,8 +216,9 @@ class RecorderNode(Node):
         with self._lock:
             if not self._closed:
                 self._closed = True
-                for topic, (_sub, msgtype, _rel) in self._subs.items():
-                    self._writer.add_topic(topic, msgtype)
+                self._writer.open()
+                for topic in sorted(self._unregistered):
+                    self._register(topic)
                 self._writer.close()
             return dict(self._writer.counts)
 
@@ -238,8 +250,9 @@ class RecorderNode(Node):
         callback = self._on_clock if topic == '/clock' else (
             lambda data, t=topic: self._on_message(t, data))
         sub = self.create_subscription(cls, topic, callback, qos, raw=True)
-        self._subs[topic] = (sub, msgtype, reliability)
-        self._unregistered.add(topic)
+        with self._lock:
+            self._subs[topic] = (sub, msgtype, reliability)
+            self._unregistered.add(topic)
 
     def _adapt_qos(self, topic):
         """Re-subscribe best effort if a reliable reader sees only best-effort publishers.
@@ -276,9 +289,10 @@ class RecorderNode(Node):
                 return
             write = self._writes.get(topic)
             if write is None:                  # the topic's first message
-                if topic in self._unregistered:   # heard before register_topics ran
-                    self._writer.add_topic(topic, self._subs[topic][1])
-                    self._unregistered.discard(topic)
+                if topic in self._failed:
+                    return
+                if topic in self._unregistered and not self._register(topic):
+                    return                     # (heard before register_topics ran)
                 write = self._writes[topic] = self._writer.message_writer(topic)
             write(stamp, data)
             if topic not in self._flush_after:

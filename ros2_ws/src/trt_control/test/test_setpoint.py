@@ -133,11 +133,16 @@ def test_unshape_stick_inverts_shape_stick_to_rounding():
 
 
 @settings(max_examples=300, deadline=None)
-@given(st.floats(allow_nan=True), st.floats(allow_nan=False), st.floats(allow_nan=False))
+@given(st.floats(allow_nan=True), st.floats(allow_nan=True), st.floats(allow_nan=True))
 def test_clamp_is_min_of_max(x, lo, hi):
     """``clamp`` gives what ``min(max(x, lo), hi)`` gives, NaN and signed zeros included."""
     from trt_control.controller import clamp
     got, want = clamp(x, lo, hi), min(max(x, lo), hi)
     assert (math.isnan(got) and math.isnan(want)) or (
         got == want and math.copysign(1.0, got) == math.copysign(1.0, want))
+
+
+def test_clamp_keeps_the_sign_of_zero_as_max_does():
+    from trt_control.controller import clamp
     assert math.copysign(1.0, clamp(-0.0, 0.0, 1.0)) < 0        # as max(-0.0, 0.0) is -0.0
+    assert math.copysign(1.0, clamp(0.0, -0.0, 1.0)) > 0

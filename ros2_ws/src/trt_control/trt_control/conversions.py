@@ -295,6 +295,7 @@ class SetpointWriter:
 
     def write(self, t_ns, sp):
         """Bytes of ``setpoint_msg(t_ns, sp)``."""
+        # (in SETPOINT_FIELDS order, written out: a generator per message cost more)
         return self._w.write(t_ns, float(sp.roll), float(sp.pitch), float(sp.yaw_rate),
                              float(sp.thrust_scale), float(sp.forward), float(sp.sideways),
                              bool(sp.altitude_hold), float(sp.altitude))

@@ -229,6 +229,30 @@ def test_writer_refuses_wrong_lengths_and_nested_variable_fields():
         cdr.Writer(cdr.Codec(RcInput), RcInput(), ('header',))
 
 
+def test_writer_failed_write_changes_nothing_and_takes_any_bytes():
+    """A write that raises leaves the last message as it was; strings take any bytes.
+
+    Fast or re-laid-out; a string field takes str, bytes (not UTF-8 too) or bytearray across
+    length changes; a sequence field takes a numpy array.
+    """
+    import struct
+
+    import numpy as np
+
+    from trt_msgs.msg import RcInput
+    codec = cdr.Codec(RcInput)
+    w = cdr.Writer(codec, RcInput(), ('header.frame_id', 'normalized', 'frame_count'))
+    assert w.write(1, b'\xff', [1.0], 3) == codec.pack([0, 1, b'\xff', (), (1.0,), False, 3])
+    data = w.write(2, b'\xff', np.array([1.0, 2.0]), 4)          # relayout with raw bytes
+    assert data == codec.pack([0, 2, b'\xff', (), (1.0, 2.0), False, 4])
+    data = w.write(3, bytearray(b'ab'), [1.0, 2.0, 3.0], 5)
+    assert data == codec.pack([0, 3, 'ab', (), (1.0, 2.0, 3.0), False, 5])
+    for bad in (('ab', [1.0, 2.0, 3.0], 2**40), ('abc', [1.0], 2**40), ('ab', [0.0] * 3, 'x')):
+        with pytest.raises((struct.error, TypeError)):
+            w.write(9, *bad)
+    assert w.write(3) == data                                     # as before the failures
+
+
 def test_clock_to_ns_reads_both_byte_orders_and_hands_the_rest_on(monkeypatch):
     """/clock: plain CDR either order by struct; objects, other encodings, short bytes: Reader."""
     import struct

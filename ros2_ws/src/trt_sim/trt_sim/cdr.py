@@ -269,20 +269,21 @@ class Codec:
         """What :meth:`pack` packs: ``(struct, args, positions)`` for the flat ``values``.
 
         ``st.pack(*args)`` is the CDR after the encapsulation header; ``positions[i]`` is the
-        index in ``args`` of slot ``i``'s value (a string's bytes, a sequence's first
-        element; a string or sequence length sits just before it). :class:`Writer` refills
-        ``args`` in place.
+        index in ``args`` of slot ``i``'s value (a string's bytes, a sequence's first element,
+        or for an empty sequence where that element would be; a string's or sequence's length
+        sits just before it). A string slot takes ``str`` or any bytes-like value (kept as
+        ``bytes``), a sequence slot any sequence. :class:`Writer` refills ``args`` in place.
         """
         args, shape, positions = [], [], []
         var = self._var_set
+        codes = self.slot_codes
         for i, v in enumerate(values):
             if i not in var:
                 positions.append(len(args))
                 args.append(v)
                 continue
-            if isinstance(v, str):
-                v = v.encode()
-            if isinstance(v, bytes):
+            if codes[i] == 's':
+                v = v.encode() if isinstance(v, str) else bytes(v)
                 shape.append(len(v) + 1)
                 args.append(len(v) + 1)
                 positions.append(len(args))
@@ -398,30 +399,51 @@ class Writer:
         self._layout(codec.flatten(template))
 
     def _layout(self, values):
-        """Set the struct, its arguments and the fields' places from the flat ``values``."""
+        """Set the struct, its arguments and the fields' places from the flat ``values``.
+
+        Packs first: values the struct refuses raise here and leave the writer as it was.
+        """
         st, args, pos = self.codec.pack_args(values)
+        last = ENCAPSULATION_LE + st.pack(*args)
+        codes = self.codec.slot_codes
         plan = []
         for sl, spans in self._slots:
             i = sl.start
             if spans:
                 plan.append((_FIXED, pos[i], sl.stop - sl.start))
             elif i in self.codec._var_set:
-                kind = _STRING_FIELD if isinstance(values[i], (str, bytes)) else _SEQUENCE_FIELD
+                kind = _STRING_FIELD if codes[i] == 's' else _SEQUENCE_FIELD
                 plan.append((kind, pos[i], args[pos[i] - 1] - (kind == _STRING_FIELD)))
             else:
                 plan.append((_ONE, pos[i], 1))
-        self._struct, self._args, self._plan = st, args, plan
+        self._struct, self._args, self._plan, self._positions = st, args, plan, pos
         self._stamp_pos = None if self._stamp is None else pos[self._stamp]
-        self._last = ENCAPSULATION_LE + st.pack(*args)
+        self._last = last
+
+    def _values(self):
+        """The flat slot list of the last message, from its struct arguments.
+
+        Strings come back as the bytes written (not decoded: any bytes round-trip), sequences
+        as lists.
+        """
+        args, var, codes = self._args, self.codec._var_set, self.codec.slot_codes
+        out = []
+        for i, p in enumerate(self._positions):
+            if i in var and codes[i] != 's':
+                out.append(args[p:p + args[p - 1]])
+            else:
+                out.append(args[p])
+        return out
 
     def write(self, t_ns, *values):
         """Bytes of the template with the stamp ``t_ns`` [ns] and ``values`` for the fields.
 
         A fixed array or nested field takes any sequence of its length (``ValueError``
         otherwise); a numpy array goes through its ``tolist()`` (three times cheaper to pack
-        than its numpy scalars). Fields not given keep the last write's values.
+        than its numpy scalars). Fields not given keep the last write's values. A write that
+        raises changes nothing.
         """
-        args = self._args
+        args = self._args.copy()              # (kept only if the pack succeeds)
         if self._stamp_pos is not None:
             p = self._stamp_pos
             args[p], args[p + 1] = divmod(int(t_ns), 1_000_000_000)
@@ -430,8 +452,7 @@ class Writer:
                 args[p] = x
                 continue
             if kind == _STRING_FIELD:
-                if isinstance(x, str):
-                    x = x.encode()
+                x = x.encode() if isinstance(x, str) else bytes(x)
                 if len(x) != n:
                     return self._relayout(t_ns, values)
                 args[p] = x
@@ -445,12 +466,14 @@ class Writer:
                                      f'given {len(x)}')
                 return self._relayout(t_ns, values)
             args[p:p + n] = x
-        self._last = data = ENCAPSULATION_LE + self._struct.pack(*args)
+        data = ENCAPSULATION_LE + self._struct.pack(*args)
+        self._args = args
+        self._last = data
         return data
 
     def _relayout(self, t_ns, values):
         """A write that changes a string's or sequence's length (see the class docstring)."""
-        v = self.codec.unpack(self._last)
+        v = self._values()
         if self._stamp is not None:
             v[self._stamp], v[self._stamp + 1] = divmod(int(t_ns), 1_000_000_000)
         for (sl, spans), x in zip(self._slots, values):

@@ -50,7 +50,7 @@ class Buffer:
         self.mem[PAD:PAD + len(data)] = np.frombuffer(data, np.uint8)
 
     def use_memory(self, mem):
-        """Make ``mem`` (8-byte aligned, ``len(self.mem)`` bytes) the buffer's memory."""
+        """Make ``mem`` (uint8, 8-byte aligned, the buffer's length) the buffer's memory."""
         self.mem = mem
         self._bytes = mem[PAD:PAD + self.size]   # the view tobytes copies (no slice per call)
 
@@ -180,8 +180,8 @@ class TailReader:
         # message of a flight (a numba cache load takes tens of milliseconds: a real-time
         # period, or a lockstep timeout).
         data = codec.pack(values)
-        self.read(data, np.zeros(self.n_slots))
-        self.read(bytearray(data), np.zeros(self.n_slots))
+        for src in (data, bytearray(data), memoryview(data)):    # bytes, writable, read-only
+            self.read(src, np.zeros(self.n_slots))
 
     def read(self, data, out):
         """Stamp [ns] and ``out`` filled, or -1 (class docstring).
