@@ -11,6 +11,9 @@ Measures, each on the ``hover`` scenario:
   last) and the process CPU time per control period, over ``--sim-s`` (20) s of sim time;
   ``composed-dds``: the same with ``trt fly --dds`` (every message through the middleware,
   no intra-process delivery), right after it;
+- ``ring``: the issue's own reference, right after the composed flight: three nodes passing
+  ``std_msgs/Empty`` around a ring on the same executor (``bench_graph_floor.run_ring``;
+  issue 5 quotes 9,700 cycles/s for it here), which says how fast the host is at that moment;
 - the ROS floor (``bench_graph_floor.py`` with the recorder: the same topics, no work in the
   nodes) over DDS (``floor``) and over the intra-process delivery (``floor-intra``);
 - ``--processes`` lockstep: every node its own process over DDS. The run summary has only the
@@ -58,8 +61,8 @@ import time
 import numpy as np
 
 PERIOD_NS = 1_000_000_000 // 300
-MEASUREMENTS = ('composed', 'composed-dds', 'floor', 'floor-intra', 'processes', 'realtime',
-                'memory')
+MEASUREMENTS = ('composed', 'ring', 'composed-dds', 'floor', 'floor-intra', 'processes',
+                'realtime', 'memory')
 
 
 def machine():
@@ -162,6 +165,14 @@ def bench_floor(periods, intra=False):
     import bench_graph_floor
 
     return bench_graph_floor.run(periods, recorder=True, intra=intra)
+
+
+def bench_ring(cycles=20000):
+    """The issue's reference ring of three empty-message nodes (``bench_graph_floor``)."""
+    sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
+    import bench_graph_floor
+
+    return bench_graph_floor.run_ring(cycles)
 
 
 def bench_processes(sim_s):
@@ -395,6 +406,10 @@ def table(res):
         rows.append(f"| composed lockstep, hover {c['sim_s']:.0f} s sim: loop real-time factor "
                     f"| {_fmt(c['loop_realtime_factor'])}x ({c['cpu_us_per_period']:.0f} us CPU "
                     f"per 3.33 ms period{_steal(c)}) |")
+    g = res.get('ring')
+    if g:
+        rows.append(f"| the issue's reference: a ring of three empty-message nodes, same executor "
+                    f"| {g['cycles_per_s']:,.0f} cycles/s (issue 5: 9,700 here{_steal(g)}) |")
     c = res.get('composed-dds')
     if c:
         rows.append(f"| composed lockstep with `--dds` (every message through the middleware): "
@@ -464,6 +479,8 @@ def main(argv=None):
     res = {'machine': machine()}
     if 'composed' not in skip:
         res['composed'] = _with_steal(bench_composed, args.sim_s)
+    if 'ring' not in skip:
+        res['ring'] = _with_steal(bench_ring)
     if 'composed-dds' not in skip:
         res['composed-dds'] = _with_steal(bench_composed, args.sim_s, True)
     if 'floor' not in skip:

@@ -23,7 +23,8 @@ The lockstep loop then costs only rclpy, rmw_fastrtps and the executor: the fast
 composed graph can be on this machine without fewer messages or deliveries. Measured with and
 without the recorder, and with the recorder over ``trt_sim.intra_process`` (``trt fly``'s
 default: the DDS write, take and listener event skipped), over ``--periods`` (6,000 = 20 s of
-sim time at 300 Hz) each.
+sim time at 300 Hz) each. Beside them, the issue's own reference (:func:`run_ring`): three
+empty-message nodes in a ring, which tells how fast the host is at that moment.
 """
 
 import argparse
@@ -164,6 +165,66 @@ def run(periods, recorder=True, intra=False):
             'deliveries_per_period': state['received'] / n}
 
 
+def run_ring(cycles=20000):
+    """The issue's reference: three nodes in a ring of ``std_msgs/Empty`` messages.
+
+    Node ``i`` publishes on ``/ring/n<i>`` when ``/ring/n<i-1>`` arrives; one cycle is one
+    message around the ring. One process, the graph's executor (rclpy's EventsExecutor), messages
+    through the middleware, typed callbacks. Issue 5 quotes 9,700 cycles/s for this on this
+    machine (32 x real time at 300 Hz); measured beside a flight it tells the host's state.
+    Returns ``{'cycles', 'wall_s', 'cycles_per_s'}``.
+    """
+    import rclpy
+    from rclpy.node import Node
+    from rclpy.task import Future
+    from std_msgs.msg import Empty
+
+    from trt_bringup.fly import wait_for_graph
+    from trt_sim.node_params import GRAPH_QOS, make_executor
+
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx, domain_id=int(os.environ.get('ROS_DOMAIN_ID', '0')))
+    nodes, ex = [], None
+    state = {'n': 0}
+    done = Future()
+    try:
+        nodes = [Node(f'ring_{i}', context=ctx) for i in range(3)]
+        pubs = [n.create_publisher(Empty, f'/ring/n{i}', GRAPH_QOS) for i, n in enumerate(nodes)]
+        msg = Empty()
+
+        def relay(i):
+            def cb(_msg):
+                if i == 0:
+                    state['n'] += 1
+                    if state['n'] >= cycles:
+                        done.set_result(True)
+                        return
+                pubs[i].publish(msg)
+            return cb
+
+        for i, node in enumerate(nodes):
+            node.create_subscription(Empty, f'/ring/n{(i - 1) % 3}', relay(i), GRAPH_QOS)
+        ex = make_executor(ctx)
+        for node in nodes:
+            ex.add_node(node)
+        wait_for_graph(ex, nodes)
+        t0 = time.perf_counter()
+        pubs[0].publish(msg)
+        while not done.done():
+            seen = state['n']
+            ex.spin_until_future_complete(done, timeout_sec=2.0)
+            if not done.done() and state['n'] == seen:
+                raise RuntimeError(f'the ring stopped at cycle {seen} (a message was lost)')
+        wall = time.perf_counter() - t0
+    finally:
+        if ex is not None:
+            ex.shutdown(timeout_sec=0)
+        for node in nodes:
+            node.destroy_node()
+        rclpy.try_shutdown(context=ctx)
+    return {'cycles': state['n'], 'wall_s': wall, 'cycles_per_s': state['n'] / wall}
+
+
 def _count(state):
     def cb(_data):
         state['received'] += 1
@@ -197,7 +258,8 @@ def main(argv=None):
     if args.periods < 10:
         ap.error('--periods must be at least 10')
     res = {'with_recorder': run(args.periods, True), 'without_recorder': run(args.periods, False),
-           'with_recorder_intra': run(args.periods, True, intra=True)}
+           'with_recorder_intra': run(args.periods, True, intra=True),
+           'ring': run_ring(args.periods * 3)}
     if args.json:
         print(json.dumps(res, indent=2))
         return 0
@@ -212,6 +274,9 @@ def main(argv=None):
               f"({r['us_per_period']:.0f} us wall, {r['cpu_us_per_period']:.0f} us CPU per "
               f"period; {r['deliveries_per_period']:.1f} deliveries to non-relay "
               f"subscriptions per period) |")
+    ring = res['ring']
+    print(f"| the issue's reference: a ring of three empty-message nodes | "
+          f"{ring['cycles_per_s']:,.0f} cycles/s (issue 5 quotes 9,700 on this machine) |")
     return 0
 
 

@@ -44,3 +44,10 @@ def test_deliveries_per_period_follow_the_topology(floor, recorder, intra):
     assert r['periods'] == 240
     assert r['deliveries_per_period'] == pytest.approx(expected, abs=0.1)
     assert os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] == 'LOCALHOST'
+
+
+def test_ring_goes_round_as_many_times_as_asked(floor):
+    """The issue's reference ring: three nodes, one message per node per cycle, no loss."""
+    r = floor.run_ring(300)
+    assert r['cycles'] == 300 and r['wall_s'] > 0
+    assert r['cycles_per_s'] == pytest.approx(300 / r['wall_s'])
