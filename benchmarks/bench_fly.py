@@ -161,18 +161,20 @@ def bench_floor(periods, intra=False):
 
     ``intra``: its messages through ``trt_sim.intra_process``, as ``trt fly``'s default.
     """
-    sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
-    import bench_graph_floor
-
-    return bench_graph_floor.run(periods, recorder=True, intra=intra)
+    return _graph_floor().run(periods, recorder=True, intra=intra)
 
 
 def bench_ring(cycles=20000):
     """The issue's reference ring of three empty-message nodes (``bench_graph_floor``)."""
+    return _graph_floor().run_ring(cycles)
+
+
+def _graph_floor():
+    """The ``bench_graph_floor`` module beside this file."""
     sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
     import bench_graph_floor
 
-    return bench_graph_floor.run_ring(cycles)
+    return bench_graph_floor
 
 
 def bench_processes(sim_s):

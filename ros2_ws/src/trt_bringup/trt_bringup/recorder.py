@@ -516,9 +516,7 @@ class BagWriter:
         the chunk buffer with one header pack and one append (indexes and CRC are made when
         the chunk is written).
         """
-        write = self._writers.get(topic)
-        if write is None:
-            write = self.message_writer(topic)
+        write = self.message_writer(topic)
         ts = int(timestamp_ns)
         write(ts, data, ts if publish_time_ns is None else int(publish_time_ns))
 
@@ -530,10 +528,10 @@ class BagWriter:
         buffer and the topic's offset array stay the same objects across flushes, which
         empty them in place.
         """
-        cid = self._state.channels[topic][0]
         write = self._writers.get(topic)
         if write is not None:
             return write
+        cid = self._state.channels[topic][0]
         offsets = self._chunk_msgs.setdefault(cid, array('Q'))
         chunk = self._chunk
         pack = _MESSAGE_HEAD.pack

@@ -381,9 +381,9 @@ class Writer:
 
     A write refills the ``struct`` arguments of the last message in place
     (:meth:`Codec.pack_args`) and packs them: one ``struct`` call, no flat list rebuilt. A
-    string or sequence field given a new length changes the layout: that write decodes the
-    last message, sets the values and packs them anew (the slower path), and later writes
-    of the new lengths are fast again.
+    string or sequence field given a new length changes the layout: that write rebuilds the
+    flat values from the last message's arguments, sets the new ones and lays them out anew
+    (the slower path), and later writes of the new lengths are fast again.
     """
 
     def __init__(self, codec, template, fields=()):
