@@ -279,10 +279,12 @@ def test_deliveries_keep_publish_order_and_raise_in_the_executor(graph):
     b.create_subscription(Empty, '/trt/e', boom, RELIABLE)
     pe = a.create_publisher(Empty, '/trt/e', RELIABLE)
     pe.publish(Empty())
+    py.publish(UInt32(data=5))                  # (in the same round as the exception)
     with pytest.raises(ValueError, match='boom in a callback'):
         spin_until([ex], lambda: False, timeout_s=1.0)
     px.publish(UInt32(data=4))                  # the bus still delivers afterwards
     assert spin_until([ex], lambda: seen[-1] == ('z', 40))
+    assert seen[5:] == [('y', 5), ('x', 4), ('z', 40)]
 
 
 def test_a_destroyed_publisher_raises_as_in_rclpy(graph):
@@ -300,24 +302,35 @@ def test_a_destroyed_publisher_raises_as_in_rclpy(graph):
 
 
 def test_publishes_from_threads_arrive_once_each_in_order(graph):
-    """Three threads publishing at once: every sample once, each thread's in its order."""
+    """Three threads publishing at once: every sample once, each thread's in its order.
+
+    The interpreter switches threads every microsecond here (5 ms by default), so a drain that
+    ran between a publish's two appends would be caught: with the drain outside the lock one
+    sample in 6,000 stayed queued in 7 of 10 such runs.
+    """
+    import sys
     import threading
 
     keep_all = QoSProfile(depth=10, history=HistoryPolicy.KEEP_ALL)
-    _a, _b, ex, pub, got, _bus = _one_topic(graph, keep_all, keep_all)
+    _a, _b, ex, pub, got, bus = _one_topic(graph, keep_all, keep_all)
     n = 2000
 
     def send(base):
         for i in range(n):
             pub.publish(UInt32(data=base + i))
     threads = [threading.Thread(target=send, args=(k * 100_000,)) for k in range(3)]
-    for t in threads:
-        t.start()
-    done = spin_until([ex], lambda: len(got) >= 3 * n and not any(t.is_alive() for t in threads),
-                 timeout_s=60)
-    for t in threads:
-        t.join()
-    assert done and len(got) == 3 * n
+    interval = sys.getswitchinterval()
+    sys.setswitchinterval(1e-6)
+    try:
+        for t in threads:
+            t.start()
+        done = spin_until([ex], lambda: len(got) >= 3 * n
+                          and not any(t.is_alive() for t in threads), timeout_s=30)
+        for t in threads:
+            t.join()
+    finally:
+        sys.setswitchinterval(interval)
+    assert done and len(got) == 3 * n, (len(got), bus.delivered, bus.published_dds)
     for k in range(3):
         mine = [v - k * 100_000 for v in got if k * 100_000 <= v < (k + 1) * 100_000]
         assert mine == list(range(n))
