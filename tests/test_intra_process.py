@@ -171,7 +171,8 @@ def test_subscriptions_made_or_destroyed_after_attach(graph):
     """A later subscription is served; a destroyed one gets nothing more, not even queued."""
     (a, b), ex = graph()
     pub = a.create_publisher(UInt32, '/trt/t', RELIABLE)
-    IntraProcess(ex).attach([a, b])
+    bus = IntraProcess(ex)
+    bus.attach([a, b])
     pub.publish(UInt32(data=0))                          # no reader yet: dropped, as DDS
     got = []
     sub = b.create_subscription(UInt32, '/trt/t', lambda m: got.append(m.data), RELIABLE)
@@ -183,6 +184,7 @@ def test_subscriptions_made_or_destroyed_after_attach(graph):
     for _ in range(20):
         ex.spin_once(timeout_sec=0.01)
     assert got == [1]          # (3 may go to DDS while the old match lingers: to nobody)
+    assert bus.delivered == 1  # (2 was queued, not delivered)
 
 
 def test_message_info_readers_and_latched_publishers_use_dds(graph):
@@ -267,7 +269,8 @@ def test_deliveries_keep_publish_order_and_raise_in_the_executor(graph):
     b.create_subscription(UInt32, '/trt/x', on_x, RELIABLE)
     b.create_subscription(UInt32, '/trt/y', lambda m: seen.append(('y', m.data)), RELIABLE)
     a.create_subscription(UInt32, '/trt/z', lambda m: seen.append(('z', m.data)), RELIABLE)
-    IntraProcess(ex).attach([a, b])
+    bus = IntraProcess(ex)
+    bus.attach([a, b])
     px.publish(UInt32(data=1))
     py.publish(UInt32(data=2))
     px.publish(UInt32(data=3))
@@ -285,6 +288,7 @@ def test_deliveries_keep_publish_order_and_raise_in_the_executor(graph):
     px.publish(UInt32(data=4))                  # the bus still delivers afterwards
     assert spin_until([ex], lambda: seen[-1] == ('z', 40))
     assert seen[5:] == [('y', 5), ('x', 4), ('z', 40)]
+    assert bus.delivered == 5 + 1 + 3           # (the raising callback was called once)
 
 
 def test_a_destroyed_publisher_raises_as_in_rclpy(graph):

@@ -98,8 +98,8 @@ class IntraProcess:
     ``executor``: the executor the nodes spin on (its ``create_task`` schedules deliveries).
     Call :meth:`attach` with the nodes once they are made, before other wrappers of
     ``publish`` that should see every call (``PublishCounter``), and :meth:`close` when done.
-    ``delivered`` and ``published_dds`` count deliveries and messages that went through DDS
-    instead.
+    ``delivered`` counts deliveries (callbacks called), ``published_dds`` the messages that
+    went through DDS instead.
     """
 
     def __init__(self, executor):
@@ -296,16 +296,22 @@ class IntraProcess:
             while ready:
                 n = len(ready)
                 self.delivered += n
-                for _ in range(n):
+                for i in range(n):
                     acquire()
                     try:
                         reader = ready.popleft()
                         data = reader.queue.popleft()
                     finally:
                         release()
-                    if reader.alive:
+                    if not reader.alive:
+                        self.delivered -= 1         # (its subscription was destroyed)
+                        continue
+                    try:
                         reader.callback(data if reader.raw
                                         else deserialize_message(data, reader.msg_type))
+                    except BaseException:
+                        self.delivered -= n - 1 - i  # (the rest is counted in the next task)
+                        raise
                 if monotonic() >= deadline:
                     break
         finally:
