@@ -258,6 +258,19 @@ def test_out_of_range_commands_rejected(u_bad, reason):
     np.testing.assert_array_equal(core.held_u, before)
 
 
+def test_a_command_set_from_outside_is_still_checked():
+    """``advance`` skips the check only for the command ``submit`` accepted and copied."""
+    from trt_sim.plant import PlantConfig, PlantCore
+
+    core = PlantCore(config=PlantConfig(hold_s=0.0))
+    assert core.submit(core.hover_u * 1.01)
+    core.advance()                             # the accepted command: stepped
+    assert core.sim.time > 0
+    core.held_u = np.array([np.nan, 0, 0, 0, 0, 0])
+    with pytest.raises(ValueError, match='finite'):
+        core.advance()
+
+
 def test_pause_step_and_reset_services():
     """Paused, the plant ignores commands; ~/step advances exactly N periods; reset restores."""
     with ros_context() as ctx:

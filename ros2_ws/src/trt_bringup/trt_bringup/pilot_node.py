@@ -76,7 +76,7 @@ class PilotNode(Node):
                 self._pub.publish(self._rc_writer.write(stamp_ns, channels, True, self._frames))
             else:
                 self._pub.publish(setpoint_to_msg(values, stamp_ns))
-        if self.pilot.finished(t) and not self._done_logged:
+        if not self._done_logged and self.pilot.finished(t):
             self._done_logged = True
             self.get_logger().info(
                 f'scenario {self.pilot.scenario.name} finished at t = {t:.3f} s '

@@ -176,6 +176,19 @@ def test_advance_to_300hz(params):
     assert math.isclose(sim.time, 1.0)
 
 
+def test_advance_to_unchecked_is_the_same_and_checked_refuses(params):
+    """``check=False`` (a command checked by the caller) steps exactly as the checked call."""
+    a, b = Simulator(params), Simulator(params)
+    u = np.array(U2_THESIS, dtype=float)
+    for k in range(1, 31):
+        assert a.advance_to(u, k / 300.0) == b.advance_to(u, k / 300.0, check=False)
+    np.testing.assert_array_equal(a.state, b.state)
+    with pytest.raises(ValueError):
+        a.advance_to([np.nan, 0, 0, 0, 0, 0], 1.0)
+    with pytest.raises(ValueError):
+        a.advance_to([1.0, 2.0], 1.0)
+
+
 def test_simulator_loads_the_kernel_when_made_and_changes_no_state():
     """Making a Simulator loads the numba kernel and leaves its state untouched.
 

@@ -103,17 +103,21 @@ class PlantCore:
             (DUE_IMU, c.imu_rate_hz), (DUE_MAG, c.mag_rate_hz), (DUE_BARO, c.baro_rate_hz),
             (DUE_TRUTH, c.ground_truth_rate_hz)))
         self._imu_dt = 1.0 / c.imu_rate_hz
+        self._rate_hz = c.control_rate_hz
+        a = self.params.actuators
+        self._limits = (a.thrust_max * (1 + 1e-9), a.tilt_limit * (1 + 1e-9))  # (N, rad)
+        self._accepted_u = None        # the last command submit() checked and copied
         self.reset()
 
     # ------------------------------------------------------------------ time
     def period_start_ns(self, k):
         """Sim time [ns] at which control period ``k`` starts."""
-        return (k * NS_PER_S) // self.config.control_rate_hz
+        return (k * NS_PER_S) // self._rate_hz
 
     @property
     def time_ns(self):
         """Sim time [ns] of the current period's start (what the next outputs are stamped)."""
-        return self.period_start_ns(self.k)
+        return (self.k * NS_PER_S) // self._rate_hz
 
     # ------------------------------------------------------------------ commands
     def check_command(self, u, armed=True):
@@ -138,8 +142,7 @@ class PlantCore:
     def submit(self, u, armed=True):
         """Offer a command; returns True if accepted (then held), False if rejected (counted)."""
         u = np.asarray(u, dtype=float)
-        a = self.params.actuators
-        if u.shape == (6,) and command_ok(u, a.thrust_max * (1 + 1e-9), a.tilt_limit * (1 + 1e-9)):
+        if u.shape == (6,) and command_ok(u, *self._limits):
             reason = ''                        # the common case, without check_command's cost
         else:
             reason = self.check_command(u, armed)
@@ -153,7 +156,7 @@ class PlantCore:
         if not armed:
             u[:3] = 0.0
             u[3:] = 0.0
-        self.held_u = u
+        self.held_u = self._accepted_u = u
         self.stats.accepted += 1
         return True
 
@@ -169,13 +172,15 @@ class PlantCore:
         During the start-up hold the vehicle stays where it is (as on a stand: sensors sample a
         still vehicle, so the estimator calibrates on honest data) and only time moves on.
         """
-        self.k += 1
-        if self.holding:
-            self._reset_ns = self.time_ns
-            return self.k
-        t_next = (self.time_ns - self._reset_ns) / NS_PER_S
-        self.sim.advance_to(self.held_u, t_next)
-        return self.k
+        self.k = k = self.k + 1
+        t_ns = (k * NS_PER_S) // self._rate_hz           # self.time_ns
+        if t_ns < self._hold_end_ns:                      # self.holding
+            self._reset_ns = t_ns
+            return k
+        u = self.held_u                    # (checked by submit, unless set from outside)
+        self.sim.advance_to(u, (t_ns - self._reset_ns) / NS_PER_S,
+                            check=u is not self._accepted_u)
+        return k
 
     def reset(self, position=None, attitude=None):
         """Put the vehicle back at rest at the initial state; sim time keeps running forward."""

@@ -266,7 +266,8 @@ class PlantNode(Node):
     def _period_outputs(self):
         """The current period's ``(publisher, message)`` pairs in ``STREAMS`` order."""
         data = self._msgs.period_bytes(*self.core.sample_period())
-        self._period_names = tuple(n for n, d in zip(STREAMS, data) if d is not None)
+        if not self.lockstep:                  # (the names sort real time's first streams)
+            self._period_names = tuple(n for n, d in zip(STREAMS, data) if d is not None)
         return [(pub, d) for pub, d in zip(self._stream_pubs, data) if d is not None]
 
 

@@ -103,14 +103,15 @@ class Simulator:
         self._steps += n
         self._accel = self._acc
 
-    def advance_to(self, u, t_target):
+    def advance_to(self, u, t_target, check=True):
         """Step with ``u`` until ``time`` is the tick nearest ``t_target`` (s); return steps.
 
-        ``u`` is checked as in :meth:`step` (without its copy of the state).
+        ``u`` is checked as in :meth:`step` (without its copy of the state); ``check=False``
+        is for a caller that has checked it already: a (6,) float array of finite values.
         """
         n = int(round((t_target - self._t0) / self.dt)) - self._steps
         if n > 0:
-            self._run(_checked(u), n)
+            self._run(_checked(u) if check else u, n)
         return n if n > 0 else 0
 
     def live_arrays(self):
