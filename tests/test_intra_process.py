@@ -399,3 +399,37 @@ def test_composed_flight_is_the_same_over_dds(ros_env, tmp_path, monkeypatch):
     assert dds['run']['intra_process'] is None
     with pytest.raises(ValueError, match='--dds'):
         fly('hover', out_dir=tmp_path / 'x', duration=1.0, dds=True, processes=True)
+
+
+def test_publish_calls_and_the_flight_counter(graph):
+    """The bus counts every publish call (local, DDS, refused); PublishCounter reads it.
+
+    A transient-local publisher is not routed: the counter wraps it itself. After ``close``
+    the counts stay as they were.
+    """
+    from trt_bringup.fly import PublishCounter
+
+    (a, b), ex = graph()
+    pub = a.create_publisher(UInt32, '/trt/t', RELIABLE)
+    latched = a.create_publisher(UInt32, '/trt/latched',
+                                 QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL))
+    got = []
+    b.create_subscription(UInt32, '/trt/t', lambda m: got.append(m.data), RELIABLE)
+    bus = IntraProcess(ex)
+    bus.attach([a, b])
+    assert bus.publish_calls(latched) is None
+    calls = bus.publish_calls(pub)
+    counter = PublishCounter([a, b], bus)
+    for i in range(7):
+        pub.publish(UInt32(data=i))
+    with pytest.raises(TypeError):
+        pub.publish(String(data='no'))          # (counted: rclpy's wrapper would count it too)
+    latched.publish(UInt32(data=1))
+    latched.publish(UInt32(data=2))
+    assert spin_until([ex], lambda: len(got) == 7)
+    assert calls() == 8
+    assert {t: n for t, n in counter.counts.items() if t.startswith('/trt/')} == {
+        '/trt/t': 8, '/trt/latched': 2}
+    bus.close()
+    pub.publish(UInt32(data=8))                 # (the node's own publish again: not counted)
+    assert calls() == 8 and counter.counts['/trt/t'] == 8

@@ -94,21 +94,38 @@ def _overrides(values):
 
 
 class PublishCounter:
-    """Counts every message the composed nodes publish, per topic (for the bag check)."""
+    """Counts every message the composed nodes publish, per topic (for the bag check).
 
-    def __init__(self, nodes):
-        self.counts = {}
+    With ``bus`` (the graph's ``IntraProcess``, attached already) the publishers it routes are
+    counted by it (``publish_calls``: no second wrapper per publish); the others are wrapped.
+    """
+
+    def __init__(self, nodes, bus=None):
+        self._own = {}           # topic -> publish calls counted by the wrappers here
+        self._bus_counts = []    # (topic, function giving the bus's count of one publisher)
         for node in nodes:
             for pub in node.publishers:
-                self._wrap(pub)
+                calls = None if bus is None else bus.publish_calls(pub)
+                self._own.setdefault(pub.topic_name, 0)
+                if calls is None:
+                    self._wrap(pub)
+                else:
+                    self._bus_counts.append((pub.topic_name, calls))
+
+    @property
+    def counts(self):
+        """Topic -> publish calls so far."""
+        counts = dict(self._own)
+        for topic, calls in self._bus_counts:
+            counts[topic] += calls()
+        return counts
 
     def _wrap(self, pub):
         topic = pub.topic_name
         original = pub.publish
-        self.counts.setdefault(topic, 0)
 
         def publish(msg, _orig=original, _topic=topic):
-            self.counts[_topic] += 1
+            self._own[_topic] += 1
             return _orig(msg)
 
         pub.publish = publish
@@ -251,7 +268,7 @@ def _fly_composed(scn, params, progress, stack, intra_process=True):
         if intra_process and IntraProcess.supports(executor):
             bus = IntraProcess(executor)
             bus.attach(nodes)
-        counter = PublishCounter(nodes)
+        counter = PublishCounter(nodes, bus)
         wait_for_graph(executor, nodes)
         recorder.register_topics()             # not at the first period's messages
         warm_logging()

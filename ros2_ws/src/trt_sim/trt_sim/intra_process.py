@@ -83,9 +83,10 @@ class _Reader:
 class _Route:
     """A publisher's local readers, valid while its matched-reader count stays the same."""
 
-    __slots__ = ('readers', 'matched', 'external', 'next_check')
+    __slots__ = ('readers', 'matched', 'external', 'next_check', 'calls')
 
     def __init__(self):
+        self.calls = 0                     # publish calls (either path), for publish_calls()
         self.readers = ()
         self.matched = -1
         self.external = True
@@ -171,6 +172,16 @@ class IntraProcess:
         self._routes.clear()
         self._executor = None
 
+    def publish_calls(self, pub):
+        """A zero-argument function giving the number of ``pub.publish`` calls this bus has seen.
+
+        None for a publisher the bus does not route (transient local, or not attached). The
+        count goes on after :meth:`close` stops the routing (it then stays as it was), so a
+        caller that counts publishes (``PublishCounter``) needs no wrapper of its own.
+        """
+        route = self._routes.get(id(pub))
+        return None if route is None else (lambda: route.calls)
+
     # -- internals
 
     def _set(self, obj, name, value):
@@ -230,6 +241,7 @@ class IntraProcess:
         acquire, release = lock.acquire, lock.release  # (0.3 us less than ``with lock`` here)
 
         def publish(msg):
+            route.calls += 1
             if monotonic() >= route.next_check:
                 matched = count()
                 if matched != route.matched:
