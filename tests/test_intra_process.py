@@ -1,5 +1,7 @@
 """Intra-process delivery (``trt_sim.intra_process``): what DDS would deliver, without DDS."""
 
+import threading
+
 import pytest
 import rclpy
 from graphtest import spin_until
@@ -305,17 +307,17 @@ def test_a_destroyed_publisher_raises_as_in_rclpy(graph):
     assert got == [1] and bus.delivered == 1
 
 
-def test_publishes_from_threads_arrive_once_each_in_order(graph):
+@pytest.mark.parametrize('history', [HistoryPolicy.KEEP_ALL, HistoryPolicy.KEEP_LAST])
+def test_publishes_from_threads_arrive_once_each_in_order(graph, history):
     """Three threads publishing at once: every sample once, each thread's in its order.
 
-    The interpreter switches threads every microsecond here (5 ms by default), so a drain that
-    ran between a publish's two appends would be caught: with the drain outside the lock one
-    sample in 6,000 stayed queued in 7 of 10 such runs.
+    The interpreter switches threads every microsecond here (5 ms by default), so races
+    between the publishers and the drain show: a version of the bus that queued a sample's
+    entry and its bytes in two steps left one sample in 6,000 queued in 7 of 10 such runs.
     """
     import sys
-    import threading
 
-    keep_all = QoSProfile(depth=10, history=HistoryPolicy.KEEP_ALL)
+    keep_all = QoSProfile(depth=10_000, history=history)   # (keep-last: never full)
     _a, _b, ex, pub, got, bus = _one_topic(graph, keep_all, keep_all)
     n = 2000
 
@@ -338,6 +340,90 @@ def test_publishes_from_threads_arrive_once_each_in_order(graph):
     for k in range(3):
         mine = [v - k * 100_000 for v in got if k * 100_000 <= v < (k + 1) * 100_000]
         assert mine == list(range(n))
+
+
+def test_publishes_from_a_thread_during_a_drain_are_delivered_by_it(graph):
+    """A thread publishes while the drain is inside a callback: every sample once, in order."""
+    keep_all = QoSProfile(depth=10, history=HistoryPolicy.KEEP_ALL)
+    (a, b), ex = graph()
+    pub = a.create_publisher(UInt32, '/trt/t', keep_all)
+    got, sent = [], threading.Event()
+
+    def on_message(m):
+        got.append(m.data)
+        if m.data == 0:
+            sender.start()
+            assert sent.wait(10)                 # (the drain waits here while they come)
+    b.create_subscription(UInt32, '/trt/t', on_message, keep_all)
+    bus = IntraProcess(ex)
+    bus.attach([a, b])
+
+    def send():
+        for i in range(1, 501):
+            pub.publish(UInt32(data=i))
+        sent.set()
+    sender = threading.Thread(target=send)
+    pub.publish(UInt32(data=0))
+    assert spin_until([ex], lambda: len(got) >= 501, timeout_s=20), len(got)
+    sender.join()
+    assert got == list(range(501)) and bus.delivered == 501
+
+
+def test_close_from_a_callback_ends_the_round(graph):
+    """``close`` from a callback: the rest of the round is dropped, nothing raises."""
+    (a, b), ex = graph()
+    pub = a.create_publisher(UInt32, '/trt/t', RELIABLE)
+    got = []
+    bus = IntraProcess(ex)
+
+    def on_message(m):
+        got.append(m.data)
+        if m.data == 0:
+            bus.close()
+    b.create_subscription(UInt32, '/trt/t', on_message, RELIABLE)
+    bus.attach([a, b])
+    pub.publish(UInt32(data=0))
+    pub.publish(UInt32(data=1))                  # (same round: dropped by the close)
+    for _ in range(20):
+        ex.spin_once(timeout_sec=0.01)
+    assert got == [0] and bus.delivered == 1 and not bus._lock.locked()
+
+
+def test_close_while_a_thread_publishes(graph):
+    """A thread publishing through ``close``: no error in it, the bus's lock free after."""
+    _a, _b, ex, pub, got, bus = _one_topic(graph)
+    pub.publish(UInt32(data=0))
+    assert spin_until([ex], lambda: got == [0])
+    errors, started = [], threading.Event()
+
+    def publish_many():
+        try:
+            for i in range(20000):
+                pub.publish(UInt32(data=i))
+                started.set()
+        except Exception as exc:                 # noqa: BLE001 (any error fails the test)
+            errors.append(exc)
+    t = threading.Thread(target=publish_many)
+    t.start()
+    assert started.wait(5)
+    for _ in range(5):
+        ex.spin_once(timeout_sec=0.001)
+    bus.close()
+    t.join()
+    for _ in range(10):
+        ex.spin_once(timeout_sec=0.01)
+    assert not errors and not bus._lock.locked()
+
+
+def test_bytes_a_typed_reader_cannot_read_are_not_counted_delivered(graph):
+    """A raw publish of bad CDR to a typed reader raises in the executor; no callback ran."""
+    _a, _b, ex, pub, got, bus = _one_topic(graph)
+    pub.publish(UInt32(data=1))
+    assert spin_until([ex], lambda: got == [1])
+    pub.publish(b'\x00')
+    with pytest.raises(Exception):               # noqa: B017 (rclpy's own error type)
+        spin_until([ex], lambda: False, timeout_s=0.5)
+    assert got == [1] and bus.delivered == 1 and not bus._lock.locked()
 
 
 def test_an_endless_exchange_leaves_room_for_timers(graph):

@@ -259,13 +259,16 @@ def test_out_of_range_commands_rejected(u_bad, reason):
 
 
 def test_a_command_set_from_outside_is_still_checked():
-    """``advance`` skips the check only for the command ``submit`` accepted and copied."""
+    """``advance`` skips the check only for the command ``submit`` accepted (read-only)."""
     from trt_sim.plant import PlantConfig, PlantCore
 
     core = PlantCore(config=PlantConfig(hold_s=0.0))
     assert core.submit(core.hover_u * 1.01)
     core.advance()                             # the accepted command: stepped
     assert core.sim.time > 0
+    with pytest.raises(ValueError, match='read-only'):
+        core.held_u[0] = np.nan                # (the accepted command is not changed in place)
+    core.advance()
     core.held_u = np.array([np.nan, 0, 0, 0, 0, 0])
     with pytest.raises(ValueError, match='finite'):
         core.advance()

@@ -94,8 +94,9 @@ def _overrides(values):
 
 
 class PublishCounter:
-    """Counts every message the composed nodes publish, per topic (for the bag check).
+    """Counts the messages the composed nodes publish, per topic (for the bag check).
 
+    The publishers the nodes have when it is made are counted (the graph makes none later).
     With ``bus`` (the graph's ``IntraProcess``, attached already) the publishers it routes are
     counted by it (``publish_calls``: no second wrapper per publish); the others are wrapped.
     """

@@ -40,6 +40,7 @@ the index. A SIGKILL leaves a readable bag (see :mod:`trt_bringup.recorder`).
 """
 
 import argparse
+import functools
 import importlib
 import math
 import pathlib
@@ -247,8 +248,8 @@ class RecorderNode(Node):
         reliability = reliability or self._qos_for(topic)
         qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=QOS_DEPTH,
                          reliability=reliability, durability=DurabilityPolicy.VOLATILE)
-        callback = self._on_clock if topic == '/clock' else (
-            lambda data, t=topic: self._on_message(t, data))
+        callback = (self._on_clock if topic == '/clock'
+                    else functools.partial(self._on_message, topic))
         sub = self.create_subscription(cls, topic, callback, qos, raw=True)
         with self._lock:
             self._subs[topic] = (sub, msgtype, reliability)
@@ -284,9 +285,7 @@ class RecorderNode(Node):
         stamp = self._sim_now
         if stamp is None:
             stamp = self.get_clock().now().nanoseconds
-        lock = self._lock
-        lock.acquire()                         # (about 0.3 us less than ``with`` here)
-        try:
+        with self._lock:
             if self._closed:
                 return
             write = self._writes.get(topic)
@@ -300,8 +299,6 @@ class RecorderNode(Node):
             if topic not in self._flush_after:
                 return
             self._writer.maybe_flush()
-        finally:
-            lock.release()
         if time.monotonic() - self._last_discovery >= self._discovery_period:
             self._discover_now()
 

@@ -7,9 +7,9 @@ three quarters of a composed ``trt fly`` period here. :class:`IntraProcess` give
 one executor that shortcut and keeps what the middleware guarantees them:
 
 - **Same subscriptions, same callbacks.** The nodes are not changed: their publishers'
-  ``publish`` is wrapped after they are made (as ``trt_bringup.fly.PublishCounter`` wraps it
-  to count). A raw subscription gets the serialised CDR bytes, a typed one a message of its
-  own, deserialised at delivery from bytes taken at ``publish`` (so a publisher may reuse its
+  ``publish`` is wrapped after they are made (as a counter or a profiler would wrap it). A
+  raw subscription gets the serialised CDR bytes, a typed one a message of its own,
+  deserialised at delivery from bytes taken at ``publish`` (so a publisher may reuse its
   message object, as with DDS).
 - **Only when every matched reader is local.** A publisher asks the middleware how many
   readers its writer has matched, at most every :data:`MATCH_CHECK_S` of wall time (the call
@@ -34,11 +34,14 @@ one executor that shortcut and keeps what the middleware guarantees them:
   per period than with the budget, which has one every seven or so periods), so a budget of
   3 rounds per task (one boundary a period) had a composed period at about 480 us, the time
   budget at 250 to 380.
-- **Keep-last depth per subscription.** Each subscription has its own queue of the QoS depth
-  (keep-all: unbounded), so a slow reader loses the oldest samples as it would with DDS (the
-  newest then takes the oldest's place in the delivery order; only an overflowing reader can
-  see two topics out of publish order, which DDS does not order anyway). In a composed graph
-  the queue is drained by the next task, so nothing is lost.
+- **Keep-last depth per subscription.** A subscription holds at most its QoS depth of
+  samples not yet delivered (keep-all: any number): a sample published while it holds that
+  many makes it skip its oldest one, so a slow reader loses the oldest samples as it would
+  with DDS. In a composed graph the queue is drained by the next task, so nothing is lost.
+- **Threads.** ``publish`` may be called from any thread. A sample is one entry of one
+  queue, ``(reader, bytes)``, appended in one step (a drain never sees half a publish), and
+  only the task scheduling takes a lock. A keep-last reader that overflows while two
+  threads publish to it at once may skip one sample more than its depth asks.
 - **Not carried over:** deadline and lifespan QoS (an intra-process sample never reaches the
   DDS reader, so its deadline events do not fire), and a local reader that DDS has not matched
   yet hides one outside reader from the count until it is matched.
@@ -65,16 +68,18 @@ TASK_BUDGET_S = 0.002
 
 
 class _Reader:
-    """One local subscription: its queue (QoS depth) and how it wants its data."""
+    """One local subscription: its QoS depth, its samples waiting, how it wants its data."""
 
-    __slots__ = ('subscription', 'callback', 'queue', 'msg_type', 'raw', 'alive')
+    __slots__ = ('subscription', 'callback', 'depth', 'waiting', 'skip', 'msg_type', 'raw',
+                 'alive')
 
     def __init__(self, subscription):
         qos = subscription.qos_profile
-        depth = None if qos.history == HistoryPolicy.KEEP_ALL else max(1, int(qos.depth))
+        self.depth = None if qos.history == HistoryPolicy.KEEP_ALL else max(1, int(qos.depth))
+        self.waiting = 0               # its entries in the bus's queue
+        self.skip = 0                  # how many of the oldest of them keep-last drops
         self.subscription = subscription
         self.callback = subscription.callback
-        self.queue = collections.deque(maxlen=depth)
         self.msg_type = subscription.msg_type
         self.raw = bool(subscription.raw)
         self.alive = True
@@ -97,10 +102,11 @@ class IntraProcess:
     """Deliver messages between the nodes of one executor without the middleware.
 
     ``executor``: the executor the nodes spin on (its ``create_task`` schedules deliveries).
-    Call :meth:`attach` with the nodes once they are made, before other wrappers of
-    ``publish`` that should see every call (``PublishCounter``), and :meth:`close` when done.
-    ``delivered`` counts deliveries (callbacks called), ``published_dds`` the messages that
-    went through DDS instead.
+    Call :meth:`attach` with the nodes once they are made (before other wrappers of
+    ``publish`` that should see every call, and before :meth:`publish_calls` is asked), and
+    :meth:`close` when done. ``delivered`` counts deliveries (callbacks called, with the
+    message deserialised for a typed reader), ``published_dds`` the messages that went
+    through DDS instead.
     """
 
     def __init__(self, executor):
@@ -110,7 +116,7 @@ class IntraProcess:
         self._executor = executor
         self._nodes = []
         self._readers = {}                 # id(subscription) -> _Reader
-        self._ready = collections.deque()  # _Reader per queued sample, in publish order
+        self._ready = collections.deque()  # (_Reader, CDR bytes) per sample, in publish order
         self._scheduled = False
         self._lock = threading.Lock()      # publishes may come from other threads
         self._wrapped = []                 # (object, attribute, was set before, its value)
@@ -151,15 +157,18 @@ class IntraProcess:
     def close(self):
         """Give the nodes back their methods as before :meth:`attach`; drop every reference.
 
-        Idempotent. Samples still queued are dropped; a publish through a wrapper kept
-        elsewhere goes to DDS. Wrappers set on the same attributes after ``attach`` (the
-        ``PublishCounter``) go too.
+        Idempotent; may be called from a callback, or while another thread publishes.
+        Samples still queued are dropped; a publish through a wrapper kept elsewhere goes to
+        DDS. Wrappers set on the same attributes after ``attach`` go too.
 
         The wrappers and the bus refer to each other (a reference cycle through the nodes), so
         without this the bus, the nodes and their executor live until the garbage collector
         runs; an executor left alive that way slowed a later real-time flight in the process.
         """
-        self._closed = True
+        with self._lock:                   # (a publisher scheduling a task then sees it closed)
+            self._closed = True
+            self._ready.clear()
+            self._executor = None
         for obj, name, had, previous in reversed(self._wrapped):
             if had:
                 obj.__dict__[name] = previous
@@ -168,16 +177,16 @@ class IntraProcess:
         self._wrapped.clear()
         self._nodes.clear()
         self._readers.clear()
-        self._ready.clear()
         self._routes.clear()
-        self._executor = None
 
     def publish_calls(self, pub):
         """A zero-argument function giving the number of ``pub.publish`` calls this bus has seen.
 
-        None for a publisher the bus does not route (transient local, or not attached). The
-        count goes on after :meth:`close` stops the routing (it then stays as it was), so a
-        caller that counts publishes (``PublishCounter``) needs no wrapper of its own.
+        None for a publisher the bus does not route (transient local, or not attached). Every
+        call of the bus's ``publish`` is counted, whichever path it takes (and one that
+        raises), so a caller that counts publishes (``PublishCounter``) needs no wrapper of
+        its own. After :meth:`close` the function keeps giving the count at close (the node's
+        own ``publish`` is back and nothing counts).
         """
         route = self._routes.get(id(pub))
         return None if route is None else (lambda: route.calls)
@@ -237,8 +246,7 @@ class IntraProcess:
         dds_publish = pub.publish
         count = pub.get_subscription_count
         msg_type = pub.msg_type
-        ready, lock = self._ready, self._lock
-        acquire, release = lock.acquire, lock.release  # (0.3 us less than ``with lock`` here)
+        append, lock = self._ready.append, self._lock
 
         def publish(msg):
             route.calls += 1
@@ -254,18 +262,17 @@ class IntraProcess:
             if not readers:
                 return None
             data = msg if isinstance(msg, bytes) else serialize_message(msg)
-            acquire()                           # (one entry in ready per queued sample)
-            try:
-                for reader in readers:
-                    queue = reader.queue
-                    if len(queue) != queue.maxlen:
-                        ready.append(reader)       # (a full keep-last queue: no new entry)
-                    queue.append(data)
-                if not self._scheduled:
-                    self._scheduled = True
-                    self._executor.create_task(self._drain)
-            finally:
-                release()
+            for reader in readers:
+                reader.waiting += 1
+                append((reader, data))          # (one step: the drain sees all or nothing)
+                depth = reader.depth
+                if depth is not None and reader.waiting - reader.skip > depth:
+                    reader.skip += 1            # keep-last: its oldest waiting one goes
+            if not self._scheduled:             # (see _drain's finally for why this is safe)
+                with lock:
+                    if not self._scheduled and not self._closed:
+                        self._scheduled = True
+                        self._executor.create_task(self._drain)
             return None
 
         self._set(pub, 'publish', publish)
@@ -295,41 +302,40 @@ class IntraProcess:
         """Deliver round after round for up to :data:`TASK_BUDGET_S`; the rest in a new task.
 
         A round is what was queued when it began; what its callbacks publish is the next
-        round. The budget is checked after each round. Each sample is taken (its entry in
-        ``_ready``, then its bytes from the reader's queue) under the lock the publishers
-        hold, so a publish from another thread is seen whole, never its entry without its
-        sample.
+        round. The budget is checked after each round.
+
+        No lock is taken per sample: an entry is appended whole, and ``_scheduled`` stays
+        True while this runs, so a publish meanwhile (from a callback, or another thread)
+        only appends. The ``finally`` clears ``_scheduled`` and then looks at the queue, under
+        the lock a publisher takes to schedule: a publisher that read True appended before
+        the clear, so the look sees its entry; one that reads False schedules a task itself.
         """
-        ready, lock = self._ready, self._lock
-        acquire, release = lock.acquire, lock.release
+        ready = self._ready
+        popleft = ready.popleft
         self._scheduled = True               # what the callbacks publish waits for a round
         deadline = monotonic() + TASK_BUDGET_S
         try:
             while ready:
-                n = len(ready)
-                self.delivered += n
-                for i in range(n):
-                    acquire()
+                for _ in range(len(ready)):
                     try:
-                        reader = ready.popleft()
-                        data = reader.queue.popleft()
-                    finally:
-                        release()
-                    if not reader.alive:
-                        self.delivered -= 1         # (its subscription was destroyed)
+                        reader, data = popleft()
+                    except IndexError:             # (closed by a callback of this round)
+                        break
+                    reader.waiting -= 1
+                    if reader.skip:                # keep-last: a newer sample took its place
+                        reader.skip -= 1
                         continue
-                    try:
-                        reader.callback(data if reader.raw
-                                        else deserialize_message(data, reader.msg_type))
-                    except BaseException:
-                        self.delivered -= n - 1 - i  # (the rest is counted in the next task)
-                        raise
+                    if reader.alive:               # (else its subscription was destroyed)
+                        msg = data if reader.raw else deserialize_message(data, reader.msg_type)
+                        self.delivered += 1
+                        reader.callback(msg)
                 if monotonic() >= deadline:
                     break
         finally:
-            with lock:
-                self._scheduled = bool(ready)
-                if ready:
+            with self._lock:
+                self._scheduled = False
+                if ready and not self._closed:
+                    self._scheduled = True
                     self._executor.create_task(self._drain)
 
 

@@ -106,7 +106,8 @@ class PlantCore:
         self._rate_hz = c.control_rate_hz
         a = self.params.actuators
         self._limits = (a.thrust_max * (1 + 1e-9), a.tilt_limit * (1 + 1e-9))  # (N, rad)
-        self._accepted_u = None        # the last command submit() checked and copied
+        self._accepted_u = None        # held_u as submit() set it (read-only view of ...)
+        self._checked_u = None         # ... this array, which it checked and copied
         self.reset()
 
     # ------------------------------------------------------------------ time
@@ -156,7 +157,9 @@ class PlantCore:
         if not armed:
             u[:3] = 0.0
             u[3:] = 0.0
-        self.held_u = self._accepted_u = u
+        self._checked_u = u
+        self.held_u = self._accepted_u = u.view()  # (read-only: advance() need not check it)
+        self.held_u.flags.writeable = False
         self.stats.accepted += 1
         return True
 
@@ -177,9 +180,12 @@ class PlantCore:
         if t_ns < self._hold_end_ns:                      # self.holding
             self._reset_ns = t_ns
             return k
-        u = self.held_u                    # (checked by submit, unless set from outside)
-        self.sim.advance_to(u, (t_ns - self._reset_ns) / NS_PER_S,
-                            check=u is not self._accepted_u)
+        u = self.held_u
+        if u is self._accepted_u:          # what submit() checked (a read-only view of it)
+            self.sim.advance_to(self._checked_u, (t_ns - self._reset_ns) / NS_PER_S,
+                                check=False)
+        else:                              # set from outside: checked as any command
+            self.sim.advance_to(u, (t_ns - self._reset_ns) / NS_PER_S)
         return k
 
     def reset(self, position=None, attitude=None):
