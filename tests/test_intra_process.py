@@ -342,6 +342,25 @@ def test_publishes_from_threads_arrive_once_each_in_order(graph, history):
         assert mine == list(range(n))
 
 
+def test_keep_last_from_threads_gives_exactly_the_depth(graph):
+    """Three threads overflow a depth-3 reader that does not run: it then gets 3 samples."""
+    qos = QoSProfile(depth=3, history=HistoryPolicy.KEEP_LAST)
+    _a, _b, ex, pub, got, bus = _one_topic(graph, QoSProfile(depth=50), qos)
+    pub.publish(UInt32(data=0))                  # (the route refresh, before the threads)
+    assert spin_until([ex], lambda: got == [0])
+    got.clear()
+    threads = [threading.Thread(target=lambda k=k: [pub.publish(UInt32(data=k * 1000 + i))
+                                                   for i in range(500)]) for k in range(3)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    for _ in range(20):
+        ex.spin_once(timeout_sec=0.01)
+    assert len(got) == 3 and len(set(got)) == 3
+    assert max(v % 1000 for v in got) == 499     # (the newest of some thread among them)
+
+
 def test_publishes_from_a_thread_during_a_drain_are_delivered_by_it(graph):
     """A thread publishes while the drain is inside a callback: every sample once, in order."""
     keep_all = QoSProfile(depth=10, history=HistoryPolicy.KEEP_ALL)
@@ -519,3 +538,23 @@ def test_publish_calls_and_the_flight_counter(graph):
     bus.close()
     pub.publish(UInt32(data=8))                 # (the node's own publish again: not counted)
     assert calls() == 8 and counter.counts['/trt/t'] == 8
+
+
+def test_a_failed_task_creation_is_retried_by_the_next_publish(graph):
+    """``create_task`` raising (a KeyboardInterrupt in rclpy's Task, say) leaves no stuck flag."""
+    _a, _b, ex, pub, got, bus = _one_topic(graph)
+    real = bus._executor
+    failures = []
+
+    class Failing:
+        def create_task(self, fn):
+            if not failures:
+                failures.append(fn)
+                raise KeyboardInterrupt
+            return real.create_task(fn)
+    bus._executor = Failing()
+    with pytest.raises(KeyboardInterrupt):
+        pub.publish(UInt32(data=1))
+    assert not bus._scheduled
+    pub.publish(UInt32(data=2))
+    assert spin_until([ex], lambda: got == [1, 2])

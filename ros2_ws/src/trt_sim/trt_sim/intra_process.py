@@ -34,14 +34,19 @@ one executor that shortcut and keeps what the middleware guarantees them:
   per period than with the budget, which has one every seven or so periods), so a budget of
   3 rounds per task (one boundary a period) had a composed period at about 480 us, the time
   budget at 250 to 380.
-- **Keep-last depth per subscription.** A subscription holds at most its QoS depth of
-  samples not yet delivered (keep-all: any number): a sample published while it holds that
-  many makes it skip its oldest one, so a slow reader loses the oldest samples as it would
-  with DDS. In a composed graph the queue is drained by the next task, so nothing is lost.
+- **Keep-last depth per subscription.** A subscription gets at most its QoS depth of the
+  samples waiting for it (keep-all: all): each sample is numbered per subscription, and the
+  drain skips one that is ``depth`` or more behind the subscription's newest, so a slow
+  reader loses the oldest samples as it would with DDS. In a composed graph the queue is
+  drained by the next task, so nothing is lost. Skipped samples are held until a drain
+  passes them: a publisher that runs on while nothing spins the executor grows the queue
+  (DDS would hold only ``depth``).
 - **Threads.** ``publish`` may be called from any thread. A sample is one entry of one
-  queue, ``(reader, bytes)``, appended in one step (a drain never sees half a publish), and
-  only the task scheduling takes a lock. A keep-last reader that overflows while two
-  threads publish to it at once may skip one sample more than its depth asks.
+  queue, ``(reader, bytes, number)``, appended in one step (a drain never sees half a
+  sample; a publish to several readers is one entry each), and only the task scheduling
+  and the route refreshes take a lock. The per-subscription numbers and the counters rely
+  on CPython's global interpreter lock (no thread switch inside ``x.n += 1``), as tested
+  on 3.11; a free-threaded build would need them under a lock.
 - **Not carried over:** deadline and lifespan QoS (an intra-process sample never reaches the
   DDS reader, so its deadline events do not fire), and a local reader that DDS has not matched
   yet hides one outside reader from the count until it is matched.
@@ -70,14 +75,12 @@ TASK_BUDGET_S = 0.002
 class _Reader:
     """One local subscription: its QoS depth, its samples waiting, how it wants its data."""
 
-    __slots__ = ('subscription', 'callback', 'depth', 'waiting', 'skip', 'msg_type', 'raw',
-                 'alive')
+    __slots__ = ('subscription', 'callback', 'depth', 'seq', 'msg_type', 'raw', 'alive')
 
     def __init__(self, subscription):
         qos = subscription.qos_profile
         self.depth = None if qos.history == HistoryPolicy.KEEP_ALL else max(1, int(qos.depth))
-        self.waiting = 0               # its entries in the bus's queue
-        self.skip = 0                  # how many of the oldest of them keep-last drops
+        self.seq = 0                   # number of the last sample queued for it
         self.subscription = subscription
         self.callback = subscription.callback
         self.msg_type = subscription.msg_type
@@ -116,9 +119,10 @@ class IntraProcess:
         self._executor = executor
         self._nodes = []
         self._readers = {}                 # id(subscription) -> _Reader
-        self._ready = collections.deque()  # (_Reader, CDR bytes) per sample, in publish order
+        self._ready = collections.deque()  # (_Reader, CDR bytes, its number), publish order
         self._scheduled = False
-        self._lock = threading.Lock()      # publishes may come from other threads
+        self._lock = threading.Lock()      # task scheduling (publishes from any thread)
+        self._route_lock = threading.Lock()  # routes and readers (refreshes from any thread)
         self._wrapped = []                 # (object, attribute, was set before, its value)
         self._routes = {}                  # id(publisher) -> its _Route
         self._closed = False
@@ -176,8 +180,11 @@ class IntraProcess:
                 obj.__dict__.pop(name, None)
         self._wrapped.clear()
         self._nodes.clear()
-        self._readers.clear()
-        self._routes.clear()
+        with self._route_lock:
+            self._readers.clear()
+            for route in self._routes.values():
+                route.readers = ()         # (publish_calls functions outlive the bus)
+            self._routes.clear()
 
     def publish_calls(self, pub):
         """A zero-argument function giving the number of ``pub.publish`` calls this bus has seen.
@@ -185,8 +192,8 @@ class IntraProcess:
         None for a publisher the bus does not route (transient local, or not attached). Every
         call of the bus's ``publish`` is counted, whichever path it takes (and one that
         raises), so a caller that counts publishes (``PublishCounter``) needs no wrapper of
-        its own. After :meth:`close` the function keeps giving the count at close (the node's
-        own ``publish`` is back and nothing counts).
+        its own. After :meth:`close` the node's own ``publish`` is back, so only a wrapper
+        kept from before still counts.
         """
         route = self._routes.get(id(pub))
         return None if route is None else (lambda: route.calls)
@@ -215,17 +222,19 @@ class IntraProcess:
             return sub
 
         def destroy_publisher(pub):
-            route = self._routes.pop(id(pub), None)
-            if route is not None:              # its publish goes to rclpy, which raises
-                route.external, route.next_check = True, math.inf
+            with self._route_lock:
+                route = self._routes.pop(id(pub), None)
+                if route is not None:          # its publish goes to rclpy, which raises
+                    route.external, route.next_check = True, math.inf
             return destroy_pub(pub)
 
         def destroy_subscription(sub):
-            reader = self._readers.pop(id(sub), None)
-            if reader is not None:
-                reader.alive = False
-            self._invalidate()
-            return destroy_sub(sub)
+            with self._route_lock:             # (no refresh may see it half destroyed)
+                reader = self._readers.pop(id(sub), None)
+                if reader is not None:
+                    reader.alive = False
+                self._invalidate_locked()
+                return destroy_sub(sub)
 
         self._set(node, 'create_publisher', create_publisher)
         self._set(node, 'create_subscription', create_subscription)
@@ -233,6 +242,10 @@ class IntraProcess:
         self._set(node, 'destroy_subscription', destroy_subscription)
 
     def _invalidate(self):
+        with self._route_lock:
+            self._invalidate_locked()
+
+    def _invalidate_locked(self):
         for route in self._routes.values():
             route.matched = -1
             route.next_check = -math.inf
@@ -251,10 +264,11 @@ class IntraProcess:
         def publish(msg):
             route.calls += 1
             if monotonic() >= route.next_check:
-                matched = count()
-                if matched != route.matched:
-                    self._refresh(route, pub, topic, matched)
-                route.next_check = monotonic() + MATCH_CHECK_S
+                with self._route_lock:
+                    matched = count()
+                    if matched != route.matched:
+                        self._refresh(route, pub, topic, matched)
+                    route.next_check = monotonic() + MATCH_CHECK_S
             if route.external or self._closed or not isinstance(msg, (bytes, msg_type)):
                 self.published_dds += 1
                 return dds_publish(msg)         # (a wrong type raises there, as before)
@@ -263,20 +277,27 @@ class IntraProcess:
                 return None
             data = msg if isinstance(msg, bytes) else serialize_message(msg)
             for reader in readers:
-                reader.waiting += 1
-                append((reader, data))          # (one step: the drain sees all or nothing)
-                depth = reader.depth
-                if depth is not None and reader.waiting - reader.skip > depth:
-                    reader.skip += 1            # keep-last: its oldest waiting one goes
+                reader.seq = n = reader.seq + 1
+                append((reader, data, n))       # (one step: the drain sees all or nothing)
             if not self._scheduled:             # (see _drain's finally for why this is safe)
                 with lock:
                     if not self._scheduled and not self._closed:
-                        self._scheduled = True
-                        self._executor.create_task(self._drain)
+                        self._schedule()
             return None
 
         self._set(pub, 'publish', publish)
-        self._routes[id(pub)] = route
+        with self._route_lock:
+            self._routes[id(pub)] = route
+
+    def _schedule(self):
+        """Queue a drain task (``_lock`` held); if that raises, the next publish tries again."""
+        self._scheduled = True                 # (first: a publish made inside create_task,
+        #                                        by a finalizer say, does not lock again)
+        try:
+            self._executor.create_task(self._drain)
+        except BaseException:
+            self._scheduled = False
+            raise
 
     def _refresh(self, route, pub, topic, matched):
         """Recompute ``route`` for a publisher whose matched-reader count is ``matched``."""
@@ -318,13 +339,12 @@ class IntraProcess:
             while ready:
                 for _ in range(len(ready)):
                     try:
-                        reader, data = popleft()
+                        reader, data, n = popleft()
                     except IndexError:             # (closed by a callback of this round)
                         break
-                    reader.waiting -= 1
-                    if reader.skip:                # keep-last: a newer sample took its place
-                        reader.skip -= 1
-                        continue
+                    depth = reader.depth
+                    if depth is not None and reader.seq - n >= depth:
+                        continue                   # keep-last: newer samples took its place
                     if reader.alive:               # (else its subscription was destroyed)
                         msg = data if reader.raw else deserialize_message(data, reader.msg_type)
                         self.delivered += 1
@@ -335,8 +355,7 @@ class IntraProcess:
             with self._lock:
                 self._scheduled = False
                 if ready and not self._closed:
-                    self._scheduled = True
-                    self._executor.create_task(self._drain)
+                    self._schedule()
 
 
 def _compatible(pub, sub):
