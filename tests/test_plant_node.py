@@ -269,7 +269,10 @@ def test_a_command_set_from_outside_is_still_checked():
     with pytest.raises(ValueError, match='read-only'):
         core.held_u[0] = np.nan                # (the accepted command is not changed in place)
     core.advance()
-    core.held_u = np.array([np.nan, 0, 0, 0, 0, 0])
+    outside = core.hover_u.copy()
+    core.held_u = outside                      # set from outside: checked at every step
+    core.advance()
+    outside[0] = np.nan                        # (and so is a change made to it in place)
     with pytest.raises(ValueError, match='finite'):
         core.advance()
 

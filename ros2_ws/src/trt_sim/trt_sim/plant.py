@@ -106,8 +106,9 @@ class PlantCore:
         self._rate_hz = c.control_rate_hz
         a = self.params.actuators
         self._limits = (a.thrust_max * (1 + 1e-9), a.tilt_limit * (1 + 1e-9))  # (N, rad)
-        self._accepted_u = None        # held_u as submit() set it (read-only view of ...)
-        self._checked_u = None         # ... this array, which it checked and copied
+        self._held = None              # the command held (N, rad), see held_u
+        self._held_checked = False     # True: submit() checked and copied it
+        self._held_view = None         # held_u's read-only view of it, made when asked
         self.reset()
 
     # ------------------------------------------------------------------ time
@@ -157,11 +158,26 @@ class PlantCore:
         if not armed:
             u[:3] = 0.0
             u[3:] = 0.0
-        self._checked_u = u
-        self.held_u = self._accepted_u = u.view()  # (read-only: advance() need not check it)
-        self.held_u.flags.writeable = False
+        self._held, self._held_checked, self._held_view = u, True, None
         self.stats.accepted += 1
         return True
+
+    @property
+    def held_u(self):
+        """The command held, ``[F1 F2 F3 a1 a2 a3]`` (N, rad): a read-only view.
+
+        Set it to hold another command without :meth:`submit`'s checks and counts (it is then
+        checked at each :meth:`advance`, as any command given to the simulator).
+        """
+        view = self._held_view
+        if view is None:
+            view = self._held_view = np.asarray(self._held, dtype=float).view()
+            view.flags.writeable = False
+        return view
+
+    @held_u.setter
+    def held_u(self, u):
+        self._held, self._held_checked, self._held_view = u, False, None
 
     # ------------------------------------------------------------------ stepping
     @property
@@ -180,12 +196,9 @@ class PlantCore:
         if t_ns < self._hold_end_ns:                      # self.holding
             self._reset_ns = t_ns
             return k
-        u = self.held_u
-        if u is self._accepted_u:          # what submit() checked (a read-only view of it)
-            self.sim.advance_to(self._checked_u, (t_ns - self._reset_ns) / NS_PER_S,
-                                check=False)
-        else:                              # set from outside: checked as any command
-            self.sim.advance_to(u, (t_ns - self._reset_ns) / NS_PER_S)
+        # a command submit() checked is not checked again; one set from outside is
+        self.sim.advance_to(self._held, (t_ns - self._reset_ns) / NS_PER_S,
+                            check=not self._held_checked)
         return k
 
     def reset(self, position=None, attitude=None):
