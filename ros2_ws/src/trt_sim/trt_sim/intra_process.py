@@ -162,8 +162,10 @@ class IntraProcess:
         """Give the nodes back their methods as before :meth:`attach`; drop every reference.
 
         Idempotent; may be called from a callback, or while another thread publishes.
-        Samples still queued are dropped; a publish through a wrapper kept elsewhere goes to
-        DDS. Wrappers set on the same attributes after ``attach`` go too.
+        Samples still queued are dropped (one that another thread queues while this runs may
+        stay queued, or be delivered by a drain running then); a publish through a wrapper
+        kept elsewhere goes to DDS. Wrappers set on the same attributes after ``attach`` go
+        too.
 
         The wrappers and the bus refer to each other (a reference cycle through the nodes), so
         without this the bus, the nodes and their executor live until the garbage collector
