@@ -165,14 +165,16 @@ def run(periods, recorder=True, intra=False):
             'deliveries_per_period': state['received'] / n}
 
 
-def run_ring(cycles=20000):
+def run_ring(cycles=20000, intra=False):
     """The issue's reference: three nodes in a ring of ``std_msgs/Empty`` messages.
 
     Node ``i`` publishes on ``/ring/n<i>`` when ``/ring/n<i-1>`` arrives; one cycle is one
     message around the ring. One process, the graph's executor (rclpy's EventsExecutor), messages
     through the middleware, typed callbacks. Issue 5 quotes 9,700 cycles/s for this on this
     machine (32 x real time at 300 Hz); measured beside a flight it tells the host's state.
-    Returns ``{'cycles', 'wall_s', 'cycles_per_s'}``.
+    ``intra``: the messages through ``trt_sim.intra_process`` instead (the bus alone: one
+    publish, one delivery and one typed callback per message). Returns ``{'cycles', 'wall_s',
+    'cycles_per_s', 'delivered_intra'}`` (the bus's deliveries, None without it).
     """
     import rclpy
     from rclpy.node import Node
@@ -180,11 +182,12 @@ def run_ring(cycles=20000):
     from std_msgs.msg import Empty
 
     from trt_bringup.fly import wait_for_graph
+    from trt_sim.intra_process import IntraProcess
     from trt_sim.node_params import GRAPH_QOS, make_executor
 
     ctx = rclpy.Context()
     rclpy.init(context=ctx, domain_id=int(os.environ.get('ROS_DOMAIN_ID', '0')))
-    nodes, ex = [], None
+    nodes, ex, bus = [], None, None
     state = {'n': 0}
     done = Future()
     try:
@@ -208,6 +211,9 @@ def run_ring(cycles=20000):
         for node in nodes:
             ex.add_node(node)
         wait_for_graph(ex, nodes)
+        if intra:
+            bus = IntraProcess(ex)
+            bus.attach(nodes)
         t0 = time.perf_counter()
         pubs[0].publish(msg)
         while not done.done():
@@ -217,12 +223,15 @@ def run_ring(cycles=20000):
                 raise RuntimeError(f'the ring stopped at cycle {seen} (a message was lost)')
         wall = time.perf_counter() - t0
     finally:
+        if bus is not None:
+            bus.close()
         if ex is not None:
             ex.shutdown(timeout_sec=0)
         for node in nodes:
             node.destroy_node()
         rclpy.try_shutdown(context=ctx)
-    return {'cycles': state['n'], 'wall_s': wall, 'cycles_per_s': state['n'] / wall}
+    return {'cycles': state['n'], 'wall_s': wall, 'cycles_per_s': state['n'] / wall,
+            'delivered_intra': None if bus is None else bus.delivered}
 
 
 def _count(state):
@@ -259,7 +268,7 @@ def main(argv=None):
         ap.error('--periods must be at least 10')
     res = {'with_recorder': run(args.periods, True), 'without_recorder': run(args.periods, False),
            'with_recorder_intra': run(args.periods, True, intra=True),
-           'ring': run_ring(args.periods * 3)}
+           'ring': run_ring(args.periods * 3), 'ring_intra': run_ring(args.periods * 3, True)}
     if args.json:
         print(json.dumps(res, indent=2))
         return 0
@@ -277,6 +286,9 @@ def main(argv=None):
     ring = res['ring']
     print(f"| the issue's reference: a ring of three empty-message nodes | "
           f"{ring['cycles_per_s']:,.0f} cycles/s (issue 5 quotes 9,700 on this machine) |")
+    ring = res['ring_intra']
+    print(f"| the same ring through the intra-process bus | {ring['cycles_per_s']:,.0f} "
+          f"cycles/s ({1e6 / 3 / ring['cycles_per_s']:.2f} us per message) |")
     return 0
 
 
