@@ -137,11 +137,7 @@ def run(periods, recorder=True, intra=False):
         kick = plant.create_publisher(msg_types['/trt/actuator_command'],
                                       '/trt/actuator_command', GRAPH_QOS)
         wait_for_graph(ex, nodes)               # as trt fly waits before the plant starts
-        if intra:
-            from trt_sim.intra_process import IntraProcess
-
-            bus = IntraProcess(ex)
-            bus.attach(nodes)
+        bus = _bus(ex, nodes) if intra else None
         state['end'] = periods
         from rclpy.task import Future
         done = state['done'] = Future()
@@ -151,13 +147,7 @@ def run(periods, recorder=True, intra=False):
             ex.spin_until_future_complete(done, timeout_sec=1.0)
         wall, cpu = time.perf_counter() - t0, time.process_time() - c0
     finally:
-        if bus is not None:
-            bus.close()
-        if ex is not None:
-            ex.shutdown(timeout_sec=0)
-        for node in nodes:
-            node.destroy_node()
-        rclpy.try_shutdown(context=ctx)
+        _close(ctx, nodes, ex, bus)
     n = state['periods']
     return {'periods': n, 'recorder': recorder, 'intra_process': intra, 'wall_s': wall,
             'realtime_factor': n * PERIOD_S / wall, 'us_per_period': wall / n * 1e6,
@@ -182,7 +172,6 @@ def run_ring(cycles=20000, intra=False):
     from std_msgs.msg import Empty
 
     from trt_bringup.fly import wait_for_graph
-    from trt_sim.intra_process import IntraProcess
     from trt_sim.node_params import GRAPH_QOS, make_executor
 
     ctx = rclpy.Context()
@@ -211,9 +200,7 @@ def run_ring(cycles=20000, intra=False):
         for node in nodes:
             ex.add_node(node)
         wait_for_graph(ex, nodes)
-        if intra:
-            bus = IntraProcess(ex)
-            bus.attach(nodes)
+        bus = _bus(ex, nodes) if intra else None
         t0 = time.perf_counter()
         pubs[0].publish(msg)
         while not done.done():
@@ -223,15 +210,31 @@ def run_ring(cycles=20000, intra=False):
                 raise RuntimeError(f'the ring stopped at cycle {seen} (a message was lost)')
         wall = time.perf_counter() - t0
     finally:
-        if bus is not None:
-            bus.close()
-        if ex is not None:
-            ex.shutdown(timeout_sec=0)
-        for node in nodes:
-            node.destroy_node()
-        rclpy.try_shutdown(context=ctx)
+        _close(ctx, nodes, ex, bus)
     return {'cycles': state['n'], 'wall_s': wall, 'cycles_per_s': state['n'] / wall,
             'delivered_intra': None if bus is None else bus.delivered}
+
+
+def _bus(ex, nodes):
+    """``trt fly``'s intra-process delivery for ``nodes`` (on ``ex``)."""
+    from trt_sim.intra_process import IntraProcess
+
+    bus = IntraProcess(ex)
+    bus.attach(nodes)
+    return bus
+
+
+def _close(ctx, nodes, ex, bus):
+    """Undo a run: the bus, the executor, the nodes and the context (each if made)."""
+    import rclpy
+
+    if bus is not None:
+        bus.close()
+    if ex is not None:
+        ex.shutdown(timeout_sec=0)
+    for node in nodes:
+        node.destroy_node()
+    rclpy.try_shutdown(context=ctx)
 
 
 def _count(state):
