@@ -39,8 +39,12 @@ def _check_outputs(out, summary):
         assert (out / 'plots' / name).stat().st_size > 10_000
 
 
-def test_bag_holds_every_message_published(domain, tmp_path):
-    """The recorder loses nothing: per-topic bag counts equal what the nodes published."""
+def test_bag_holds_every_message_published(domain, tmp_path, monkeypatch):
+    """The recorder loses nothing: per-topic bag counts equal what the nodes published.
+
+    And the bag reads back as numpy columns (``trt_bringup.cdr_columns``) exactly as rosbags
+    decodes it message by message.
+    """
     summary = fly('hover', out_dir=tmp_path / 'run', duration=2.0)
     published = {t: n for t, n in summary['run']['published'].items() if t != '/parameter_events'}
     recorded = summary['run']['recorded']
@@ -52,6 +56,26 @@ def test_bag_holds_every_message_published(domain, tmp_path):
     imu = bagio.read_bag(tmp_path / 'run' / 'bag', topics=['/trt/imu'])['/trt/imu']
     assert len(np.unique(imu['header.stamp.sec'] * 10**9 + imu['header.stamp.nanosec'])) == 601
     _check_outputs(tmp_path / 'run', summary)
+    _check_columns(tmp_path / 'run' / 'bag', monkeypatch)
+
+
+def _check_columns(bag, monkeypatch):
+    """Every topic of the bag reads as columns, and as rosbags' message-by-message values."""
+    decoded = []
+    columns = bagio._columns
+    monkeypatch.setattr(bagio, '_columns', lambda ts, t, raws: decoded.append(t) or columns(
+        ts, t, raws))
+    fast = bagio.read_bag(bag)
+    monkeypatch.setattr(bagio, '_columns', lambda *a: None)
+    slow = bagio.read_bag(bag)
+    assert sorted(decoded) == sorted(s.msgtype for s in fast.values() if len(s))
+    assert fast.keys() == slow.keys()
+    for topic, f in fast.items():
+        s = slow[topic]
+        assert f.fields.keys() == s.fields.keys(), topic
+        assert np.array_equal(f.t, s.t) and np.array_equal(f.log_t, s.log_t), topic
+        for key, v in s.fields.items():
+            assert f[key].dtype == v.dtype and np.array_equal(f[key], v), (topic, key)
 
 
 def test_realtime_flight_answers_every_sample_and_loses_nothing(domain, tmp_path):

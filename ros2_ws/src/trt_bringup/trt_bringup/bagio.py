@@ -1,9 +1,11 @@
 """Read rosbag2 bags (ours or any other, e.g. recorded through the bridge) into numpy series.
 
-No rclpy: messages are decoded with the rosbags typestore, using the definitions embedded in the
-bag (so a bag with types this installation does not have still decodes). Every numeric field is
+No rclpy: messages are decoded with the definitions embedded in the bag (so a bag with types
+this installation does not have still decodes), many at a time as numpy columns
+(:mod:`trt_bringup.cdr_columns`; about 30 times faster), or one by one with the rosbags
+typestore where their layout changes from message to message. Every numeric field is
 flattened into a column named by its path (``position.x``, ``euler.z``, ``thrust`` as an N x 3
-array, ...); strings and variable-length sequences are skipped.
+array, ...); strings, and sequences whose length changes, are skipped.
 
 Time base of a series: the header stamp when the message type has a header and the stamps are
 set (the time the data refers to), otherwise the bag log time (receive time). Wall-clock bags
@@ -20,6 +22,7 @@ import pathlib
 
 import numpy as np
 
+from trt_bringup import cdr_columns
 from trt_bringup.recorder import make_typestore, needs_repair, register_msgdef, repair
 
 CSV_HEADER = 't,x,y,z,roll,pitch,yaw,p,q,r,F1,F2,F3,a1,a2,a3'
@@ -65,10 +68,18 @@ def _flatten(msg, prefix, out):
 
 
 def _stack(values):
-    """List of scalars or equal-shape arrays -> ndarray; None if the shapes differ."""
+    """List of scalars or equal-shape arrays -> ndarray; None if the shapes differ.
+
+    Integers stack as int64, or as uint64 when some are beyond int64 (uint64 fields).
+    """
     try:
-        return np.asarray(values) if not isinstance(values[0], np.ndarray) else np.stack(values)
-    except ValueError:
+        if isinstance(values[0], np.ndarray):
+            return np.stack(values)
+        arr = np.asarray(values)
+        if arr.dtype.kind in 'fO' and all(type(v) is int for v in values):
+            arr = np.asarray(values, dtype=np.uint64)
+        return arr
+    except (ValueError, OverflowError):
         return None
 
 
@@ -93,48 +104,41 @@ def open_bag(path, auto_repair=True):
 def read_bag(path, topics=None, auto_repair=True):
     """Read a bag into ``{topic: Series}``; ``topics`` (names) limits what is decoded.
 
-    Message counts of all topics without decoding: :func:`bag_info`.
+    Messages are decoded :data:`BATCH` at a time as numpy columns
+    (:mod:`trt_bringup.cdr_columns`), or one by one with rosbags where a batch's messages do
+    not share one layout (a string or sequence whose length changes); both give the same
+    columns. Message counts of all topics without decoding: :func:`bag_info`.
     """
     from rosbags.rosbag2 import Reader
     path = open_bag(path, auto_repair)
     typestore = make_typestore()
-    cols = {}
-    stamps = {}
-    logs = {}
-    types = {}
+    topic_types = {}
+    batches = {}            # topic -> [_decode_batch(...)] of its decoded batches, in order
+    pending = {}            # topic -> ([msgtype], [raw], [log_ns]) of each message not decoded
     try:
         with Reader(path) as reader:
             conns = [c for c in reader.connections if topics is None or c.topic in topics]
             for conn in conns:
                 if conn.msgtype not in typestore.fielddefs and conn.msgdef.data:
                     register_msgdef(typestore, conn.msgtype, conn.msgdef.data)
-                types[conn.topic] = conn.msgtype
+                topic_types[conn.topic] = conn.msgtype
+                pending[conn.topic] = ([], [], [])
             for conn, log_ns, raw in reader.messages(connections=conns) if conns else ():
-                msg = typestore.deserialize_cdr(raw, conn.msgtype)
-                header = getattr(msg, 'header', None)
-                stamp = (header.stamp.sec * 1_000_000_000 + header.stamp.nanosec
-                         if header is not None and hasattr(header, 'stamp') else None)
-                stamps.setdefault(conn.topic, []).append(stamp)
-                logs.setdefault(conn.topic, []).append(log_ns)
-                _flatten(msg, '', cols.setdefault(conn.topic, {}))
+                entry = pending[conn.topic]
+                entry[0].append(conn.msgtype)
+                entry[1].append(raw)
+                entry[2].append(log_ns)
+                if len(entry[1]) >= BATCH:
+                    batches.setdefault(conn.topic, []).append(_decode_batch(typestore, *entry))
+                    pending[conn.topic] = ([], [], [])
+            for topic, entry in pending.items():
+                if entry[1] or topic not in batches:
+                    batches.setdefault(topic, []).append(_decode_batch(typestore, *entry))
     except Exception as exc:
         if isinstance(exc, ValueError):
             raise
         raise ValueError(f'cannot read bag {path}: {exc}') from exc
-    out = {}
-    for topic, msgtype in types.items():
-        log_t = np.asarray(logs.get(topic, []), dtype=np.int64) * 1e-9
-        st = stamps.get(topic, [])
-        if st and all(s is not None for s in st) and any(s for s in st):
-            t = np.asarray(st, dtype=np.int64) * 1e-9
-        else:
-            t = log_t.copy()
-        fields = {}
-        for key, values in cols.get(topic, {}).items():
-            arr = _stack(values)
-            if arr is not None and len(arr) == len(t):
-                fields[key] = arr
-        out[topic] = Series(topic, msgtype, t, log_t, fields)
+    out = {topic: _series(topic, topic_types[topic], parts) for topic, parts in batches.items()}
     starts = [s.t[0] for s in out.values() if len(s)]
     offset = min(starts) if starts and min(starts) > WALL_CLOCK_THRESHOLD_S else 0.0
     if offset:
@@ -142,6 +146,79 @@ def read_bag(path, topics=None, auto_repair=True):
             s.t = s.t - offset
             s.log_t = s.log_t - offset
     return out
+
+
+#: Messages of one topic decoded together by :func:`read_bag` (bounds its memory).
+BATCH = 65536
+
+
+def _decode_batch(typestore, msgtypes, raws, logs):
+    """One batch of a topic's messages: ``(log_ns, stamps or None, {key: array or None})``.
+
+    ``msgtypes``: each message's type. A column is None where the batch's values do not stack
+    (shapes differ, or a field only some messages have).
+    """
+    log_ns = np.asarray(logs, dtype=np.int64)
+    msgtype = msgtypes[0] if raws and msgtypes.count(msgtypes[0]) == len(msgtypes) else None
+    cols = _columns(typestore, msgtype, raws) if msgtype is not None else None
+    if cols is not None:
+        sec, nsec = cols.get('header.stamp.sec'), cols.get('header.stamp.nanosec')
+        has_header = 'header' in dict(typestore.fielddefs[msgtype][1])
+        stamps = sec * 1_000_000_000 + nsec if has_header and sec is not None else None
+        return log_ns, stamps, cols
+    stamps, values = [], {}
+    for raw, msgtype in zip(raws, msgtypes):
+        stamps.append(_flatten_raw(typestore, raw, msgtype, values))
+    if any(s is None for s in stamps):
+        stamps = None
+    return log_ns, (np.asarray(stamps, dtype=np.int64) if stamps is not None else None), {
+        key: _stack(v) if len(v) == len(raws) else None for key, v in values.items()}
+
+
+def _flatten_raw(typestore, raw, msgtype, values):
+    """Decode one message with rosbags into ``values`` (:func:`_flatten`); its stamp [ns]."""
+    msg = typestore.deserialize_cdr(raw, msgtype)
+    _flatten(msg, '', values)
+    header = getattr(msg, 'header', None)
+    if header is None or not hasattr(header, 'stamp'):
+        return None
+    return header.stamp.sec * 1_000_000_000 + header.stamp.nanosec
+
+
+def _columns(typestore, msgtype, raws):
+    """``cdr_columns.decode`` of ``raws``, or None where it cannot or where rosbags disagrees.
+
+    The first and the last message are decoded with rosbags too, as a check on the layout.
+    """
+    try:
+        cols = cdr_columns.decode(typestore.fielddefs, msgtype, raws)
+    except cdr_columns.Unsupported:
+        return None
+    for i in {0, len(raws) - 1}:
+        values = {}
+        _flatten_raw(typestore, raws[i], msgtype, values)
+        if values.keys() != cols.keys() or not all(
+                np.array_equal(cols[k][i], v[0], equal_nan=True) for k, v in values.items()):
+            return None
+    return cols
+
+
+def _series(topic, msgtype, parts):
+    """A :class:`Series` from a topic's decoded batches (columns that stack in every one)."""
+    log_t = np.concatenate([p[0] for p in parts]) * 1e-9
+    if all(p[1] is not None for p in parts) and any(p[1].any() for p in parts if len(p[1])):
+        t = np.concatenate([p[1] for p in parts]) * 1e-9
+    else:
+        t = log_t.copy()
+    fields = {}
+    for key in parts[0][2]:
+        arrays = [p[2].get(key) for p in parts]
+        if any(a is None for a in arrays) or len({a.shape[1:] for a in arrays}) != 1:
+            continue
+        arr = np.concatenate(arrays) if len(arrays) > 1 else arrays[0]
+        if len(arr) == len(t):
+            fields[key] = arr
+    return Series(topic, msgtype, t, log_t, fields)
 
 
 def bag_info(path, auto_repair=True):
