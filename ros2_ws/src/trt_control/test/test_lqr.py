@@ -39,6 +39,30 @@ def test_sign_convention_u_equals_u0_minus_k_e(gains):
     assert du[0] > 0 and du[1] < 0
 
 
+@pytest.mark.parametrize('integrate', [(0, 1, 2), (0, 1), ()])
+def test_gains_are_python_controls_lqr_bit_for_bit(model, integrate):
+    """``lqr_design`` solves the Riccati equation with the calls ``control.lqr`` makes.
+
+    The configured weights and random ones: the same ``K`` and closed-loop poles, exactly.
+    """
+    import control
+
+    A, B, _ = model
+    rng = np.random.default_rng(len(integrate))
+    n = 6 + len(integrate)
+    cfg = lqr.design_from_config(model=model)
+    weights = [(cfg.Q, cfg.R)] if len(integrate) == 3 else []
+    for _ in range(3):
+        M = rng.normal(size=(n, n))
+        weights.append((M @ M.T + np.eye(n), np.diag(rng.uniform(0.5, 5.0, 6))))
+    for Q, R in weights:
+        g = lqr.lqr_design(A, B, Q, R, np.zeros(6), integrate=integrate)
+        Aa, Ba = lqr.augment(A, B, g.integrate)
+        K, _S, E = control.lqr(Aa, Ba, Q, R)
+        assert np.array_equal(g.K[:, lqr.design_columns(g.integrate)], K)
+        assert np.array_equal(g.poles, np.sort_complex(E))
+
+
 def test_yaml_q33_is_the_fit_optimum(model):
     A, B, u0 = model
     cfg = lqr.load_config()

@@ -9,7 +9,10 @@ augmented with integral states of selected attitude angles (eq. 5.10)::
     x_a = [z, x],   z' = C_sel x,   A_a = [[0, C_sel], [0, A]],   B_a = [[0], [B]]
 
 The continuous infinite-horizon LQR (eq. 5.7) gives ``K = R^-1 B_a^T S`` with
-``S A_a + A_a^T S - S B_a R^-1 B_a^T S + Q = 0`` (``control.lqr``). The control law is
+``S A_a + A_a^T S - S B_a R^-1 B_a^T S + Q = 0``, solved as ``control.lqr`` solves it without
+Slycot: ``scipy.linalg.solve_continuous_are``, then ``K = solve(R, B_a^T S)`` (the same calls,
+so the same gains bit for bit, without python-control's 1 s import at every controller start;
+the tests compare with ``control.lqr``). The control law is
 ``u = u0 - K e`` with ``e = x_a - x_a,ref`` (Appendix C: ``M1 = 4.8056 - (Er_int_roll*k1[0]
 ...)``), so the sign of ``K`` is the one ``control.lqr`` returns for ``u = -K x``.
 
@@ -221,15 +224,18 @@ def lqr_design(A, B, Q, R, u0, integrate=(0, 1, 2), name='unnamed'):
         integrate: angles carrying an integral state (names or indices).
         name: label of the gain set.
     """
-    import control
+    from scipy.linalg import solve_continuous_are
 
     idx = integrate_indices(integrate)
     Aa, Ba = augment(A, B, idx)
     Q, R = validate_weights(Q, R, Aa.shape[0])
     check_stabilisable(Aa, Ba)
-    try:
-        K, _S, E = control.lqr(Aa, Ba, Q, R)
-    except (ValueError, np.linalg.LinAlgError, control.ControlArgument) as exc:
+    Aa, Ba, Q, R = (np.array(m, ndmin=2, dtype=float) for m in (Aa, Ba, Q, R))
+    try:                                   # control.lqr -> control.care(method='scipy')
+        S = solve_continuous_are(Aa, Ba, Q, R)
+        K = np.linalg.solve(R, Ba.T @ S)
+        E, _ = np.linalg.eig(Aa - Ba @ K)
+    except (ValueError, np.linalg.LinAlgError) as exc:
         raise ValueError(f'LQR has no stabilising solution: {exc}') from exc
     K = np.asarray(K, dtype=float)
     poles = np.sort_complex(np.asarray(E, dtype=complex))
