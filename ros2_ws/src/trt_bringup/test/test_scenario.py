@@ -31,6 +31,11 @@ def seg(**kw):
                                                                           'pitch_deg', 't1']),
     (seg(extra=1), ['segment 1', 'extra']),
     (seg(t0=-1), ['segment 1', 't0']),
+    (seg(channel=['roll_deg']), ['segment 1', 'unknown channel']),
+    (seg(channel={'a': 1}), ['segment 1', 'unknown channel']),
+    (seg(shape=['sine']), ['segment 1', 'roll_deg', 'unknown shape']),
+    (seg(t0=10, t1=12), ['segment 1', 'roll_deg', 'duration_s']),
+    (seg(channel='altitude_m'), ['segment 1', 'altitude_m', 'altitude_hold']),
 ])
 def test_bad_segment_names_index_and_channel(bad, words):
     good = seg(channel='pitch_deg')
@@ -151,3 +156,24 @@ def test_load_file_and_errors(tmp_path):
     bad.write_text(yaml.safe_dump(_doc(seg(), seg(shape='zigzag'))))
     with pytest.raises(ValueError, match=r'segment 1 \(roll_deg\)'):
         sc.load(str(bad))
+
+
+def test_exponents_without_a_dot_are_numbers(tmp_path):
+    """``5e-1`` and ``1e1`` are numbers (YAML 1.2); quoted they stay strings and are refused."""
+    f = tmp_path / 'exp.yaml'
+    f.write_text('duration_s: 1e1\nsegments:\n'
+                 '  - {channel: roll_deg, shape: sine, t0: 1, t1: 2E+0, amplitude: 5e-1}\n')
+    scn = sc.load(str(f))
+    assert scn.duration_s == 10.0 and scn.segments[0].amplitude == 0.5
+    assert scn.segments[0].t1 == 2.0
+    f.write_text('duration_s: 10\nsegments:\n'
+                 '  - {channel: roll_deg, shape: sine, t0: 1, t1: 2, amplitude: "5e-1"}\n')
+    with pytest.raises(ValueError, match=r'segment 0 \(roll_deg\): amplitude must be a number'):
+        sc.load(str(f))
+
+
+def test_altitude_segments_with_hold_and_a_shortened_run_are_fine():
+    scn = sc.from_dict(_doc(seg(channel='altitude_m', t0=9, t1=20), altitude_hold=True))
+    assert scn.setpoint(9.5)['altitude'] > scn.base_altitude_m
+    import dataclasses
+    assert dataclasses.replace(sc.load('attitude'), duration_s=3.0).duration_s == 3.0

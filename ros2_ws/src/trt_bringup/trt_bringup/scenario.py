@@ -20,12 +20,16 @@ add. Shapes over ``[t0, t1)`` with amplitude A:
 - ``ramp``: 0 at ``t0`` rising linearly to ``A`` at ``t1``, then held at ``A``.
 
 Besides the four keys above, an optional ``description`` string is allowed at the top level.
-Every error is a ``ValueError`` raised at load time, naming the segment (index and channel).
+Every error is a ``ValueError`` raised at load time, naming the segment (index and channel):
+an unknown key, channel or shape, ``t1 <= t0``, a value that is not a number (``5e-1`` is one,
+as in YAML 1.2), a segment that starts at or after ``duration_s``, an ``altitude_m`` segment
+without ``altitude_hold: true``.
 """
 
 import dataclasses
 import math
 import pathlib
+import re
 
 import yaml
 
@@ -108,10 +112,10 @@ class Segment:
         if unknown:
             raise ValueError(f'{name}: unknown key(s) {", ".join(unknown)}; '
                              f'allowed: {", ".join(sorted(SEGMENT_KEYS))}')
-        if channel not in CHANNELS:
+        if not isinstance(channel, str) or channel not in CHANNELS:
             raise ValueError(f'{name}: unknown channel {channel!r}; '
                              f'allowed: {", ".join(CHANNELS)}')
-        if raw['shape'] not in SHAPES:
+        if not isinstance(raw['shape'], str) or raw['shape'] not in SHAPES:
             raise ValueError(f'{name}: unknown shape {raw["shape"]!r}; '
                              f'allowed: {", ".join(SHAPES)}')
         t0 = _number(raw['t0'], f'{name}: t0')
@@ -167,12 +171,14 @@ class Scenario:
     def windows(self):
         """Named time windows [s] of the segments, for per-segment metrics.
 
-        Returns a list of ``{'name', 'channel', 't0', 't1'}``; a step's window runs to the end.
+        Returns a list of ``{'name', 'channel', 'shape', 'amplitude', 't0', 't1'}``; a step's
+        window runs to the end.
         """
         out = []
         for i, s in enumerate(self.segments):
             t1 = self.duration_s if s.shape == 'step' else s.t1
-            out.append({'name': f'{i}:{s.channel}', 'channel': s.channel, 't0': s.t0, 't1': t1})
+            out.append({'name': f'{i}:{s.channel}', 'channel': s.channel, 'shape': s.shape,
+                        'amplitude': s.amplitude, 't0': s.t0, 't1': t1})
         return out
 
     def to_dict(self):
@@ -218,10 +224,27 @@ def from_dict(data, name='scenario'):
     if not isinstance(raw_segments, list):
         raise ValueError(f'scenario {name}: segments must be a list, got {raw_segments!r}')
     segments = tuple(Segment.parse(i, s) for i, s in enumerate(raw_segments))
+    for i, seg in enumerate(segments):
+        if seg.t0 >= duration:
+            raise ValueError(f'segment {i} ({seg.channel}): starts at t0 = {seg.t0:g} s, not '
+                             f'before the end of the scenario (duration_s {duration:g} s)')
+        if seg.channel == 'altitude_m' and not hold:
+            raise ValueError(f'segment {i} ({seg.channel}): altitude_m acts only with '
+                             'altitude_hold: true')
     description = data.get('description', '')
     if not isinstance(description, str):
         raise ValueError(f'scenario {name}: description must be a string')
     return Scenario(name, duration, position, attitude, hold, segments, description.strip())
+
+
+class _Loader(yaml.SafeLoader):
+    """YAML's safe loader, reading ``5e-1`` and ``1e3`` as numbers (YAML 1.2; 1.1 needs a dot)."""
+
+
+_Loader.add_implicit_resolver(
+    'tag:yaml.org,2002:float',
+    re.compile(r'^[-+]?(?:[0-9][0-9_]*)(?:\.[0-9_]*)?[eE][-+]?[0-9]+$'),
+    list('-+0123456789'))
 
 
 def builtin_names():
@@ -245,7 +268,7 @@ def load(spec):
         raise ValueError(f'no scenario {spec!r}: not a file and not a built-in '
                          f'({", ".join(builtin_names())})')
     try:
-        data = yaml.safe_load(path.read_text())
+        data = yaml.load(path.read_text(), Loader=_Loader)
     except yaml.YAMLError as exc:
         raise ValueError(f'scenario {name}: {path} is not valid YAML: {exc}') from None
     return from_dict(data, name)
