@@ -3,6 +3,7 @@
 import csv
 import json
 import os
+import re
 import shutil
 import subprocess
 
@@ -57,6 +58,8 @@ def test_bag_holds_every_message_published(domain, tmp_path, monkeypatch):
     assert len(np.unique(imu['header.stamp.sec'] * 10**9 + imu['header.stamp.nanosec'])) == 601
     _check_outputs(tmp_path / 'run', summary)
     _check_columns(tmp_path / 'run' / 'bag', monkeypatch)
+    assert summary['complete'] and summary['warnings'] == []
+    assert summary['metrics']['controller']['final_mode'] == 'active'
 
 
 def _check_columns(bag, monkeypatch):
@@ -233,8 +236,11 @@ def test_builtin_scenarios_on_the_thesis_model(domain, tmp_path, name):
     if name == 'altitude':             # sec. 6.3: 2 m held during the tilt motion
         assert m['altitude_hold']['setpoint_m'] == pytest.approx(2.0)
         assert m['altitude_hold']['max_abs_error_m'] < 0.1
-    if name == 'pitch-tracking':       # sec. 5.8: 0.1 rad sine tracked
+    if name == 'pitch-tracking':       # sec. 5.8: 0.1 rad sine tracked, with some lag
         assert 0.08 < np.radians(m['peak_pitch_deg']['abs']) < 0.13
+        for w in ('0:pitch_deg', '1:pitch_deg'):
+            tracking = m['windows'][w]['tracking']
+            assert 1.0 < tracking['phase_lag_deg'] < 15.0 and 0.8 < tracking['gain'] < 1.3
 
 
 def test_bad_scenario_is_refused_before_anything_starts(tmp_path):
@@ -264,6 +270,28 @@ def test_processes_mode_kill_estimator_enters_failsafe(domain, tmp_path):
     assert len(before) > 100 and set(before.tolist()) == {1}   # MODE_ACTIVE
     assert len(after) > 10 and set(after.tolist()) == {2}    # MODE_FAILSAFE
     _check_outputs(tmp_path / 'run', summary)
+    # ... and the run reports it (summary and the terminal table), from the bag
+    c = summary['metrics']['controller']
+    [entry] = c['failsafe_entries_t_s']
+    assert c['final_mode'] == 'failsafe' and t_kill < entry < t_kill + 0.2
+    assert c['modes']['failsafe'] >= 2.5 - entry - 0.01
+    assert summary['complete'] and summary['warnings'] == []
+    from trt_bringup.fly_cli import render_table
+    assert f'failsafe in flight from t = {entry:.3f} s' in render_table(summary)
+
+
+def test_processes_mode_killed_controller_stalls_and_says_so(domain, tmp_path):
+    """Lockstep without its controller stops: the outputs so far, a warning, exit status 1."""
+    out = tmp_path / 'run'
+    proc = subprocess.run([shutil.which('trt'), 'fly', 'hover', '--processes', '--duration',
+                           '3', '--kill', 'controller@1.5', '--out', str(out), '--json'],
+                          capture_output=True, text=True, timeout=300, env=domain)
+    assert proc.returncode == 1, proc.stderr
+    summary = json.loads(proc.stdout)
+    assert not summary['complete'] and 1.5 <= summary['run']['stalled_at_s'] < 1.6
+    assert 'the graph stopped at t = 1.5' in summary['warnings'][0]
+    assert 'controller was killed' in proc.stderr and 'Traceback' not in proc.stderr
+    _check_outputs(out, summary)
 
 
 def test_the_plant_holds_at_the_end_period():
@@ -339,3 +367,63 @@ def test_shared_time_source_is_one_raw_clock_subscription():
             ex.shutdown()
             for n in (*nodes, talker):
                 n.destroy_node()
+
+
+def test_run_warnings_name_what_is_missing():
+    """A lost message, a bag that ends early, a stall: one sentence each; none when whole."""
+    from trt_bringup.fly import run_warnings
+    from trt_bringup.scenario import load
+
+    scn = load('hover')
+    whole = {'sim_time_s': 4.0, 'published': {'/trt/imu': 1201, '/clock': 1201},
+             'recorded': {'/trt/imu': 1201, '/clock': 1201}}
+    assert run_warnings(scn, whole, {'end_s': 4.0}) == []
+    lost = dict(whole, recorded={'/trt/imu': 1200, '/clock': 1201})
+    assert run_warnings(scn, lost, {'end_s': 4.0}) == [
+        '/trt/imu: 1201 messages published, 1200 in the bag']
+    short = dict(whole, published=None, recorded=None,
+                 killed={'node': 'recorder', 't_sim_s': 1.5})
+    [w] = run_warnings(scn, short, {'end_s': 1.6})
+    assert 'the bag ends at t = 1.600 s' in w and 'recorder was killed' in w
+    stall = dict(whole, sim_time_s=1.5, stalled_at_s=1.5, published=None, recorded=None)
+    [w] = run_warnings(scn, stall, {'end_s': 1.5})
+    assert w.startswith('the graph stopped at t = 1.500 s of 20 s')
+
+
+def test_trt_fly_prints_one_json_object_or_the_table(domain, tmp_path, capfd):
+    """``trt fly --json``: one JSON object on stdout; without it the table, the bar to the end."""
+    from trt_bringup import cli
+
+    assert cli.main(['fly', 'hover', '--duration', '1', '--out', str(tmp_path / 'j'),
+                     '--json']) == 0
+    out = capfd.readouterr().out
+    summary = json.loads(out)
+    assert summary['complete'] and out.count('\n') == 1
+    assert json.loads((tmp_path / 'j' / 'summary.json').read_text())['sim_time_s'] == 1.0
+    assert cli.main(['fly', 'hover', '--duration', '1', '--out', str(tmp_path / 't')]) == 0
+    captured = capfd.readouterr()
+    for line in (r'sim / wall time +1\.00 s', r'peak_roll_deg +abs \d',
+                 'controller +active at the end'):
+        assert re.search(line, captured.out), line
+    assert re.search(r'100%.*\| 1\.0/1\.0 sim s', captured.err), captured.err
+
+
+def test_ctrl_c_leaves_a_readable_bag_and_says_where(domain, tmp_path):
+    """SIGINT mid-flight: exit status 130, the message names the bag, the bag reads."""
+    import signal
+    import time
+
+    out = tmp_path / 'run'
+    proc = subprocess.Popen([shutil.which('trt'), 'fly', 'hover', '--duration', '600', '--out',
+                             str(out)], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            text=True, env=domain)
+    deadline = time.monotonic() + 120
+    while not list(out.glob('bag/*.mcap')) and time.monotonic() < deadline:
+        time.sleep(0.2)
+    time.sleep(2.0)                                    # some seconds of flight in the bag
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 130, err
+    assert f'the bag so far is in {out / "bag"}' in err and 'trt plot' in err
+    imu = bagio.read_bag(out / 'bag', topics=['/trt/imu'])['/trt/imu']
+    assert len(imu) > 300

@@ -13,6 +13,36 @@ sys.path.insert(0, str(pathlib.Path(__file__).parent))  # the synthetic helper
 from synthetic import write_bag  # noqa: E402
 
 
+@pytest.mark.parametrize('lag_deg, gain', [(0.0, 1.0), (6.5, 1.1), (-3.0, 0.5)])
+def test_sine_window_tracking_lag_and_gain(lag_deg, gain):
+    """A pitch that is the setpoint's sine, scaled and delayed: that lag and gain back."""
+    t = np.arange(0.0, 12.0, 1 / 300)
+    w = {'name': 'p', 'channel': 'pitch_deg', 'shape': 'sine', 'amplitude': 5.0, 't0': 2.0,
+         't1': 6.0}
+    on = (t >= 2) & (t < 6)
+    pitch = np.where(on, gain * math.radians(5.0) * np.sin(
+        2 * np.pi * (t - 2) / 4 - math.radians(lag_deg)), 0.0)
+    m = metrics.attitude_metrics(t, 0 * t, pitch, 0 * t, [w])
+    tracking = m['windows']['p']['tracking']
+    assert tracking['phase_lag_deg'] == pytest.approx(lag_deg, abs=0.05)
+    assert tracking['gain'] == pytest.approx(gain, rel=1e-3)
+    roll_window = dict(w, channel='roll_deg')            # the roll stayed at 0: gain 0
+    m = metrics.attitude_metrics(t, 0 * t, pitch, 0 * t, [roll_window, dict(w, name='q',
+                                                                            shape='pulse')])
+    assert m['windows']['p']['tracking']['gain'] == 0.0 and 'tracking' not in m['windows']['q']
+
+
+def test_controller_modes_and_failsafe_entries():
+    """Time per mode, and only the failsafe entered from active counts as one in flight."""
+    t = np.arange(0, 100) * 0.01
+    mode = np.array([2] * 10 + [1] * 40 + [2] * 20 + [1] * 30)
+    c = metrics.controller_metrics(t, mode)
+    assert c['final_mode'] == 'active' and c['failsafe_entries_t_s'] == [0.5]
+    assert c['modes']['failsafe'] == pytest.approx(0.3) and c['modes']['active'] == (
+        pytest.approx(0.7))
+    assert [x['mode'] for x in c['changes']] == ['active', 'failsafe', 'active']
+
+
 def test_attitude_and_position_windows():
     t = np.linspace(0.0, 10.0, 1001)
     roll = np.where((t >= 2) & (t < 4), -0.02 * np.sin(np.pi * (t - 2)), 0.0)

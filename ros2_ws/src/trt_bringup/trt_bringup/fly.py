@@ -68,11 +68,10 @@ def run_parameters(scn, seed=0, ideal_sensors=False, realtime=False, effects=Non
     """Per-node parameter values for one run: sim.yaml + scenario + command-line choices."""
     params = {n: dict(v) for n, v in (base or load_sim_params()).items()}
     plant = params['plant']
+    plant.update(scenario_parameters(scn)['plant'])
     plant.update({
         'seed': int(seed), 'ideal_sensors': bool(ideal_sensors),
         'mode': 'realtime' if realtime else 'lockstep',
-        'initial_position': [float(v) for v in scn.initial_position_m],
-        'initial_attitude_deg': [float(v) for v in scn.initial_attitude_deg],
     })
     if effects is not None:
         plant.update({f'effects.{k}': v for k, v in effects.items()})
@@ -84,6 +83,16 @@ def run_parameters(scn, seed=0, ideal_sensors=False, realtime=False, effects=Non
     if out_dir is not None:
         params['recorder']['output'] = str(pathlib.Path(out_dir) / 'bag')
     return params
+
+
+def scenario_parameters(scn):
+    """What a scenario sets in the nodes' parameters: ``{'plant': {...}}``.
+
+    The initial position [m] and attitude [deg] of the plant. ``trt fly`` and the launch
+    files both take them from here (the pilot reads the scenario itself).
+    """
+    return {'plant': {'initial_position': [float(v) for v in scn.initial_position_m],
+                      'initial_attitude_deg': [float(v) for v in scn.initial_attitude_deg]}}
 
 
 def _overrides(values):
@@ -148,19 +157,30 @@ class Progress:
     def update(self, t_s):
         """Advance the bar to sim time ``t_s`` [s] (at most every 0.1 s of sim time)."""
         if self.bar is not None and t_s - self.last >= 0.1:
-            self.bar.update(round(t_s - self.last, 2))
-            self.last = t_s
+            self._show(t_s)
 
-    def close(self):
-        """Finish the bar (idempotent)."""
+    def close(self, t_s=None):
+        """Finish the bar (idempotent), at sim time ``t_s`` [s] if given (the run's end)."""
         if self.bar is not None:
+            if t_s is not None and t_s > self.last:
+                self._show(t_s)
             self.bar.close()
             self.bar = None
 
+    def _show(self, t_s):
+        """The bar at ``t_s`` [s], in steps of 0.01 s (so the end shows exactly the total)."""
+        self.bar.update(round(t_s, 2) - round(self.last, 2))
+        self.last = t_s
+
 
 def default_out_dir(scenario_name, root='runs'):
-    """``runs/<scenario>-<YYYYmmdd-HHMMSS>``."""
-    return pathlib.Path(root) / f'{scenario_name}-{time.strftime("%Y%m%d-%H%M%S")}'
+    """``runs/<scenario>-<YYYYmmdd-HHMMSS>`` (``-2``, ``-3``, ... if that one is taken)."""
+    base = pathlib.Path(root) / f'{scenario_name}-{time.strftime("%Y%m%d-%H%M%S")}'
+    path, n = base, 1
+    while path.exists():
+        n += 1
+        path = base.with_name(f'{base.name}-{n}')
+    return path
 
 
 def python_stack(ctx, params):
@@ -220,11 +240,16 @@ def fly(scenario, out_dir=None, seed=0, ideal_sensors=False, realtime=False, pro
     if params_hook is not None:
         params_hook(params)
     t0 = time.monotonic()
-    if processes:
-        run = _fly_processes(scn, params, Progress(scn.duration_s, progress), kill)
-    else:
-        run = _fly_composed(scn, params, Progress(scn.duration_s, progress), stack,
-                            intra_process=not dds)
+    try:
+        if processes:
+            run = _fly_processes(scn, params, Progress(scn.duration_s, progress), kill)
+        else:
+            run = _fly_composed(scn, params, Progress(scn.duration_s, progress), stack,
+                                intra_process=not dds)
+    except KeyboardInterrupt:
+        print(f'trt fly: interrupted; the bag so far is in {out / "bag"} '
+              f'(`trt plot {out / "bag"}` makes the plots and the CSV)', file=sys.stderr)
+        raise
     wall = time.monotonic() - t0
     summary = _finish(scn, out, run, wall, dict(seed=seed, ideal_sensors=ideal_sensors,
                                                  realtime=realtime, processes=processes,
@@ -284,7 +309,7 @@ def _fly_composed(scn, params, progress, stack, intra_process=True):
         finally:
             loop_wall = time.monotonic() - t_loop
             loop_cpu = time.process_time() - cpu_loop
-            progress.close()
+            progress.close(plant.core.time_ns * 1e-9)
             plant.pause()                      # real time: the last period's rest goes out
             _drain(executor, recorder, counter)
             bag_counts = recorder.close()
@@ -463,6 +488,12 @@ def _drain(executor, recorder, counter, timeout_s=5.0):
         executor.spin_once(timeout_sec=0.01)
 
 
+#: --processes: wall seconds without sim-time progress after which the run is called stalled
+#: (the plant waits for a command that will not come), normally and after a ``--kill``.
+STALL_S = 60.0
+STALL_AFTER_KILL_S = 10.0
+
+
 def _fly_processes(scn, params, progress, kill):
     """Each node its own process (the ``ros2 run`` executables); returns run facts."""
     import rclpy
@@ -511,6 +542,7 @@ def _fly_processes(scn, params, progress, kill):
         end = scn.duration_s
         last_progress = time.monotonic()
         last_t = -1.0
+        stalled = None
         while latest['t'] < end - 1e-9:
             ex.spin_once(timeout_sec=0.1)
             progress.update(latest['t'])
@@ -523,11 +555,14 @@ def _fly_processes(scn, params, progress, kill):
                                        + _tail(logs[name]))
             if latest['t'] > last_t:
                 last_t, last_progress = latest['t'], time.monotonic()
-            elif time.monotonic() - last_progress > 60.0:
-                raise RuntimeError(f'the graph stopped at t = {latest["t"]:.3f} s')
-        progress.close()
-        fut = step.call_async(Step.Request(action=Step.Request.ACTION_PAUSE))
-        _spin_future(ex, fut, 10.0)
+            elif time.monotonic() - last_progress > (STALL_AFTER_KILL_S if killed
+                                                     else STALL_S):
+                stalled = latest['t']              # (a killed plant or controller, say)
+                break
+        progress.close(latest['t'])
+        if procs['plant'].poll() is None:
+            fut = step.call_async(Step.Request(action=Step.Request.ACTION_PAUSE))
+            _spin_future(ex, fut, 10.0)
     finally:
         progress.close()
         for name in reversed(order):                  # the recorder last, so it hears the rest
@@ -546,7 +581,7 @@ def _fly_processes(scn, params, progress, kill):
             f.close()
         tmp.cleanup()
     return {'sim_time_s': latest['t'], 'published': None, 'recorded': None,
-            'periods': None, 'killed': killed,
+            'periods': None, 'killed': killed, 'stalled_at_s': stalled,
             'returncodes': {n: p.returncode for n, p in procs.items()}}
 
 
@@ -595,6 +630,7 @@ def _finish(scn, out, run, wall, options):
 
     outputs = make_outputs(out / 'bag', out, scenario=scn, title=f'trt fly {scn.name}')
     sim = run['sim_time_s']
+    warnings = run_warnings(scn, run, outputs)
     summary = {
         'scenario': scn.name,
         'out_dir': str(out),
@@ -609,9 +645,44 @@ def _finish(scn, out, run, wall, options):
         'bag_topics': outputs['topics'],
         'files': outputs['files'],
         'metrics': outputs['metrics'],
+        'complete': not warnings,
+        'warnings': warnings,
     }
     (out / 'summary.json').write_text(json.dumps(summary, indent=2, default=_json_default))
     return json.loads(json.dumps(summary, default=_json_default))
+
+
+#: Sim time [s] a bag may end before the run's last period and still count as complete (the
+#: recorder's last 0.25 s flush window at 10 x real time, and a period's messages).
+BAG_END_TOLERANCE_S = 0.05
+
+
+def run_warnings(scn, run, outputs):
+    """What went wrong in a run, one sentence each (empty: the run and its bag are complete).
+
+    A stall before the scenario's end (``--processes``: a killed plant or controller), messages
+    published but not in the bag (composed: the counts are known), a bag that ends before the
+    run did (a killed recorder).
+    """
+    out = []
+    killed = run.get('killed')
+    if run.get('stalled_at_s') is not None:
+        why = (f" after {killed['node']} was killed at t = {killed['t_sim_s']:.3f} s"
+               if killed else '')
+        out.append(f"the graph stopped at t = {run['stalled_at_s']:.3f} s of "
+                   f'{scn.duration_s:g} s{why} (lockstep waits for every command)')
+    published, recorded = run.get('published'), run.get('recorded')
+    if published and recorded is not None:
+        for topic, n in sorted(published.items()):
+            if topic in recorded and recorded[topic] != n:
+                out.append(f'{topic}: {n} messages published, {recorded[topic]} in the bag')
+    end = outputs.get('end_s')
+    if end is None or end < run['sim_time_s'] - BAG_END_TOLERANCE_S:
+        out.append(f"the bag ends at t = {end if end is not None else 0:.3f} s, the run at "
+                   f"{run['sim_time_s']:.3f} s" + (
+                       ' (the recorder was killed)' if killed and killed['node'] == 'recorder'
+                       else ''))
+    return out
 
 
 def _json_default(obj):

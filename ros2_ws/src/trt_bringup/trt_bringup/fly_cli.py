@@ -1,8 +1,10 @@
 """``trt fly SCENARIO``: the main job, the whole graph in simulation (see ``trt_bringup.fly``)."""
 
 import pathlib
+import sys
 
 from trt_bringup import fly as fly_mod
+from trt_bringup.cli import to_json
 
 
 def _parse_kill(text):
@@ -20,16 +22,28 @@ def _parse_kill(text):
 
 
 def _fly(args):
-    """Run ``trt fly``; print the metrics table unless ``--json``."""
-    summary = fly_mod.fly(
-        args.scenario, out_dir=args.out, seed=args.seed, ideal_sensors=args.ideal_sensors,
-        realtime=args.realtime, processes=args.processes,
-        effects=fly_mod.parse_effects(args.effects), progress=not args.json,
-        kill=_parse_kill(args.kill), duration=args.duration, dds=args.dds)
+    """Run ``trt fly``; print the metrics table unless ``--json``.
+
+    Exit status 1 (after the outputs are written and printed) when the run is not complete
+    (``summary['warnings']``, also printed on stderr), or when the graph failed to run (a node
+    process that exited, a graph that did not start: the reason on stderr).
+    """
+    try:
+        summary = fly_mod.fly(
+            args.scenario, out_dir=args.out, seed=args.seed, ideal_sensors=args.ideal_sensors,
+            realtime=args.realtime, processes=args.processes,
+            effects=fly_mod.parse_effects(args.effects), progress=not args.json,
+            kill=_parse_kill(args.kill), duration=args.duration, dds=args.dds)
+    except RuntimeError as exc:
+        print(f'trt fly: error: {exc}', file=sys.stderr)
+        return 1
     if args.json:
-        return summary
-    print(render_table(summary))
-    return 0
+        print(to_json(summary))
+    else:
+        print(render_table(summary))
+    for warning in summary['warnings']:
+        print(f'trt fly: warning: {warning}', file=sys.stderr)
+    return 0 if summary['complete'] else 1
 
 
 def render_table(summary):
@@ -47,6 +61,14 @@ def render_table(summary):
             elif isinstance(v, float):
                 v = f'{v:.3f}'
             rows.append((key, v))
+    c = m.get('controller')
+    if c:
+        entries = c['failsafe_entries_t_s']
+        rows.append(('controller', f"{c['final_mode']} at the end" + (
+            '; failsafe in flight from t = ' + ', '.join(f'{t:.3f}' for t in entries)
+            + f" s ({c['failsafe_s']:.2f} s in failsafe in all)" if entries else '')))
+    if summary.get('warnings'):
+        rows.append(('complete', 'no: ' + '; '.join(summary['warnings'])))
     width = max(len(k) for k, _ in rows)
     return '\n'.join(f'{k:<{width}}  {v}' for k, v in rows)
 

@@ -81,9 +81,28 @@ def attitude_metrics(t, roll, pitch, yaw, windows=()):
             'yaw_change_deg': _deg(_at(t, yaw, w['t1']) - y0),
             'max_yaw_deviation_deg': _deg(np.max(np.abs(yaw[m] - y0))),
         }
+        angle = {'roll_deg': roll, 'pitch_deg': pitch}.get(w.get('channel'))
+        if w.get('shape') == 'sine' and angle is not None and w.get('amplitude'):
+            per[w['name']]['tracking'] = sine_tracking(t[m], np.asarray(angle)[m], w)
     if per:
         out['windows'] = per
     return out
+
+
+def sine_tracking(t, angle, window):
+    """How an angle [rad] followed a sine segment's setpoint over its window (sec. 5.8).
+
+    ``window``: ``{'t0', 't1', 'amplitude'}`` (amplitude in deg, one period over [t0, t1)).
+    Returns ``phase_lag_deg`` (> 0: the angle lags; ``trt_control.closed_loop.phase_lag``,
+    a Fourier fit at the segment's frequency) and ``gain`` (the angle's amplitude over the
+    setpoint's).
+    """
+    from trt_control.closed_loop import phase_lag
+
+    period = window['t1'] - window['t0']
+    ref = math.radians(window['amplitude']) * np.sin(2 * np.pi * (t - window['t0']) / period)
+    lag, gain = phase_lag(t, ref, angle, period)
+    return {'phase_lag_deg': lag, 'gain': gain}
 
 
 def _displacement(t, x, y, z, t0, t1):
@@ -171,6 +190,34 @@ def trajectory_metrics(traj, windows=(), setpoint=None, thrust_max=THRUST_MAX_N,
     return out
 
 
+#: trt_msgs/ControllerStatus ``mode`` values.
+CONTROLLER_MODES = {0: 'disarmed', 1: 'active', 2: 'failsafe'}
+CONTROLLER_STATUS = '/trt/controller_status'
+
+
+def controller_metrics(t, mode, max_changes=20):
+    """What the controller did, from its status stream: ``t`` [s], ``mode`` (N,) values.
+
+    ``final_mode``; ``modes``: time [s] in each mode seen (a sample lasts until the next);
+    ``failsafe_s``: the time in failsafe; ``failsafe_entries_t_s``: sim times [s] it went from
+    active into failsafe (lost its attitude input in flight; not the failsafe of the start,
+    before the first attitude); ``changes``: the first ``max_changes`` mode changes as
+    ``{'t_s', 'mode'}``.
+    """
+    t = np.asarray(t, dtype=float)
+    order = np.argsort(t, kind='stable')
+    t, mode = t[order], np.asarray(mode)[order].astype(int)
+    names = [CONTROLLER_MODES.get(m, f'mode {m}') for m in mode.tolist()]
+    modes = {}
+    for name, d in zip(names, _dt(t)):
+        modes[name] = modes.get(name, 0.0) + float(d)
+    change = np.flatnonzero(np.diff(mode)) + 1
+    entries = [float(t[i]) for i in change if mode[i] == 2 and mode[i - 1] == 1]
+    return {'final_mode': names[-1], 'modes': modes, 'failsafe_s': modes.get('failsafe', 0.0),
+            'failsafe_entries_t_s': entries,
+            'changes': [{'t_s': float(t[i]), 'mode': names[i]} for i in change[:max_changes]]}
+
+
 def summarize(series, windows=(), scenario=None, thrust_max=THRUST_MAX_N,
               tilt_limit=TILT_LIMIT_RAD):
     """Metrics from ``bagio.read_bag`` output; uses whatever the bag has. JSON-able dict.
@@ -179,7 +226,16 @@ def summarize(series, windows=(), scenario=None, thrust_max=THRUST_MAX_N,
     ``ground_truth``). Otherwise attitude from ``/trt/attitude`` and actuators from
     ``/trt/actuator_command`` (source ``estimate``); no position metrics. Altitude hold uses
     ``/trt/setpoint`` if recorded, else ``scenario``. ``windows`` default to the scenario's.
+    With ``/trt/controller_status``: ``controller`` (:func:`controller_metrics`).
     """
+    out = _summarize(series, windows, scenario, thrust_max, tilt_limit)
+    status = series.get(CONTROLLER_STATUS)
+    if status is not None and len(status) and 'mode' in status:
+        out['controller'] = controller_metrics(status.t, status['mode'])
+    return out
+
+
+def _summarize(series, windows, scenario, thrust_max, tilt_limit):
     from trt_bringup.bagio import GROUND_TRUTH, trajectory
     if scenario is not None and not windows:
         windows = scenario.windows()

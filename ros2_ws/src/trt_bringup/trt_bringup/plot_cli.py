@@ -7,10 +7,13 @@ whose recorder was killed is repaired first (see :func:`trt_bringup.recorder.rep
 
 import pathlib
 
+import numpy as np
+
 from trt_bringup import bagio, metrics, plotting
 
 #: Topics decoded for the outputs (all topics are still counted).
-PLOT_TOPICS = (bagio.GROUND_TRUTH, '/trt/attitude', '/trt/actuator_command', '/trt/setpoint')
+PLOT_TOPICS = (bagio.GROUND_TRUTH, '/trt/attitude', '/trt/actuator_command', '/trt/setpoint',
+               metrics.CONTROLLER_STATUS)
 
 
 def make_outputs(bag_dir, out_dir, scenario=None, title=''):
@@ -18,7 +21,8 @@ def make_outputs(bag_dir, out_dir, scenario=None, title=''):
 
     ``scenario``: optional :class:`~trt_bringup.scenario.Scenario` for per-segment windows and
     the altitude setpoint. Returns ``{'bag', 'files', 'topics': {topic: {'type', 'count'}},
-    'metrics', 'repaired'}``. ``ValueError`` if ``bag_dir`` is missing or not a bag.
+    'metrics', 'repaired', 'end_s'}`` (``end_s``: the latest time [s] of the decoded topics).
+    ``ValueError`` if ``bag_dir`` is missing or not a bag.
     """
     bag_dir = pathlib.Path(bag_dir)
     from trt_bringup.recorder import needs_repair
@@ -39,6 +43,7 @@ def make_outputs(bag_dir, out_dir, scenario=None, title=''):
     files += [str(p) for p in plotting.plot_all(series, out_dir / 'plots', title)]
     result = {
         'bag': str(bag_dir),
+        'end_s': max((float(np.max(s.t)) for s in series.values() if len(s)), default=None),
         'repaired': bool(repaired),
         'files': files,
         'topics': info['topics'],
