@@ -427,3 +427,31 @@ def test_ctrl_c_leaves_a_readable_bag_and_says_where(domain, tmp_path):
     assert f'the bag so far is in {out / "bag"}' in err and 'trt plot' in err
     imu = bagio.read_bag(out / 'bag', topics=['/trt/imu'])['/trt/imu']
     assert len(imu) > 300
+
+
+def _topic_hashes(bag):
+    """Per topic: message count and the SHA-256 of its messages' bytes, in bag order."""
+    import hashlib
+
+    from rosbags.rosbag2 import Reader
+
+    out = {}
+    with Reader(bag) as reader:
+        for conn, _t, raw in reader.messages():
+            n, h = out.setdefault(conn.topic, [0, hashlib.sha256()])
+            out[conn.topic][0] = n + 1
+            h.update(raw)
+    return {t: (n, h.hexdigest()) for t, (n, h) in out.items()}
+
+
+def test_lockstep_runs_are_deterministic_and_the_seed_matters(domain, tmp_path):
+    """Two composed runs with one seed record the same bytes on every topic; another seed
+    changes the sensor noise (and so what the estimator and controller did), not the clock."""
+    runs = [tmp_path / name for name in ('a', 'b', 'c')]
+    for out, seed in zip(runs, (0, 0, 1)):
+        fly('attitude', out_dir=out, duration=3.0, seed=seed)
+    a, b, c = (_topic_hashes(out / 'bag') for out in runs)
+    assert a == b and len(a) >= 10
+    assert a['/clock'] == c['/clock']
+    for topic in ('/trt/imu', '/trt/attitude', '/trt/actuator_command', '/trt/ground_truth'):
+        assert a[topic][0] == c[topic][0] and a[topic][1] != c[topic][1], topic
