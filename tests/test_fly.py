@@ -445,8 +445,11 @@ def _topic_hashes(bag):
 
 
 def test_lockstep_runs_are_deterministic_and_the_seed_matters(domain, tmp_path):
-    """Two composed runs with one seed record the same bytes on every topic; another seed
-    changes the sensor noise (and so what the estimator and controller did), not the clock."""
+    """Two composed runs with one seed record the same bytes on every topic.
+
+    Another seed changes the sensor noise (and so what the estimator and controller did), not
+    the clock.
+    """
     runs = [tmp_path / name for name in ('a', 'b', 'c')]
     for out, seed in zip(runs, (0, 0, 1)):
         fly('attitude', out_dir=out, duration=3.0, seed=seed)

@@ -9,7 +9,7 @@ import pathlib
 
 import numpy as np
 
-from trt_bringup import bagio, metrics, plotting
+from trt_bringup import bagio, metrics
 
 #: Topics decoded for the outputs (all topics are still counted).
 PLOT_TOPICS = (bagio.GROUND_TRUTH, '/trt/attitude', '/trt/actuator_command', '/trt/setpoint',
@@ -40,6 +40,8 @@ def make_outputs(bag_dir, out_dir, scenario=None, title=''):
         files.append(str(csv))
     else:
         notes.append('no /trt/ground_truth: trajectory.csv, position panel and 3D path skipped')
+    from trt_bringup import plotting  # (matplotlib: not for every trt command)
+
     files += [str(p) for p in plotting.plot_all(series, out_dir / 'plots', title)]
     result = {
         'bag': str(bag_dir),

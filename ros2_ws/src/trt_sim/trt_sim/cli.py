@@ -11,8 +11,6 @@ import math
 
 import numpy as np
 
-from .linearize import U2_THESIS, jacobians
-
 
 def parse_floats(text, n, name):
     """Parse ``n`` comma-separated finite floats from ``text``; ValueError naming ``name``."""
@@ -41,6 +39,7 @@ def _cmd_trim(args):
 
 def _cmd_linearize(args):
     """``trt model linearize``: A, B of eq. 5.2 at x0 = 0 and u0 (Appendix A)."""
+    from .linearize import U2_THESIS, jacobians  # (numba: not for every trt command)
     u0 = parse_floats(args.u0, 6, '--u0') if args.u0 is not None else list(U2_THESIS)
     a, b = jacobians((0.0,) * 6, u0)
     return {'A': a.tolist(), 'B': b.tolist(), 'x0': [0.0] * 6, 'u0': u0}
