@@ -414,9 +414,12 @@ def test_ctrl_c_leaves_a_readable_bag_and_says_where(domain, tmp_path):
     import time
 
     out = tmp_path / 'run'
+    # A shell that starts the tests in the background (CI) makes them ignore SIGINT, and its
+    # children would too: the child gets the default disposition back, as in a terminal.
     proc = subprocess.Popen([shutil.which('trt'), 'fly', 'hover', '--duration', '600', '--out',
                              str(out)], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                            text=True, env=domain)
+                            text=True, env=domain,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     deadline = time.monotonic() + 120
     while not list(out.glob('bag/*.mcap')) and time.monotonic() < deadline:
         time.sleep(0.2)
