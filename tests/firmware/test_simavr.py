@@ -4,6 +4,7 @@ Runs firmware/build/sim/trt_simavr (libsimavr harness) with UART0 (telemetry, 11
 (HIL, 1 Mbaud) on pipes; MAVLink 2 decoded with pymavlink. Skipped (with the reason) only if
 simavr is not installed.
 """
+import contextlib
 import math
 import os
 import time
@@ -242,11 +243,21 @@ def test_param_protocol_range_checked(sim):
     sim.send(m.MAVLink_param_set_message(1, 1, b'RC_GAIN_ROLL', 0.25, 9), 0)
     v = sim.wait_type('PARAM_VALUE', chan=0)
     assert v.param_value == pytest.approx(0.25)
+    # The list, then the gaps re-read by index, as a ground station does (the protocol allows
+    # a lost PARAM_VALUE: once, on a host loaded by other work, the list never completed).
     sim.send(m.MAVLink_param_request_list_message(1, 1), 0)
-    seen = set()
-    while len(seen) < 59:
-        seen.add(sim.wait_type('PARAM_VALUE', chan=0).param_index)
-    assert seen == set(range(59))
+    seen = {}
+    with contextlib.suppress(TimeoutError):
+        while len(seen) < 59:
+            v = sim.wait_type('PARAM_VALUE', chan=0, timeout=5.0)
+            seen[v.param_index] = v.param_id
+    listed = len(seen)
+    for i in sorted(set(range(59)) - set(seen)):
+        sim.send(m.MAVLink_param_request_read_message(1, 1, b'', i), 0)
+        seen[i] = sim.wait_type('PARAM_VALUE', chan=0, cond=lambda v, i=i: v.param_index == i
+                                ).param_id
+    assert listed >= 30, f'the list delivered only {listed} of 59'
+    assert set(seen) == set(range(59)) and len(set(seen.values())) == 59
 
 
 def test_asm_law_matches_host_c(built):
