@@ -388,6 +388,10 @@ def test_run_warnings_name_what_is_missing():
     stall = dict(whole, sim_time_s=1.5, stalled_at_s=1.5, published=None, recorded=None)
     [w] = run_warnings(scn, stall, {'end_s': 1.5})
     assert w.startswith('the graph stopped at t = 1.500 s of 20 s')
+    [w] = run_warnings(scn, whole, {'end_s': 4.0, 'late_topics': {'/trt/imu': 3.38}})
+    assert w == 'the bag misses the start of /trt/imu (from 3.38 s)'
+    [w] = run_warnings(scn, dict(whole, foreign_publishers={'/clock': 1}), {'end_s': 4.0})
+    assert 'other processes published' in w and '/clock: 1' in w and 'ROS_DOMAIN_ID' in w
 
 
 def test_trt_fly_prints_one_json_object_or_the_table(domain, tmp_path, capfd):
@@ -461,3 +465,10 @@ def test_lockstep_runs_are_deterministic_and_the_seed_matters(domain, tmp_path):
     assert a['/clock'] == c['/clock']
     for topic in ('/trt/imu', '/trt/attitude', '/trt/actuator_command', '/trt/ground_truth'):
         assert a[topic][0] == c[topic][0] and a[topic][1] != c[topic][1], topic
+
+
+@pytest.mark.parametrize('t', [-1.0, 0.0, 20.0, 99.0])
+def test_kill_outside_the_run_is_refused_before_anything_starts(tmp_path, t):
+    with pytest.raises(ValueError, match=r'--kill: estimator@.* is not within the run'):
+        fly('hover', out_dir=tmp_path / 'run', processes=True, kill=('estimator', t))
+    assert not (tmp_path / 'run').exists()

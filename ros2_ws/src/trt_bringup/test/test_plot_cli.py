@@ -49,3 +49,20 @@ def test_plot_errors(tmp_path):
     (tmp_path / 'junk' / 'junk.mcap').write_bytes(b'not an mcap file at all')
     with pytest.raises(ValueError, match='junk'):
         _run([str(tmp_path / 'junk')])
+
+
+def test_late_topics_are_named():
+    """A topic whose first message comes 0.5 s or more after the others' is reported."""
+    import numpy as np
+
+    from trt_bringup import bagio, plot_cli
+
+    def series(topic, t0):
+        t = np.arange(t0, 4.0, 0.01)
+        return bagio.Series(topic, 'x/msg/Y', t, t, {})
+
+    s = {'/a': series('/a', 0.0), '/b': series('/b', 0.49), '/c': series('/c', 3.38)}
+    assert plot_cli.late_topics(s) == {'/c': pytest.approx(3.38)}
+    s['/e'] = bagio.Series('/e', 'x/msg/Y', np.array([]), np.array([]), {})
+    del s['/c']
+    assert plot_cli.late_topics(s) == {} and plot_cli.late_topics({}) == {}

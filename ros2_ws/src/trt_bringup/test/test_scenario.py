@@ -177,3 +177,10 @@ def test_altitude_segments_with_hold_and_a_shortened_run_are_fine():
     assert scn.setpoint(9.5)['altitude'] > scn.base_altitude_m
     import dataclasses
     assert dataclasses.replace(sc.load('attitude'), duration_s=3.0).duration_s == 3.0
+
+
+def test_initial_must_be_a_mapping_or_left_empty():
+    assert sc.from_dict(_doc(initial=None)).initial_position_m == sc.DEFAULT_POSITION_M
+    for bad in ([], 0, 'up'):
+        with pytest.raises(ValueError, match='initial must be a mapping'):
+            sc.from_dict(_doc(initial=bad))

@@ -230,6 +230,9 @@ def fly(scenario, out_dir=None, seed=0, ideal_sensors=False, realtime=False, pro
         scn = dataclasses.replace(scn, duration_s=float(duration))
     if kill is not None and not processes:
         raise ValueError('--kill needs --processes (a composed graph has one process)')
+    if kill is not None and not 0.0 < kill[1] < scn.duration_s:
+        raise ValueError(f'--kill: {kill[0]}@{kill[1]:g} is not within the run (0 to '
+                         f'{scn.duration_s:g} s of sim time)')
     if dds and processes:
         raise ValueError('--dds is for the composed graph (--processes always uses DDS)')
     out = pathlib.Path(out_dir) if out_dir is not None else default_out_dir(scn.name)
@@ -303,9 +306,16 @@ def _fly_composed(scn, params, progress, stack, intra_process=True):
         t_loop = time.monotonic()
         cpu_loop = time.process_time()
         plant.resume()
+        stalled = None
         try:
+            last_k, last_progress = -1, time.monotonic()
             while not done.done():
                 _spin_until(executor, done, 1.0)
+                if plant.core.k != last_k:
+                    last_k, last_progress = plant.core.k, time.monotonic()
+                elif time.monotonic() - last_progress > STALL_S:
+                    stalled = plant.core.time_ns * 1e-9    # (no command for a minute)
+                    break
         finally:
             loop_wall = time.monotonic() - t_loop
             loop_cpu = time.process_time() - cpu_loop
@@ -313,7 +323,9 @@ def _fly_composed(scn, params, progress, stack, intra_process=True):
             plant.pause()                      # real time: the last period's rest goes out
             _drain(executor, recorder, counter)
             bag_counts = recorder.close()
+        foreign = _foreign_publishers(nodes)
         return {'sim_time_s': plant.core.time_ns * 1e-9, 'loop_wall_s': loop_wall,
+                'stalled_at_s': stalled, 'foreign_publishers': foreign,
                 'loop_realtime_factor': plant.core.time_ns * 1e-9 / loop_wall,
                 'loop_cpu_s': loop_cpu,
                 'published': dict(counter.counts),
@@ -368,6 +380,22 @@ def _end_future(plant, end_ns, progress):
     if plant.core.time_ns >= end_ns:
         done.set_result(plant.core.time_ns)
     return done
+
+
+def _foreign_publishers(nodes):
+    """Topics of the graph with more publishers than the composed nodes have: ``{topic: n}``.
+
+    Another graph on the same ``ROS_DOMAIN_ID`` (two ``trt fly`` runs in one shell, say)
+    publishes on the same topics, and the two graphs then hear each other's messages.
+    """
+    own = {}
+    for node in nodes:
+        for pub in node.publishers:
+            if pub.topic_name != '/parameter_events' and pub.topic_name != '/rosout':
+                own[pub.topic_name] = own.get(pub.topic_name, 0) + 1
+    probe = nodes[0]
+    return {t: probe.count_publishers(t) - n for t, n in sorted(own.items())
+            if probe.count_publishers(t) > n}
 
 
 def _spin_until(executor, future, timeout_s):
@@ -488,8 +516,8 @@ def _drain(executor, recorder, counter, timeout_s=5.0):
         executor.spin_once(timeout_sec=0.01)
 
 
-#: --processes: wall seconds without sim-time progress after which the run is called stalled
-#: (the plant waits for a command that will not come), normally and after a ``--kill``.
+#: Wall seconds without sim-time progress after which a run is called stalled (the plant
+#: waits for a command that will not come), normally and (``--processes``) after a ``--kill``.
 STALL_S = 60.0
 STALL_AFTER_KILL_S = 10.0
 
@@ -660,22 +688,35 @@ BAG_END_TOLERANCE_S = 0.05
 def run_warnings(scn, run, outputs):
     """What went wrong in a run, one sentence each (empty: the run and its bag are complete).
 
-    A stall before the scenario's end (``--processes``: a killed plant or controller), messages
-    published but not in the bag (composed: the counts are known), a bag that ends before the
-    run did (a killed recorder).
+    A stall before the scenario's end (``--processes``: a killed plant or controller; composed:
+    no command for :data:`STALL_S`), other processes publishing on the graph's topics (another
+    graph on the same domain), messages published but not in the bag (composed: the counts are
+    known), a bag that ends before the run did (a killed recorder).
     """
     out = []
     killed = run.get('killed')
     if run.get('stalled_at_s') is not None:
         why = (f" after {killed['node']} was killed at t = {killed['t_sim_s']:.3f} s"
                if killed else '')
+        how = ('no plant, no sim time' if killed and killed['node'] == 'plant'
+               else 'lockstep waits for every command')
         out.append(f"the graph stopped at t = {run['stalled_at_s']:.3f} s of "
-                   f'{scn.duration_s:g} s{why} (lockstep waits for every command)')
+                   f'{scn.duration_s:g} s{why} ({how})')
+    foreign = run.get('foreign_publishers')
+    if foreign:
+        out.append("other processes published on the graph's topics ("
+                   + ', '.join(f'{t}: {n}' for t, n in foreign.items()) + '): another graph '
+                   f"on ROS_DOMAIN_ID {os.environ.get('ROS_DOMAIN_ID', '0')}? Its messages "
+                   "mixed with this one's; give each run its own domain")
     published, recorded = run.get('published'), run.get('recorded')
     if published and recorded is not None:
         for topic, n in sorted(published.items()):
             if topic in recorded and recorded[topic] != n:
                 out.append(f'{topic}: {n} messages published, {recorded[topic]} in the bag')
+    late = outputs.get('late_topics')
+    if late:
+        out.append('the bag misses the start of ' + ', '.join(
+            f'{t} (from {x:.2f} s)' for t, x in late.items()))
     end = outputs.get('end_s')
     if end is None or end < run['sim_time_s'] - BAG_END_TOLERANCE_S:
         out.append(f"the bag ends at t = {end if end is not None else 0:.3f} s, the run at "

@@ -21,7 +21,8 @@ def make_outputs(bag_dir, out_dir, scenario=None, title=''):
 
     ``scenario``: optional :class:`~trt_bringup.scenario.Scenario` for per-segment windows and
     the altitude setpoint. Returns ``{'bag', 'files', 'topics': {topic: {'type', 'count'}},
-    'metrics', 'repaired', 'end_s'}`` (``end_s``: the latest time [s] of the decoded topics).
+    'metrics', 'repaired', 'end_s', 'late_topics'}`` (``end_s``: the latest time [s] of the
+    decoded topics; ``late_topics``: :func:`late_topics`), and ``notes`` on what is missing.
     ``ValueError`` if ``bag_dir`` is missing or not a bag.
     """
     bag_dir = pathlib.Path(bag_dir)
@@ -43,9 +44,15 @@ def make_outputs(bag_dir, out_dir, scenario=None, title=''):
     from trt_bringup import plotting  # (matplotlib: not for every trt command)
 
     files += [str(p) for p in plotting.plot_all(series, out_dir / 'plots', title)]
+    late = late_topics(series)
+    if late:
+        notes.append('topics that start later than the others (their recorder or publisher '
+                     'came late; metrics cover only what was recorded): '
+                     + ', '.join(f'{t} at {x:.2f} s' for t, x in late.items()))
     result = {
         'bag': str(bag_dir),
         'end_s': max((float(np.max(s.t)) for s in series.values() if len(s)), default=None),
+        'late_topics': late,
         'repaired': bool(repaired),
         'files': files,
         'topics': info['topics'],
@@ -54,6 +61,25 @@ def make_outputs(bag_dir, out_dir, scenario=None, title=''):
     if notes:
         result['notes'] = notes
     return result
+
+
+#: A decoded topic whose first message comes this much [s] after the earliest one's is late.
+LATE_S = 0.5
+
+
+def late_topics(series):
+    """``{topic: first time [s]}`` of the decoded topics that start :data:`LATE_S` late.
+
+    In a ``trt fly`` bag every topic starts at 0 (the recorder matches before the plant
+    starts); a graph started otherwise (a launch file, ``ros2 bag record`` started after the
+    nodes) can lose the first seconds of some topics. Topics published at a rate under
+    1 / LATE_S, or only on change, would show up here too; the graph's are all faster.
+    """
+    first = {t: float(np.min(s.t)) for t, s in series.items() if len(s)}
+    if not first:
+        return {}
+    start = min(first.values())
+    return {t: x for t, x in sorted(first.items()) if x - start >= LATE_S}
 
 
 def _plot(args):

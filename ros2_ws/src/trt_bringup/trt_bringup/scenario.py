@@ -207,7 +207,8 @@ def from_dict(data, name='scenario'):
     duration = _number(data['duration_s'], f'scenario {name}: duration_s')
     if duration <= 0.0:
         raise ValueError(f'scenario {name}: duration_s must be positive, got {duration}')
-    initial = data.get('initial') or {}
+    initial = data.get('initial')
+    initial = {} if initial is None else initial          # (``initial:`` left empty)
     if not isinstance(initial, dict):
         raise ValueError(f'scenario {name}: initial must be a mapping, got {initial!r}')
     unknown = sorted(str(k) for k in set(initial) - INITIAL_KEYS)

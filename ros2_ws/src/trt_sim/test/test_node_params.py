@@ -27,3 +27,51 @@ def test_warm_logging_fills_inspects_module_cache():
     assert before < total // 10 and after >= total - 5
     warm_logging()                                       # and it is cheap to call again
     assert inspect.getframeinfo(inspect.currentframe()).function.startswith('test_')
+
+
+class _Context:
+    def __init__(self):
+        self.up = True
+
+
+class _Executor:
+    """Fails like rclpy 7.1's EventsExecutor when Ctrl-C shuts its context down mid-spin."""
+
+    def __init__(self, context, shut_down_first):
+        self.context, self.shut_down_first, self.spins = context, shut_down_first, 0
+
+    def add_node(self, node):
+        pass
+
+    remove_node = add_node
+
+    def shutdown(self, timeout_sec=None):
+        pass
+
+    def spin_until_future_complete(self, future, timeout_sec=None):
+        self.spins += 1
+        if self.spins == 3:
+            if self.shut_down_first:
+                self.context.up = False
+            raise RuntimeError("Unable to convert call argument '0' to Python object")
+
+
+def test_spin_ends_quietly_when_the_executor_fails_at_shutdown(monkeypatch):
+    """A RuntimeError after the context shut down ends ``spin``; one before it is raised."""
+    import pytest
+    import rclpy
+
+    from trt_sim import node_params
+
+    for shut_down_first in (True, False):
+        ctx = _Context()
+        ex = _Executor(ctx, shut_down_first)
+        monkeypatch.setattr(node_params, 'make_executor', lambda context, ex=ex: ex)
+        monkeypatch.setattr(rclpy, 'ok', lambda context=None: context.up)
+        node = type('Node', (), {'context': ctx})()
+        if shut_down_first:
+            node_params.spin(node, slice_s=0.0)
+            assert ex.spins == 3
+        else:
+            with pytest.raises(RuntimeError, match='convert call argument'):
+                node_params.spin(node, slice_s=0.0)

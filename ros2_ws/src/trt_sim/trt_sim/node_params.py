@@ -153,7 +153,8 @@ def spin(node, slice_s=1.0):
     with no timeout (its ``spin()``), never took a message or a service request from another
     process here (one from this process arrived); with a timeout both arrive at once
     (tests/test_msgs_dds.py). The slice only bounds how long an idle node waits to see a
-    shutdown.
+    shutdown. A ``RuntimeError`` from the executor once the context has shut down ends the
+    spin like the shutdown itself.
     """
     import rclpy
     from rclpy.task import Future
@@ -163,7 +164,14 @@ def spin(node, slice_s=1.0):
     never = Future()
     try:
         while rclpy.ok(context=node.context):
-            executor.spin_until_future_complete(never, timeout_sec=slice_s)
+            try:
+                executor.spin_until_future_complete(never, timeout_sec=slice_s)
+            except RuntimeError:
+                # Ctrl-C shuts the context down under a running EventsExecutor, which then
+                # can fail to call a callback ("Unable to convert call argument '0' to
+                # Python object"; seen with a launched graph): a shutdown, not a failure.
+                if rclpy.ok(context=node.context):
+                    raise
     finally:
         executor.shutdown(timeout_sec=0)
         executor.remove_node(node)
