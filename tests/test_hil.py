@@ -84,6 +84,10 @@ def test_hil_hover_holds_attitude(hover_run):
         assert (out / f).exists(), f
     assert summary['sim_time_s'] == pytest.approx(RC_DROP[1], abs=0.01)
     assert not os.path.exists(summary['hil']['pty'] + '-no') and summary['hil']['harness_exit']
+    # the bag holds all of it, the bridge's own topics (outside the recorder's list) too
+    assert summary['complete'], summary['warnings']
+    run = summary['run']
+    assert run['published']['/trt/fc/status'] == run['recorded']['/trt/fc/status'] > 0
 
 
 def test_pty_unplugged_bridge_reconnects(hover_run):

@@ -287,6 +287,7 @@ def _fly_composed(scn, params, progress, stack, intra_process=True):
         # message's callback for the node acting on it queues (and runs) before the
         # recorder's; nothing is published before wait_for_graph below.
         recorder = RecorderNode(context=ctx, parameter_overrides=_overrides(params['recorder']))
+        recorder.subscribe_published(nodes)   # (topics beyond its list: before they publish)
         nodes.append(recorder)
         executor = make_executor(ctx)
         for node in nodes:
@@ -322,13 +323,16 @@ def _fly_composed(scn, params, progress, stack, intra_process=True):
             progress.close(plant.core.time_ns * 1e-9)
             plant.pause()                      # real time: the last period's rest goes out
             _drain(executor, recorder, counter)
+            # the counts the recorder was drained to (a node's own thread, the HIL bridge's
+            # serial reader, may publish on after this, as the recorder closes)
+            published = dict(counter.counts)
             bag_counts = recorder.close()
         foreign = _foreign_publishers(nodes)
         return {'sim_time_s': plant.core.time_ns * 1e-9, 'loop_wall_s': loop_wall,
                 'stalled_at_s': stalled, 'foreign_publishers': foreign,
                 'loop_realtime_factor': plant.core.time_ns * 1e-9 / loop_wall,
                 'loop_cpu_s': loop_cpu,
-                'published': dict(counter.counts),
+                'published': published,
                 'recorded': bag_counts, 'periods': plant.core.k,
                 'commands_rejected': plant.core.stats.rejected,
                 'controller_mode': getattr(getattr(controller, 'last_status', None),
@@ -711,7 +715,7 @@ def run_warnings(scn, run, outputs):
     published, recorded = run.get('published'), run.get('recorded')
     if published and recorded is not None:
         for topic, n in sorted(published.items()):
-            if topic in recorded and recorded[topic] != n:
+            if topic in recorded and recorded[topic] < n:
                 out.append(f'{topic}: {n} messages published, {recorded[topic]} in the bag')
     late = outputs.get('late_topics')
     if late:

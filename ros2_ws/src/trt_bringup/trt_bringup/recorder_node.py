@@ -164,6 +164,26 @@ class RecorderNode(Node):
         """Topic -> message type of every active subscription."""
         return {t: s[1] for t, s in self._subs.items()}
 
+    def subscribe_published(self, nodes):
+        """Subscribe now to the wanted topics ``nodes`` publish (nodes of this process).
+
+        ``trt fly`` calls it before anything is published, so a topic outside the ``topics``
+        list (the HIL bridge's ``/trt/fc/*``) loses no first messages to the discovery
+        period. Types from the publishers; returns the topics subscribed.
+        """
+        added = []
+        for node in nodes:
+            for pub in node.publishers:
+                topic = pub.topic_name
+                if topic in self._subs or topic in self._failed:
+                    continue
+                if topic in self._explicit or (self._record_all and wanted_by_default(topic)):
+                    cls = pub.msg_type
+                    name = f"{cls.__module__.split('.')[0]}/msg/{cls.__name__}"
+                    self._subscribe(topic, self._explicit.get(topic) or name)
+                    added.append(topic)
+        return added
+
     def discover(self):
         """Subscribe to newly seen wanted topics; adapt reliability to the publishers' QoS."""
         for topic, types in self.get_topic_names_and_types():
