@@ -2,8 +2,9 @@
 
 No rclpy: messages are decoded with the definitions embedded in the bag (so a bag with types
 this installation does not have still decodes), many at a time as numpy columns
-(:mod:`trt_bringup.cdr_columns`; about 30 times faster), or one by one with the rosbags
-typestore where their layout changes from message to message. Every numeric field is
+(:mod:`trt_bringup.cdr_columns`; a whole read took 7 to 9 times less than decoding one by one,
+``benchmarks/bench_bagio.py``), or one by one with the rosbags typestore where their layout
+changes from message to message. Every numeric field is
 flattened into a column named by its path (``position.x``, ``euler.z``, ``thrust`` as an N x 3
 array, ...); strings, and sequences whose length changes, are skipped.
 

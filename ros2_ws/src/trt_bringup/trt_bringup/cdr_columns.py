@@ -1,9 +1,9 @@
 """Decode many CDR messages of one type into numpy columns at once (the fast path of ``bagio``).
 
 rosbags decodes one message at a time in Python: with the flattening into columns that cost
-about 60 us per message, so reading back the 540,000 messages ``trt plot`` uses from a
-10-minute flight took longer than the flight. Messages of one type whose variable-length parts
-(strings, sequences) have the same lengths share one byte layout: each numeric field sits at
+about 50 us per message here, so reading back the 750,000 messages ``trt plot`` uses from a
+10-minute flight took about as long as the flight itself (37 s). Messages of one type whose
+variable-length parts (strings, sequences) have the same lengths share one byte layout: each numeric field sits at
 the same offset in every message. So :func:`decode` works out the layout of the first message
 from the type's definition (the rosbags typestore's ``fielddefs``), checks that every message
 has it (same size, same encapsulation header, same length words), and reads each field of all
