@@ -3,8 +3,8 @@
 rosbags decodes one message at a time in Python: with the flattening into columns that cost
 about 50 us per message here, so reading back the 750,000 messages ``trt plot`` uses from a
 10-minute flight took about as long as the flight itself (37 s). Messages of one type whose
-variable-length parts (strings, sequences) have the same lengths share one byte layout: each numeric field sits at
-the same offset in every message. So :func:`decode` works out the layout of the first message
+variable-length parts (strings, sequences) have the same lengths share one byte layout: each
+numeric field sits at the same offset in every message. So :func:`decode` works out the layout of the first message
 from the type's definition (the rosbags typestore's ``fielddefs``), checks that every message
 has it (same size, same encapsulation header, same length words), and reads each field of all
 the messages as one numpy slice of the stacked bytes.
