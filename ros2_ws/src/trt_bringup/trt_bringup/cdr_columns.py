@@ -4,10 +4,11 @@ rosbags decodes one message at a time in Python: with the flattening into column
 about 50 us per message here, so reading back the 750,000 messages ``trt plot`` uses from a
 10-minute flight took about as long as the flight itself (37 s). Messages of one type whose
 variable-length parts (strings, sequences) have the same lengths share one byte layout: each
-numeric field sits at the same offset in every message. So :func:`decode` works out the layout of the first message
-from the type's definition (the rosbags typestore's ``fielddefs``), checks that every message
-has it (same size, same encapsulation header, same length words), and reads each field of all
-the messages as one numpy slice of the stacked bytes.
+numeric field sits at the same offset in every message. So :func:`decode` works out the
+layout of the first message from the type's definition (the rosbags typestore's
+``fielddefs``), checks that every message has it (same size, same encapsulation header, same
+length words), and reads each field of all the messages as one numpy slice of the stacked
+bytes.
 
 The layout is that of ROS 2's CDR (XCDR1, as rosbags reads it): after the 4-byte encapsulation
 header, a primitive is aligned to its size (1, 2, 4 or 8 bytes) from the start of the data; a
