@@ -472,3 +472,14 @@ def test_kill_outside_the_run_is_refused_before_anything_starts(tmp_path, t):
     with pytest.raises(ValueError, match=r'--kill: estimator@.* is not within the run'):
         fly('hover', out_dir=tmp_path / 'run', processes=True, kill=('estimator', t))
     assert not (tmp_path / 'run').exists()
+
+
+def test_a_composed_run_that_gets_no_command_stops_and_says_so(domain, tmp_path, monkeypatch):
+    """No controller in the stack: the lockstep plant waits; after STALL_S the run ends."""
+    import trt_bringup.fly as fly_mod
+
+    monkeypatch.setattr(fly_mod, 'STALL_S', 1.0)
+    summary = fly('hover', out_dir=tmp_path / 'run', duration=5.0, stack=lambda ctx, p: [])
+    assert not summary['complete'] and summary['run']['stalled_at_s'] == 0.0
+    assert summary['warnings'][0].startswith('the graph stopped at t = 0.000 s of 5 s')
+    assert (tmp_path / 'run' / 'summary.json').is_file()

@@ -184,3 +184,20 @@ def test_a_disagreement_with_rosbags_falls_back(tmp_path, monkeypatch):
     monkeypatch.setattr(cdr_columns, 'decode', wrong)
     h = bagio.read_bag(tmp_path / 'bag')['/h']
     assert h['stamp.nanosec'].tolist() == [0, 1000, 2000, 3000, 4000]
+
+
+def test_a_uint64_field_keeps_its_dtype_across_batches(tmp_path, monkeypatch):
+    """Batches of small and of large values: one uint64 column, exact (not float64)."""
+    ts = get_typestore(Stores.ROS2_JAZZY)
+    ts.register(get_types_from_msg('uint64 v', 'test_msgs/msg/U'))
+    values = [1, 2, 3, 4, 2**64 - 1, 5, 6, 2**63 + 12345]
+    w = recorder.BagWriter(tmp_path / 'bag', typestore=ts, chunk_bytes=4096)
+    w.add_topic('/u', 'test_msgs/msg/U')
+    for k, v in enumerate(values):
+        w.write('/u', k, bytes(ts.serialize_cdr(ts.types['test_msgs/msg/U'](v=v),
+                                                'test_msgs/msg/U')))
+    w.close()
+    monkeypatch.setattr(bagio, 'BATCH', 4)
+    monkeypatch.setattr(bagio, 'make_typestore', lambda: ts)
+    col = bagio.read_bag(tmp_path / 'bag')['/u']['v']
+    assert col.dtype == np.uint64 and col.tolist() == values

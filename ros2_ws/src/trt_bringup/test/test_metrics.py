@@ -32,6 +32,17 @@ def test_sine_window_tracking_lag_and_gain(lag_deg, gain):
     assert m['windows']['p']['tracking']['gain'] == 0.0 and 'tracking' not in m['windows']['q']
 
 
+@pytest.mark.parametrize('t_end', [2.0, 2.5, 4.0, 5.9])
+def test_sine_tracking_only_over_a_whole_period(t_end):
+    """A run that ends inside the sine's period (or at its first sample): no tracking numbers."""
+    t = np.arange(0.0, t_end + 1e-9, 1 / 300)
+    w = {'name': 'p', 'channel': 'pitch_deg', 'shape': 'sine', 'amplitude': 5.0, 't0': 2.0,
+         't1': 6.0}
+    pitch = np.where(t >= 2, math.radians(5.0) * np.sin(2 * np.pi * (t - 2) / 4 - 0.1), 0.0)
+    m = metrics.attitude_metrics(t, 0 * t, pitch, 0 * t, [w])
+    assert 'tracking' not in m['windows']['p']
+
+
 def test_controller_modes_and_failsafe_entries():
     """Time per mode, and only the failsafe entered from active counts as one in flight."""
     t = np.arange(0, 100) * 0.01

@@ -190,6 +190,8 @@ def _columns(typestore, msgtype, raws):
     """``cdr_columns.decode`` of ``raws``, or None where it cannot or where rosbags disagrees.
 
     The first and the last message are decoded with rosbags too, as a check on the layout.
+    The others are not: a string in one of them that rosbags would refuse (not UTF-8, no NUL)
+    does not stop the read, as strings are not columns.
     """
     try:
         cols = cdr_columns.decode(typestore.fielddefs, msgtype, raws)
@@ -216,6 +218,8 @@ def _series(topic, msgtype, parts):
         arrays = [p[2].get(key) for p in parts]
         if any(a is None for a in arrays) or len({a.shape[1:] for a in arrays}) != 1:
             continue
+        if {a.dtype for a in arrays} == {np.dtype(np.int64), np.dtype(np.uint64)}:
+            arrays = [a.astype(np.uint64) for a in arrays]   # a uint64 field: one dtype
         arr = np.concatenate(arrays) if len(arrays) > 1 else arrays[0]
         if len(arr) == len(t):
             fields[key] = arr

@@ -312,7 +312,7 @@ def _fly_composed(scn, params, progress, stack, intra_process=True):
             last_k, last_progress = -1, time.monotonic()
             while not done.done():
                 _spin_until(executor, done, 1.0)
-                if plant.core.k != last_k:
+                if plant.core.k != last_k or plant.paused:     # (paused: ~/step PAUSE)
                     last_k, last_progress = plant.core.k, time.monotonic()
                 elif time.monotonic() - last_progress > STALL_S:
                     stalled = plant.core.time_ns * 1e-9    # (no command for a minute)
@@ -322,14 +322,14 @@ def _fly_composed(scn, params, progress, stack, intra_process=True):
             loop_cpu = time.process_time() - cpu_loop
             progress.close(plant.core.time_ns * 1e-9)
             plant.pause()                      # real time: the last period's rest goes out
-            _drain(executor, recorder, counter)
             # the counts the recorder was drained to (a node's own thread, the HIL bridge's
             # serial reader, may publish on after this, as the recorder closes)
-            published = dict(counter.counts)
+            published = _drain(executor, recorder, counter)
             bag_counts = recorder.close()
         foreign = _foreign_publishers(nodes)
         return {'sim_time_s': plant.core.time_ns * 1e-9, 'loop_wall_s': loop_wall,
                 'stalled_at_s': stalled, 'foreign_publishers': foreign,
+                'mode': params['plant']['mode'],
                 'loop_realtime_factor': plant.core.time_ns * 1e-9 / loop_wall,
                 'loop_cpu_s': loop_cpu,
                 'published': published,
@@ -510,13 +510,19 @@ def wait_for_graph(executor, nodes, timeout_s=10.0):
 
 
 def _drain(executor, recorder, counter, timeout_s=5.0):
-    """Spin until the recorder has written everything published (or the timeout)."""
+    """Spin until the recorder has written everything published (or the timeout).
+
+    Returns the published counts it last compared (a node's own thread may publish on after
+    that, so the caller takes these, not a later read of ``counter``).
+    """
     deadline = time.monotonic() + timeout_s
-    while time.monotonic() < deadline:
+    while True:
+        published = counter.counts
         rec = recorder.counts
-        if all(rec.get(t, 0) >= n for t, n in counter.counts.items()
-               if t in recorder.subscribed):
-            return
+        if all(rec.get(t, 0) >= n for t, n in published.items() if t in recorder.subscribed):
+            return published
+        if time.monotonic() >= deadline:
+            return published
         executor.spin_once(timeout_sec=0.01)
 
 
@@ -614,6 +620,7 @@ def _fly_processes(scn, params, progress, kill):
         tmp.cleanup()
     return {'sim_time_s': latest['t'], 'published': None, 'recorded': None,
             'periods': None, 'killed': killed, 'stalled_at_s': stalled,
+            'mode': params['plant']['mode'],
             'returncodes': {n: p.returncode for n, p in procs.items()}}
 
 
@@ -703,6 +710,7 @@ def run_warnings(scn, run, outputs):
         why = (f" after {killed['node']} was killed at t = {killed['t_sim_s']:.3f} s"
                if killed else '')
         how = ('no plant, no sim time' if killed and killed['node'] == 'plant'
+               else 'no command came' if run.get('mode') == 'realtime'
                else 'lockstep waits for every command')
         out.append(f"the graph stopped at t = {run['stalled_at_s']:.3f} s of "
                    f'{scn.duration_s:g} s{why} ({how})')

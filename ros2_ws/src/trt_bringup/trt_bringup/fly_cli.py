@@ -37,12 +37,27 @@ def _fly(args):
     except RuntimeError as exc:
         print(f'trt fly: error: {exc}', file=sys.stderr)
         return 1
-    if args.json:
-        print(to_json(summary))
-    else:
-        print(render_table(summary))
+    return report(summary, args.json, render_table, 'trt fly')
+
+
+def report(summary, as_json, render, prog, extra=()):
+    """Print a run's summary (JSON or ``render``'s table, then ``extra`` lines) and warnings.
+
+    Returns the exit status: 0 if the run is complete, else 1 (shared with ``trt hil``).
+    """
+    try:
+        if as_json:
+            print(to_json(summary))
+        else:
+            print(render(summary))
+            for line in extra:
+                print(line)
+        sys.stdout.flush()
+    except BrokenPipeError:               # `trt fly ... | head`: the reader has gone
+        sys.stderr.close()
+        return 0 if summary['complete'] else 1
     for warning in summary['warnings']:
-        print(f'trt fly: warning: {warning}', file=sys.stderr)
+        print(f'{prog}: warning: {warning}', file=sys.stderr)
     return 0 if summary['complete'] else 1
 
 

@@ -1,26 +1,28 @@
 """``trt hil SCENARIO``: fly a scenario with the firmware ELF in simavr (``trt_bringup.hil``)."""
 
+import sys
 
 
 def _hil(args):
     """Run ``trt hil``; print the metrics table and the HIL facts unless ``--json``."""
     from trt_bringup import fly as fly_mod
     from trt_bringup import hil as hil_mod
-    from trt_bringup.fly_cli import render_table
+    from trt_bringup.fly_cli import render_table, report
 
     options = dict(seed=args.seed, ideal_sensors=args.ideal_sensors, duration=args.duration,
                    effects=fly_mod.parse_effects(args.effects))
-    summary = hil_mod.hil(args.scenario, out_dir=args.out, progress=not args.json,
-                          build_firmware=not args.no_build, elf=args.elf, **options)
+    try:
+        summary = hil_mod.hil(args.scenario, out_dir=args.out, progress=not args.json,
+                              build_firmware=not args.no_build, elf=args.elf, **options)
+        if args.compare:
+            hil_mod.compare_with_fly(summary, args.scenario, **options)
+    except RuntimeError as exc:
+        print(f'trt hil: error: {exc}', file=sys.stderr)
+        return 1
+    extra = [render_hil(summary['hil'])]
     if args.compare:
-        hil_mod.compare_with_fly(summary, args.scenario, **options)
-    if args.json:
-        return summary
-    print(render_table(summary))
-    print(render_hil(summary['hil']))
-    if args.compare:
-        print(render_compare(summary['compare']))
-    return 0
+        extra.append(render_compare(summary['compare']))
+    return report(summary, args.json, render_table, 'trt hil', extra)
 
 
 def render_compare(rows):

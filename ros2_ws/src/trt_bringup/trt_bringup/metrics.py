@@ -83,7 +83,9 @@ def attitude_metrics(t, roll, pitch, yaw, windows=()):
         }
         angle = {'roll_deg': roll, 'pitch_deg': pitch}.get(w.get('channel'))
         if w.get('shape') == 'sine' and angle is not None and w.get('amplitude'):
-            per[w['name']]['tracking'] = sine_tracking(t[m], np.asarray(angle)[m], w)
+            tracking = sine_tracking(t[m], np.asarray(angle)[m], w)
+            if tracking is not None:
+                per[w['name']]['tracking'] = tracking
     if per:
         out['windows'] = per
     return out
@@ -95,11 +97,17 @@ def sine_tracking(t, angle, window):
     ``window``: ``{'t0', 't1', 'amplitude'}`` (amplitude in deg, one period over [t0, t1)).
     Returns ``phase_lag_deg`` (> 0: the angle lags; ``trt_control.closed_loop.phase_lag``,
     a Fourier fit at the segment's frequency) and ``gain`` (the angle's amplitude over the
-    setpoint's).
+    setpoint's). None unless the samples cover the whole period (a run cut short inside it,
+    or a window of one sample, would give a wrong lag or none).
     """
     from trt_control.closed_loop import phase_lag
 
     period = window['t1'] - window['t0']
+    if len(t) < 3:
+        return None
+    dt = float(np.median(np.diff(t)))
+    if not (t[0] - window['t0'] <= 1.5 * dt and window['t1'] - t[-1] <= 1.5 * dt):
+        return None
     ref = math.radians(window['amplitude']) * np.sin(2 * np.pi * (t - window['t0']) / period)
     lag, gain = phase_lag(t, ref, angle, period)
     return {'phase_lag_deg': lag, 'gain': gain}

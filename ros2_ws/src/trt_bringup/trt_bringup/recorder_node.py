@@ -180,7 +180,8 @@ class RecorderNode(Node):
                 if topic in self._explicit or (self._record_all and wanted_by_default(topic)):
                     cls = pub.msg_type
                     name = f"{cls.__module__.split('.')[0]}/msg/{cls.__name__}"
-                    self._subscribe(topic, self._explicit.get(topic) or name)
+                    self._subscribe(topic, self._explicit.get(topic) or name,
+                                    reliability=pub.qos_profile.reliability)
                     added.append(topic)
         return added
 

@@ -58,7 +58,7 @@ def test_gains_are_python_controls_lqr_bit_for_bit(model, integrate):
     for Q, R in weights:
         g = lqr.lqr_design(A, B, Q, R, np.zeros(6), integrate=integrate)
         Aa, Ba = lqr.augment(A, B, g.integrate)
-        K, _S, E = control.lqr(Aa, Ba, Q, R)
+        K, _S, E = control.lqr(Aa, Ba, Q, R, method='scipy')   # (not Slycot, if installed)
         assert np.array_equal(g.K[:, lqr.design_columns(g.integrate)], K)
         assert np.array_equal(g.poles, np.sort_complex(E))
 
