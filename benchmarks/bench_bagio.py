@@ -38,12 +38,7 @@ def measure(bag):
     topics = plot_cli.PLOT_TOPICS
     bagio.read_bag(bag, topics=topics)                 # warm: imports and the OS file cache
     columns_s, series = _timed(bagio.read_bag, bag, topics)
-    columns = bagio._columns
-    bagio._columns = lambda *a: None                   # every message through rosbags
-    try:
-        one_by_one_s, _ = _timed(bagio.read_bag, bag, topics)
-    finally:
-        bagio._columns = columns
+    one_by_one_s, _ = _timed(lambda: bagio.read_bag(bag, topics, columns=False))
 
     def iterate():
         with Reader(bag) as reader:

@@ -69,8 +69,7 @@ def _check_columns(bag, monkeypatch):
     monkeypatch.setattr(bagio, '_columns', lambda ts, t, raws: decoded.append(t) or columns(
         ts, t, raws))
     fast = bagio.read_bag(bag)
-    monkeypatch.setattr(bagio, '_columns', lambda *a: None)
-    slow = bagio.read_bag(bag)
+    slow = bagio.read_bag(bag, columns=False)
     assert sorted(decoded) == sorted(s.msgtype for s in fast.values() if len(s))
     assert fast.keys() == slow.keys()
     for topic, f in fast.items():

@@ -147,12 +147,6 @@ def _header_bag(path, names):
     w.close()
 
 
-def _read_slow(path, monkeypatch, **kw):
-    with monkeypatch.context() as m:
-        m.setattr(bagio, '_columns', lambda *a: None)        # every message through rosbags
-        return bagio.read_bag(path, **kw)
-
-
 def test_batches_with_a_layout_change_read_as_before(tmp_path, monkeypatch):
     """Batches: the ones with one layout as columns, the one where it changes by rosbags."""
     names = ['a'] * 9 + ['bb'] + ['a'] * 11
@@ -163,7 +157,7 @@ def test_batches_with_a_layout_change_read_as_before(tmp_path, monkeypatch):
     monkeypatch.setattr(bagio, '_columns', lambda *a: calls.append(columns(*a)) or calls[-1])
     fast = bagio.read_bag(tmp_path / 'bag')['/h']
     assert [c is not None for c in calls] == [True, True, False, True, True, True]
-    slow = _read_slow(tmp_path / 'bag', monkeypatch)['/h']
+    slow = bagio.read_bag(tmp_path / 'bag', columns=False)['/h']
     assert fast.fields.keys() == slow.fields.keys() == {'stamp.sec', 'stamp.nanosec'}
     assert_same(fast.fields, slow.fields)
     assert fast['stamp.nanosec'].tolist() == [k * 1000 for k in range(21)]

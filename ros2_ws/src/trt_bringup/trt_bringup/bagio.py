@@ -102,13 +102,14 @@ def open_bag(path, auto_repair=True):
     return path
 
 
-def read_bag(path, topics=None, auto_repair=True):
+def read_bag(path, topics=None, auto_repair=True, columns=True):
     """Read a bag into ``{topic: Series}``; ``topics`` (names) limits what is decoded.
 
     Messages are decoded :data:`BATCH` at a time as numpy columns
     (:mod:`trt_bringup.cdr_columns`), or one by one with rosbags where a batch's messages do
     not share one layout (a string or sequence whose length changes); both give the same
-    columns. Message counts of all topics without decoding: :func:`bag_info`.
+    columns. ``columns=False``: every message one by one (for comparison). Message counts of
+    all topics without decoding: :func:`bag_info`.
     """
     from rosbags.rosbag2 import Reader
     path = open_bag(path, auto_repair)
@@ -130,11 +131,13 @@ def read_bag(path, topics=None, auto_repair=True):
                 entry[1].append(raw)
                 entry[2].append(log_ns)
                 if len(entry[1]) >= BATCH:
-                    batches.setdefault(conn.topic, []).append(_decode_batch(typestore, *entry))
+                    batches.setdefault(conn.topic, []).append(
+                        _decode_batch(typestore, *entry, columns=columns))
                     pending[conn.topic] = ([], [], [])
             for topic, entry in pending.items():
                 if entry[1] or topic not in batches:
-                    batches.setdefault(topic, []).append(_decode_batch(typestore, *entry))
+                    batches.setdefault(topic, []).append(
+                        _decode_batch(typestore, *entry, columns=columns))
     except Exception as exc:
         if isinstance(exc, ValueError):
             raise
@@ -153,14 +156,15 @@ def read_bag(path, topics=None, auto_repair=True):
 BATCH = 65536
 
 
-def _decode_batch(typestore, msgtypes, raws, logs):
+def _decode_batch(typestore, msgtypes, raws, logs, columns=True):
     """One batch of a topic's messages: ``(log_ns, stamps or None, {key: array or None})``.
 
     ``msgtypes``: each message's type. A column is None where the batch's values do not stack
-    (shapes differ, or a field only some messages have).
+    (shapes differ, or a field only some messages have). ``columns=False``: one by one.
     """
     log_ns = np.asarray(logs, dtype=np.int64)
-    msgtype = msgtypes[0] if raws and msgtypes.count(msgtypes[0]) == len(msgtypes) else None
+    msgtype = (msgtypes[0] if columns and raws and msgtypes.count(msgtypes[0]) == len(msgtypes)
+               else None)
     cols = _columns(typestore, msgtype, raws) if msgtype is not None else None
     if cols is not None:
         sec, nsec = cols.get('header.stamp.sec'), cols.get('header.stamp.nanosec')

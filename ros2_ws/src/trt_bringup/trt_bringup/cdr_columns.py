@@ -49,10 +49,10 @@ def skipped(name):
 def layout(fielddefs, msgtype, raw):
     """Byte layout of one serialised message ``raw`` of ``msgtype``.
 
-    Returns ``(order, leaves, words, end)``: the byte order (``'<'`` or ``'>'``), the numeric
-    leaves as ``(key, offset, dtype, count)`` (``count`` None for a scalar), the offsets of the
-    ``uint32`` length words of its strings and sequences, and the end of the data. Offsets are
-    from the start of the data (after the encapsulation header). ``Unsupported`` for a type or
+    Returns ``(order, leaves, words)``: the byte order (``'<'`` or ``'>'``), the numeric
+    leaves as ``(key, offset, dtype, count)`` (``count`` None for a scalar) and the offsets of
+    the ``uint32`` length words of its strings and sequences. Offsets are from the start of
+    the data (after the encapsulation header). ``Unsupported`` for a type or
     buffer it cannot walk.
     """
     order = _HEADERS.get(bytes(raw[:2]))
@@ -117,8 +117,8 @@ def layout(fielddefs, msgtype, raw):
             leaves.append((key, pos, dtype, None))
         return pos + dtype.itemsize
 
-    end = walk(msgtype, '', 0, True)
-    return order, leaves, words, end
+    walk(msgtype, '', 0, True)
+    return order, leaves, words
 
 
 def decode(fielddefs, msgtype, raws):
@@ -132,7 +132,7 @@ def decode(fielddefs, msgtype, raws):
     size = len(first)
     if any(len(r) != size for r in raws):
         raise Unsupported('messages differ in size')
-    order, leaves, words, end = layout(fielddefs, msgtype, first)
+    order, leaves, words = layout(fielddefs, msgtype, first)
     rows = np.frombuffer(b''.join(raws), np.uint8).reshape(len(raws), size)
     same = [slice(0, 4)] + [slice(4 + w, 8 + w) for w in words]
     for s in same:

@@ -397,9 +397,8 @@ def _foreign_publishers(nodes):
         for pub in node.publishers:
             if pub.topic_name != '/parameter_events' and pub.topic_name != '/rosout':
                 own[pub.topic_name] = own.get(pub.topic_name, 0) + 1
-    probe = nodes[0]
-    return {t: probe.count_publishers(t) - n for t, n in sorted(own.items())
-            if probe.count_publishers(t) > n}
+    counted = {t: nodes[0].count_publishers(t) for t in sorted(own)}    # (one graph query each)
+    return {t: n - own[t] for t, n in counted.items() if n > own[t]}
 
 
 def _spin_until(executor, future, timeout_s):
