@@ -1,5 +1,4 @@
 """Shared fixtures: keep DDS on this machine, give each ROS test its own domain."""
-import itertools
 import os
 
 import pytest
@@ -8,20 +7,19 @@ import pytest
 os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
 os.environ.setdefault('ROS_DOMAIN_ID', str(100 + os.getpid() % 100))
 
-_BASE = int(os.environ['ROS_DOMAIN_ID'])
-_counter = itertools.count(1)
+from domains import next_domain  # noqa: E402  (reads the ROS_DOMAIN_ID set just above)
 
 
 @pytest.fixture
 def ros_env():
     """Environment for child processes: localhost discovery and a domain unique to the test.
 
-    Domains are drawn from [1, 232] (Fast DDS's valid range), offset from the run's
-    ``ROS_DOMAIN_ID`` so sequential tests never hear each other's late messages.
+    Domains come from :func:`domains.next_domain`, the one allocator of the test process, so
+    no two tests share one and none hears another's late messages.
     """
     env = dict(os.environ)
     env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
-    env['ROS_DOMAIN_ID'] = str(1 + (_BASE + next(_counter)) % 232)
+    env['ROS_DOMAIN_ID'] = str(next_domain())
     env['PYTHONUNBUFFERED'] = '1'
     return env
 
@@ -41,3 +39,9 @@ def load_bench(ros_env, monkeypatch):
         spec.loader.exec_module(mod)
         return mod
     return load
+
+
+def pytest_terminal_summary(terminalreporter):
+    """Say how many DDS domains the run used: past 232 they repeat (see ``domains``)."""
+    if next_domain.issued:
+        terminalreporter.write_line(f'DDS domains used: {next_domain.issued} of 232')

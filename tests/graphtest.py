@@ -1,19 +1,11 @@
 """Helpers for in-process ROS graph tests: a private context on a private domain."""
 
 import contextlib
-import itertools
 import os
 
 import rclpy
+from domains import next_domain
 from rclpy.executors import SingleThreadedExecutor
-
-_domains = itertools.count(0)
-
-
-def next_domain():
-    """A domain id in [1, 232] not used earlier by this test process."""
-    base = int(os.environ.get('ROS_DOMAIN_ID', '100'))
-    return 1 + (base + 50 + next(_domains)) % 232
 
 
 @contextlib.contextmanager

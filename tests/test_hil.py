@@ -14,6 +14,7 @@ import pathlib
 
 import numpy as np
 import pytest
+from domains import next_domain
 
 # The timeout is a hang guard, not a speed check: HIL ran at 0.07 x real time on a slow machine
 # here before simavr's per-cycle interrupt polling was turned off (the fixture took 6 minutes).
@@ -44,7 +45,7 @@ def hil_mod():
 def domain():
     """A DDS domain of this module's own (localhost discovery from conftest)."""
     old = os.environ.get('ROS_DOMAIN_ID')
-    os.environ['ROS_DOMAIN_ID'] = str(1 + (int(old or 0) + 97) % 232)
+    os.environ['ROS_DOMAIN_ID'] = str(next_domain())
     yield
     if old is not None:
         os.environ['ROS_DOMAIN_ID'] = old
