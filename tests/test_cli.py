@@ -76,3 +76,16 @@ def test_ros2_run_stand_in_starts_the_installed_executable():
     assert "mode: expected 'lockstep' or 'realtime', got 'bogus'" in proc.stderr
     missing = subprocess.run([ros2, 'run', 'trt_sim', 'nope'], capture_output=True, text=True)
     assert missing.returncode == 2 and "no executable 'nope'" in missing.stderr
+
+
+def test_text_output_prints_records_and_empty_values_readably():
+    """Nested results read as lines, not Python reprs (a metric's mode changes, say)."""
+    from trt_bringup.cli import format_text
+
+    text = format_text({'controller': {
+        'changes': [{'t_s': 0.33, 'mode': 'active'}, {'t_s': 12.0, 'mode': 'failsafe'}],
+        'failsafe_entries_t_s': [], 'modes': {}, 'peak': [1.5, 2.0]}})
+    assert text.splitlines() == ['controller:', '  changes:', '    - t_s 0.33, mode active',
+                                 '    - t_s 12, mode failsafe', '  failsafe_entries_t_s: (none)',
+                                 '  modes: (none)', '  peak: 1.5 2']
+    assert '{' not in text and '[' not in text

@@ -64,9 +64,15 @@ def format_text(result, indent=0):
     lines = []
     pad = '  ' * indent
     for key, value in result.items():
-        if isinstance(value, dict):
+        if isinstance(value, dict) and value:
             lines.append(f'{pad}{key}:')
             lines.append(format_text(value, indent + 1))
+        elif isinstance(value, (list, tuple, dict)) and not value:
+            lines.append(f'{pad}{key}: (none)')
+        elif isinstance(value, (list, tuple)) and all(isinstance(v, dict) for v in value):
+            lines.append(f'{pad}{key}:')            # records, e.g. mode changes: one per line
+            for row in value:
+                lines.append(pad + '  - ' + ', '.join(f'{k} {_fmt(v)}' for k, v in row.items()))
         elif isinstance(value, (list, tuple)) and value and isinstance(value[0], (list, tuple)):
             lines.append(f'{pad}{key}:')
             for row in value:
