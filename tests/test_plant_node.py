@@ -1,6 +1,7 @@
 """The plant node over ROS: topics at their rates in sim time, lockstep, command checks."""
 
 import math
+import time
 
 import numpy as np
 import pytest
@@ -14,7 +15,7 @@ from std_srvs.srv import Trigger
 from trt_msgs.msg import ActuatorCommand, VehicleState
 from trt_msgs.srv import Step
 from trt_sim import conversions as cv
-from trt_sim.node_params import GRAPH_QOS
+from trt_sim.node_params import GRAPH_QOS, START_SETTLE_S, node_names, start_blockers
 from trt_sim.plant_node import PlantNode
 
 pytestmark = pytest.mark.ros
@@ -307,6 +308,68 @@ def test_pause_step_and_reset_services():
         np.testing.assert_allclose(plant.core.sim.position, [0, 0, 1])
         assert plant.core.k == k0 + 30                        # sim time never runs backwards
         ex.shutdown()
+
+
+def test_wait_for_nodes_holds_period_0_until_they_are_matched():
+    """A plant told to wait publishes nothing until the named nodes hear it, then period 0.
+
+    As processes started by ``ros2 launch`` in any order: the recorder (here ``stamp_recorder``)
+    comes last and still gets the first clock tick and IMU sample.
+    """
+    with ros_context() as ctx:
+        plant = _plant(ctx, ideal_sensors=True,
+                       wait_for_nodes='echo_controller, stamp_recorder')
+        ctrl = EchoController(plant.core.hover_u, ctx)
+        ex = make_executor(ctx, plant, ctrl)
+        spin_until(ex, lambda: False, timeout_s=1.0)
+        assert plant.published_periods == 0 and ctrl.answered == 0   # stamp_recorder missing
+        rec = Recorder(ctx)
+        ex.add_node(rec)
+        t0 = time.monotonic()
+        assert spin_until(ex, lambda: plant.core.k >= 30, timeout_s=20)
+        assert time.monotonic() - t0 >= START_SETTLE_S            # it waited for the settle
+        spin_until(ex, lambda: min(len(rec.stamps[k]) for k in ('clock', 'imu', 'truth')) >= 31,
+                   timeout_s=5)
+        ex.shutdown()
+        want = [plant.core.period_start_ns(k) for k in range(31)]
+        for stream in ('clock', 'imu', 'truth'):                 # (a resend may repeat one)
+            assert sorted(set(rec.stamps[stream]))[:31] == want, stream
+
+
+def test_start_paused_and_wait_for_nodes_both_hold_period_0():
+    """With both, period 0 needs ~/step RESUME and the nodes waited for (either order)."""
+    with ros_context() as ctx:
+        plant = _plant(ctx, ideal_sensors=True, start_paused=True, wait_for_nodes='stamp_recorder')
+        ex = make_executor(ctx, plant)
+        spin_until(ex, lambda: False, timeout_s=0.3)
+        plant.resume()                                  # resumed, but nobody listens yet
+        spin_until(ex, lambda: False, timeout_s=1.0)
+        assert plant.published_periods == 0
+        rec = Recorder(ctx)
+        ex.add_node(rec)
+        assert spin_until(ex, lambda: plant.published_periods == 1, timeout_s=10)
+        assert spin_until(ex, lambda: rec.stamps['imu'] == [0], timeout_s=5)
+    with ros_context() as ctx:                          # the nodes first, RESUME later
+        plant = _plant(ctx, ideal_sensors=True, start_paused=True, wait_for_nodes='stamp_recorder')
+        rec = Recorder(ctx)
+        ex = make_executor(ctx, plant, rec)
+        spin_until(ex, lambda: False, timeout_s=1.0)
+        assert plant.published_periods == 0
+        plant.pause()
+        plant.resume()
+        assert spin_until(ex, lambda: plant.published_periods == 1, timeout_s=10)
+
+
+def test_start_blockers_name_missing_nodes_and_unmatched_topics():
+    assert start_blockers(('a', 'b'), ['a', 'b', 'c'], [('/x', 2, 2)]) == []
+    assert start_blockers(('a',), ['a'], [('/x', 3, 2)]) == []        # matched before seen
+    got = start_blockers(('a', 'b'), ['a'], [('/x', 1, 2), ('/y', 1, 1), ('/x', 0, 1)])
+    assert got == ["nodes not discovered: ['b']", "not matched yet on ['/x']"]
+    assert node_names(' recorder,estimator  controller ') == ('recorder', 'estimator',
+                                                              'controller')
+    assert node_names('') == ()
+    with pytest.raises(ValueError, match='wait_for_nodes'):
+        node_names(['recorder'])
 
 
 def test_bad_parameter_is_a_clear_error():

@@ -401,6 +401,48 @@ def test_discovery_runs_after_flush_after_messages_not_on_the_tick(ctx, tmp_path
         talker.destroy_node()
 
 
+def test_resume_plant_waits_until_every_node_is_heard(ctx, tmp_path):
+    """``resume_plant`` sends a held plant RESUME only once the nodes waited for are heard.
+
+    A launched graph: the estimator (here ``talker``) comes up after the recorder and the
+    plant; the plant stays held until the recorder's reader of its topic is matched.
+    """
+    from rclpy.parameter import Parameter
+
+    from trt_sim.plant_node import PlantNode
+
+    plant = PlantNode(context=ctx, parameter_overrides=[
+        Parameter('start_paused', value=True), Parameter('ideal_sensors', value=True)])
+    rec = RecorderNode(output=tmp_path / 'bag', context=ctx,
+                       topics={'/trt/attitude': 'trt_msgs/msg/Attitude',
+                               '/clock': 'rosgraph_msgs/msg/Clock'},
+                       parameter_overrides=[Parameter('discovery_period_s', value=0.05),
+                                            Parameter('resume_plant', value='/plant/step'),
+                                            Parameter('wait_for_nodes', value='plant talker')])
+    ex = SingleThreadedExecutor(context=ctx)
+    ex.add_node(plant)
+    ex.add_node(rec)
+    talker = None
+    try:
+        spin_until(ex, lambda: False, timeout_s=1.5)
+        assert plant.paused and plant.published_periods == 0        # talker not there yet
+        talker = rclpy.create_node('talker', context=ctx)
+        pub = talker.create_publisher(tm.Attitude, '/trt/attitude', QOS)
+        ex.add_node(talker)
+        assert spin_until(ex, lambda: plant.published_periods >= 1, timeout_s=10)
+        assert not plant.paused and pub.get_subscription_count() == 1
+        assert rec._resume is None                                  # sent once
+        assert spin_until(ex, lambda: rec.counts.get('/clock', 0) >= 1)   # period 0 recorded
+        counts = rec.close()
+    finally:
+        ex.shutdown()
+        rec.destroy_node()
+        plant.destroy_node()
+        if talker is not None:
+            talker.destroy_node()
+    assert counts['/trt/attitude'] == 0
+
+
 def test_clock_ns_reads_plain_cdr_and_hands_the_rest_to_rclpy(monkeypatch):
     """The recorder's /clock reader: both byte orders by struct, other encodings by rclpy."""
     import struct

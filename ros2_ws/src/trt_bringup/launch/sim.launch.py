@@ -13,6 +13,11 @@ transmitter: it publishes ``/trt/rc`` and the setpoint mapper turns it into ``/t
 With ``pilot:=false`` the pilot is not started and any other RC source on ``/trt/rc`` flies.
 Unlike ``trt fly``, the graph runs on after the scenario's ``duration_s`` (the pilot holds the
 last setpoint) until Ctrl-C, as launched graphs do.
+
+The processes start in any order, so period 0 waits until nobody would miss it: the plant
+(its ``wait_for_nodes`` names every other node launched) until all of them hear its topics,
+and, with the recorder, for the recorder's RESUME, sent once the recorder hears every other
+node's topics. So the bag starts at sim time 0 on every topic, as a ``trt fly`` bag does.
 """
 
 import os
@@ -20,9 +25,16 @@ import os
 from ament_index_python.packages import get_package_share_directory
 from launch import LaunchDescription
 from launch.actions import DeclareLaunchArgument, OpaqueFunction
-from launch.conditions import IfCondition
 from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
+
+
+def _flag(context, name):
+    """A boolean launch argument, read as launch's conditions read one ('true', '1', ...)."""
+    value = LaunchConfiguration(name).perform(context).strip().lower()
+    if value not in ('true', '1', 'false', '0'):
+        raise ValueError(f"launch argument {name}: expected 'true' or 'false', got {value!r}")
+    return value in ('true', '1')
 
 
 def _nodes(context):
@@ -32,22 +44,27 @@ def _nodes(context):
     params = LaunchConfiguration('params_file')
     name = LaunchConfiguration('scenario').perform(context)
     per_node = fly.scenario_parameters(scenario.load(name))
-    return [
-        Node(package='trt_sim', executable='plant', name='plant',
-             parameters=[params, per_node['plant']], output='screen'),
-        Node(package='trt_control', executable='estimator', name='estimator',
-             parameters=[params], output='screen'),
-        Node(package='trt_control', executable='controller', name='controller',
-             parameters=[params], output='screen'),
-        Node(package='trt_control', executable='setpoint_mapper', name='setpoint_mapper',
-             parameters=[params], output='screen'),
-        Node(package='trt_bringup', executable='pilot', name='pilot',
-             parameters=[params, {'scenario': name}],
-             output='screen', condition=IfCondition(LaunchConfiguration('pilot'))),
-        Node(package='trt_bringup', executable='recorder', name='recorder',
-             parameters=[params, {'output': LaunchConfiguration('output')}],
-             output='screen', condition=IfCondition(LaunchConfiguration('record'))),
-    ]
+    rest = {                                     # name: (package, executable, extra params)
+        'estimator': ('trt_control', 'estimator', None),
+        'controller': ('trt_control', 'controller', None),
+        'setpoint_mapper': ('trt_control', 'setpoint_mapper', None),
+    }
+    if _flag(context, 'pilot'):
+        rest['pilot'] = ('trt_bringup', 'pilot', {'scenario': name})
+    plant_params = dict(per_node['plant'])
+    if _flag(context, 'record'):
+        # The recorder resumes the held plant once it hears every other node; the plant still
+        # waits until every node hears it.
+        rest['recorder'] = ('trt_bringup', 'recorder', {
+            'output': LaunchConfiguration('output'), 'resume_plant': '/plant/step',
+            'wait_for_nodes': ' '.join(['plant'] + list(rest))})
+        plant_params['start_paused'] = True
+    plant_params['wait_for_nodes'] = ' '.join(rest)
+    plant = Node(package='trt_sim', executable='plant', name='plant',
+                 parameters=[params, plant_params], output='screen')
+    return [plant] + [Node(package=pkg, executable=exe, name=node_name,
+                           parameters=[params] + ([extra] if extra else []), output='screen')
+                      for node_name, (pkg, exe, extra) in rest.items()]
 
 
 def generate_launch_description():

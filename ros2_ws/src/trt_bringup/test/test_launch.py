@@ -1,10 +1,10 @@
 """Launch files compile, name only executables that exist, and use the shared parameters."""
-import ast
 import importlib
 import pathlib
 import py_compile
 import re
 
+import numpy as np
 import pytest
 import yaml
 
@@ -22,17 +22,6 @@ def _console_scripts(package):
     return set(re.findall(r"'([\w-]+)\s*=\s*[\w.]+:\w+'", setup))
 
 
-def _nodes(path):
-    """(package, executable, name) of every ``Node(...)`` call in a launch file."""
-    out = []
-    for call in ast.walk(ast.parse(path.read_text())):
-        if isinstance(call, ast.Call) and getattr(call.func, 'id', '') == 'Node':
-            kw = {k.arg: k.value.value for k in call.keywords
-                  if isinstance(k.value, ast.Constant)}
-            out.append((kw['package'], kw['executable'], kw.get('name')))
-    return out
-
-
 def test_there_are_launch_files():
     assert any(p.name == 'sim.launch.py' for p in LAUNCH_FILES)
 
@@ -40,26 +29,6 @@ def test_there_are_launch_files():
 @pytest.mark.parametrize('path', LAUNCH_FILES, ids=lambda p: p.name)
 def test_launch_file_compiles(path, tmp_path):
     py_compile.compile(str(path), cfile=str(tmp_path / 'x.pyc'), doraise=True)
-
-
-@pytest.mark.parametrize('path', LAUNCH_FILES, ids=lambda p: p.name)
-def test_executables_exist(path):
-    for package, executable, _name in _nodes(path):
-        if executable in _console_scripts(package):
-            continue
-        target = PENDING.get((package, executable))
-        assert target, f'{path.name}: {package} has no console script {executable!r}'
-        module, func = target.split(':')
-        assert callable(getattr(importlib.import_module(module), func))
-
-
-def test_shared_params_cover_every_node():
-    params = yaml.safe_load((PKG / 'trt_bringup' / 'config' / 'sim.yaml').read_text())
-    for path in LAUNCH_FILES:
-        for _pkg, _exe, name in _nodes(path):
-            assert 'ros__parameters' in params[name], name
-    topics = params['recorder']['ros__parameters']['topics']
-    assert all('=' in t and t.count('/') >= 3 for t in topics)
 
 
 class _Stub:
@@ -86,7 +55,6 @@ def _launch_modules(monkeypatch):
 
     module('launch', LaunchDescription=lambda entities: list(entities))
     module('launch.actions', DeclareLaunchArgument=_Stub, OpaqueFunction=_Stub)
-    module('launch.conditions', IfCondition=_Stub)
     module('launch.substitutions', LaunchConfiguration=_Config)
     module('launch_ros')
     module('launch_ros.actions', Node=_Stub)
@@ -95,11 +63,12 @@ def _launch_modules(monkeypatch):
            get_package_share_directory=lambda pkg: str(PKG))
 
 
-@pytest.mark.parametrize('name', ['hover', 'altitude', 'attitude'])
-def test_launched_plant_starts_where_trt_fly_starts(monkeypatch, name):
-    """The scenario's initial state reaches the launched plant as it reaches ``trt fly``'s."""
-    from trt_bringup import fly, scenario
+def launched(monkeypatch, **arguments):
+    """``{name: Node stand-in}`` that sim.launch.py starts for these launch arguments.
 
+    Runs the launch description against stand-ins of the launch classes: the declared
+    defaults, overridden by ``arguments``, are what ``LaunchConfiguration.perform`` returns.
+    """
     _launch_modules(monkeypatch)
     spec = importlib.util.spec_from_file_location('sim_launch', PKG / 'launch' / 'sim.launch.py')
     mod = importlib.util.module_from_spec(spec)
@@ -109,10 +78,40 @@ def test_launched_plant_starts_where_trt_fly_starts(monkeypatch, name):
                 if isinstance(e, _Stub) and 'default_value' in e.kwargs}
     assert defaults['params_file'] == str(PKG / 'config' / 'sim.yaml')
     opaque = [e for e in entities if 'function' in e.kwargs]
-    nodes = {n.kwargs['name']: n for n in opaque[0].kwargs['function'](
-        dict(defaults, scenario=name))}
+    assert len(opaque) == 1
+    nodes = opaque[0].kwargs['function'](dict(defaults, **arguments))
+    return {n.kwargs['name']: n for n in nodes}
+
+
+def test_executables_exist(monkeypatch):
+    for name, node in launched(monkeypatch).items():
+        package, executable = node.kwargs['package'], node.kwargs['executable']
+        if executable in _console_scripts(package):
+            continue
+        target = PENDING.get((package, executable))
+        assert target, f'{name}: {package} has no console script {executable!r}'
+        module, func = target.split(':')
+        assert callable(getattr(importlib.import_module(module), func))
+
+
+def test_shared_params_cover_every_node(monkeypatch):
+    params = yaml.safe_load((PKG / 'trt_bringup' / 'config' / 'sim.yaml').read_text())
+    nodes = launched(monkeypatch)
     assert set(nodes) == {'plant', 'estimator', 'controller', 'setpoint_mapper', 'pilot',
                           'recorder'}
+    for name, node in nodes.items():
+        assert 'ros__parameters' in params[name], name
+        assert node.kwargs['parameters'][0].args == ('params_file',), name   # the shared file
+    topics = params['recorder']['ros__parameters']['topics']
+    assert all('=' in t and t.count('/') >= 3 for t in topics)
+
+
+@pytest.mark.parametrize('name', ['hover', 'altitude', 'attitude'])
+def test_launched_plant_starts_where_trt_fly_starts(monkeypatch, name):
+    """The scenario's initial state reaches the launched plant as it reaches ``trt fly``'s."""
+    from trt_bringup import fly, scenario
+
+    nodes = launched(monkeypatch, scenario=name)
     plant = nodes['plant'].kwargs['parameters'][1]
     scn = scenario.load(name)
     want = fly.run_parameters(scn)['plant']
@@ -120,3 +119,128 @@ def test_launched_plant_starts_where_trt_fly_starts(monkeypatch, name):
         assert plant[key] == want[key], key
     assert plant['initial_position'][2] == scn.initial_position_m[2]
     assert nodes['pilot'].kwargs['parameters'][1] == {'scenario': name}
+
+
+@pytest.mark.parametrize('pilot', ['true', 'false'])
+@pytest.mark.parametrize('record', ['true', 'False', '0', '1'])
+def test_the_plant_waits_for_every_other_launched_node(monkeypatch, pilot, record):
+    """Period 0 goes out once every other launched node hears the plant.
+
+    No node is waited for that is not launched (the plant would wait for ever).
+    """
+    from trt_sim.plant_node import node_names
+
+    nodes = launched(monkeypatch, pilot=pilot, record=record)
+    assert ('pilot' in nodes) == (pilot == 'true')
+    assert ('recorder' in nodes) == (record in ('true', '1'))
+    plant = nodes['plant'].kwargs['parameters'][1]
+    assert sorted(node_names(plant['wait_for_nodes'])) == sorted(set(nodes) - {'plant'})
+    assert plant.get('start_paused', False) == ('recorder' in nodes)   # the recorder resumes it
+    if 'recorder' in nodes:
+        recorder = nodes['recorder'].kwargs['parameters'][1]
+        assert recorder['resume_plant'] == '/plant/step'
+        assert sorted(node_names(recorder['wait_for_nodes'])) == sorted(set(nodes) - {'recorder'})
+
+
+def test_a_bad_flag_is_refused(monkeypatch):
+    with pytest.raises(ValueError, match='record'):
+        launched(monkeypatch, record='yes')
+
+
+def _resolve(value, arguments):
+    """A stand-in's parameter value with the launch configurations filled in."""
+    if isinstance(value, _Config):
+        return arguments[value.args[0]]
+    if isinstance(value, dict):
+        return {k: _resolve(v, arguments) for k, v in value.items()}
+    return value
+
+
+def _wait_for_service(domain, name, proc, timeout_s=120.0):
+    """Block until service ``name`` is up on ``domain`` (the plant's imports take seconds)."""
+    import time
+
+    import rclpy
+
+    from trt_msgs.srv import Step
+
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx, domain_id=int(domain))
+    try:
+        node = rclpy.create_node('launch_test', context=ctx)
+        client = node.create_client(Step, name)
+        deadline = time.monotonic() + timeout_s
+        while not client.wait_for_service(timeout_sec=0.5):
+            assert time.monotonic() < deadline and proc.poll() is None, f'no {name}'
+        node.destroy_node()
+    finally:
+        rclpy.try_shutdown(context=ctx)
+
+
+@pytest.mark.ros
+@pytest.mark.slow
+def test_emulated_launch_records_from_period_0_with_the_recorder_last(monkeypatch, tmp_path):
+    """The launched processes, the recorder 3 s after the rest: the bag still starts at 0.
+
+    ``ros2 launch`` is not installed here, so the test starts what the launch description
+    names as ``ros2 launch`` would (each executable with the shared file and its own
+    parameters). Without the plant's wait the graph flies for 3 s before the recorder hears it.
+    """
+    import os
+    import signal
+    import subprocess
+    import time
+
+    from domains import next_domain
+
+    from trt_bringup import bagio, fly, plot_cli
+
+    arguments = {'params_file': str(PKG / 'trt_bringup' / 'config' / 'sim.yaml'),
+                 'scenario': 'hover', 'output': str(tmp_path / 'bag'), 'record': 'true',
+                 'pilot': 'true'}
+    nodes = launched(monkeypatch, **arguments)
+    env = dict(os.environ, ROS_DOMAIN_ID=str(next_domain()),
+               ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST', PYTHONUNBUFFERED='1')
+    procs = {}
+    logs = {}
+
+    def start(name):
+        node = nodes[name]
+        cmd = [fly._executable(name), '--ros-args', '-r', f'__node:={name}']
+        for i, entry in enumerate(node.kwargs['parameters']):
+            entry = _resolve(entry, arguments)
+            if isinstance(entry, dict):
+                path = tmp_path / f'{name}-{i}.yaml'
+                path.write_text(yaml.safe_dump({name: {'ros__parameters': entry}}))
+                entry = str(path)
+            cmd += ['--params-file', entry]
+        logs[name] = open(tmp_path / f'{name}.log', 'w')  # noqa: SIM115
+        procs[name] = subprocess.Popen(cmd, env=env, stdout=logs[name],
+                                       stderr=subprocess.STDOUT,
+                                       preexec_fn=lambda: signal.signal(signal.SIGINT,
+                                                                        signal.SIG_DFL))
+    try:
+        for name in nodes:
+            if name != 'recorder':
+                start(name)
+        _wait_for_service(env['ROS_DOMAIN_ID'], '/plant/step', procs['plant'])
+        time.sleep(3.0)                                 # the rest is up and waiting
+        start('recorder')
+        time.sleep(8.0)
+        for name in [n for n in nodes if n != 'recorder'] + ['recorder']:
+            procs[name].send_signal(signal.SIGINT)
+            procs[name].wait(timeout=20)
+    finally:
+        for proc in procs.values():
+            if proc.poll() is None:
+                proc.kill()
+                proc.wait()
+        for f in logs.values():
+            f.close()
+    log = {n: (tmp_path / f'{n}.log').read_text() for n in nodes}
+    series = bagio.read_bag(tmp_path / 'bag', topics=plot_cli.PLOT_TOPICS + ('/trt/imu',))
+    imu = series['/trt/imu']
+    assert len(imu) > 300, {n: t[-2000:] for n, t in log.items()}      # it flew
+    assert float(imu.t[0]) == 0.0                                       # from period 0
+    assert plot_cli.late_topics(series) == {}
+    np.testing.assert_allclose(np.diff(imu.t), 1 / 300, atol=1e-6)      # nothing missing

@@ -544,11 +544,13 @@ def _fly_processes(scn, params, progress, kill):
     logs = {}
     tmp = tempfile.TemporaryDirectory(prefix='trt-fly-')
     params = {n: dict(v) for n, v in params.items()}
-    params['plant']['start_paused'] = True
     if params['plant']['ideal_sensors']:
         order = ['recorder', 'plant', 'controller', 'setpoint_mapper', 'pilot']
     else:
         order = ['recorder', 'plant', 'estimator', 'controller', 'setpoint_mapper', 'pilot']
+    # As the launch file does: period 0 once every node (this one too, for /clock) hears it.
+    params['plant']['wait_for_nodes'] = ' '.join([n for n in order if n != 'plant']
+                                                 + ['trt_fly'])
     ctx = rclpy.Context()
     rclpy.init(context=ctx, domain_id=int(os.environ.get('ROS_DOMAIN_ID', '0')))
     node = rclpy.create_node('trt_fly', context=ctx)
@@ -574,8 +576,6 @@ def _fly_processes(scn, params, progress, kill):
                 [_executable(name), '--ros-args', '--params-file', str(pfile)],
                 env=env, stdout=logs[name], stderr=subprocess.STDOUT)
         _wait_graph(ex, node, step, procs, logs, names=set(order))
-        fut = step.call_async(Step.Request(action=Step.Request.ACTION_RESUME))
-        _spin_future(ex, fut, 10.0)
         end = scn.duration_s
         last_progress = time.monotonic()
         last_t = -1.0
@@ -648,7 +648,10 @@ def _spin_future(ex, fut, timeout_s):
 
 
 def _wait_graph(ex, node, step, procs, logs, names, timeout_s=60.0):
-    """Wait until every node process is up and discovered and the plant's service is ready."""
+    """Wait until every node process is up and discovered and the plant's service is ready.
+
+    The plant starts by itself once every node hears it (its ``wait_for_nodes``).
+    """
     deadline = time.monotonic() + timeout_s
     while time.monotonic() < deadline:
         for name, proc in procs.items():
@@ -656,7 +659,6 @@ def _wait_graph(ex, node, step, procs, logs, names, timeout_s=60.0):
                 raise RuntimeError(f'{name} exited with {proc.returncode}:\n{_tail(logs[name])}')
         seen = set(node.get_node_names())
         if names <= seen and step.service_is_ready():
-            time.sleep(0.5)          # let the remaining endpoint matches settle
             return
         ex.spin_once(timeout_sec=0.1)
     raise RuntimeError(f'nodes not discovered: {sorted(names - set(node.get_node_names()))}')

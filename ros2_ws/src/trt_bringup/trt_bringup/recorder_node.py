@@ -33,6 +33,13 @@ topic, and the publishers' QoS only for a topic whose publisher count changed: a
 milliseconds with the graph's 11 topics here, too much to fall inside a real-time period's
 IMU -> command chain, which a wall-clock tick would at random.
 
+Start of a launched graph (``sim.launch.py``): with ``resume_plant`` (the plant's ``~/step``
+service) the recorder sends the paused plant RESUME once every node of ``wait_for_nodes`` is
+discovered and each of its subscriptions is matched to every publisher the graph shows on its
+topic (``trt_sim.node_params.StartGate``), so the bag starts at the first period on every
+topic whatever order the processes start in. Only the plant can see its own subscribers
+matched, so it waits for those itself (its ``wait_for_nodes``).
+
 The bag file is created when the first subscribed topics go into it (:meth:`register_topics`,
 at the first discovery or message; the constructor has no disk side effects);
 :meth:`RecorderNode.close` (called by ``destroy_node``, on SIGINT/SIGTERM in ``main``) writes
@@ -56,7 +63,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 
 from trt_bringup.recorder import BagWriter, make_typestore
 from trt_sim.cdr import time_ns_at
-from trt_sim.node_params import spin, warm_logging
+from trt_sim.node_params import StartGate, node_names, spin, warm_logging
 
 QOS_DEPTH = 1000
 
@@ -119,6 +126,8 @@ class RecorderNode(Node):
         self.declare_parameter('flush_interval_s', 0.25)
         self.declare_parameter('chunk_bytes', 256 * 1024)
         self.declare_parameter('flush_after', [''])
+        self.declare_parameter('resume_plant', '')
+        self.declare_parameter('wait_for_nodes', '')
         path = pathlib.Path(output if output is not None else self.get_parameter('output').value)
         if path.exists():
             raise ValueError(f'recorder output {path} exists already; not overwriting')
@@ -147,6 +156,14 @@ class RecorderNode(Node):
         for topic, msgtype in self._explicit.items():
             if msgtype:
                 self._subscribe(topic, msgtype)
+        self._resume = None               # (client of the plant's ~/step, StartGate)
+        service = self.get_parameter('resume_plant').value
+        if service:
+            from trt_msgs.srv import Step
+
+            gate = StartGate(self, node_names(self.get_parameter('wait_for_nodes').value),
+                             self._endpoints, 'resuming the plant')
+            self._resume = (self.create_client(Step, service), gate)
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
         self._timer = self.create_timer(self.get_parameter('discovery_period_s').value,
                                         self._tick, clock=self._steady)
@@ -337,15 +354,33 @@ class RecorderNode(Node):
         self.discover()
 
     def _tick(self):
-        """Periodic (wall time): discovery, and flushing when messages stop arriving."""
+        """Periodic (wall time): discovery, flushing when messages stop, resuming the plant."""
         if self._closed:
             return
         if (not self._flush_after
                 or time.monotonic() - self._last_discovery >= 2 * self._discovery_period):
             self._discover_now()
+        if self._resume is not None:
+            self._resume_plant()
         with self._lock:
             if not self._closed:
                 self._writer.maybe_flush(2.0 if self._flush_after else 1.0)
+
+
+    def _endpoints(self):
+        """``(topic, matched publishers, publishers in the graph)`` per subscription."""
+        return [(t, sub.get_publisher_count(), self.count_publishers(t))
+                for t, (sub, _type, _rel) in list(self._subs.items())]
+
+    def _resume_plant(self):
+        """Send the plant RESUME once the gate is open and its service is there (once)."""
+        client, gate = self._resume
+        if gate.open() and client.service_is_ready():
+            from trt_msgs.srv import Step
+
+            client.call_async(Step.Request(action=Step.Request.ACTION_RESUME))
+            self.get_logger().info(f'every subscription matched: sent {client.srv_name} RESUME')
+            self._resume = None
 
 
 def main(argv=None):

@@ -7,6 +7,7 @@ Nested YAML keys become dotted parameter names (``effects.drag``). Parameters pa
 """
 
 import pathlib
+from time import monotonic
 
 import yaml
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
@@ -15,6 +16,81 @@ from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 #: Reliable, keep-last QoS for the graph's topics (lockstep must not lose a sample).
 GRAPH_QOS = QoSProfile(depth=20, reliability=ReliabilityPolicy.RELIABLE,
                        history=HistoryPolicy.KEEP_LAST)
+
+
+#: Wall time [s] a :class:`StartGate`'s condition must hold, with the graph unchanged: a node
+#: appears in the graph before all its endpoints do, and two other nodes match each other
+#: a little after this node sees both.
+START_SETTLE_S = 0.5
+#: Wall time [s] between a :class:`StartGate`'s "waiting" log lines.
+START_LOG_S = 5.0
+
+
+def node_names(text):
+    """A ``wait_for_nodes`` parameter -> tuple of node names (split at spaces and commas)."""
+    if not isinstance(text, str):
+        raise ValueError(f'wait_for_nodes: expected a string of node names, got {text!r}')
+    return tuple(n for n in text.replace(',', ' ').split() if n)
+
+
+def start_blockers(wanted, discovered, endpoints):
+    """What still keeps a :class:`StartGate` closed (an empty list: nothing).
+
+    ``wanted``: node names to wait for; ``discovered``: node names in the graph;
+    ``endpoints``: ``(topic, matched, in_graph)`` of each of the node's publishers
+    (subscriptions) with its matched subscriptions (publishers) and the number of those the
+    graph shows on the topic. Returns readable reasons: missing nodes, then topics with an
+    endpoint in the graph not matched yet.
+    """
+    reasons = []
+    missing = [n for n in wanted if n not in set(discovered)]
+    if missing:
+        reasons.append(f'nodes not discovered: {missing}')
+    short = sorted({t for t, matched, in_graph in endpoints if matched < in_graph})
+    if short:
+        reasons.append(f'not matched yet on {short}')
+    return reasons
+
+
+class StartGate:
+    """Holds a node's start until named nodes are up and its endpoints matched to all of them.
+
+    Open once every node of ``wanted`` is discovered, each endpoint of ``node`` (its
+    publishers' subscriptions, or its subscriptions' publishers, as ``endpoints()`` gives
+    them: see :func:`start_blockers`) is matched to all the graph shows, and that has held
+    with the graph unchanged for ``settle_s``. For processes started in any order (a launch
+    file): the plant holds period 0 and the recorder its go-ahead until nobody would miss
+    the first messages. Stays open once open. Poll :meth:`open` from a wall-time timer.
+    """
+
+    def __init__(self, node, wanted, endpoints, what, settle_s=START_SETTLE_S,
+                 log_s=START_LOG_S):
+        self.node, self.wanted, self.endpoints, self.what = node, tuple(wanted), endpoints, what
+        self.settle_s, self.log_s = settle_s, log_s
+        self.is_open = False
+        self._since = None          # monotonic [s] since the condition and graph have held
+        self._graph = None          # (node names, endpoints) when _since was set
+        self._last_log = None
+
+    def open(self):
+        """Check the condition now; True once it has held for ``settle_s``."""
+        if self.is_open:
+            return True
+        now = monotonic()
+        names = sorted(self.node.get_node_names())
+        endpoints = sorted(self.endpoints())
+        blockers = start_blockers(self.wanted, names, endpoints)
+        if blockers:
+            self._since = None
+            if self._last_log is None or now - self._last_log >= self.log_s:
+                self._last_log = now
+                self.node.get_logger().info(f'waiting before {self.what} (wait_for_nodes): '
+                                            + '; '.join(blockers))
+            return False
+        if self._since is None or (names, endpoints) != self._graph:
+            self._since, self._graph = now, (names, endpoints)
+        self.is_open = now - self._since >= self.settle_s
+        return self.is_open
 
 
 def flatten(mapping, prefix=''):

@@ -4,6 +4,12 @@ Subscribes ``/trt/actuator_command`` (trt_msgs/ActuatorCommand); publishes ``/cl
 ``/trt/imu`` (sensor_msgs/Imu), ``/trt/mag`` (sensor_msgs/MagneticField), ``/trt/baro``
 (sensor_msgs/FluidPressure) and ``/trt/ground_truth`` (trt_msgs/VehicleState). Services:
 ``~/reset`` (std_srvs/Trigger) and ``~/step`` (trt_msgs/Step: pause, resume, step N periods).
+
+Start. Period 0 goes out as soon as the node spins, unless ``start_paused`` (then at
+``~/step`` RESUME, as ``trt fly`` does once its graph is matched) or ``wait_for_nodes`` names
+nodes: then also not before each of them is discovered and every subscription the graph shows
+on the plant's topics is matched (``trt_sim.node_params.StartGate``), so that in a launched
+graph the estimator and the recorder hear period 0 whatever order the processes start in.
 Timing modes and command checks: see ``trt_sim.plant``. Messages go out as CDR bytes and the
 command comes in through a raw subscription (``trt_sim.cdr``; the same bytes on the wire).
 
@@ -35,7 +41,7 @@ from trt_msgs.msg import ActuatorCommand, VehicleState
 from trt_msgs.srv import Step
 
 from . import conversions as cv
-from .node_params import GRAPH_QOS, declare_all, load_defaults, run_node
+from .node_params import GRAPH_QOS, StartGate, declare_all, load_defaults, node_names, run_node
 from .params import load_params
 from .plant import PlantConfig, PlantCore
 
@@ -65,6 +71,9 @@ PARAM_SPECS = {
     'hold_s': ('s', 'vehicle held still for this long at the start (estimator calibration)',
                (0.0, 3600.0)),
     'start_paused': ('-', 'wait for ~/step RESUME before publishing period 0', None),
+    'wait_for_nodes': ('-', "space-separated node names: publish period 0 only once they are "
+                       "discovered and every subscription of the plant's topics is matched "
+                       "(with start_paused: and after RESUME); '' = at once", None),
     'realtime_first': ('-', "real time: streams sent before the period's command (clock, "
                        'ground_truth, mag, baro, imu); the rest after it', None),
     **{f'effects.{e}': ('-', f'enable the {e} effect (thesis sec. 3.3)', None) for e in EFFECTS},
@@ -79,6 +88,7 @@ def plant_from_parameters(values):
     """
     if values['mode'] not in ('lockstep', 'realtime'):
         raise ValueError(f"mode: expected 'lockstep' or 'realtime', got {values['mode']!r}")
+    node_names(values['wait_for_nodes'])
     effects = {e: bool(values[f'effects.{e}']) for e in EFFECTS}
     params = load_params(values['vehicle_config'] or None, overrides={'effects': effects})
     config = PlantConfig(
@@ -136,15 +146,34 @@ class PlantNode(Node):
         if unknown:
             raise ValueError(f'realtime_first: unknown streams {sorted(unknown)}; expected '
                              f'some of {list(STREAMS)}')
-        self._start_timer = self.create_timer(0.0, self._start_once)
+        wait_for = node_names(self.values['wait_for_nodes'])
+        self._gate = StartGate(self, wait_for, self._endpoints, 'period 0') if wait_for else None
+        self._start_timer = None
+        if not self.paused:
+            self._arm_start()
 
     # ------------------------------------------------------------------ callbacks
+    def _arm_start(self):
+        """Start at once when the executor runs, or poll the ``wait_for_nodes`` gate."""
+        if self._start_timer is None:
+            self._start_timer = self.create_timer(0.05 if self._gate else 0.0,
+                                                  self._start_once)
+        else:
+            self._start_timer.reset()
+
     def _start_once(self):
-        """Publish period 0 as soon as the executor runs (then cancel this timer)."""
-        self._start_timer.cancel()
+        """Publish period 0 (once the gate, if any, is open); then cancel this timer."""
         if not self._started and not self.paused:
+            if self._gate is not None and not self._gate.open():
+                return
             self._started = True
             self._publish_outputs()
+        self._start_timer.cancel()
+
+    def _endpoints(self):
+        """``(topic, matched subscriptions, subscriptions in the graph)`` per publisher."""
+        return [(p.topic_name, p.get_subscription_count(), self.count_subscribers(p.topic_name))
+                for p in self._stream_pubs]
 
     def _on_command(self, data):
         """Check and hold a command (CDR); in lockstep it also releases the pending period."""
@@ -223,10 +252,18 @@ class PlantNode(Node):
         self.publish_deferred()
 
     def resume(self):
-        """Leave pause (or the start-up hold) and publish the pending period."""
+        """Leave pause and publish the pending period; or leave the start-up hold.
+
+        Period 0 then goes out at once, or when the ``wait_for_nodes`` gate opens (a launched
+        recorder resumes the plant when it hears everyone; the plant still waits until the
+        nodes it waits for hear it).
+        """
         self.paused = False
-        self._started = True
-        self._publish_outputs()
+        if self._started or self._gate is None or self._gate.is_open:
+            self._started = True
+            self._publish_outputs()
+        else:
+            self._arm_start()
 
     # ------------------------------------------------------------------ publishing
     def _advance_and_publish(self):

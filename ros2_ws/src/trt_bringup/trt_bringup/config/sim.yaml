@@ -41,6 +41,9 @@ recorder:
     flush_after: [/trt/controller_status]  # flush after the period's last message (the
                                            # controller publishes it after the command)
     chunk_bytes: 262144          # [B]
+    resume_plant: ''             # the held plant's ~/step service: RESUME it once every node
+                                 # of wait_for_nodes is heard (sim.launch.py sets both)
+    wait_for_nodes: ''           # space-separated node names
     # The graph contract (README topic table): subscribed before the publishers start, so
     # nothing is lost to discovery latency.
     topics:

@@ -17,6 +17,7 @@ plant:
     lockstep_resend_s: 0.5      # s wall: resend the pending period this long (to 1.5 x) after its publish
     hold_s: 0.0                 # s, vehicle held still at the start (estimator calibration)
     start_paused: false         # true: publish nothing until ~/step RESUME (recorders first)
+    wait_for_nodes: ''          # 'recorder estimator ...': period 0 once they are all matched
     realtime_first: [imu]       # realtime: streams sent before the command; the rest after it
     effects:                    # effects the thesis left out (sec. 3.3); all off = the thesis
       motor_lag: false
