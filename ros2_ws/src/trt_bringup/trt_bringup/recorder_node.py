@@ -366,7 +366,6 @@ class RecorderNode(Node):
             if not self._closed:
                 self._writer.maybe_flush(2.0 if self._flush_after else 1.0)
 
-
     def _endpoints(self):
         """``(topic, matched publishers, publishers in the graph)`` per subscription."""
         return [(t, sub.get_publisher_count(), self.count_publishers(t))

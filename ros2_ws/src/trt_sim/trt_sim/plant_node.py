@@ -5,13 +5,14 @@ Subscribes ``/trt/actuator_command`` (trt_msgs/ActuatorCommand); publishes ``/cl
 (sensor_msgs/FluidPressure) and ``/trt/ground_truth`` (trt_msgs/VehicleState). Services:
 ``~/reset`` (std_srvs/Trigger) and ``~/step`` (trt_msgs/Step: pause, resume, step N periods).
 
+Timing modes and command checks: see ``trt_sim.plant``. Messages go out as CDR bytes and the
+command comes in through a raw subscription (``trt_sim.cdr``; the same bytes on the wire).
+
 Start. Period 0 goes out as soon as the node spins, unless ``start_paused`` (then at
 ``~/step`` RESUME, as ``trt fly`` does once its graph is matched) or ``wait_for_nodes`` names
 nodes: then also not before each of them is discovered and every subscription the graph shows
 on the plant's topics is matched (``trt_sim.node_params.StartGate``), so that in a launched
 graph the estimator and the recorder hear period 0 whatever order the processes start in.
-Timing modes and command checks: see ``trt_sim.plant``. Messages go out as CDR bytes and the
-command comes in through a raw subscription (``trt_sim.cdr``; the same bytes on the wire).
 
 Order of a period's messages. Lockstep: ``/clock`` first, then ground truth, mag, baro and the
 IMU sample. Real time: the streams named in ``realtime_first`` first (default the IMU sample;
