@@ -10,7 +10,7 @@ import subprocess
 import numpy as np
 import pytest
 
-from trt_bringup import bagio
+from trt_bringup import bagio, scenario
 from trt_bringup.fly import fly, parse_effects
 
 pytestmark = pytest.mark.ros
@@ -183,7 +183,6 @@ def test_realtime_plant_sends_first_what_the_controller_reads(ideal):
     Otherwise, in real time, that stream would wait for a command that waits for it, and each
     command would reach the plant one period late.
     """
-    from trt_bringup import scenario
     from trt_bringup.fly import run_parameters
     from trt_sim.node_params import load_defaults
     from trt_sim.plant_node import CONFIG_DIR
@@ -240,6 +239,38 @@ def test_builtin_scenarios_on_the_thesis_model(domain, tmp_path, name):
         for w in ('0:pitch_deg', '1:pitch_deg'):
             tracking = m['windows'][w]['tracking']
             assert 1.0 < tracking['phase_lag_deg'] < 15.0 and 0.8 < tracking['gain'] < 1.3
+        _compare_with_the_controller_alone(m['windows']['0:pitch_deg']['tracking'],
+                                           scenario.load(name).segments[0])
+
+
+def _compare_with_the_controller_alone(tracking, segment):
+    """The graph adds to the controller's own lag only the delays of its signal path.
+
+    ``trt_control.closed_loop`` (the controller and the plant, no ROS) flies the same first
+    sine period from rest and is measured the same way: the gain must agree, and the graph
+    lags by the 50 Hz RC frame's hold (half a frame, 10 ms) plus about a control period of
+    transport (3.3 ms), 1.0 deg at 0.25 Hz. Each extra period of delay would add 0.3 deg.
+    """
+    import math
+
+    from trt_control import closed_loop, lqr
+    from trt_control.controller import Setpoint
+
+    t0, t1, amp = segment.t0, segment.t1, math.radians(segment.amplitude)
+    period = t1 - t0
+
+    def setpoint(t):
+        return Setpoint(pitch=amp * math.sin(2 * math.pi * (t - t0) / period)
+                        if t0 <= t < t1 else 0.0)
+
+    tr = closed_loop.run_closed_loop(lqr.design_from_config(), t1 + 0.1, setpoint_fn=setpoint)
+    m = (tr.t >= t0) & (tr.t < t1)
+    lag, gain = closed_loop.phase_lag(tr.t[m] - t0, amp * np.sin(2 * np.pi * (tr.t[m] - t0)
+                                                                 / period),
+                                      tr.euler[m, 1], period)
+    extra_ms = (tracking['phase_lag_deg'] - lag) / 360 * period * 1e3
+    assert tracking['gain'] == pytest.approx(gain, rel=0.01)
+    assert 8.0 < extra_ms < 17.0, (tracking, lag, extra_ms)
 
 
 def test_bad_scenario_is_refused_before_anything_starts(tmp_path):
