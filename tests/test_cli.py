@@ -89,3 +89,39 @@ def test_text_output_prints_records_and_empty_values_readably():
                                  '    - t_s 12, mode failsafe', '  failsafe_entries_t_s: (none)',
                                  '  modes: (none)', '  peak: 1.5 2']
     assert '{' not in text and '[' not in text
+
+
+def _summary(complete, warnings=()):
+    return {'scenario': 'hover', 'out_dir': 'runs/x', 'sim_time_s': 1.0, 'wall_time_s': 0.5,
+            'realtime_factor': 2.0, 'metrics': {}, 'complete': complete,
+            'warnings': list(warnings)}
+
+
+@pytest.mark.parametrize('as_json', [False, True])
+def test_a_run_report_prints_warns_and_sets_the_exit_status(monkeypatch, capsys, as_json):
+    """``trt fly``'s Report: the table or one JSON object, warnings on stderr, 1 if incomplete."""
+    from trt_bringup import cli
+    from trt_bringup import fly as fly_mod
+
+    argv = ['fly', 'hover', '--out', 'unused'] + (['--json'] if as_json else [])
+    monkeypatch.setattr(fly_mod, 'fly', lambda *a, **k: _summary(True))
+    assert cli.main(argv) == 0
+    out, err = capsys.readouterr()
+    assert (json.loads(out)['complete'] if as_json else 'x2.00 real time' in out) and not err
+    monkeypatch.setattr(fly_mod, 'fly', lambda *a, **k: _summary(False, ['bag ends early']))
+    assert cli.main(argv) == 1
+    out, err = capsys.readouterr()
+    assert err == 'trt fly: warning: bag ends early\n'
+    assert json.loads(out)['warnings'] == ['bag ends early'] if as_json else 'complete' in out
+
+
+def test_a_run_that_fails_is_one_error_line_and_status_1(monkeypatch, capsys):
+    from trt_bringup import cli
+    from trt_bringup import fly as fly_mod
+
+    def fail(*args, **kwargs):
+        raise RuntimeError('estimator exited with -9')
+    monkeypatch.setattr(fly_mod, 'fly', fail)
+    assert cli.main(['fly', 'hover']) == 1
+    out, err = capsys.readouterr()
+    assert err == 'trt fly: error: estimator exited with -9\n' and out == ''

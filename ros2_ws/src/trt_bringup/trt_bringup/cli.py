@@ -3,10 +3,14 @@
 Sub-commands are contributed by the packages (``<pkg>/cli.py`` exposing
 ``register(subparsers)``); each sub-command's function takes the parsed arguments and returns a
 JSON-able dict. With ``--json`` that dict is printed as one JSON object on stdout; otherwise it
-is printed as readable text. Bad input raises ``ValueError`` and exits with status 2.
+is printed as readable text. A command that renders its own text, warns or sets the exit status
+(``trt fly``, ``trt hil``) returns a :class:`Report`. Bad input raises ``ValueError`` and exits
+with status 2; a run that could not be carried out raises :class:`CommandFailed` and exits
+with status 1. Either way the reason is one line on stderr, not a traceback.
 """
 
 import argparse
+import dataclasses
 import importlib
 import json
 import math
@@ -24,6 +28,24 @@ COMMAND_MODULES = (
     'trt_bridge.firmware_cli',
     'trt_bringup.hil_cli',
 )
+
+
+class CommandFailed(Exception):
+    """A run could not be carried out (a node process died, the graph did not start): exit 1."""
+
+
+@dataclasses.dataclass
+class Report:
+    """A command's result with its own terminal text, warnings and exit status.
+
+    ``result`` is printed as JSON with ``--json``, else ``text``; each warning goes to stderr
+    as ``trt CMD: warning: ...``; ``status`` is the exit status (a run that is not complete: 1).
+    """
+
+    result: dict
+    text: str
+    warnings: tuple = ()
+    status: int = 0
 
 
 class _Parser(argparse.ArgumentParser):
@@ -176,18 +198,33 @@ def main(argv=None):
     except ValueError as exc:
         print(f'trt {args.command}: error: {exc}', file=sys.stderr)
         return 2
+    except CommandFailed as exc:
+        print(f'trt {args.command}: error: {exc}', file=sys.stderr)
+        return 1
     except KeyboardInterrupt:
         print('trt: interrupted', file=sys.stderr)
         return 130
     if isinstance(result, int):
         return result
+    if isinstance(result, Report):
+        if _emit(to_json(result.result) if args.json else result.text):
+            for warning in result.warnings:
+                print(f'trt {args.command}: warning: {warning}', file=sys.stderr)
+        return result.status
     if result is not None:
-        try:
-            print(to_json(result) if args.json else format_text(result))
-            sys.stdout.flush()
-        except BrokenPipeError:          # e.g. `trt ... | head`: the reader has gone
-            sys.stderr.close()
+        _emit(to_json(result) if args.json else format_text(result))
     return 0
+
+
+def _emit(text):
+    """Print ``text`` on stdout; False if the reader has gone (``trt ... | head``)."""
+    try:
+        print(text)
+        sys.stdout.flush()
+        return True
+    except BrokenPipeError:
+        sys.stderr.close()
+        return False
 
 
 if __name__ == '__main__':

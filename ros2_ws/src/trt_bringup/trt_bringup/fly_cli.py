@@ -1,10 +1,9 @@
 """``trt fly SCENARIO``: the main job, the whole graph in simulation (see ``trt_bringup.fly``)."""
 
 import pathlib
-import sys
 
 from trt_bringup import fly as fly_mod
-from trt_bringup.cli import to_json
+from trt_bringup.cli import CommandFailed, Report
 
 
 def _parse_kill(text):
@@ -22,43 +21,25 @@ def _parse_kill(text):
 
 
 def _fly(args):
-    """Run ``trt fly``; print the metrics table unless ``--json``.
-
-    Exit status 1 (after the outputs are written and printed) when the run is not complete
-    (``summary['warnings']``, also printed on stderr), or when the graph failed to run (a node
-    process that exited, a graph that did not start: the reason on stderr).
-    """
+    """Run ``trt fly``; the metrics table unless ``--json`` (see :func:`report`)."""
     try:
         summary = fly_mod.fly(
             args.scenario, out_dir=args.out, seed=args.seed, ideal_sensors=args.ideal_sensors,
             realtime=args.realtime, processes=args.processes,
             effects=fly_mod.parse_effects(args.effects), progress=not args.json,
             kill=_parse_kill(args.kill), duration=args.duration, dds=args.dds)
-    except RuntimeError as exc:
-        print(f'trt fly: error: {exc}', file=sys.stderr)
-        return 1
-    return report(summary, args.json, render_table, 'trt fly')
+    except RuntimeError as exc:          # a node process exited, the graph did not start
+        raise CommandFailed(exc) from None
+    return report(summary, render_table(summary))
 
 
-def report(summary, as_json, render, prog, extra=()):
-    """Print a run's summary (JSON or ``render``'s table, then ``extra`` lines) and warnings.
+def report(summary, text):
+    """The :class:`~trt_bringup.cli.Report` of a run (shared with ``trt hil``).
 
-    Returns the exit status: 0 if the run is complete, else 1 (shared with ``trt hil``).
+    Its warnings are the summary's; the exit status is 1 (after the outputs are written and
+    printed) when the run is not complete.
     """
-    try:
-        if as_json:
-            print(to_json(summary))
-        else:
-            print(render(summary))
-            for line in extra:
-                print(line)
-        sys.stdout.flush()
-    except BrokenPipeError:               # `trt fly ... | head`: the reader has gone
-        sys.stderr.close()
-        return 0 if summary['complete'] else 1
-    for warning in summary['warnings']:
-        print(f'{prog}: warning: {warning}', file=sys.stderr)
-    return 0 if summary['complete'] else 1
+    return Report(summary, text, tuple(summary['warnings']), 0 if summary['complete'] else 1)
 
 
 def render_table(summary):

@@ -1,12 +1,12 @@
 """``trt hil SCENARIO``: fly a scenario with the firmware ELF in simavr (``trt_bringup.hil``)."""
 
-import sys
 
 
 def _hil(args):
     """Run ``trt hil``; print the metrics table and the HIL facts unless ``--json``."""
     from trt_bringup import fly as fly_mod
     from trt_bringup import hil as hil_mod
+    from trt_bringup.cli import CommandFailed
     from trt_bringup.fly_cli import render_table, report
 
     options = dict(seed=args.seed, ideal_sensors=args.ideal_sensors, duration=args.duration,
@@ -16,13 +16,12 @@ def _hil(args):
                               build_firmware=not args.no_build, elf=args.elf, **options)
         if args.compare:
             hil_mod.compare_with_fly(summary, args.scenario, **options)
-    except RuntimeError as exc:
-        print(f'trt hil: error: {exc}', file=sys.stderr)
-        return 1
-    extra = [render_hil(summary['hil'])]
+    except RuntimeError as exc:          # the firmware did not build, a process exited
+        raise CommandFailed(exc) from None
+    text = [render_table(summary), render_hil(summary['hil'])]
     if args.compare:
-        extra.append(render_compare(summary['compare']))
-    return report(summary, args.json, render_table, 'trt hil', extra)
+        text.append(render_compare(summary['compare']))
+    return report(summary, '\n'.join(text))
 
 
 def render_compare(rows):
