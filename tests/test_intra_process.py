@@ -189,6 +189,18 @@ def test_subscriptions_made_or_destroyed_after_attach(graph):
     assert bus.delivered == 1  # (2 was queued, not delivered)
 
 
+def test_destroying_another_nodes_subscription_changes_nothing(graph):
+    """A node cannot destroy another node's subscription (rclpy: False): its queue stays."""
+    a, b, ex, pub, got, bus = _one_topic(graph)
+    pub.publish(UInt32(data=6))
+    assert spin_until([ex], lambda: got == [6])
+    pub.publish(UInt32(data=7))                          # queued for b's reader
+    assert a.destroy_subscription(next(iter(b.subscriptions))) is False
+    pub.publish(UInt32(data=8))
+    assert spin_until([ex], lambda: got == [6, 7, 8]), got
+    assert bus.delivered == 3                            # all through the bus
+
+
 def test_message_info_readers_and_latched_publishers_use_dds(graph):
     """A callback that takes a MessageInfo puts its topic on DDS, for every reader.
 

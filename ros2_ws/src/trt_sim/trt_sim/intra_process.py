@@ -231,6 +231,8 @@ class IntraProcess:
             return destroy_pub(pub)
 
         def destroy_subscription(sub):
+            if sub not in node.subscriptions:  # another node's: rclpy refuses, the bus too
+                return destroy_sub(sub)
             with self._route_lock:             # (no refresh may see it half destroyed)
                 reader = self._readers.pop(id(sub), None)
                 if reader is not None:
