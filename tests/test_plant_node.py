@@ -360,6 +360,61 @@ def test_start_paused_and_wait_for_nodes_both_hold_period_0():
         assert spin_until(ex, lambda: plant.published_periods == 1, timeout_s=10)
 
 
+@pytest.mark.parametrize('mode', ['lockstep', 'realtime'])
+def test_nothing_advances_a_plant_held_at_the_start(mode):
+    """Held for a node that never comes: no real-time tick, no command moves it past period 0.
+
+    ``start_timeout_s`` then starts it anyway, at period 0.
+    """
+    with ros_context() as ctx:
+        plant = _plant(ctx, ideal_sensors=True, mode=mode, wait_for_nodes='nobody',
+                       start_timeout_s=1.5)
+        ctrl = EchoController(plant.core.hover_u, ctx)
+        rec = Recorder(ctx)
+        ex = make_executor(ctx, plant, ctrl, rec)
+        t0 = time.monotonic()
+        spin_until(ex, lambda: False, timeout_s=0.5)
+        ctrl.pub.publish(cv.actuator_command_msg(0, plant.core.hover_u[:3],
+                                                 plant.core.hover_u[3:]))   # for period 0
+        spin_until(ex, lambda: False, timeout_s=0.5)
+        assert plant.core.k == 0 and plant.published_periods == 0
+        assert spin_until(ex, lambda: len(rec.stamps['imu']) >= 3, timeout_s=10)
+        assert time.monotonic() - t0 >= 1.5                      # the timeout, not before
+        ex.shutdown()
+        assert rec.stamps['imu'][0] == 0 and rec.stamps['clock'][0] == 0
+
+
+def test_a_subscriber_that_can_never_match_does_not_hold_the_start():
+    """Only the waited-for nodes' subscriptions count (a transient-local echo never matches)."""
+    from rclpy.qos import DurabilityPolicy, QoSProfile
+
+    with ros_context() as ctx:
+        plant = _plant(ctx, ideal_sensors=True, wait_for_nodes='stamp_recorder')
+        echo = Node('echo', context=ctx)
+        echo.create_subscription(Clock, '/clock', lambda m: None, QoSProfile(
+            depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL))
+        rec = Recorder(ctx)
+        ex = make_executor(ctx, plant, echo, rec)
+        assert spin_until(ex, lambda: plant.published_periods >= 1, timeout_s=10)
+        assert plant._stream_pubs[0].get_subscription_count() == 1   # the echo never matched
+        ex.shutdown()
+
+
+def test_a_step_from_the_start_hold_publishes_period_0_first():
+    with ros_context() as ctx:
+        plant = _plant(ctx, ideal_sensors=True, start_paused=True)
+        rec = Recorder(ctx)
+        client_node = Node('client', context=ctx)
+        step = client_node.create_client(Step, '/plant/step')
+        ex = make_executor(ctx, plant, rec, client_node)
+        assert spin_until(ex, step.service_is_ready)
+        fut = step.call_async(Step.Request(action=Step.Request.ACTION_STEP, periods=3))
+        assert spin_until(ex, fut.done) and fut.result().success
+        assert spin_until(ex, lambda: len(rec.stamps['imu']) == 4)
+        ex.shutdown()
+        assert rec.stamps['imu'] == [plant.core.period_start_ns(k) for k in range(4)]
+
+
 def test_start_blockers_name_missing_nodes_and_unmatched_topics():
     assert start_blockers(('a', 'b'), ['a', 'b', 'c'], [('/x', 2, 2)]) == []
     assert start_blockers(('a',), ['a'], [('/x', 3, 2)]) == []        # matched before seen

@@ -17,7 +17,8 @@ last setpoint) until Ctrl-C, as launched graphs do.
 The processes start in any order, so period 0 waits until nobody would miss it: the plant
 (its ``wait_for_nodes`` names every other node launched) until all of them hear its topics,
 and, with the recorder, for the recorder's RESUME, sent once the recorder hears every other
-node's topics. So the bag starts at sim time 0 on every topic, as a ``trt fly`` bag does.
+node's topics. So the bag starts at sim time 0 on every topic, as a ``trt fly`` bag does. A
+held plant logs what it waits for every 5 s, and starts anyway after ``START_TIMEOUT_S``.
 """
 
 import os
@@ -27,6 +28,10 @@ from launch import LaunchDescription
 from launch.actions import DeclareLaunchArgument, OpaqueFunction
 from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
+
+#: Wall time [s] after which the plant starts even if a node it waits for never came (a
+#: recorder that failed, say): it then says so, instead of holding the graph for ever.
+START_TIMEOUT_S = 60.0
 
 
 def _flag(context, name):
@@ -60,6 +65,7 @@ def _nodes(context):
             'wait_for_nodes': ' '.join(['plant'] + list(rest))})
         plant_params['start_paused'] = True
     plant_params['wait_for_nodes'] = ' '.join(rest)
+    plant_params['start_timeout_s'] = START_TIMEOUT_S
     plant = Node(package='trt_sim', executable='plant', name='plant',
                  parameters=[params, plant_params], output='screen')
     return [plant] + [Node(package=pkg, executable=exe, name=node_name,

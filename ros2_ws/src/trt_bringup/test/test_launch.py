@@ -136,6 +136,7 @@ def test_the_plant_waits_for_every_other_launched_node(monkeypatch, pilot, recor
     plant = nodes['plant'].kwargs['parameters'][1]
     assert sorted(node_names(plant['wait_for_nodes'])) == sorted(set(nodes) - {'plant'})
     assert plant.get('start_paused', False) == ('recorder' in nodes)   # the recorder resumes it
+    assert plant['start_timeout_s'] > 0                     # a failed node cannot hold it for ever
     if 'recorder' in nodes:
         recorder = nodes['recorder'].kwargs['parameters'][1]
         assert recorder['resume_plant'] == '/plant/step'
@@ -156,96 +157,131 @@ def _resolve(value, arguments):
     return value
 
 
-def _wait_for_service(domain, name, proc, timeout_s=120.0):
-    """Block until service ``name`` is up on ``domain`` (the plant's imports take seconds)."""
-    import time
+class _Probe:
+    """A node of the test's own on the graph's domain: waits for a service, for sim time."""
 
-    import rclpy
+    def __init__(self, domain):
+        import rclpy
+        from rclpy.qos import QoSProfile, ReliabilityPolicy
+        from rosgraph_msgs.msg import Clock
 
-    from trt_msgs.srv import Step
+        self._rclpy = rclpy
+        self.ctx = rclpy.Context()
+        rclpy.init(context=self.ctx, domain_id=int(domain))
+        self.node = rclpy.create_node('launch_test', context=self.ctx)
+        from rclpy.executors import SingleThreadedExecutor
 
-    ctx = rclpy.Context()
-    rclpy.init(context=ctx, domain_id=int(domain))
-    try:
-        node = rclpy.create_node('launch_test', context=ctx)
-        client = node.create_client(Step, name)
+        self.executor = SingleThreadedExecutor(context=self.ctx)
+        self.executor.add_node(self.node)
+        self.t_s = -1.0
+        self.node.create_subscription(
+            Clock, '/clock', lambda m: setattr(self, 't_s', m.clock.sec + 1e-9 * m.clock.nanosec),
+            QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE))
+
+    def wait(self, done, procs, what, timeout_s=120.0):
+        """Spin until ``done()``; fail if a process exits or ``timeout_s`` passes."""
+        import time
+
         deadline = time.monotonic() + timeout_s
-        while not client.wait_for_service(timeout_sec=0.5):
-            assert time.monotonic() < deadline and proc.poll() is None, f'no {name}'
-        node.destroy_node()
-    finally:
-        rclpy.try_shutdown(context=ctx)
+        while not done():
+            assert time.monotonic() < deadline, f'timed out waiting for {what}'
+            assert all(p.poll() is None for p in procs), f'a process exited waiting for {what}'
+            self.executor.spin_once(timeout_sec=0.1)
+
+    def spin_for(self, seconds):
+        """Spin (hearing /clock) for ``seconds`` of wall time."""
+        import time
+
+        end = time.monotonic() + seconds
+        while time.monotonic() < end:
+            self.executor.spin_once(timeout_sec=0.05)
+
+    def close(self):
+        self.executor.shutdown()
+        self.node.destroy_node()
+        self._rclpy.try_shutdown(context=self.ctx)
 
 
 @pytest.mark.ros
 @pytest.mark.slow
-def test_emulated_launch_records_from_period_0_with_the_recorder_last(monkeypatch, tmp_path):
-    """The launched processes, the recorder 3 s after the rest: the bag still starts at 0.
+@pytest.mark.parametrize('late', ['recorder', 'estimator'])
+def test_emulated_launch_records_from_period_0_whoever_starts_last(monkeypatch, tmp_path, late):
+    """The launched processes, one of them 3 s after the rest: the bag still starts at 0.
 
     ``ros2 launch`` is not installed here, so the test starts what the launch description
     names as ``ros2 launch`` would (each executable with the shared file and its own
-    parameters). Without the plant's wait the graph flies for 3 s before the recorder hears it.
+    parameters). ``recorder``: the launch's recorder comes last (it holds the plant until it
+    hears everyone). ``estimator``: ``record:=false`` with a recorder started before the
+    launch (as ``ros2 bag record`` would be), the estimator last: without the plant's wait,
+    lockstep would resend period 0 until the estimator came, and the bag would hold it twice.
     """
     import os
     import signal
     import subprocess
-    import time
 
     from domains import next_domain
 
     from trt_bringup import bagio, fly, plot_cli
+    from trt_msgs.srv import Step
 
     arguments = {'params_file': str(PKG / 'trt_bringup' / 'config' / 'sim.yaml'),
-                 'scenario': 'hover', 'output': str(tmp_path / 'bag'), 'record': 'true',
-                 'pilot': 'true'}
+                 'scenario': 'hover', 'output': str(tmp_path / 'bag'),
+                 'record': 'true' if late == 'recorder' else 'false', 'pilot': 'true'}
     nodes = launched(monkeypatch, **arguments)
     env = dict(os.environ, ROS_DOMAIN_ID=str(next_domain()),
                ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST', PYTHONUNBUFFERED='1')
     procs = {}
     logs = {}
 
-    def start(name):
-        node = nodes[name]
+    def start(name, cmd):
+        logs[name] = open(tmp_path / f'{name}.log', 'w')  # noqa: SIM115
+        procs[name] = subprocess.Popen(cmd, env=env, stdout=logs[name],
+                                       stderr=subprocess.STDOUT,
+                                       preexec_fn=lambda: signal.signal(signal.SIGINT,
+                                                                        signal.SIG_DFL))
+
+    def launch(name):
         cmd = [fly._executable(name), '--ros-args', '-r', f'__node:={name}']
-        for i, entry in enumerate(node.kwargs['parameters']):
+        for i, entry in enumerate(nodes[name].kwargs['parameters']):
             entry = _resolve(entry, arguments)
             if isinstance(entry, dict):
                 path = tmp_path / f'{name}-{i}.yaml'
                 path.write_text(yaml.safe_dump({name: {'ros__parameters': entry}}))
                 entry = str(path)
             cmd += ['--params-file', entry]
-        logs[name] = open(tmp_path / f'{name}.log', 'w')  # noqa: SIM115
-        procs[name] = subprocess.Popen(cmd, env=env, stdout=logs[name],
-                                       stderr=subprocess.STDOUT,
-                                       preexec_fn=lambda: signal.signal(signal.SIGINT,
-                                                                        signal.SIG_DFL))
+        start(name, cmd)
+
+    probe = _Probe(env['ROS_DOMAIN_ID'])
     try:
+        if late == 'estimator':                        # `ros2 bag record` before the launch
+            start('observer', [fly._executable('recorder'), '-o', arguments['output'],
+                               '--ros-args', '--params-file', arguments['params_file']])
         for name in nodes:
-            if name != 'recorder':
-                start(name)
-        _wait_for_service(env['ROS_DOMAIN_ID'], '/plant/step', procs['plant'])
-        time.sleep(3.0)                                 # the rest is up and waiting
-        start('recorder')
-        deadline = time.monotonic() + 120
-        while 'RESUME' not in (tmp_path / 'recorder.log').read_text():   # (it hears everyone)
-            assert time.monotonic() < deadline and procs['recorder'].poll() is None, \
-                (tmp_path / 'recorder.log').read_text()
-            time.sleep(0.1)
-        time.sleep(3.0)                                 # a few hundred periods
-        for name in [n for n in nodes if n != 'recorder'] + ['recorder']:
-            procs[name].send_signal(signal.SIGINT)
-            procs[name].wait(timeout=20)
+            if name != late:
+                launch(name)
+        step = probe.node.create_client(Step, '/plant/step')
+        probe.wait(step.service_is_ready, procs.values(), 'the plant')
+        probe.spin_for(3.0)                             # the rest is up and waiting
+        assert probe.t_s < 0                            # nothing has flown yet
+        launch(late)
+        probe.wait(lambda: probe.t_s >= 1.0, procs.values(), '1 s of sim time')
     finally:
-        for proc in procs.values():
-            if proc.poll() is None:
-                proc.kill()
-                proc.wait()
+        probe.close()
+        order = [n for n in procs if n not in ('recorder', 'observer')]
+        for name in order + [n for n in ('recorder', 'observer') if n in procs]:
+            if procs[name].poll() is None:
+                procs[name].send_signal(signal.SIGINT)
+            try:
+                procs[name].wait(timeout=20)
+            except subprocess.TimeoutExpired:
+                procs[name].kill()
+                procs[name].wait()
         for f in logs.values():
             f.close()
-    log = {n: (tmp_path / f'{n}.log').read_text() for n in nodes}
+    log = {n: (tmp_path / f'{n}.log').read_text() for n in procs}
     series = bagio.read_bag(tmp_path / 'bag', topics=plot_cli.PLOT_TOPICS + ('/trt/imu',))
     imu = series['/trt/imu']
     assert len(imu) > 30, {n: t[-2000:] for n, t in log.items()}       # it flew
     assert float(imu.t[0]) == 0.0                                       # from period 0
     assert plot_cli.late_topics(series) == {}
-    np.testing.assert_allclose(np.diff(imu.t), 1 / 300, atol=1e-6)      # nothing missing
+    np.testing.assert_allclose(np.diff(imu.t), 1 / 300, atol=1e-6)      # each period once

@@ -6,7 +6,8 @@ JSON-able dict. With ``--json`` that dict is printed as one JSON object on stdou
 is printed as readable text. A command that renders its own text, warns or sets the exit status
 (``trt fly``, ``trt hil``) returns a :class:`Report`. Bad input raises ``ValueError`` and exits
 with status 2; a run that could not be carried out raises :class:`CommandFailed` and exits
-with status 1. Either way the reason is one line on stderr, not a traceback.
+with status 1. Either way the reason goes to stderr as ``trt CMD: error: ...`` (a failed node
+process adds the tail of its log), not as a traceback.
 """
 
 import argparse

@@ -35,8 +35,8 @@ IMU -> command chain, which a wall-clock tick would at random.
 
 Start of a launched graph (``sim.launch.py``): with ``resume_plant`` (the plant's ``~/step``
 service) the recorder sends the paused plant RESUME once every node of ``wait_for_nodes`` is
-discovered and each of its subscriptions is matched to every publisher the graph shows on its
-topic (``trt_sim.node_params.StartGate``), so the bag starts at the first period on every
+discovered and each of its subscriptions is matched to those nodes' publishers of its topic
+(``trt_sim.node_params.StartGate``), so the bag starts at the first period on every
 topic whatever order the processes start in. Only the plant can see its own subscribers
 matched, so it waits for those itself (its ``wait_for_nodes``).
 
@@ -63,7 +63,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 
 from trt_bringup.recorder import BagWriter, make_typestore
 from trt_sim.cdr import time_ns_at
-from trt_sim.node_params import StartGate, node_names, spin, warm_logging
+from trt_sim.node_params import START_LOG_S, StartGate, node_names, spin, warm_logging
 
 QOS_DEPTH = 1000
 
@@ -162,7 +162,7 @@ class RecorderNode(Node):
             from trt_msgs.srv import Step
 
             gate = StartGate(self, node_names(self.get_parameter('wait_for_nodes').value),
-                             self._endpoints, 'resuming the plant')
+                             self._endpoints, 'publishers')
             self._resume = (self.create_client(Step, service), gate)
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
         self._timer = self.create_timer(self.get_parameter('discovery_period_s').value,
@@ -367,19 +367,25 @@ class RecorderNode(Node):
                 self._writer.maybe_flush(2.0 if self._flush_after else 1.0)
 
     def _endpoints(self):
-        """``(topic, matched publishers, publishers in the graph)`` per subscription."""
-        return [(t, sub.get_publisher_count(), self.count_publishers(t))
-                for t, (sub, _type, _rel) in list(self._subs.items())]
+        """``(topic, matched publishers)`` of each subscription (for the start gate)."""
+        return [(t, sub.get_publisher_count()) for t, (sub, _type, _rel) in
+                list(self._subs.items())]
 
     def _resume_plant(self):
         """Send the plant RESUME once the gate is open and its service is there (once)."""
         client, gate = self._resume
-        if gate.open() and client.service_is_ready():
-            from trt_msgs.srv import Step
+        reasons = gate.blockers()
+        if not reasons and not client.service_is_ready():
+            reasons = [f'no {client.srv_name} service yet']
+        if reasons:
+            self.get_logger().info('not resuming the plant yet: ' + '; '.join(reasons),
+                                   throttle_duration_sec=START_LOG_S)
+            return
+        from trt_msgs.srv import Step
 
-            client.call_async(Step.Request(action=Step.Request.ACTION_RESUME))
-            self.get_logger().info(f'every subscription matched: sent {client.srv_name} RESUME')
-            self._resume = None
+        client.call_async(Step.Request(action=Step.Request.ACTION_RESUME))
+        self.get_logger().info(f'every subscription matched: sent {client.srv_name} RESUME')
+        self._resume = None
 
 
 def main(argv=None):

@@ -4,6 +4,8 @@ import inspect
 import subprocess
 import sys
 
+import pytest
+
 from trt_sim.node_params import warm_logging
 
 
@@ -78,46 +80,47 @@ def test_spin_ends_quietly_when_the_executor_fails_at_shutdown(monkeypatch):
 
 
 class _Graph:
-    """Stands in for a node's graph queries and logger (StartGate needs nothing else)."""
+    """Stands in for a node's graph queries (StartGate needs nothing else)."""
 
     def __init__(self):
-        self.names, self.endpoints, self.logged = [], [], []
+        self.names, self.matched, self.subscribers = [], {}, {}
 
     def get_node_names(self):
         return list(self.names)
 
-    def get_logger(self):
-        return self
+    def get_subscriptions_info_by_topic(self, topic):
+        import types
 
-    def info(self, text):
-        self.logged.append(text)
+        return [types.SimpleNamespace(node_name=n) for n in self.subscribers.get(topic, ())]
 
 
 def test_start_gate_opens_after_the_graph_has_settled(monkeypatch):
-    """Open only when the nodes are there, everything is matched, and the graph held still."""
+    """Open only when the nodes are there, their endpoints matched, and the graph held still."""
     from trt_sim import node_params
 
     now = [100.0]
     monkeypatch.setattr(node_params, 'monotonic', lambda: now[0])
     graph = _Graph()
-    gate = node_params.StartGate(graph, ['est', 'rec'], lambda: graph.endpoints, 'period 0',
-                                 settle_s=0.5, log_s=5.0)
+    gate = node_params.StartGate(graph, ['est', 'rec'], lambda: list(graph.matched.items()),
+                                 'subscriptions', settle_s=0.5)
 
     def at(t):
         now[0] = 100.0 + t
-        return gate.open()
+        return gate.blockers()
 
     graph.names = ['plant', 'est']
-    assert not at(0.0) and "nodes not discovered: ['rec']" in graph.logged[-1]
+    assert at(0.0) == ["nodes not discovered: ['rec']"]
     graph.names.append('rec')
-    graph.endpoints = [('/imu', 1, 2)]
-    assert not at(0.1) and len(graph.logged) == 1          # (one log line per 5 s)
-    graph.endpoints = [('/imu', 2, 2)]
-    assert not at(0.2)                                     # holds from here ...
-    assert not at(0.6)
-    graph.endpoints = [('/imu', 3, 3)]                     # ... until the graph changes
-    assert not at(0.8) and not at(1.2)
-    assert at(1.3) and gate.is_open
+    graph.subscribers = {'/imu': ['est', 'rec', 'echo']}   # echo: not waited for
+    graph.matched = {'/imu': 1}
+    assert at(0.1) == ["not matched yet on ['/imu']"]
+    graph.matched = {'/imu': 2}                             # est and rec: enough
+    assert at(0.2) and not gate.is_open                     # holds from here ...
+    assert 'settling' in at(0.6)[0]
+    graph.matched = {'/imu': 3}                             # ... until the graph changes
+    assert at(0.8) and at(1.2)
+    assert at(1.3) == [] and gate.is_open
     graph.names = []
-    assert at(1.4)                                         # open stays open
-    assert 'rec' in graph.logged[0]
+    assert at(1.4) == []                                    # open stays open
+    with pytest.raises(ValueError, match='peers'):
+        node_params.StartGate(graph, [], list, 'readers')

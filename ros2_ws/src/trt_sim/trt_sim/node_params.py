@@ -22,12 +22,15 @@ GRAPH_QOS = QoSProfile(depth=20, reliability=ReliabilityPolicy.RELIABLE,
 #: appears in the graph before all its endpoints do, and two other nodes match each other
 #: a little after this node sees both.
 START_SETTLE_S = 0.5
-#: Wall time [s] between a :class:`StartGate`'s "waiting" log lines.
+#: Wall time [s] between the log lines of a node held at its start.
 START_LOG_S = 5.0
 
 
 def node_names(text):
-    """A ``wait_for_nodes`` parameter -> tuple of node names (split at spaces and commas)."""
+    """A ``wait_for_nodes`` parameter -> tuple of node names (split at spaces and commas).
+
+    Names without a namespace: a node counts as there when a node of that name is discovered.
+    """
     if not isinstance(text, str):
         raise ValueError(f'wait_for_nodes: expected a string of node names, got {text!r}')
     return tuple(n for n in text.replace(',', ' ').split() if n)
@@ -37,60 +40,65 @@ def start_blockers(wanted, discovered, endpoints):
     """What still keeps a :class:`StartGate` closed (an empty list: nothing).
 
     ``wanted``: node names to wait for; ``discovered``: node names in the graph;
-    ``endpoints``: ``(topic, matched, in_graph)`` of each of the node's publishers
-    (subscriptions) with its matched subscriptions (publishers) and the number of those the
-    graph shows on the topic. Returns readable reasons: missing nodes, then topics with an
-    endpoint in the graph not matched yet.
+    ``endpoints``: ``(topic, matched, required)`` of each of the node's publishers
+    (subscriptions) with its matched subscriptions (publishers) and the number of those that
+    the ``wanted`` nodes have on the topic. Returns readable reasons: missing nodes, then
+    topics with an endpoint of a wanted node not matched yet.
     """
     reasons = []
     missing = [n for n in wanted if n not in set(discovered)]
     if missing:
         reasons.append(f'nodes not discovered: {missing}')
-    short = sorted({t for t, matched, in_graph in endpoints if matched < in_graph})
+    short = sorted({t for t, matched, required in endpoints if matched < required})
     if short:
         reasons.append(f'not matched yet on {short}')
     return reasons
 
 
 class StartGate:
-    """Holds a node's start until named nodes are up and its endpoints matched to all of them.
+    """Holds a node's start until named nodes are up and its endpoints matched to theirs.
 
-    Open once every node of ``wanted`` is discovered, each endpoint of ``node`` (its
-    publishers' subscriptions, or its subscriptions' publishers, as ``endpoints()`` gives
-    them: see :func:`start_blockers`) is matched to all the graph shows, and that has held
-    with the graph unchanged for ``settle_s``. For processes started in any order (a launch
-    file): the plant holds period 0 and the recorder its go-ahead until nobody would miss
-    the first messages. Stays open once open. Poll :meth:`open` from a wall-time timer.
+    Open once every node of ``wanted`` is discovered, each of ``endpoints()``'s
+    ``(topic, matched count)`` (the node's publishers with their matched subscriptions, or its
+    subscriptions with their matched publishers) is matched to at least the endpoints the
+    ``wanted`` nodes have on that topic (their ``peers``: ``'subscriptions'`` or
+    ``'publishers'``; other nodes' endpoints, which may never match, are not waited for), and
+    that has held with the graph unchanged for ``settle_s``. For processes started in any
+    order (a launch file): the plant holds period 0 and the recorder its go-ahead until nobody
+    would miss the first messages. Stays open once open. Poll :meth:`blockers` from a
+    wall-time timer.
     """
 
-    def __init__(self, node, wanted, endpoints, what, settle_s=START_SETTLE_S,
-                 log_s=START_LOG_S):
-        self.node, self.wanted, self.endpoints, self.what = node, tuple(wanted), endpoints, what
-        self.settle_s, self.log_s = settle_s, log_s
+    def __init__(self, node, wanted, endpoints, peers, settle_s=START_SETTLE_S):
+        if peers not in ('subscriptions', 'publishers'):
+            raise ValueError(f"peers: expected 'subscriptions' or 'publishers', got {peers!r}")
+        self.node, self.wanted, self.endpoints = node, tuple(wanted), endpoints
+        self._info = getattr(node, f'get_{peers}_info_by_topic')
+        self.settle_s = settle_s
         self.is_open = False
         self._since = None          # monotonic [s] since the condition and graph have held
         self._graph = None          # (node names, endpoints) when _since was set
-        self._last_log = None
 
-    def open(self):
-        """Check the condition now; True once it has held for ``settle_s``."""
+    def required(self, topic):
+        """Endpoints [count] of the ``wanted`` nodes on ``topic`` that the graph shows."""
+        wanted = set(self.wanted)
+        return sum(1 for info in self._info(topic) if info.node_name in wanted)
+
+    def blockers(self):
+        """Check now: what keeps the gate closed (empty once it is open; it stays open)."""
         if self.is_open:
-            return True
+            return []
         now = monotonic()
         names = sorted(self.node.get_node_names())
-        endpoints = sorted(self.endpoints())
-        blockers = start_blockers(self.wanted, names, endpoints)
-        if blockers:
+        endpoints = sorted((t, n, self.required(t)) for t, n in self.endpoints())
+        reasons = start_blockers(self.wanted, names, endpoints)
+        if reasons:
             self._since = None
-            if self._last_log is None or now - self._last_log >= self.log_s:
-                self._last_log = now
-                self.node.get_logger().info(f'waiting before {self.what} (wait_for_nodes): '
-                                            + '; '.join(blockers))
-            return False
+            return reasons
         if self._since is None or (names, endpoints) != self._graph:
             self._since, self._graph = now, (names, endpoints)
         self.is_open = now - self._since >= self.settle_s
-        return self.is_open
+        return [] if self.is_open else [f'the graph settling ({self.settle_s:g} s unchanged)']
 
 
 def flatten(mapping, prefix=''):

@@ -9,10 +9,13 @@ Timing modes and command checks: see ``trt_sim.plant``. Messages go out as CDR b
 command comes in through a raw subscription (``trt_sim.cdr``; the same bytes on the wire).
 
 Start. Period 0 goes out as soon as the node spins, unless ``start_paused`` (then at
-``~/step`` RESUME, as ``trt fly`` does once its graph is matched) or ``wait_for_nodes`` names
-nodes: then also not before each of them is discovered and every subscription the graph shows
-on the plant's topics is matched (``trt_sim.node_params.StartGate``), so that in a launched
-graph the estimator and the recorder hear period 0 whatever order the processes start in.
+``~/step`` RESUME, as the composed ``trt fly`` sends once its graph is matched) or
+``wait_for_nodes`` names nodes: then also not before each of them is discovered and their
+subscriptions of the plant's topics are matched (``trt_sim.node_params.StartGate``), so that
+in a launched graph the estimator and the recorder hear period 0 whatever order the processes
+start in. A held plant logs why every 5 s; ``start_timeout_s`` makes it start anyway (with a
+warning) after that much wall time. No command advances it and no real-time tick runs before
+period 0 is out.
 
 Order of a period's messages. Lockstep: ``/clock`` first, then ground truth, mag, baro and the
 IMU sample. Real time: the streams named in ``realtime_first`` first (default the IMU sample;
@@ -42,7 +45,15 @@ from trt_msgs.msg import ActuatorCommand, VehicleState
 from trt_msgs.srv import Step
 
 from . import conversions as cv
-from .node_params import GRAPH_QOS, StartGate, declare_all, load_defaults, node_names, run_node
+from .node_params import (
+    GRAPH_QOS,
+    START_LOG_S,
+    StartGate,
+    declare_all,
+    load_defaults,
+    node_names,
+    run_node,
+)
 from .params import load_params
 from .plant import PlantConfig, PlantCore
 
@@ -73,8 +84,11 @@ PARAM_SPECS = {
                (0.0, 3600.0)),
     'start_paused': ('-', 'wait for ~/step RESUME before publishing period 0', None),
     'wait_for_nodes': ('-', "space-separated node names: publish period 0 only once they are "
-                       "discovered and every subscription of the plant's topics is matched "
+                       "discovered and their subscriptions of the plant's topics are matched "
                        "(with start_paused: and after RESUME); '' = at once", None),
+    'start_timeout_s': ('s', 'wall time after which a plant held at the start (start_paused, '
+                        'wait_for_nodes) starts anyway, with a warning; 0 = no limit',
+                        (0.0, 86400.0)),
     'realtime_first': ('-', "real time: streams sent before the period's command (clock, "
                        'ground_truth, mag, baro, imu); the rest after it', None),
     **{f'effects.{e}': ('-', f'enable the {e} effect (thesis sec. 3.3)', None) for e in EFFECTS},
@@ -148,33 +162,47 @@ class PlantNode(Node):
             raise ValueError(f'realtime_first: unknown streams {sorted(unknown)}; expected '
                              f'some of {list(STREAMS)}')
         wait_for = node_names(self.values['wait_for_nodes'])
-        self._gate = StartGate(self, wait_for, self._endpoints, 'period 0') if wait_for else None
-        self._start_timer = None
-        if not self.paused:
-            self._arm_start()
+        self._gate = (StartGate(self, wait_for, self._endpoints, 'subscriptions')
+                      if wait_for else None)
+        self._start_timeout = float(self.values['start_timeout_s'])
+        self._held_since = None         # monotonic [s] of the first start check
+        # Polled while held (paused, gated): its log lines and timeout need a running check.
+        self._start_timer = self.create_timer(
+            0.0 if self._gate is None and not self.paused else 0.05, self._start_once)
 
     # ------------------------------------------------------------------ callbacks
-    def _arm_start(self):
-        """Start at once when the executor runs, or poll the ``wait_for_nodes`` gate."""
-        if self._start_timer is None:
-            self._start_timer = self.create_timer(0.05 if self._gate else 0.0,
-                                                  self._start_once)
-        else:
-            self._start_timer.reset()
-
     def _start_once(self):
-        """Publish period 0 (once the gate, if any, is open); then cancel this timer."""
-        if not self._started and not self.paused:
-            if self._gate is not None and not self._gate.open():
-                return
-            self._started = True
-            self._publish_outputs()
+        """Publish period 0 once nothing holds it any more, then stop polling.
+
+        Held by ``start_paused`` (until ``~/step`` RESUME) and by the ``wait_for_nodes`` gate;
+        logs why every ``START_LOG_S`` after the first; ``start_timeout_s`` ends the hold.
+        """
+        if self._started:
+            self._start_timer.cancel()
+            return
+        now = monotonic()
+        if self._held_since is None:
+            self._held_since = now
+        reasons = ['start_paused: waiting for ~/step RESUME'] if self.paused else []
+        if self._gate is not None:
+            reasons += self._gate.blockers()
+        held = now - self._held_since
+        if reasons and self._start_timeout and held >= self._start_timeout:
+            self.get_logger().warning(f'starting after {held:.1f} s held (start_timeout_s) '
+                                      'although: ' + '; '.join(reasons))
+            self.paused = False
+        elif reasons:
+            if held >= START_LOG_S:
+                self.get_logger().info('period 0 held: ' + '; '.join(reasons),
+                                       throttle_duration_sec=START_LOG_S)
+            return
+        self._started = True
         self._start_timer.cancel()
+        self._publish_outputs()
 
     def _endpoints(self):
-        """``(topic, matched subscriptions, subscriptions in the graph)`` per publisher."""
-        return [(p.topic_name, p.get_subscription_count(), self.count_subscribers(p.topic_name))
-                for p in self._stream_pubs]
+        """``(topic, matched subscriptions)`` of each publisher (for the start gate)."""
+        return [(p.topic_name, p.get_subscription_count()) for p in self._stream_pubs]
 
     def _on_command(self, data):
         """Check and hold a command (CDR); in lockstep it also releases the pending period."""
@@ -189,12 +217,12 @@ class PlantNode(Node):
                 f'rejected actuator command ({self.core.stats.rejected} so far): '
                 f'{self.core.stats.last_reject_reason}; holding the last valid command',
                 throttle_duration_sec=1.0)
-        if self.lockstep and not self.paused:
+        if self.lockstep and self._started and not self.paused:
             self._advance_and_publish()
 
     def _tick(self):
-        """Real-time mode: one period per wall-clock timer tick."""
-        if not self.paused:
+        """Real-time mode: one period per wall-clock timer tick (once period 0 is out)."""
+        if self._started and not self.paused:
             self._advance_and_publish()
 
     def _resend(self):
@@ -234,6 +262,10 @@ class PlantNode(Node):
                 response.message = f'periods must be in [1, 100000], got {request.periods}'
                 response.sim_time = self.core.time_ns / 1e9
                 return response
+            if not self._started:              # from the start-up hold: period 0 first
+                self._started = True
+                self._start_timer.cancel()
+                self._publish_outputs()
             for _ in range(request.periods):
                 self._advance_and_publish()
             self.publish_deferred()            # paused: nothing waits for a command
@@ -262,9 +294,8 @@ class PlantNode(Node):
         self.paused = False
         if self._started or self._gate is None or self._gate.is_open:
             self._started = True
+            self._start_timer.cancel()
             self._publish_outputs()
-        else:
-            self._arm_start()
 
     # ------------------------------------------------------------------ publishing
     def _advance_and_publish(self):
