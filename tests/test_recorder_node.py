@@ -443,6 +443,27 @@ def test_resume_plant_waits_until_every_node_is_heard(ctx, tmp_path):
     assert counts['/trt/attitude'] == 0
 
 
+def test_an_empty_output_names_the_bag_as_ros2_bag_record_does(ctx, tmp_path, monkeypatch):
+    """``output: ''`` (the launch file's default): ``rosbag2_<date>-<time>`` in the cwd."""
+    import datetime
+
+    from rclpy.parameter import Parameter
+
+    from trt_bringup.recorder_node import default_output
+
+    assert default_output(datetime.datetime(2026, 12, 17, 1, 2, 3)) == \
+        'rosbag2_2026_12_17-01_02_03'
+    monkeypatch.chdir(tmp_path)
+    before = datetime.datetime.now().replace(microsecond=0)
+    rec = RecorderNode(context=ctx, topics={}, parameter_overrides=[Parameter('output', value='')])
+    try:
+        stamp = datetime.datetime.strptime(str(rec.output), 'rosbag2_%Y_%m_%d-%H_%M_%S')
+        assert before <= stamp <= datetime.datetime.now()
+        assert not rec.output.is_absolute() and not rec.output.exists()
+    finally:
+        rec.destroy_node()
+
+
 def test_clock_ns_reads_plain_cdr_and_hands_the_rest_to_rclpy(monkeypatch):
     """The recorder's /clock reader: both byte orders by struct, other encodings by rclpy."""
     import struct

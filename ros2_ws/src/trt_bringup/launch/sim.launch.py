@@ -82,8 +82,9 @@ def generate_launch_description():
                               description='shared ROS 2 parameter file (also read by trt fly)'),
         DeclareLaunchArgument('scenario', default_value='hover',
                               description='built-in scenario name or scenario YAML path'),
-        DeclareLaunchArgument('output', default_value='bag',
-                              description='bag directory the recorder creates'),
+        DeclareLaunchArgument('output', default_value='',
+                              description="bag directory the recorder creates ('': "
+                                          "rosbag2_<date>-<time>, as ros2 bag record)"),
         DeclareLaunchArgument('record', default_value='true', description='start the recorder'),
         DeclareLaunchArgument('pilot', default_value='true',
                               description='start the scripted pilot (RC on /trt/rc)'),

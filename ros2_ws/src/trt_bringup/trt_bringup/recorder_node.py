@@ -110,6 +110,13 @@ def wanted_by_default(topic):
     return topic == '/clock' or topic.startswith('/trt/')
 
 
+def default_output(now=None):
+    """``rosbag2_YYYY_MM_DD-HH_MM_SS`` (local time), the name ``ros2 bag record`` picks."""
+    import datetime
+
+    return (now or datetime.datetime.now()).strftime('rosbag2_%Y_%m_%d-%H_%M_%S')
+
+
 class RecorderNode(Node):
     """Records topics into the rosbag2 MCAP bag directory ``output`` (see the module docstring).
 
@@ -128,7 +135,8 @@ class RecorderNode(Node):
         self.declare_parameter('flush_after', [''])
         self.declare_parameter('resume_plant', '')
         self.declare_parameter('wait_for_nodes', '')
-        path = pathlib.Path(output if output is not None else self.get_parameter('output').value)
+        path = output if output is not None else self.get_parameter('output').value
+        path = pathlib.Path(path or default_output())
         if path.exists():
             raise ValueError(f'recorder output {path} exists already; not overwriting')
         self.output = path

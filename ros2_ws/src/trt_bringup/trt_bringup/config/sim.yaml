@@ -34,7 +34,7 @@ pilot:
 recorder:
   ros__parameters:
     use_sim_time: true           # bag log time = receive time in sim time
-    output: bag                  # bag directory to create (must not exist)
+    output: bag                  # bag directory to create (must not exist; '': rosbag2_<time>)
     record_all_trt: true         # also record any other /trt/* topic discovered
     discovery_period_s: 0.2      # [s] wall time
     flush_interval_s: 0.25       # [s] wall time: at most this much is lost on SIGKILL
