@@ -273,6 +273,16 @@ def _compare_with_the_controller_alone(tracking, segment):
     assert 8.0 < extra_ms < 17.0, (tracking, lag, extra_ms)
 
 
+def test_start_hold_parameters_cover_every_node():
+    """Processes started in any order: the plant waits for all, the recorder resumes it."""
+    from trt_bringup.fly import start_hold_parameters
+
+    assert start_hold_parameters(['estimator', 'recorder'], listeners=['trt_fly']) == {
+        'plant': {'wait_for_nodes': 'estimator recorder trt_fly', 'start_paused': True},
+        'recorder': {'resume_plant': '/plant/step', 'wait_for_nodes': 'plant estimator'}}
+    assert start_hold_parameters(['estimator']) == {'plant': {'wait_for_nodes': 'estimator'}}
+
+
 def test_bad_scenario_is_refused_before_anything_starts(tmp_path):
     """An unknown channel names the segment; nothing is created."""
     bad = tmp_path / 'bad.yaml'
@@ -300,6 +310,9 @@ def test_processes_mode_kill_estimator_enters_failsafe(domain, tmp_path):
     assert len(before) > 100 and set(before.tolist()) == {1}   # MODE_ACTIVE
     assert len(after) > 10 and set(after.tolist()) == {2}    # MODE_FAILSAFE
     _check_outputs(tmp_path / 'run', summary)
+    first = {t: float(s.t[0]) for t, s in bagio.read_bag(tmp_path / 'run' / 'bag').items()
+             if len(s)}                                  # the recorder held period 0 for all
+    assert max(first.values()) <= 2 / 300 + 1e-9, first
     # ... and the run reports it (summary and the terminal table), from the bag
     c = summary['metrics']['controller']
     [entry] = c['failsafe_entries_t_s']

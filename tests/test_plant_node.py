@@ -384,6 +384,20 @@ def test_nothing_advances_a_plant_held_at_the_start(mode):
         assert rec.stamps['imu'][0] == 0 and rec.stamps['clock'][0] == 0
 
 
+def test_a_resume_after_the_start_timeout_changes_nothing():
+    """A recorder's late RESUME to a plant its timeout started must not resend a period."""
+    with ros_context() as ctx:
+        plant = _plant(ctx, ideal_sensors=True, start_paused=True, wait_for_nodes='nobody',
+                       start_timeout_s=0.3, mode='realtime')
+        ex = make_executor(ctx, plant)
+        assert spin_until(ex, lambda: plant.published_periods >= 1, timeout_s=10)
+        assert not plant.paused
+        n = plant.published_periods
+        plant.resume()
+        assert plant.published_periods == n
+        ex.shutdown()
+
+
 def test_a_subscriber_that_can_never_match_does_not_hold_the_start():
     """Only the waited-for nodes' subscriptions count (a transient-local echo never matches)."""
     from rclpy.qos import DurabilityPolicy, QoSProfile

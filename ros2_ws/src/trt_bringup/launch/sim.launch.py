@@ -56,16 +56,12 @@ def _nodes(context):
     }
     if _flag(context, 'pilot'):
         rest['pilot'] = ('trt_bringup', 'pilot', {'scenario': name})
-    plant_params = dict(per_node['plant'])
     if _flag(context, 'record'):
-        # The recorder resumes the held plant once it hears every other node; the plant still
-        # waits until every node hears it.
-        rest['recorder'] = ('trt_bringup', 'recorder', {
-            'output': LaunchConfiguration('output'), 'resume_plant': '/plant/step',
-            'wait_for_nodes': ' '.join(['plant'] + list(rest))})
-        plant_params['start_paused'] = True
-    plant_params['wait_for_nodes'] = ' '.join(rest)
-    plant_params['start_timeout_s'] = START_TIMEOUT_S
+        rest['recorder'] = ('trt_bringup', 'recorder', {'output': LaunchConfiguration('output')})
+    hold = fly.start_hold_parameters(rest)          # period 0 once no node would miss it
+    plant_params = dict(per_node['plant'], start_timeout_s=START_TIMEOUT_S, **hold['plant'])
+    if 'recorder' in hold:
+        rest['recorder'][2].update(hold['recorder'])
     plant = Node(package='trt_sim', executable='plant', name='plant',
                  parameters=[params, plant_params], output='screen')
     return [plant] + [Node(package=pkg, executable=exe, name=node_name,

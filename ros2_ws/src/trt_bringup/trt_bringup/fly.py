@@ -95,6 +95,26 @@ def scenario_parameters(scn):
                       'initial_attitude_deg': [float(v) for v in scn.initial_attitude_deg]}}
 
 
+def start_hold_parameters(nodes, listeners=()):
+    """Per-node parameters that hold period 0 until no node would miss it.
+
+    For graphs whose processes start in any order (``sim.launch.py``, ``trt fly
+    --processes``). ``nodes``: the graph's node names other than the plant (with
+    ``recorder``, if recorded); ``listeners``: other nodes that must hear the plant (``trt
+    fly``'s own ``/clock`` reader). The plant waits until all of them hear its topics
+    (``wait_for_nodes``); with a recorder it is also held (``start_paused``) until the
+    recorder, hearing every other node's topics, sends RESUME (only the plant sees its own
+    subscribers matched, only the recorder its publishers). Returns ``{node: {param: value}}``.
+    """
+    nodes = list(nodes)
+    out = {'plant': {'wait_for_nodes': ' '.join(nodes + list(listeners))}}
+    if 'recorder' in nodes:
+        out['plant']['start_paused'] = True
+        out['recorder'] = {'resume_plant': '/plant/step', 'wait_for_nodes': ' '.join(
+            ['plant'] + [n for n in nodes if n != 'recorder'])}
+    return out
+
+
 def _overrides(values):
     """Parameter values -> ``rclpy.parameter.Parameter`` list."""
     from rclpy.parameter import Parameter
@@ -548,9 +568,10 @@ def _fly_processes(scn, params, progress, kill):
         order = ['recorder', 'plant', 'controller', 'setpoint_mapper', 'pilot']
     else:
         order = ['recorder', 'plant', 'estimator', 'controller', 'setpoint_mapper', 'pilot']
-    # As the launch file does: period 0 once every node (this one too, for /clock) hears it.
-    params['plant']['wait_for_nodes'] = ' '.join([n for n in order if n != 'plant']
-                                                 + ['trt_fly'])
+    # As the launch file does: period 0 once no node (this one too, for /clock) would miss it.
+    for name, extra in start_hold_parameters([n for n in order if n != 'plant'],
+                                             listeners=['trt_fly']).items():
+        params[name].update(extra)
     ctx = rclpy.Context()
     rclpy.init(context=ctx, domain_id=int(os.environ.get('ROS_DOMAIN_ID', '0')))
     node = rclpy.create_node('trt_fly', context=ctx)
@@ -650,7 +671,7 @@ def _spin_future(ex, fut, timeout_s):
 def _wait_graph(ex, node, step, procs, logs, names, timeout_s=60.0):
     """Wait until every node process is up and discovered and the plant's service is ready.
 
-    The plant starts by itself once every node hears it (its ``wait_for_nodes``).
+    The plant starts by itself once no node would miss period 0 (:func:`start_hold_parameters`).
     """
     deadline = time.monotonic() + timeout_s
     while time.monotonic() < deadline:

@@ -14,8 +14,9 @@ Start. Period 0 goes out as soon as the node spins, unless ``start_paused`` (the
 subscriptions of the plant's topics are matched (``trt_sim.node_params.StartGate``), so that
 in a launched graph the estimator and the recorder hear period 0 whatever order the processes
 start in. A held plant logs why every 5 s; ``start_timeout_s`` makes it start anyway (with a
-warning) after that much wall time. No command advances it and no real-time tick runs before
-period 0 is out.
+warning) after that much wall time (a RESUME that comes later changes nothing). No command
+advances it and no real-time tick runs before period 0 is out; a ``~/step`` STEP does, as an
+explicit request: it publishes period 0 first, gate or not.
 
 Order of a period's messages. Lockstep: ``/clock`` first, then ground truth, mag, baro and the
 IMU sample. Real time: the streams named in ``realtime_first`` first (default the IMU sample;
@@ -291,6 +292,8 @@ class PlantNode(Node):
         recorder resumes the plant when it hears everyone; the plant still waits until the
         nodes it waits for hear it).
         """
+        if self._started and not self.paused:
+            return                  # running (start_timeout_s started it): nothing to resume
         self.paused = False
         if self._started or self._gate is None or self._gate.is_open:
             self._started = True
