@@ -162,6 +162,7 @@ class _Probe:
 
     def __init__(self, domain):
         import rclpy
+        from graphtest import make_executor
         from rclpy.qos import QoSProfile, ReliabilityPolicy
         from rosgraph_msgs.msg import Clock
 
@@ -169,10 +170,7 @@ class _Probe:
         self.ctx = rclpy.Context()
         rclpy.init(context=self.ctx, domain_id=int(domain))
         self.node = rclpy.create_node('launch_test', context=self.ctx)
-        from rclpy.executors import SingleThreadedExecutor
-
-        self.executor = SingleThreadedExecutor(context=self.ctx)
-        self.executor.add_node(self.node)
+        self.executor = make_executor(self.ctx, self.node)
         self.t_s = -1.0
         self.node.create_subscription(
             Clock, '/clock', lambda m: setattr(self, 't_s', m.clock.sec + 1e-9 * m.clock.nanosec),
@@ -180,21 +178,19 @@ class _Probe:
 
     def wait(self, done, procs, what, timeout_s=120.0):
         """Spin until ``done()``; fail if a process exits or ``timeout_s`` passes."""
-        import time
+        from graphtest import spin_until
 
-        deadline = time.monotonic() + timeout_s
-        while not done():
-            assert time.monotonic() < deadline, f'timed out waiting for {what}'
-            assert all(p.poll() is None for p in procs), f'a process exited waiting for {what}'
-            self.executor.spin_once(timeout_sec=0.1)
+        def dead():
+            return any(p.poll() is not None for p in procs)
+        assert spin_until(self.executor, lambda: done() or dead(), timeout_s), \
+            f'timed out waiting for {what}'
+        assert done(), f'a process exited waiting for {what}'
 
     def spin_for(self, seconds):
         """Spin (hearing /clock) for ``seconds`` of wall time."""
-        import time
+        from graphtest import spin_until
 
-        end = time.monotonic() + seconds
-        while time.monotonic() < end:
-            self.executor.spin_once(timeout_sec=0.05)
+        spin_until(self.executor, lambda: False, seconds)
 
     def close(self):
         self.executor.shutdown()

@@ -70,9 +70,9 @@ LATE_S = 0.5
 def late_topics(series):
     """``{topic: first time [s]}`` of the decoded topics that start :data:`LATE_S` late.
 
-    In a ``trt fly`` bag every topic starts at 0 (the recorder matches before the plant
-    starts); a graph started otherwise (a launch file, ``ros2 bag record`` started after the
-    nodes) can lose the first seconds of some topics. Topics published at a rate under
+    In a ``trt fly`` or ``sim.launch.py`` bag every topic starts at 0 (the plant is held until
+    the recorder hears every node); a graph recorded otherwise (``ros2 bag record`` started
+    after the nodes) can lose the first seconds of some topics. Topics published at a rate under
     1 / LATE_S, or only on change, would show up here too; the graph's are all faster.
     """
     first = {t: float(np.min(s.t)) for t, s in series.items() if len(s)}

@@ -62,6 +62,7 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from trt_bringup.recorder import BagWriter, make_typestore
+from trt_msgs.srv import Step
 from trt_sim.cdr import time_ns_at
 from trt_sim.node_params import START_LOG_S, StartGate, node_names, spin, warm_logging
 
@@ -167,8 +168,6 @@ class RecorderNode(Node):
         self._resume = None               # (client of the plant's ~/step, StartGate)
         service = self.get_parameter('resume_plant').value
         if service:
-            from trt_msgs.srv import Step
-
             gate = StartGate(self, node_names(self.get_parameter('wait_for_nodes').value),
                              self._endpoints, 'publishers')
             self._resume = (self.create_client(Step, service), gate)
@@ -389,8 +388,6 @@ class RecorderNode(Node):
             self.get_logger().info('not resuming the plant yet: ' + '; '.join(reasons),
                                    throttle_duration_sec=START_LOG_S)
             return
-        from trt_msgs.srv import Step
-
         client.call_async(Step.Request(action=Step.Request.ACTION_RESUME))
         self.get_logger().info(f'every subscription matched: sent {client.srv_name} RESUME')
         self._resume = None

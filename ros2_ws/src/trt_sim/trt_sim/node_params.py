@@ -46,7 +46,8 @@ def start_blockers(wanted, discovered, endpoints):
     topics with an endpoint of a wanted node not matched yet.
     """
     reasons = []
-    missing = [n for n in wanted if n not in set(discovered)]
+    discovered = set(discovered)
+    missing = [n for n in wanted if n not in discovered]
     if missing:
         reasons.append(f'nodes not discovered: {missing}')
     short = sorted({t for t, matched, required in endpoints if matched < required})

@@ -197,6 +197,10 @@ class PlantNode(Node):
                 self.get_logger().info('period 0 held: ' + '; '.join(reasons),
                                        throttle_duration_sec=START_LOG_S)
             return
+        self._run_from_here()
+
+    def _run_from_here(self):
+        """Leave the start-up hold (if in it) and publish the pending period."""
         self._started = True
         self._start_timer.cancel()
         self._publish_outputs()
@@ -264,9 +268,7 @@ class PlantNode(Node):
                 response.sim_time = self.core.time_ns / 1e9
                 return response
             if not self._started:              # from the start-up hold: period 0 first
-                self._started = True
-                self._start_timer.cancel()
-                self._publish_outputs()
+                self._run_from_here()
             for _ in range(request.periods):
                 self._advance_and_publish()
             self.publish_deferred()            # paused: nothing waits for a command
@@ -296,9 +298,7 @@ class PlantNode(Node):
             return                  # running (start_timeout_s started it): nothing to resume
         self.paused = False
         if self._started or self._gate is None or self._gate.is_open:
-            self._started = True
-            self._start_timer.cancel()
-            self._publish_outputs()
+            self._run_from_here()
 
     # ------------------------------------------------------------------ publishing
     def _advance_and_publish(self):
