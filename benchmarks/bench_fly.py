@@ -159,7 +159,7 @@ def bench_composed(sim_s, dds=False):
 def bench_floor(periods, intra=False):
     """The graph's ROS floor (``bench_graph_floor.py``, with the recorder) at this moment.
 
-    ``intra``: its messages through ``trt_sim.intra_process``, as ``trt fly``'s default.
+    ``intra``: its messages through ``trt_common.intra_process``, as ``trt fly``'s default.
     """
     return _graph_floor().run(periods, recorder=True, intra=intra)
 

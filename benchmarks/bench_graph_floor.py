@@ -6,7 +6,7 @@ scripts/env.sh`` first; set ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`` and a
 
 Stand-in nodes with the composed lockstep graph's topology, message types and sizes (CDR bytes
 made by the real nodes' writers), QoS (``GRAPH_QOS``), raw subscriptions and executor
-(``trt_sim.node_params.make_executor``, rclpy's EventsExecutor), but whose callbacks only
+(``trt_common.node_params.make_executor``, rclpy's EventsExecutor), but whose callbacks only
 publish what the real node would publish next:
 
 - plant: on ``/trt/actuator_command`` publishes ``/clock``, ``/trt/ground_truth``, ``/trt/mag``
@@ -21,7 +21,7 @@ publish what the real node would publish next:
 
 The lockstep loop then costs only rclpy, rmw_fastrtps and the executor: the fastest the
 composed graph can be on this machine without fewer messages or deliveries. Measured with and
-without the recorder, and with the recorder over ``trt_sim.intra_process`` (``trt fly``'s
+without the recorder, and with the recorder over ``trt_common.intra_process`` (``trt fly``'s
 default: the DDS write, take and listener event skipped), over ``--periods`` (6,000 = 20 s of
 sim time at 300 Hz) each. Beside them, the issue's own reference (:func:`run_ring`): three
 empty-message nodes in a ring, which tells how fast the host is at that moment.
@@ -97,14 +97,14 @@ GRAPH = {
 def run(periods, recorder=True, intra=False):
     """Fly the stand-in graph for ``periods`` lockstep periods; returns timing facts.
 
-    ``intra``: the nodes' messages go through ``trt_sim.intra_process`` (as in ``trt fly``'s
+    ``intra``: the nodes' messages go through ``trt_common.intra_process`` (as in ``trt fly``'s
     default), not the middleware.
     """
     import rclpy
     from rclpy.node import Node
 
     from trt_bringup.fly import wait_for_graph
-    from trt_sim.node_params import GRAPH_QOS, make_executor
+    from trt_common.node_params import GRAPH_QOS, make_executor
 
     data, msg_types = payloads(), types()
     ctx = rclpy.Context()
@@ -162,7 +162,7 @@ def run_ring(cycles=20000, intra=False):
     message around the ring. One process, the graph's executor (rclpy's EventsExecutor), messages
     through the middleware, typed callbacks. Issue 5 quotes 9,700 cycles/s for this on this
     machine (32 x real time at 300 Hz); measured beside a flight it tells the host's state.
-    ``intra``: the messages through ``trt_sim.intra_process`` instead (the bus alone: one
+    ``intra``: the messages through ``trt_common.intra_process`` instead (the bus alone: one
     publish, one delivery and one typed callback per message). Returns ``{'cycles', 'wall_s',
     'cycles_per_s', 'delivered_intra'}`` (the bus's deliveries, None without it).
     """
@@ -172,7 +172,7 @@ def run_ring(cycles=20000, intra=False):
     from std_msgs.msg import Empty
 
     from trt_bringup.fly import wait_for_graph
-    from trt_sim.node_params import GRAPH_QOS, make_executor
+    from trt_common.node_params import GRAPH_QOS, make_executor
 
     ctx = rclpy.Context()
     rclpy.init(context=ctx, domain_id=int(os.environ.get('ROS_DOMAIN_ID', '0')))
@@ -217,7 +217,7 @@ def run_ring(cycles=20000, intra=False):
 
 def _bus(ex, nodes):
     """``trt fly``'s intra-process delivery for ``nodes`` (on ``ex``)."""
-    from trt_sim.intra_process import IntraProcess
+    from trt_common.intra_process import IntraProcess
 
     bus = IntraProcess(ex)
     bus.attach(nodes)

@@ -1,4 +1,4 @@
-"""The numba message paths (trt_sim.cdr_jit) read and write exactly what trt_sim.cdr does.
+"""The numba message paths (trt_common.cdr_jit) read and write exactly what trt_common.cdr does.
 
 The graph's per-period nodes read their inputs with ``*Reader.read`` and write their outputs with
 the kernel writers; these must give the same values and the same bytes as the reference
@@ -11,13 +11,13 @@ import numpy as np
 import pytest
 from rclpy.serialization import serialize_message
 
+from trt_common import cdr, cdr_jit
 from trt_control import conversions as ccv
 from trt_control import lqr
 from trt_control.altitude import altitude_from_config
 from trt_control.controller import Controller, Setpoint, controller_config_from
 from trt_control.estimator import AttitudeEstimator
 from trt_msgs.msg import ActuatorCommand, ControllerStatus
-from trt_sim import cdr, cdr_jit
 from trt_sim import conversions as cv
 from trt_sim.rotations import euler_from_quat
 
@@ -54,7 +54,7 @@ def test_readers_read_what_the_codec_reads(frame):
 
 
 def test_readers_hand_other_bytes_to_the_codec():
-    """Big endian goes through trt_sim.cdr; truncated bytes raise; message objects are read."""
+    """Big endian goes through trt_common.cdr; truncated bytes raise; message objects are read."""
     codec = cv.codec(ActuatorCommand)
     values = codec.flatten(cv.actuator_command_msg(5_000_000_123, (1.0, 2.0, 3.0),
                                                    (0.1, 0.2, 0.3), armed=True))

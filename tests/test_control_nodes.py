@@ -9,13 +9,13 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import Imu
 
+from trt_common.node_params import GRAPH_QOS
 from trt_control import conversions as cv
 from trt_control.controller import MODE_ACTIVE, MODE_FAILSAFE
 from trt_control.controller_node import ControllerNode
 from trt_control.estimator_node import EstimatorNode
 from trt_control.setpoint_mapper_node import SetpointMapperNode
 from trt_msgs.msg import ActuatorCommand, Attitude, ControllerStatus, RcInput, Setpoint
-from trt_sim.node_params import GRAPH_QOS
 from trt_sim.plant_node import PlantNode
 
 pytestmark = pytest.mark.ros

@@ -152,7 +152,7 @@ def test_the_graph_waits_until_every_subscription_is_matched(domain):
     from std_msgs.msg import Empty
 
     from trt_bringup.fly import wait_for_graph
-    from trt_sim.node_params import make_executor
+    from trt_common.node_params import make_executor
 
     ctx = rclpy.Context()
     rclpy.init(context=ctx, domain_id=int(domain['ROS_DOMAIN_ID']))
@@ -184,7 +184,7 @@ def test_realtime_plant_sends_first_what_the_controller_reads(ideal):
     command would reach the plant one period late.
     """
     from trt_bringup.fly import run_parameters
-    from trt_sim.node_params import load_defaults
+    from trt_common.node_params import load_defaults
     from trt_sim.plant_node import CONFIG_DIR
     params = run_parameters(scenario.load('hover'), ideal_sensors=ideal, realtime=True)
     first = params['plant'].get(
@@ -368,7 +368,7 @@ def test_shared_time_source_is_one_raw_clock_subscription():
     from rosgraph_msgs.msg import Clock
 
     from trt_bringup.fly import _share_time_source
-    from trt_sim.node_params import GRAPH_QOS
+    from trt_common.node_params import GRAPH_QOS
 
     with ros_context() as ctx:
         sim = [Parameter('use_sim_time', value=True)]

@@ -1,4 +1,4 @@
-"""Intra-process delivery (``trt_sim.intra_process``): what DDS would deliver, without DDS."""
+"""Intra-process delivery (``trt_common.intra_process``): what DDS would deliver, without DDS."""
 
 import threading
 
@@ -9,9 +9,9 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from rclpy.serialization import deserialize_message, serialize_message
 from std_msgs.msg import Empty, String, UInt32
 
-from trt_sim import intra_process
-from trt_sim.intra_process import IntraProcess
-from trt_sim.node_params import make_executor
+from trt_common import intra_process
+from trt_common.intra_process import IntraProcess
+from trt_common.node_params import make_executor
 
 pytestmark = pytest.mark.ros
 

@@ -5,6 +5,7 @@ from rclpy.serialization import deserialize_message
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import FluidPressure, Imu, MagneticField
 
+from trt_common import messages
 from trt_control import conversions as ccv
 from trt_control.controller import ControllerStatus as CoreStatus
 from trt_control.controller import Setpoint
@@ -35,7 +36,7 @@ def test_plant_messages_equal_fresh_messages():
         s = cv.vehicle_state_to_arrays(
             m.vehicle_state_msg(t, v[0], v[1], q, v[2], v[3], v[4], v[5], v[0]))
         assert np.array_equal(s['quaternion'], q) and np.array_equal(s['tilt'], v[0])
-        assert cv.clock_to_ns(m.clock_msg(t)) == t
+        assert messages.clock_to_ns(m.clock_msg(t)) == t
 
 
 def test_control_writers_equal_fresh_messages():

@@ -66,7 +66,7 @@ import sys, rclpy
 from rclpy.node import Node
 from std_msgs.msg import String
 from std_srvs.srv import Trigger
-from trt_sim.node_params import spin
+from trt_common.node_params import spin
 
 rclpy.init()
 node = Node('spun')

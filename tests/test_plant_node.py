@@ -12,10 +12,11 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import FluidPressure, Imu, MagneticField
 from std_srvs.srv import Trigger
 
+from trt_common import messages
+from trt_common.node_params import GRAPH_QOS, START_SETTLE_S, node_names, start_blockers
 from trt_msgs.msg import ActuatorCommand, VehicleState
 from trt_msgs.srv import Step
 from trt_sim import conversions as cv
-from trt_sim.node_params import GRAPH_QOS, START_SETTLE_S, node_names, start_blockers
 from trt_sim.plant_node import PlantNode
 
 pytestmark = pytest.mark.ros
@@ -37,7 +38,8 @@ class EchoController(Node):
         self.answered += 1
         if self.nan_every and self.answered % self.nan_every == 0:
             u[0] = math.nan
-        self.pub.publish(cv.actuator_command_msg(cv.stamp_ns(msg.header.stamp), u[:3], u[3:]))
+        t_ns = messages.stamp_ns(msg.header.stamp)
+        self.pub.publish(cv.actuator_command_msg(t_ns, u[:3], u[3:]))
 
 
 class Recorder(Node):
@@ -52,12 +54,12 @@ class Recorder(Node):
                                 ('truth', VehicleState, '/trt/ground_truth')):
             self.create_subscription(typ, topic, self._cb(key), GRAPH_QOS)
         self.create_subscription(Clock, '/clock',
-                                 lambda m: self.stamps['clock'].append(cv.stamp_ns(m.clock)),
+                                 lambda m: self.stamps['clock'].append(messages.stamp_ns(m.clock)),
                                  GRAPH_QOS)
 
     def _cb(self, key):
         def cb(msg):
-            self.stamps[key].append(cv.stamp_ns(msg.header.stamp))
+            self.stamps[key].append(messages.stamp_ns(msg.header.stamp))
             if key == 'truth':
                 self.truth.append(cv.vehicle_state_to_arrays(msg))
         return cb
@@ -131,7 +133,7 @@ def test_lockstep_resend_is_timed_from_the_last_publish():
 def _publish_log(plant):
     """Make the plant's publishers append ``(topic, stamp [ns])`` to a list (no DDS)."""
     log = []
-    stamp = {'/clock': cv.clock_to_ns, '/trt/imu': lambda d: cv.imu_to_arrays(d)[0],
+    stamp = {'/clock': messages.clock_to_ns, '/trt/imu': lambda d: cv.imu_to_arrays(d)[0],
              '/trt/ground_truth': lambda d: cv.vehicle_state_to_arrays(d)['t_ns'],
              '/trt/mag': lambda d: None, '/trt/baro': lambda d: None}
     for pub in (plant._pub_clock, plant._pub_imu, plant._pub_mag, plant._pub_baro,

@@ -8,6 +8,7 @@
   <license>Apache-2.0</license>
 
   <exec_depend>rclpy</exec_depend>
+  <exec_depend>trt_common</exec_depend>
   <exec_depend>trt_msgs</exec_depend>
   <exec_depend>trt_sim</exec_depend>
   <exec_depend>trt_control</exec_depend>

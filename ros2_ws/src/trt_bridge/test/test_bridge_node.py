@@ -24,8 +24,8 @@ from trt_bridge import codec
 from trt_bridge import conversions as cv
 from trt_bridge.bridge_node import BridgeNode
 from trt_bridge.fake_fc import FakeFC, FdRunner, open_pty, trivial_law
+from trt_common.node_params import GRAPH_QOS
 from trt_msgs.msg import ActuatorCommand, Attitude, LinkStats, RcInput, Setpoint
-from trt_sim.node_params import GRAPH_QOS
 from trt_sim.rotations import quat_from_euler
 
 pytestmark = pytest.mark.ros

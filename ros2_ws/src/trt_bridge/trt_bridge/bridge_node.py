@@ -56,8 +56,8 @@ from std_msgs.msg import String, UInt16MultiArray
 from trt_bridge import codec
 from trt_bridge import conversions as cv
 from trt_bridge.link import Link, LinkConfig
+from trt_common.node_params import GRAPH_QOS, declare_all, load_defaults, run_node
 from trt_msgs.msg import ActuatorCommand, Attitude, LinkStats, RcInput, Setpoint
-from trt_sim.node_params import GRAPH_QOS, declare_all, load_defaults, run_node
 from trt_sim.params import load_params
 
 CONFIG_DIR = pathlib.Path(__file__).resolve().parent / 'config'

@@ -26,14 +26,14 @@ from dataclasses import dataclass
 from std_msgs.msg import UInt16MultiArray
 
 from trt_bridge import codec
-from trt_msgs.msg import ActuatorCommand, Attitude, LinkStats, RcInput
-from trt_sim.conversions import (
+from trt_common.messages import (
     STICK_CHANNELS,
     header,
     quaternion,
     rc_pulses_from_normalized,
     vector3,
 )
+from trt_msgs.msg import ActuatorCommand, Attitude, LinkStats, RcInput
 from trt_sim.rotations import quat_from_euler
 
 BODY_FRAME = 'base_link'

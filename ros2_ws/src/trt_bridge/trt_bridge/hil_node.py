@@ -22,8 +22,8 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 
 from trt_bridge import conversions as cv
+from trt_common.node_params import GRAPH_QOS
 from trt_msgs.msg import ActuatorCommand, RcInput, Setpoint
-from trt_sim.node_params import GRAPH_QOS
 
 ARM_RETRY_S = 0.1   # [s] sim time between ARM_DISARM commands while not armed
 

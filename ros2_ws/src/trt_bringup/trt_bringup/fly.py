@@ -8,7 +8,7 @@ the scenario set (seed, ideal sensors, timing mode, initial state, effects).
 Composed (default): every node in this process on one executor (rclpy's EventsExecutor, as
 ros2/examples ``composed.py`` composes nodes), sim time from the plant's ``/clock``, lockstep.
 Messages between the composed nodes skip the middleware while no other process listens
-(:mod:`trt_sim.intra_process`, as rclcpp's intra-process comms); ``dds=True`` sends them all
+(:mod:`trt_common.intra_process`, as rclcpp's intra-process comms); ``dds=True`` sends them all
 through DDS.
 ``processes=True``: each node is its own OS process (the same console scripts ``ros2 run``
 starts) talking over DDS on localhost; this process only watches ``/clock`` and stops them.
@@ -44,7 +44,7 @@ EFFECT_NAMES = ('motor_lag', 'servo_slew', 'servo_saturation', 'thrust_saturatio
 
 def load_sim_params(path=SIM_PARAMS):
     """The shared parameter file as ``{node: {param: value}}`` (dotted names flattened)."""
-    from trt_sim.node_params import flatten
+    from trt_common.node_params import flatten
 
     data = yaml.safe_load(pathlib.Path(path).read_text(encoding='utf-8')) or {}
     return {node: flatten((data.get(node) or {}).get('ros__parameters') or {})
@@ -237,7 +237,7 @@ def fly(scenario, out_dir=None, seed=0, ideal_sensors=False, realtime=False, pro
     ``stack``: the composed flight stack factory (see :func:`python_stack`); ``params_hook``:
     optional ``f(params) -> None`` to adjust the per-node parameters (``trt hil`` uses both).
     ``dds``: composed, but every message through the middleware (no intra-process delivery,
-    :mod:`trt_sim.intra_process`); for comparison and for debugging the DDS path.
+    :mod:`trt_common.intra_process`); for comparison and for debugging the DDS path.
     Returns the summary dict (also written to ``out_dir/summary.json``).
     """
     scn = scenario if isinstance(scenario, scenario_mod.Scenario) else scenario_mod.load(
@@ -287,7 +287,7 @@ def _fly_composed(scn, params, progress, stack, intra_process=True):
 
     from trt_bringup.pilot_node import PilotNode
     from trt_bringup.recorder_node import RecorderNode
-    from trt_sim.node_params import make_executor, warm_logging
+    from trt_common.node_params import make_executor, warm_logging
     from trt_sim.plant_node import PlantNode
 
     ctx = rclpy.Context()
@@ -313,7 +313,7 @@ def _fly_composed(scn, params, progress, stack, intra_process=True):
         for node in nodes:
             executor.add_node(node)
         _share_time_source(nodes)
-        from trt_sim.intra_process import IntraProcess
+        from trt_common.intra_process import IntraProcess
 
         if intra_process and IntraProcess.supports(executor):
             bus = IntraProcess(executor)

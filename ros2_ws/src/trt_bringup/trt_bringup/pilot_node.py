@@ -26,10 +26,10 @@ from rosgraph_msgs.msg import Clock
 
 from trt_bringup.conversions import setpoint_to_msg
 from trt_bringup.pilot import ScriptedPilot
+from trt_common.node_params import spin, warm_logging
 from trt_control.conversions import RcWriter, clock_to_ns
 from trt_control.setpoint import mapper_config_from, rc_from_setpoint
 from trt_msgs.msg import RcInput, Setpoint
-from trt_sim.node_params import spin, warm_logging
 
 
 class PilotNode(Node):

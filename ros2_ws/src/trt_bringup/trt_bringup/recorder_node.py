@@ -36,7 +36,7 @@ IMU -> command chain, which a wall-clock tick would at random.
 Start of a launched graph (``sim.launch.py``): with ``resume_plant`` (the plant's ``~/step``
 service) the recorder sends the paused plant RESUME once every node of ``wait_for_nodes`` is
 discovered and each of its subscriptions is matched to those nodes' publishers of its topic
-(``trt_sim.node_params.StartGate``), so the bag starts at the first period on every
+(``trt_common.node_params.StartGate``), so the bag starts at the first period on every
 topic whatever order the processes start in. Only the plant can see its own subscribers
 matched, so it waits for those itself (its ``wait_for_nodes``).
 
@@ -62,9 +62,9 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from trt_bringup.recorder import BagWriter, make_typestore
+from trt_common.cdr import time_ns_at
+from trt_common.node_params import START_LOG_S, StartGate, node_names, spin, warm_logging
 from trt_msgs.srv import Step
-from trt_sim.cdr import time_ns_at
-from trt_sim.node_params import START_LOG_S, StartGate, node_names, spin, warm_logging
 
 QOS_DEPTH = 1000
 
@@ -81,7 +81,7 @@ def message_class(msgtype):
 def clock_ns(data):
     """Time [ns] in a serialised ``rosgraph_msgs/Clock`` (CDR: 4-byte header, sec, nanosec).
 
-    Plain CDR in one ``struct`` call (``trt_sim.cdr.time_ns_at``); other encapsulations
+    Plain CDR in one ``struct`` call (``trt_common.cdr.time_ns_at``); other encapsulations
     through rclpy's deserialiser.
     """
     t_ns = time_ns_at(data, 4)

@@ -2,7 +2,7 @@
 
 The per-period code of the plant, estimator, controller and their message readers and writers
 runs in numba kernels (``@njit(cache=True)``: ``trt_sim.integrator``, ``trt_sim.sensors``,
-``trt_sim.cdr_jit``, the packages' ``conversions``, ``trt_control.estimator`` and
+``trt_common.cdr_jit``, the packages' ``conversions``, ``trt_control.estimator`` and
 ``controller``). Compiling them all takes about 30 s here; cached, each process loads them in
 well under a second. Each object below loads (or compiles) its kernels when it is made, so
 making one of each once fills the cache: the first ``trt fly`` after set-up, and each process of

@@ -48,8 +48,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from trt_common.jit import njit
 from trt_control.lqr import NU, NX_FULL, GainSet
-from trt_sim.jit import njit
 
 MODE_DISARMED = 0
 MODE_ACTIVE = 1

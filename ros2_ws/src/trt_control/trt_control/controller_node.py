@@ -3,7 +3,7 @@
 Inputs: ``/trt/attitude`` (or ``/trt/ground_truth`` with ``attitude_source: ground_truth``),
 ``/trt/setpoint``, an altitude (``/trt/baro`` or ground truth) and ``/clock``. Outputs:
 ``/trt/actuator_command`` and ``/trt/controller_status``, one of each per control period. Raw
-subscriptions and CDR-bytes publishing (``trt_sim.cdr``).
+subscriptions and CDR-bytes publishing (``trt_common.cdr``).
 
 Timing: the control period is the plant's: each ``/clock`` tick opens a period, and the period is
 *served* (one call of ``Controller.update``, eq. 5.10) when the attitude stamped for it arrives
@@ -30,13 +30,13 @@ from rclpy.clock import ClockType
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 
+from trt_common.node_params import run_node
 from trt_control import conversions as cv
 from trt_control import lqr
 from trt_control.altitude import altitude_from_config
 from trt_control.controller import Controller, controller_config_from
 from trt_control.node_common import GRAPH_QOS, AltitudeInput, core_config, declare_node_params
 from trt_msgs.msg import ActuatorCommand, Attitude, ControllerStatus, Setpoint, VehicleState
-from trt_sim.node_params import run_node
 
 
 def gains_from_values(values, base):

@@ -10,26 +10,28 @@ of the same name builds (``trt_sim.conversions`` explains why).
 
 import numpy as np
 
-from trt_control.controller import MODE_ACTIVE, O_E, O_SAT, Setpoint
-from trt_msgs.msg import Attitude, ControllerStatus, RcInput
-from trt_msgs.msg import Setpoint as SetpointMsg
-from trt_sim import cdr_jit
-from trt_sim.conversions import (
+from trt_common import cdr_jit
+from trt_common.jit import njit
+from trt_common.messages import (
     FieldReader,
-    ImuReader,
     Reader,
-    actuator_command_msg,
     clock_to_ns,
     header,
-    imu_to_arrays,
     quaternion,
     rc_pulses_from_normalized,
     stamp_ns,
     vector3,
-    vehicle_state_to_arrays,
     writer,
 )
-from trt_sim.jit import njit
+from trt_control.controller import MODE_ACTIVE, O_E, O_SAT, Setpoint
+from trt_msgs.msg import Attitude, ControllerStatus, RcInput
+from trt_msgs.msg import Setpoint as SetpointMsg
+from trt_sim.conversions import (
+    ImuReader,
+    actuator_command_msg,
+    imu_to_arrays,
+    vehicle_state_to_arrays,
+)
 from trt_sim.rotations import euler_into
 
 __all__ = ['AttitudeReader', 'AttitudeWriter', 'CommandWriter', 'ImuReader', 'RcWriter',

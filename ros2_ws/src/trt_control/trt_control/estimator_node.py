@@ -6,7 +6,7 @@ One Attitude is published per IMU sample, stamped like the sample. A NaN, Inf or
 sample is dropped and counted (``dropped_samples``); the previous estimate is republished so a
 lockstep graph keeps moving, and nothing non-finite ever leaves the node. A sample with the
 same stamp as the last one (the lockstep plant resending a period) gets the last answer again.
-Raw subscription and CDR-bytes publishing (``trt_sim.cdr``).
+Raw subscription and CDR-bytes publishing (``trt_common.cdr``).
 """
 
 import sys
@@ -14,11 +14,11 @@ import sys
 from rclpy.node import Node
 from sensor_msgs.msg import Imu
 
+from trt_common.node_params import run_node
 from trt_control import conversions as cv
 from trt_control.estimator import estimator_from_config
 from trt_control.node_common import GRAPH_QOS, core_config, declare_node_params
 from trt_msgs.msg import Attitude
-from trt_sim.node_params import run_node
 
 
 class EstimatorNode(Node):

@@ -10,15 +10,15 @@ import pathlib
 
 from sensor_msgs.msg import FluidPressure
 
-from trt_msgs.msg import VehicleState
-from trt_sim.conversions import FieldReader, Reader
-from trt_sim.node_params import (
+from trt_common.messages import FieldReader, Reader
+from trt_common.node_params import (
     GRAPH_QOS,
     declare_all,
     load_commented_yaml,
     load_defaults,
     unflatten,
 )
+from trt_msgs.msg import VehicleState
 from trt_sim.params import default_params
 from trt_sim.sensors import altitude_from_pressure
 

@@ -9,19 +9,19 @@ A setpoint is published for every RC frame, and on a ``publish_rate_hz`` timer (
 noticed even when no frame arrives at all, and frames at the timer's rate do not give two
 setpoints per frame. The tick decides by the node's clock, not by counting ticks: in a fast
 lockstep run ticks can come late and back to back at one sim instant (an executor busy for
-several periods, ``trt_sim.intra_process``), and they then give at most one setpoint. Raw
-subscription and CDR-bytes publishing (``trt_sim.cdr``).
+several periods, ``trt_common.intra_process``), and they then give at most one setpoint. Raw
+subscription and CDR-bytes publishing (``trt_common.cdr``).
 """
 
 import sys
 
 from rclpy.node import Node
 
+from trt_common.node_params import run_node
 from trt_control import conversions as cv
 from trt_control.node_common import GRAPH_QOS, AltitudeInput, core_config, declare_node_params
 from trt_control.setpoint import SetpointMapper, mapper_config_from
 from trt_msgs.msg import RcInput, Setpoint
-from trt_sim.node_params import run_node
 
 
 class SetpointMapperNode(Node):

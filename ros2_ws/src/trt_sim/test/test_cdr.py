@@ -1,4 +1,4 @@
-"""trt_sim.cdr against rclpy's own (de)serialisation, for every message type of the graph."""
+"""trt_common.cdr against rclpy's own (de)serialisation, for every message type of the graph."""
 
 import math
 import random
@@ -6,7 +6,7 @@ import random
 import pytest
 from rclpy.serialization import deserialize_message, serialize_message
 
-from trt_sim import cdr
+from trt_common import cdr
 
 TYPES = [
     ('rosgraph_msgs.msg', 'Clock'), ('sensor_msgs.msg', 'Imu'),
@@ -260,15 +260,16 @@ def test_clock_to_ns_reads_both_byte_orders_and_hands_the_rest_on(monkeypatch):
     import rclpy.serialization
     from rosgraph_msgs.msg import Clock
 
-    from trt_sim import conversions as cv
+    from trt_common import messages
 
     for t in (0, 1, 999_999_999, 1_000_000_000, 123_456_789_012, 2**31 * 10**9 - 1):
-        le = serialize_message(cv.clock_msg(t))
+        le = serialize_message(messages.clock_msg(t))
         be = cdr.ENCAPSULATION_BE + struct.pack('>iI', t // 10**9, t % 10**9)
-        assert cv.clock_to_ns(le) == cv.clock_to_ns(be) == cv.clock_to_ns(cv.clock_msg(t)) == t
+        assert (messages.clock_to_ns(le) == messages.clock_to_ns(be)
+                == messages.clock_to_ns(messages.clock_msg(t)) == t)
     seen = []
     monkeypatch.setattr(rclpy.serialization, 'deserialize_message',
                         lambda raw, cls: seen.append(raw[:2]) or Clock())
-    assert cv.clock_to_ns(b'\x00\x07\x00\x00' + le[4:]) == 0 and seen == [b'\x00\x07']
+    assert messages.clock_to_ns(b'\x00\x07\x00\x00' + le[4:]) == 0 and seen == [b'\x00\x07']
     with pytest.raises(ValueError, match='Clock'):
-        cv.clock_to_ns(le[:10])
+        messages.clock_to_ns(le[:10])

@@ -6,126 +6,33 @@ Quaternions are ``[w, x, y, z]`` arrays here and ``geometry_msgs/Quaternion`` (x
 The ``*_msg`` functions build message objects (the reference meaning of every field). The
 graph's nodes publish the same messages as CDR bytes (:class:`PlantMessages`, and writers made
 by :func:`writer`) and take them with raw subscriptions; the ``*_to_*`` readers accept either a
-message object or its CDR bytes (``trt_sim.cdr`` explains why: about 3 to 10 times less time
+message object or its CDR bytes (``trt_common.cdr`` explains why: about 3 to 10 times less time
 per message in rclpy).
 """
 
-import math
-
 import numpy as np
-from builtin_interfaces.msg import Time
-from geometry_msgs.msg import Point, Quaternion, Vector3
+from geometry_msgs.msg import Point
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import FluidPressure, Imu, MagneticField
-from std_msgs.msg import Header
 
+from trt_common import cdr_jit
+from trt_common.jit import njit
+from trt_common.messages import (
+    BODY_FRAME,
+    WORLD_FRAME,
+    FieldReader,
+    Reader,
+    clock_msg,
+    codec,
+    header,
+    quaternion,
+    vector3,
+    writer,
+)
 from trt_msgs.msg import ActuatorCommand, VehicleState
 
-from . import cdr, cdr_jit
-from .jit import njit
 from .rotations import euler_into
 from .sensors import DUE_BARO, DUE_IMU, DUE_MAG, DUE_TRUTH
-
-WORLD_FRAME = 'world'
-BODY_FRAME = 'base_link'
-NS_PER_S = 1_000_000_000
-RAW = (bytes, bytearray, memoryview)
-_CODECS = {}
-
-
-def codec(msg_class):
-    """The (cached) :class:`trt_sim.cdr.Codec` of a message class."""
-    c = _CODECS.get(msg_class)
-    if c is None:
-        c = _CODECS[msg_class] = cdr.Codec(msg_class)
-    return c
-
-
-def writer(template, fields=()):
-    """A :class:`trt_sim.cdr.Writer` for ``template``'s type (fields set per ``write`` call)."""
-    return cdr.Writer(codec(type(template)), template, fields)
-
-
-class Reader:
-    """Named slot positions of one message type, for reading objects or CDR bytes alike.
-
-    ``Reader(Imu, 'angular_velocity', ...)``: ``reader.slots(msg)`` is the flat slot list of a
-    message object or of its CDR bytes; ``reader['angular_velocity']`` the slice of a field.
-    """
-
-    def __init__(self, msg_class, *fields):
-        self.codec = codec(msg_class)
-        if self.codec.has_field('header.stamp'):
-            fields = ('header.stamp', *fields)
-        self._slices = {f: self.codec.slot(f) for f in fields}
-
-    def __getitem__(self, field):
-        return self._slices[field]
-
-    def slots(self, msg):
-        """Flat slot list of ``msg`` (a message object or CDR bytes).
-
-        Bytes in an encapsulation other than plain CDR (another middleware's XCDR2, say) are
-        handed to rclpy's deserialiser instead; truncated bytes raise ``ValueError``.
-        """
-        if isinstance(msg, RAW):
-            try:
-                return self.codec.unpack(msg)
-            except cdr.EncodingError:
-                from rclpy.serialization import deserialize_message
-                msg = deserialize_message(bytes(msg), self.codec.msg_class)
-        return self.codec.flatten(msg)
-
-    def stamp_ns(self, values):
-        """``header.stamp`` [ns] from a slot list."""
-        i = self._slices['header.stamp'].start
-        return values[i] * NS_PER_S + values[i + 1]
-
-
-def time_msg(t_ns):
-    """``builtin_interfaces/Time`` from an integer time in nanoseconds (>= 0)."""
-    t_ns = int(t_ns)
-    return Time(sec=t_ns // 1_000_000_000, nanosec=t_ns % 1_000_000_000)
-
-
-def stamp_ns(stamp):
-    """Integer nanoseconds from a ``builtin_interfaces/Time``."""
-    return int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
-
-
-STICK_CHANNELS = (0, 1, 3, 4, 5)  # RC channels centred at 0: [-1, 1]; the others are [0, 1]
-
-
-def rc_pulses_from_normalized(normalized):
-    """Pulse widths [us] for normalized channels (sticks [-1, 1], others [0, 1] -> 1000..2000)."""
-    out = []
-    for i, v in enumerate(normalized):
-        frac = (v + 1.0) / 2.0 if i in STICK_CHANNELS else v
-        # clipped to [0, 1] as min(max(frac, 0), 1) (NaN passes), without the builtins' cost
-        frac = 0.0 if frac < 0.0 else (1.0 if frac > 1.0 else frac)
-        out.append(int(round(1000 + 1000 * frac)))
-    return out
-
-
-def header(t_ns, frame_id):
-    """``std_msgs/Header`` at ``t_ns`` nanoseconds in ``frame_id``."""
-    return Header(stamp=time_msg(t_ns), frame_id=frame_id)
-
-
-def clock_msg(t_ns):
-    """``rosgraph_msgs/Clock`` for sim time ``t_ns`` [ns]."""
-    return Clock(clock=time_msg(t_ns))
-
-
-def vector3(v):
-    """``geometry_msgs/Vector3`` from a length-3 array."""
-    return Vector3(x=float(v[0]), y=float(v[1]), z=float(v[2]))
-
-
-def quaternion(q_wxyz):
-    """``geometry_msgs/Quaternion`` from ``[w, x, y, z]``."""
-    return Quaternion(w=float(q_wxyz[0]), x=float(q_wxyz[1]), y=float(q_wxyz[2]),
-                      z=float(q_wxyz[3]))
 
 
 def imu_msg(t_ns, gyro, accel, gyro_var=0.0, accel_var=0.0):
@@ -188,7 +95,7 @@ class PlantMessages:
             vehicle_state_msg(0, zero, zero, (1.0, 0.0, 0.0, 0.0), zero, zero, zero, zero, zero),
             ('position', 'velocity', 'orientation', 'euler', 'angular_velocity', 'acceleration',
              'thrust', 'tilt'))
-        # The per-period messages are filled in place by numba (trt_sim.cdr_jit), all five in
+        # The per-period messages are filled in place by numba (trt_common.cdr_jit), all five in
         # one call (period_bytes): their buffers share one memory.
         self._clock_buf = cdr_jit.Buffer(codec(Clock), clock_msg(0))
         self._truth_buf = cdr_jit.Buffer(codec(VehicleState), vehicle_state_msg(
@@ -324,7 +231,6 @@ _COMMAND = Reader(ActuatorCommand, 'thrust', 'tilt', 'armed')
 _TRUTH = Reader(VehicleState, 'position', 'velocity', 'orientation', 'euler',
                 'angular_velocity', 'acceleration', 'thrust', 'tilt')
 _IMU = Reader(Imu, 'angular_velocity', 'linear_acceleration')
-_CLOCK = Reader(Clock, 'clock')
 
 
 def actuator_command_to_u(msg):
@@ -361,31 +267,6 @@ def imu_to_arrays(msg):
             np.array(v[r['linear_acceleration']]))
 
 
-class FieldReader:
-    """Raw bytes of one message type -> header stamp [ns] and ``sample``, the slots of ``fields``.
-
-    ``sample`` is one reused float64 array (bools as 1.0 / 0.0), filled by numba
-    (:class:`cdr_jit.TailReader`) from little-endian plain CDR; other bytes (another encoding)
-    and message objects go through :class:`Reader`, which also raises ``ValueError`` for
-    truncated bytes. What the nodes read each period with.
-    """
-
-    def __init__(self, msg_class, *fields):
-        self._reader = cdr_jit.TailReader(codec(msg_class), fields)
-        self._ref = Reader(msg_class, *fields)
-        self._index = [i for f in fields for i in range(self._ref[f].start, self._ref[f].stop)]
-        self.sample = np.zeros(len(self._index))
-
-    def read(self, data):
-        """Stamp [ns] of ``data`` (CDR bytes or a message object); fills ``sample``."""
-        t_ns = -1 if not isinstance(data, RAW) else self._reader.read(data, self.sample)
-        if t_ns < 0:
-            values = self._ref.slots(data)
-            self.sample[:] = [values[i] for i in self._index]
-            t_ns = self._ref.stamp_ns(values)
-        return t_ns
-
-
 class CommandReader(FieldReader):
     """``/trt/actuator_command``: ``sample`` = thrust [N] (3), tilt [rad] (3), armed (1 / 0)."""
 
@@ -398,22 +279,3 @@ class ImuReader(FieldReader):
 
     def __init__(self):
         super().__init__(Imu, 'angular_velocity', 'linear_acceleration')
-
-def clock_to_ns(msg):
-    """``rosgraph_msgs/Clock`` (object or CDR) -> time [ns].
-
-    Plain CDR bytes (either byte order) are read with one ``struct`` call
-    (:func:`trt_sim.cdr.time_ns_at`); other bytes (another encapsulation, truncated) and
-    objects go through :class:`Reader`.
-    """
-    if isinstance(msg, bytes):
-        t_ns = cdr.time_ns_at(msg, 4)
-        if t_ns is not None:
-            return t_ns
-    sec, nanosec = _CLOCK.slots(msg)
-    return sec * NS_PER_S + nanosec
-
-
-def is_finite_vector(values):
-    """True if every entry is a finite float (no NaN, no Inf)."""
-    return all(math.isfinite(float(v)) for v in values)

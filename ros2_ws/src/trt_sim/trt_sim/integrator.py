@@ -24,8 +24,9 @@ import math
 
 import numpy as np
 
+from trt_common.jit import njit
+
 from .dynamics import f as f_reference
-from .jit import njit
 
 # Indices into the packed parameter array P.
 I_M, I_G, I_KT = 0, 1, 2

@@ -24,7 +24,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .jit import njit
+from trt_common.jit import njit
+
 from .params import default_params
 from .sensors import DUE_BARO, DUE_IMU, DUE_MAG, DUE_TRUTH, SensorSuite
 from .simulator import Simulator, initial_state

@@ -6,12 +6,12 @@ Subscribes ``/trt/actuator_command`` (trt_msgs/ActuatorCommand); publishes ``/cl
 ``~/reset`` (std_srvs/Trigger) and ``~/step`` (trt_msgs/Step: pause, resume, step N periods).
 
 Timing modes and command checks: see ``trt_sim.plant``. Messages go out as CDR bytes and the
-command comes in through a raw subscription (``trt_sim.cdr``; the same bytes on the wire).
+command comes in through a raw subscription (``trt_common.cdr``; the same bytes on the wire).
 
 Start. Period 0 goes out as soon as the node spins, unless ``start_paused`` (then at
 ``~/step`` RESUME, as the composed ``trt fly`` sends once its graph is matched) or
 ``wait_for_nodes`` names nodes: then also not before each of them is discovered and their
-subscriptions of the plant's topics are matched (``trt_sim.node_params.StartGate``), so that
+subscriptions of the plant's topics are matched (``trt_common.node_params.StartGate``), so that
 in a launched graph the estimator and the recorder hear period 0 whatever order the processes
 start in. A held plant logs why every 5 s; ``start_timeout_s`` makes it start anyway (with a
 warning) after that much wall time (a RESUME that comes later changes nothing). No command
@@ -42,11 +42,7 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import FluidPressure, Imu, MagneticField
 from std_srvs.srv import Trigger
 
-from trt_msgs.msg import ActuatorCommand, VehicleState
-from trt_msgs.srv import Step
-
-from . import conversions as cv
-from .node_params import (
+from trt_common.node_params import (
     GRAPH_QOS,
     START_LOG_S,
     StartGate,
@@ -55,6 +51,10 @@ from .node_params import (
     node_names,
     run_node,
 )
+from trt_msgs.msg import ActuatorCommand, VehicleState
+from trt_msgs.srv import Step
+
+from . import conversions as cv
 from .params import load_params
 from .plant import PlantConfig, PlantCore
 

@@ -9,7 +9,7 @@ import math
 
 import numpy as np
 
-from .jit import njit
+from trt_common.jit import njit
 
 
 def rot_x(a):

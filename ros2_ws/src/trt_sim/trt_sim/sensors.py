@@ -19,7 +19,8 @@ import math
 
 import numpy as np
 
-from .jit import njit
+from trt_common.jit import njit
+
 from .params import default_params
 from .rotations import rotate_to_body, rotate_to_body_k
 

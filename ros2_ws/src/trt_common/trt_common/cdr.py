@@ -133,7 +133,7 @@ class Codec:
                 self._multi.add(dotted)
             else:
                 raise TypeError(f'{self.type_name}.{dotted}: {ftype} is not supported by '
-                                'trt_sim.cdr (primitives, strings, nested messages, arrays '
+                                'trt_common.cdr (primitives, strings, nested messages, arrays '
                                 'and sequences of primitives)')
             self._paths[dotted] = slice(start, slot)
         return slot
@@ -232,7 +232,7 @@ class Codec:
 
         ``values`` is a flat slot list (it fixes the string and sequence lengths). A scalar slot
         gives its value's offset, a string slot its length field's, a sequence slot its first
-        element's (where it would be if empty). What :mod:`trt_sim.cdr_jit` writes and reads at.
+        element's (where it would be if empty). What :mod:`trt_common.cdr_jit` writes and reads at.
         """
         offsets = []
         offset = 0

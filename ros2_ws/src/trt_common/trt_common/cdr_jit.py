@@ -5,7 +5,7 @@ again costs tens of microseconds per message in Python (most of a node's callbac
 when the graph's other code has pushed it out of the caches. The graph's per-period nodes
 instead keep each outgoing message in a :class:`Buffer` that a numba kernel fills in place, and
 copy each incoming one into a :class:`Buffer` a kernel reads. The bytes are the plain CDR of
-:mod:`trt_sim.cdr` (which gives the offsets: :meth:`trt_sim.cdr.Codec.byte_offsets`), so what
+:mod:`trt_common.cdr` (which gives the offsets: :meth:`trt_common.cdr.Codec.byte_offsets`), so what
 goes on the wire is unchanged.
 
 Alignment: in a :class:`Buffer` the CDR bytes start 4 bytes into 8-byte-aligned memory, so a
@@ -14,7 +14,7 @@ multiple of its size in ``mem``: kernels read and write it through ``mem.view(fl
 and the like, with ``o`` the field's offset in ``mem`` (:meth:`Buffer.offset`).
 
 Little endian only: :meth:`TailReader.read` refuses other bytes (a big-endian or XCDR2 peer),
-and the caller falls back to the :mod:`trt_sim.cdr` path, which handles them.
+and the caller falls back to the :mod:`trt_common.cdr` path, which handles them.
 """
 
 import numpy as np
@@ -27,7 +27,7 @@ PAD = 4          # bytes of mem before the CDR bytes (so CDR's alignment is mem'
 class Buffer:
     """One message's CDR bytes in aligned memory, for numba kernels (module docstring).
 
-    ``codec``: the type's :class:`trt_sim.cdr.Codec`. ``template``: a message object whose
+    ``codec``: the type's :class:`trt_common.cdr.Codec`. ``template``: a message object whose
     strings and sequence lengths fix the layout (its values are the initial bytes), or None
     for a receive buffer of ``capacity`` bytes that a reader's kernel fills
     (:class:`TailReader`).
@@ -99,7 +99,7 @@ def align(o, size):
 def put_stamp(mem, o, t_ns):
     """Write ``builtin_interfaces/Time`` of ``t_ns`` [ns] at offset ``o``.
 
-    Floor division, as ``divmod`` in :class:`trt_sim.cdr.Writer`; seconds beyond int32 wrap
+    Floor division, as ``divmod`` in :class:`trt_common.cdr.Writer`; seconds beyond int32 wrap
     (there they raise).
     """
     mem.view(np.int32)[o // 4] = t_ns // 1_000_000_000
@@ -142,7 +142,7 @@ class TailReader:
     ``read(data, out)`` puts the slots of ``fields`` (float64, bool or uint32 slots; bools as
     1.0/0.0) into ``out`` (float64, one entry per slot in field order) and returns the header
     stamp [ns], or -1 if ``data`` is not little-endian plain CDR, is truncated, or does not
-    fit the buffer: the caller then decodes it with :mod:`trt_sim.cdr` (which raises for
+    fit the buffer: the caller then decodes it with :mod:`trt_common.cdr` (which raises for
     truncated bytes). The fields after the frame id must start with an 8-byte one (true of
     the graph's messages: they go on with doubles), so their offsets from the 8-aligned end
     of the string are fixed whatever its length.

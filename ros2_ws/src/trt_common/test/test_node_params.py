@@ -1,4 +1,4 @@
-"""trt_sim.node_params helpers that need no running node."""
+"""trt_common.node_params helpers that need no running node."""
 
 import inspect
 import subprocess
@@ -6,7 +6,7 @@ import sys
 
 import pytest
 
-from trt_sim.node_params import warm_logging
+from trt_common.node_params import warm_logging
 
 
 def test_warm_logging_fills_inspects_module_cache():
@@ -15,7 +15,7 @@ def test_warm_logging_fills_inspects_module_cache():
     Run in a fresh interpreter: the test process's cache is already warm from pytest.
     """
     code = ('import inspect, sys, numpy, rclpy\n'
-            'from trt_sim.node_params import warm_logging\n'
+            'from trt_common.node_params import warm_logging\n'
             'known = lambda: sum(1 for n, m in list(sys.modules.items())\n'
             '                    if getattr(m, "__file__", None)\n'
             '                    and inspect._filesbymodname.get(n) == m.__file__)\n'
@@ -63,7 +63,7 @@ def test_spin_ends_quietly_when_the_executor_fails_at_shutdown(monkeypatch):
     import pytest
     import rclpy
 
-    from trt_sim import node_params
+    from trt_common import node_params
 
     for shut_down_first in (True, False):
         ctx = _Context()
@@ -96,7 +96,7 @@ class _Graph:
 
 def test_start_gate_opens_after_the_graph_has_settled(monkeypatch):
     """Open only when the nodes are there, their endpoints matched, and the graph held still."""
-    from trt_sim import node_params
+    from trt_common import node_params
 
     now = [100.0]
     monkeypatch.setattr(node_params, 'monotonic', lambda: now[0])

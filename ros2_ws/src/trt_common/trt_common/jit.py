@@ -2,12 +2,17 @@
 
 numba's cache (``cache=True``) checks only the file that defines a kernel: a kernel that calls
 a kernel of another file (``trt_control.conversions`` calls ``trt_sim.rotations.euler_into``,
-the readers call ``trt_sim.cdr_jit``) keeps the callee's old machine code after the callee's
+the readers call ``trt_common.cdr_jit``) keeps the callee's old machine code after the callee's
 file is edited, silently. Kernels made with :func:`njit` here are cached in the usual place
-(``__pycache__`` beside the source) but stamped with a hash of every ``.py`` file of the
-``trt_sim`` and ``trt_control`` packages, so an edit anywhere in them makes every cached
-kernel stale and each is compiled again (about 30 s in all; ``scripts/setup`` does it once,
+(``__pycache__`` beside the source) but stamped with a hash of every ``.py`` file of every
+*registered* package, so an edit anywhere in them makes every cached kernel stale and each is
+compiled again (about 30 s in all; ``scripts/setup`` does it once,
 ``python -m trt_bringup.warm``).
+
+Registration: a package whose kernels use :func:`njit` installs a marker in the ament index,
+resource type ``trt_jit_packages`` (its ``setup.py`` lists ``resource/<package>`` under
+``share/ament_index/resource_index/trt_jit_packages``). The registry is read from the index, so
+every process computes the same stamp, whatever it has imported; this package is always in it.
 
 The stamp is numba's own mechanism (a cache locator's ``get_source_stamp``); the locator is
 registered in front of numba's for these packages' files only.
@@ -20,9 +25,30 @@ import pathlib
 import numba
 from numba.core import caching
 
-PACKAGES = ('trt_sim', 'trt_control')
+RESOURCE_TYPE = 'trt_jit_packages'
+_packages = None
 _stamp = None
 _files = None
+
+
+def registered_packages():
+    """Names of the packages whose files make the stamp (ament index ``trt_jit_packages``).
+
+    Sorted; ``trt_common`` always. Without an ament index on ``AMENT_PREFIX_PATH`` (a bare
+    ``python`` outside ``scripts/env.sh``) only ``trt_common``: the stamp then differs from
+    the installed graph's, so kernels compile again rather than load stale code.
+    """
+    global _packages
+    if _packages is None:
+        names = {__package__}
+        try:
+            from ament_index_python.packages import get_resources
+
+            names.update(get_resources(RESOURCE_TYPE))
+        except (ImportError, LookupError, OSError, EnvironmentError):
+            pass
+        _packages = tuple(sorted(names))
+    return _packages
 
 
 def package_files():
@@ -35,7 +61,7 @@ def package_files():
 
 def _find_files():
     files = []
-    for name in PACKAGES:
+    for name in registered_packages():
         if name == __package__:
             dirs = [pathlib.Path(__file__).resolve().parent]
         else:
@@ -60,7 +86,7 @@ class PackageCacheLocator(caching.InTreeCacheLocator):
 
     @classmethod
     def from_function(cls, py_func, py_file):
-        """This locator for a function defined in one of :data:`PACKAGES`, else None."""
+        """This locator for a function defined in a registered package, else None."""
         if pathlib.Path(py_file).resolve() not in package_files():
             return None
         return super().from_function(py_func, py_file)
