@@ -177,7 +177,8 @@ def _info(args):
         'ros_automatic_discovery_range': os.environ.get('ROS_AUTOMATIC_DISCOVERY_RANGE', ''),
         'packages': {},
     }
-    for pkg in ('trt_msgs', 'trt_common', 'trt_sim', 'trt_control', 'trt_bridge', 'trt_bringup', 'rclpy'):
+    for pkg in ('trt_msgs', 'trt_common', 'trt_sim', 'trt_control', 'trt_bridge', 'trt_bringup',
+                'rclpy'):
         try:
             module = importlib.import_module(pkg)
             result['packages'][pkg] = getattr(module, '__version__', 'installed')
