@@ -184,3 +184,57 @@ def test_initial_must_be_a_mapping_or_left_empty():
     for bad in ([], 0, 'up'):
         with pytest.raises(ValueError, match='initial must be a mapping'):
             sc.from_dict(_doc(initial=bad))
+
+
+def test_an_integer_beyond_the_float_range_names_the_field(tmp_path):
+    f = tmp_path / 'big.yaml'
+    f.write_text('duration_s: 10\nsegments:\n  - {channel: roll_deg, shape: step, t0: 1, '
+                 't1: 2, amplitude: 1' + '0' * 400 + '}\n')
+    with pytest.raises(ValueError) as info:
+        sc.load(str(f))
+    assert str(info.value) == ('segment 0 (roll_deg): amplitude must be finite, got <an '
+                               'integer of about 401 digits> (beyond the float range)')
+
+
+def test_limits_on_duration_and_segment_count():
+    with pytest.raises(ValueError, match=r'duration_s must be at most 86400 s'):
+        sc.from_dict(_doc(duration_s=1e300))
+    assert sc.from_dict(_doc(duration_s=sc.MAX_DURATION_S)).duration_s == 86400.0
+    many = [seg(t0=0.001 * i, t1=1.0) for i in range(sc.MAX_SEGMENTS + 1)]
+    with pytest.raises(ValueError, match=r'1,001 segments, at most 1000 allowed'):
+        sc.from_dict(_doc(*many))
+    assert len(sc.from_dict(_doc(*many[:-1])).segments) == sc.MAX_SEGMENTS
+
+
+def test_messages_quote_values_short(tmp_path):
+    """A long or shared value in a message is cut: the error is one short line."""
+    huge = 'x' * 100_000
+    for data in (_doc(seg(channel=huge)), _doc(seg(), **{huge: 1}), _doc(seg(shape=[huge] * 50)),
+                 _doc(seg(amplitude=[[huge] * 9] * 9)), _doc(initial={'position_m': huge})):
+        with pytest.raises(ValueError) as info:
+            sc.from_dict(data)
+        assert len(str(info.value)) < 300 and '\n' not in str(info.value), str(info.value)[:300]
+    keys = {f'k{i}': 1 for i in range(40)}
+    with pytest.raises(ValueError, match=r'unknown top-level key\(s\) k0, k1, k10, k11, k12 '
+                                         r'\(and 35 more\)'):
+        sc.from_dict(_doc(**keys))
+
+
+def test_a_scenario_alias_bomb_is_refused_quickly(tmp_path):
+    """Under 563 bytes that expand to 10^9 strings: refused while parsing, in little memory."""
+    import resource
+
+    from trt_common.safe_yaml import MAX_NODES
+
+    lines = ['duration_s: 10', 'description: an alias bomb', 'segments: []',
+             'a: &a ["lol","lol","lol","lol","lol","lol","lol","lol","lol","lol"]']
+    for i in range(1, 9):
+        p, c = chr(96 + i), chr(97 + i)
+        lines.append(f'{c}: &{c} [' + ','.join([f'*{p}'] * 10) + ']')
+    f = tmp_path / 'bomb.yaml'
+    f.write_text('\n'.join(lines) + '\n')
+    assert f.stat().st_size <= 563
+    before = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+    with pytest.raises(ValueError, match=f'more than {MAX_NODES} nodes'):
+        sc.load(str(f))
+    assert resource.getrusage(resource.RUSAGE_SELF).ru_maxrss - before < 50_000   # [kB]

@@ -20,10 +20,14 @@ add. Shapes over ``[t0, t1)`` with amplitude A:
 - ``ramp``: 0 at ``t0`` rising linearly to ``A`` at ``t1``, then held at ``A``.
 
 Besides the four keys above, an optional ``description`` string is allowed at the top level.
-Every error is a ``ValueError`` raised at load time, naming the segment (index and channel):
-an unknown key, channel or shape, ``t1 <= t0``, a value that is not a number (``5e-1`` is one,
-as in YAML 1.2), a segment that starts at or after ``duration_s``, an ``altitude_m`` segment
-without ``altitude_hold: true``.
+Every error is a one-line ``ValueError`` raised at load time, naming the segment (index and
+channel) or the field: an unknown key, channel or shape, ``t1 <= t0``, a value that is not a
+finite number (``5e-1`` is one, as in YAML 1.2; an integer literal beyond the float range is
+not), a segment that starts at or after ``duration_s``, an ``altitude_m`` segment without
+``altitude_hold: true``, a ``duration_s`` over :data:`MAX_DURATION_S` or more than
+:data:`MAX_SEGMENTS` segments. The file is read within the limits of
+:mod:`trt_common.safe_yaml` (size, aliases, expanded size; a syntax error names the line), and
+values quoted in messages are cut short.
 """
 
 import dataclasses
@@ -31,8 +35,12 @@ import math
 import pathlib
 import re
 
-import yaml
+from trt_common.safe_yaml import LimitedLoader, load_file, short
 
+#: Longest scenario [s of sim time] (one day; a run's bag takes about 0.4 MB per second).
+MAX_DURATION_S = 86400.0
+#: Most segments in a scenario (the pilot sums them all at every RC frame).
+MAX_SEGMENTS = 1000
 #: Built-in scenarios shipped as package data (``config/scenarios/<name>.yaml``).
 SCENARIO_DIR = pathlib.Path(__file__).resolve().parent / 'config' / 'scenarios'
 
@@ -57,8 +65,12 @@ DEFAULT_POSITION_M = (0.0, 0.0, 1.0)
 def _number(value, what):
     """Return ``value`` as a finite float, or raise ``ValueError`` naming ``what``."""
     if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ValueError(f'{what} must be a number, got {value!r}')
-    value = float(value)
+        raise ValueError(f'{what} must be a number, got {short(value)}')
+    try:
+        value = float(value)
+    except OverflowError:
+        raise ValueError(f'{what} must be finite, got {short(value)} (beyond the float '
+                         'range)') from None
     if not math.isfinite(value):
         raise ValueError(f'{what} must be finite, got {value!r}')
     return value
@@ -67,7 +79,7 @@ def _number(value, what):
 def _vector3(value, what):
     """Return ``value`` as a tuple of three finite floats."""
     if not isinstance(value, (list, tuple)) or len(value) != 3:
-        raise ValueError(f'{what} must be a list of 3 numbers, got {value!r}')
+        raise ValueError(f'{what} must be a list of 3 numbers, got {short(value)}')
     return tuple(_number(v, f'{what}[{i}]') for i, v in enumerate(value))
 
 
@@ -102,21 +114,22 @@ class Segment:
     def parse(cls, index, raw):
         """Validate one YAML segment (``index`` counts from 0) and build it."""
         if not isinstance(raw, dict):
-            raise ValueError(f'segment {index}: must be a mapping, got {raw!r}')
+            raise ValueError(f'segment {index}: must be a mapping, got {short(raw)}')
         channel = raw.get('channel')
-        name = f'segment {index} ({channel})' if channel is not None else f'segment {index}'
+        label = channel[:30] if isinstance(channel, str) else short(channel, 30)
+        name = f'segment {index} ({label})' if channel is not None else f'segment {index}'
         missing = sorted(SEGMENT_KEYS - set(raw))
         if missing:
             raise ValueError(f'{name}: missing key(s) {", ".join(missing)}')
-        unknown = sorted(str(k) for k in set(raw) - SEGMENT_KEYS)
+        unknown = _keys(set(raw) - SEGMENT_KEYS)
         if unknown:
-            raise ValueError(f'{name}: unknown key(s) {", ".join(unknown)}; '
+            raise ValueError(f'{name}: unknown key(s) {unknown}; '
                              f'allowed: {", ".join(sorted(SEGMENT_KEYS))}')
         if not isinstance(channel, str) or channel not in CHANNELS:
-            raise ValueError(f'{name}: unknown channel {channel!r}; '
+            raise ValueError(f'{name}: unknown channel {short(channel, 30)}; '
                              f'allowed: {", ".join(CHANNELS)}')
         if not isinstance(raw['shape'], str) or raw['shape'] not in SHAPES:
-            raise ValueError(f'{name}: unknown shape {raw["shape"]!r}; '
+            raise ValueError(f'{name}: unknown shape {short(raw["shape"], 30)}; '
                              f'allowed: {", ".join(SHAPES)}')
         t0 = _number(raw['t0'], f'{name}: t0')
         t1 = _number(raw['t1'], f'{name}: t1')
@@ -197,9 +210,9 @@ def from_dict(data, name='scenario'):
     if not isinstance(data, dict):
         raise ValueError(f'scenario {name}: top level must be a mapping, '
                          f'got {type(data).__name__}')
-    unknown = sorted(str(k) for k in set(data) - TOP_KEYS)
+    unknown = _keys(set(data) - TOP_KEYS)
     if unknown:
-        raise ValueError(f'scenario {name}: unknown top-level key(s) {", ".join(unknown)}; '
+        raise ValueError(f'scenario {name}: unknown top-level key(s) {unknown}; '
                          f'allowed: {", ".join(sorted(TOP_KEYS))}')
     missing = sorted(REQUIRED_TOP_KEYS - set(data))
     if missing:
@@ -207,23 +220,30 @@ def from_dict(data, name='scenario'):
     duration = _number(data['duration_s'], f'scenario {name}: duration_s')
     if duration <= 0.0:
         raise ValueError(f'scenario {name}: duration_s must be positive, got {duration}')
+    if duration > MAX_DURATION_S:
+        raise ValueError(f'scenario {name}: duration_s must be at most {MAX_DURATION_S:g} s '
+                         f'(one day of sim time), got {duration:g}')
     initial = data.get('initial')
     initial = {} if initial is None else initial          # (``initial:`` left empty)
     if not isinstance(initial, dict):
-        raise ValueError(f'scenario {name}: initial must be a mapping, got {initial!r}')
-    unknown = sorted(str(k) for k in set(initial) - INITIAL_KEYS)
+        raise ValueError(f'scenario {name}: initial must be a mapping, got {short(initial)}')
+    unknown = _keys(set(initial) - INITIAL_KEYS)
     if unknown:
-        raise ValueError(f'scenario {name}: unknown key(s) in initial: {", ".join(unknown)}')
+        raise ValueError(f'scenario {name}: unknown key(s) in initial: {unknown}')
     position = _vector3(initial.get('position_m', DEFAULT_POSITION_M),
                         f'scenario {name}: initial.position_m')
     attitude = _vector3(initial.get('attitude_deg', (0.0, 0.0, 0.0)),
                         f'scenario {name}: initial.attitude_deg')
     hold = data.get('altitude_hold', False)
     if not isinstance(hold, bool):
-        raise ValueError(f'scenario {name}: altitude_hold must be true or false, got {hold!r}')
+        raise ValueError(f'scenario {name}: altitude_hold must be true or false, got '
+                         f'{short(hold)}')
     raw_segments = data['segments'] if data['segments'] is not None else []
     if not isinstance(raw_segments, list):
-        raise ValueError(f'scenario {name}: segments must be a list, got {raw_segments!r}')
+        raise ValueError(f'scenario {name}: segments must be a list, got {short(raw_segments)}')
+    if len(raw_segments) > MAX_SEGMENTS:
+        raise ValueError(f'scenario {name}: {len(raw_segments):,} segments, at most '
+                         f'{MAX_SEGMENTS} allowed')
     segments = tuple(Segment.parse(i, s) for i, s in enumerate(raw_segments))
     for i, seg in enumerate(segments):
         if seg.t0 >= duration:
@@ -238,8 +258,15 @@ def from_dict(data, name='scenario'):
     return Scenario(name, duration, position, attitude, hold, segments, description.strip())
 
 
-class _Loader(yaml.SafeLoader):
-    """YAML's safe loader, reading ``5e-1`` and ``1e3`` as numbers (YAML 1.2; 1.1 needs a dot)."""
+def _keys(keys):
+    """Unknown keys for a message: a few, each cut short, and how many in all."""
+    names = sorted(k[:30] if isinstance(k, str) else short(k, 30) for k in list(keys)[:1000])
+    text = ', '.join(names[:5])
+    return text + (f' (and {len(keys) - 5} more)' if len(keys) > 5 else '')
+
+
+class _Loader(LimitedLoader):
+    """The limited safe loader; ``5e-1`` and ``1e3`` are numbers (YAML 1.2; 1.1 needs a dot)."""
 
 
 _Loader.add_implicit_resolver(
@@ -253,23 +280,28 @@ def builtin_names():
     return sorted(p.stem for p in SCENARIO_DIR.glob('*.yaml'))
 
 
+def _is_file(path):
+    """``path.is_file()``, False for a name the system refuses (too long, say)."""
+    try:
+        return path.is_file()
+    except (OSError, ValueError):          # (ValueError: a NUL in the name)
+        return False
+
+
 def load(spec):
     """Load a scenario from a built-in name (``attitude``, ``tilt``, ...) or a YAML file path.
 
-    Raises ``ValueError`` if ``spec`` is neither, or the content is invalid.
+    Raises ``ValueError`` (one line) if ``spec`` is neither, or the content is invalid.
     """
     spec = str(spec)
     builtin = SCENARIO_DIR / f'{spec}.yaml'
     path = pathlib.Path(spec)
-    if builtin.is_file() and not path.is_file():
+    if _is_file(builtin) and not _is_file(path):
         path, name = builtin, spec
-    elif path.is_file():
+    elif _is_file(path):
         name = path.stem
     else:
-        raise ValueError(f'no scenario {spec!r}: not a file and not a built-in '
+        raise ValueError(f'no scenario {short(spec)}: not a file and not a built-in '
                          f'({", ".join(builtin_names())})')
-    try:
-        data = yaml.load(path.read_text(), Loader=_Loader)
-    except yaml.YAMLError as exc:
-        raise ValueError(f'scenario {name}: {path} is not valid YAML: {exc}') from None
+    data = load_file(path, 'scenario', loader=_Loader)
     return from_dict(data, name)

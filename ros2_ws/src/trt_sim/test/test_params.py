@@ -92,3 +92,38 @@ def test_frozen(params):
         params.mass = 2.0
     with pytest.raises(ValueError):
         params.inertia[0, 0] = 1.0
+
+
+@pytest.mark.parametrize('text, message', [
+    ('mass: 1.2\ninertia: [[1, 0],\n  x: : 3\n', ':3:6: not valid YAML: expected the node'),
+    ('mass: 1' + '0' * 400 + '\n', None),
+])
+def test_a_broken_vehicle_file_is_one_line_naming_file_and_line(tmp_path, text, message):
+    path = tmp_path / 'v.yaml'
+    path.write_text(text)
+    with pytest.raises(ValueError) as info:
+        load_params(path)
+    if message is not None:
+        assert str(info.value).startswith(f'vehicle file {path}{message}')
+    assert '\n' not in str(info.value)
+
+
+def test_a_number_beyond_the_float_range_names_the_field(tmp_path):
+    raw = _raw()
+    raw['mass'] = 10**400
+    with pytest.raises(ValueError, match=r'^mass: must be finite, got <an integer of about 401 '
+                                         r'digits> \(beyond the float range\)$'):
+        load_params(_write(tmp_path, raw))
+    raw = _raw()
+    raw['aero']['wind_velocity'] = [0, 10**400, 0]
+    with pytest.raises(ValueError, match=r'^aero\.wind_velocity: not an array of finite'):
+        load_params(_write(tmp_path, raw))
+    raw = _raw()
+    raw['aero']['gust_seed'] = -1
+    with pytest.raises(ValueError, match=r'^aero\.gust_seed: expected an integer in \[0, 2\^63\)'):
+        load_params(_write(tmp_path, raw))
+
+
+def test_a_missing_vehicle_file_is_a_value_error(tmp_path):
+    with pytest.raises(ValueError, match='cannot read it: No such file'):
+        load_params(tmp_path / 'none.yaml')

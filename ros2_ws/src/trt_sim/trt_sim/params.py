@@ -7,7 +7,10 @@ default, so the defaults reproduce the thesis model (eq. 3.5 to 3.10).
 ``load_params(path=None, overrides=None)`` reads the YAML, applies overrides (nested dicts or
 dotted keys such as ``{'effects.motor_lag': True}``) and validates: a missing key, an unknown key,
 a non-positive mass, an inertia that is not symmetric positive definite, a tilt limit outside
-(0, 90) deg, ... raise ``ValueError`` naming the field. Nothing runs on bad input.
+(0, 90) deg, a number beyond the float range, ... raise ``ValueError`` naming the field. The
+file is read within the limits of :mod:`trt_common.safe_yaml` (size, aliases; a syntax error or
+a missing file is a one-line ``ValueError`` naming the file and line). Nothing runs on bad
+input.
 """
 import copy
 import dataclasses
@@ -16,7 +19,8 @@ import pathlib
 from dataclasses import dataclass
 
 import numpy as np
-import yaml
+
+from trt_common.safe_yaml import load_file, short
 
 DEFAULT_PATH = pathlib.Path(__file__).resolve().parent / 'config' / 'vehicle.yaml'
 
@@ -25,8 +29,8 @@ def _ro(a, shape, name):
     """Return a read-only float array of ``shape`` from ``a``; ValueError naming ``name``."""
     try:
         arr = np.array(a, dtype=float)
-    except (TypeError, ValueError) as exc:
-        raise ValueError(f'{name}: not numeric ({exc})') from None
+    except (TypeError, ValueError, OverflowError):
+        raise ValueError(f'{name}: not an array of finite numbers, got {short(a)}') from None
     if arr.shape != shape:
         raise ValueError(f'{name}: expected shape {shape}, got {arr.shape}')
     if not np.all(np.isfinite(arr)):
@@ -180,8 +184,12 @@ _DEG = math.pi / 180.0
 def _scalar(v, name, positive=False, nonneg=False):
     """Return a finite float from ``v``; ValueError naming ``name`` otherwise."""
     if isinstance(v, bool) or not isinstance(v, (int, float)):
-        raise ValueError(f'{name}: expected a number, got {v!r}')
-    v = float(v)
+        raise ValueError(f'{name}: expected a number, got {short(v)}')
+    try:
+        v = float(v)
+    except OverflowError:
+        raise ValueError(f'{name}: must be finite, got {short(v)} (beyond the float range)'
+                         ) from None
     if not math.isfinite(v):
         raise ValueError(f'{name}: must be finite, got {v}')
     if positive and v <= 0:
@@ -208,11 +216,11 @@ def _build(cls, d, prefix):
             out[f.name] = _build(f.type, v, name + '.')
         elif f.type is bool:
             if not isinstance(v, bool):
-                raise ValueError(f'{name}: expected true/false, got {v!r}')
+                raise ValueError(f'{name}: expected true/false, got {short(v)}')
             out[f.name] = v
         elif f.type is int:
-            if isinstance(v, bool) or not isinstance(v, int):
-                raise ValueError(f'{name}: expected an integer, got {v!r}')
+            if isinstance(v, bool) or not isinstance(v, int) or not 0 <= v < 2**63:
+                raise ValueError(f'{name}: expected an integer in [0, 2^63), got {short(v)}')
             out[f.name] = v
         elif f.type is np.ndarray:
             out[f.name] = v  # shape checked in _validate
@@ -251,7 +259,8 @@ def _check_keys(d, cls, prefix):
             raise ValueError(f'{prefix}{n}: missing key')
     for k in d:
         if k not in names:
-            raise ValueError(f'{prefix}{k}: unknown key')
+            raise ValueError(f'{prefix}{k[:40] if isinstance(k, str) else short(k, 40)}: '
+                             'unknown key')
 
 
 def _validate(p):
@@ -360,8 +369,7 @@ def load_params(path=None, overrides=None):
     (degrees where the key says ``_deg``). Raises ``ValueError`` naming the offending field.
     """
     p = pathlib.Path(path) if path is not None else DEFAULT_PATH
-    with open(p, encoding='utf-8') as fh:
-        raw = yaml.safe_load(fh)
+    raw = load_file(p, 'vehicle file')
     if raw is None:
         raw = {}
     if overrides:
