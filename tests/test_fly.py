@@ -318,7 +318,9 @@ def test_processes_mode_kill_estimator_enters_failsafe(domain, tmp_path):
     [entry] = c['failsafe_entries_t_s']
     assert c['final_mode'] == 'failsafe' and t_kill < entry < t_kill + 0.2
     assert c['modes']['failsafe'] >= 2.5 - entry - 0.01
-    assert summary['complete'] and summary['warnings'] == []
+    # a killed node is not a clean run: a warning, not complete (exit status 1)
+    assert not summary['complete']
+    assert summary['warnings'][0] == f'estimator was killed at t = {t_kill:.3f} s (--kill)'
     from trt_bringup.fly_cli import render_table
     assert f'failsafe in flight from t = {entry:.3f} s' in render_table(summary)
 
@@ -332,7 +334,8 @@ def test_processes_mode_killed_controller_stalls_and_says_so(domain, tmp_path):
     assert proc.returncode == 1, proc.stderr
     summary = json.loads(proc.stdout)
     assert not summary['complete'] and 1.5 <= summary['run']['stalled_at_s'] < 1.6
-    assert 'the graph stopped at t = 1.5' in summary['warnings'][0]
+    assert summary['warnings'][0].startswith('controller was killed at t = 1.5')
+    assert 'the graph stopped at t = 1.5' in summary['warnings'][1]
     assert 'controller was killed' in proc.stderr and 'Traceback' not in proc.stderr
     _check_outputs(out, summary)
 
@@ -426,8 +429,18 @@ def test_run_warnings_name_what_is_missing():
         '/trt/imu: 1201 messages published, 1200 in the bag']
     short = dict(whole, published=None, recorded=None,
                  killed={'node': 'recorder', 't_sim_s': 1.5})
-    [w] = run_warnings(scn, short, {'end_s': 1.6})
+    killed, w = run_warnings(scn, short, {'end_s': 1.6})
+    assert killed == 'recorder was killed at t = 1.500 s (--kill)'
     assert 'the bag ends at t = 1.600 s' in w and 'recorder was killed' in w
+    died = dict(whole, sim_time_s=2.0, published=None, recorded=None, died=[
+        {'node': 'recorder', 't_sim_s': 2.0, 'returncode': 1,
+         'last_log_line': 'OSError: [Errno 28] No space left on device'}],
+        stop_failures=['pilot exited with SIGSEGV when stopped'])
+    assert run_warnings(scn, died, {'end_s': 1.9}) == [
+        'recorder died at t = 2.000 s (exit status 1): OSError: [Errno 28] No space left on '
+        'device', 'pilot exited with SIGSEGV when stopped',
+        'the run ended at t = 2.000 s of 20 s (without the recorder)',
+        'the bag ends at t = 1.900 s, the run at 2.000 s (the recorder died)']
     stall = dict(whole, sim_time_s=1.5, stalled_at_s=1.5, published=None, recorded=None)
     [w] = run_warnings(scn, stall, {'end_s': 1.5})
     assert w.startswith('the graph stopped at t = 1.500 s of 20 s')

@@ -28,7 +28,7 @@ setup(
     tests_require=['pytest'],
     entry_points={
         'console_scripts': [
-            'bridge = trt_bridge.bridge_node:main',
+            'bridge = trt_bridge.entry:bridge',
         ],
     },
 )

@@ -27,9 +27,9 @@ setup(
     tests_require=['pytest'],
     entry_points={
         'console_scripts': [
-            'trt = trt_bringup.cli:main',
-            'pilot = trt_bringup.pilot_node:main',
-            'recorder = trt_bringup.recorder_node:main',
+            'trt = trt_bringup.entry:trt',
+            'pilot = trt_bringup.entry:pilot',
+            'recorder = trt_bringup.entry:recorder',
         ],
     },
 )

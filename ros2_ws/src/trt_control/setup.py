@@ -29,9 +29,9 @@ setup(
     tests_require=['pytest'],
     entry_points={
         'console_scripts': [
-            'estimator = trt_control.estimator_node:main',
-            'controller = trt_control.controller_node:main',
-            'setpoint_mapper = trt_control.setpoint_mapper_node:main',
+            'estimator = trt_control.entry:estimator',
+            'controller = trt_control.entry:controller',
+            'setpoint_mapper = trt_control.entry:setpoint_mapper',
         ],
     },
 )

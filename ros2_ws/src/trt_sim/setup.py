@@ -29,7 +29,7 @@ setup(
     tests_require=['pytest'],
     entry_points={
         'console_scripts': [
-            'plant = trt_sim.plant_node:main',
+            'plant = trt_sim.entry:plant',
         ],
     },
 )

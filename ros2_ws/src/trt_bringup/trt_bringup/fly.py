@@ -239,26 +239,17 @@ def fly(scenario, out_dir=None, seed=0, ideal_sensors=False, realtime=False, pro
     ``dds``: composed, but every message through the middleware (no intra-process delivery,
     :mod:`trt_common.intra_process`); for comparison and for debugging the DDS path.
     Returns the summary dict (also written to ``out_dir/summary.json``).
+
+    Everything is checked before anything starts or is written (``ValueError``, one line):
+    the scenario, the numbers (:func:`check_options`) and the output directory
+    (:func:`prepare_out_dir`). A run that cannot be carried out raises :class:`RunFailed`: a
+    node process that does not start, or a write that fails (a full disk).
     """
     scn = scenario if isinstance(scenario, scenario_mod.Scenario) else scenario_mod.load(
         scenario)
-    if duration is not None:
-        if not duration > 0:
-            raise ValueError(f'--duration must be > 0 s, got {duration}')
-        import dataclasses
-
-        scn = dataclasses.replace(scn, duration_s=float(duration))
-    if kill is not None and not processes:
-        raise ValueError('--kill needs --processes (a composed graph has one process)')
-    if kill is not None and not 0.0 < kill[1] < scn.duration_s:
-        raise ValueError(f'--kill: {kill[0]}@{kill[1]:g} is not within the run (0 to '
-                         f'{scn.duration_s:g} s of sim time)')
-    if dds and processes:
-        raise ValueError('--dds is for the composed graph (--processes always uses DDS)')
-    out = pathlib.Path(out_dir) if out_dir is not None else default_out_dir(scn.name)
-    if out.exists() and any(out.iterdir()):
-        raise ValueError(f'output directory {out} exists and is not empty')
-    out.mkdir(parents=True, exist_ok=True)
+    scn = check_options(scn, seed=seed, duration=duration, kill=kill, processes=processes,
+                        dds=dds)
+    out = prepare_out_dir(out_dir if out_dir is not None else default_out_dir(scn.name))
     params = run_parameters(scn, seed, ideal_sensors, realtime, effects, out)
     if params_hook is not None:
         params_hook(params)
@@ -273,12 +264,108 @@ def fly(scenario, out_dir=None, seed=0, ideal_sensors=False, realtime=False, pro
         print(f'trt fly: interrupted; the bag so far is in {out / "bag"} '
               f'(`trt plot {out / "bag"}` makes the plots and the CSV)', file=sys.stderr)
         raise
+    except OSError as exc:
+        raise RunFailed(_write_failure(exc, out, during='the flight')) from None
     wall = time.monotonic() - t0
-    summary = _finish(scn, out, run, wall, dict(seed=seed, ideal_sensors=ideal_sensors,
+    try:
+        return _finish(scn, out, run, wall, dict(seed=seed, ideal_sensors=ideal_sensors,
                                                  realtime=realtime, processes=processes,
-                                                 dds=dds,
-                                                 effects=params['plant']))
-    return summary
+                                                 dds=dds, effects=params['plant']))
+    except OSError as exc:
+        raise RunFailed(_write_failure(exc, out, during="the run's outputs")) from None
+
+
+class RunFailed(RuntimeError):
+    """A run that could not be carried out (``trt fly`` exits 1 with this one line)."""
+
+
+def _write_failure(exc, out, during):
+    """One line for an ``OSError`` (a full disk, say) while writing a run into ``out``."""
+    import errno
+
+    what = exc.filename or f"the run's files in {out}"
+    code = f' ({errno.errorcode[exc.errno]})' if exc.errno in errno.errorcode else ''
+    return (f'writing {what} failed during {during}: {exc.strerror or exc}{code}; what was '
+            f'written is in {out} (`trt plot {out / "bag"}` reads the bag)')
+
+
+#: ``--seed`` range (the plant's ``seed`` parameter, trt_sim.plant_node.PARAM_SPECS).
+SEED_RANGE = (0, 2**31 - 1)
+
+
+def check_options(scn, seed=0, duration=None, kill=None, processes=False, dds=False):
+    """Check a run's numbers and options before anything starts; returns the scenario to fly.
+
+    ``duration`` [s] replaces the scenario's: finite, > 0 and at most
+    :data:`~trt_bringup.scenario.MAX_DURATION_S`. ``seed``: an integer in :data:`SEED_RANGE`.
+    ``kill`` (``(node, t_sim_s)``, ``processes`` only) must fall inside the run. Bad input is a
+    one-line ``ValueError`` naming the option.
+    """
+    import dataclasses
+    import math
+
+    if duration is not None:
+        if not (isinstance(duration, (int, float)) and math.isfinite(duration) and duration > 0):
+            raise ValueError(f'--duration must be a finite number of seconds > 0, got '
+                             f'{duration}')
+        if duration > scenario_mod.MAX_DURATION_S:
+            raise ValueError(f'--duration must be at most {scenario_mod.MAX_DURATION_S:g} s '
+                             f'(one day of sim time), got {duration:g}')
+        scn = dataclasses.replace(scn, duration_s=float(duration))
+    lo, hi = SEED_RANGE
+    if isinstance(seed, bool) or not isinstance(seed, int) or not lo <= seed <= hi:
+        raise ValueError(f'--seed must be an integer from {lo} to {hi}, got {seed}')
+    if kill is not None and not processes:
+        raise ValueError('--kill needs --processes (a composed graph has one process)')
+    if kill is not None and not 0.0 < kill[1] < scn.duration_s:
+        raise ValueError(f'--kill: {kill[0]}@{kill[1]:g} is not within the run (0 to '
+                         f'{scn.duration_s:g} s of sim time)')
+    if dds and processes:
+        raise ValueError('--dds is for the composed graph (--processes always uses DDS)')
+    return scn
+
+
+def prepare_out_dir(out):
+    """Create the run's output directory ``out`` and check it takes a file; returns the path.
+
+    ``ValueError`` (one line naming ``--out``) when it exists and is not an empty directory,
+    cannot be created (under ``/proc``, a file in the way, no permission) or cannot be written
+    (a read-only file system). Nothing is left behind by a refusal: directories made here are
+    removed again.
+    """
+    out = pathlib.Path(out)
+    try:
+        if out.exists() or out.is_symlink():
+            if not out.is_dir():
+                raise ValueError(f'--out {out}: exists and is not a directory')
+            if any(out.iterdir()):
+                raise ValueError(f'output directory {out} exists and is not empty')
+    except OSError as exc:
+        raise ValueError(f'--out {out}: {exc.strerror or exc}') from None
+    made = []
+    try:
+        missing, p = [], out.absolute()
+        while not p.exists() and p != p.parent:
+            missing.append(p)
+            p = p.parent
+        if not p.is_dir():
+            raise ValueError(f'--out {out}: {p} is not a directory')
+        for d in reversed(missing):
+            d.mkdir()
+            made.append(d)
+        probe = out / '.trt-fly-write-check'
+        probe.write_bytes(b'trt fly\n')
+        probe.unlink()
+    except (OSError, ValueError) as exc:
+        for d in reversed(made):
+            with contextlib.suppress(OSError):
+                d.rmdir()
+        if isinstance(exc, ValueError):
+            raise
+        where = f' {exc.filename}' if exc.filename else ''
+        raise ValueError(f'--out {out}: cannot create or write{where}: '
+                         f'{exc.strerror or exc}') from None
+    return out
 
 
 def _fly_composed(scn, params, progress, stack, intra_process=True):
@@ -344,8 +431,10 @@ def _fly_composed(scn, params, progress, stack, intra_process=True):
             plant.pause()                      # real time: the last period's rest goes out
             # the counts the recorder was drained to (a node's own thread, the HIL bridge's
             # serial reader, may publish on after this, as the recorder closes)
-            published = _drain(executor, recorder, counter)
-            bag_counts = recorder.close()
+            try:
+                published = _drain(executor, recorder, counter)
+            finally:                           # (a failed write: close what was written)
+                bag_counts = recorder.close()
         foreign = _foreign_publishers(nodes)
         return {'sim_time_s': plant.core.time_ns * 1e-9, 'loop_wall_s': loop_wall,
                 'stalled_at_s': stalled, 'foreign_publishers': foreign,
@@ -552,11 +641,19 @@ STALL_AFTER_KILL_S = 10.0
 
 
 def _fly_processes(scn, params, progress, kill):
-    """Each node its own process (the ``ros2 run`` executables); returns run facts."""
+    """Each node its own process (the ``ros2 run`` executables); returns run facts.
+
+    The node processes end with this one, however it ends (:mod:`trt_common.child`: a
+    SIGTERM from the kernel if it is killed; a process group of their own, so this process
+    stops them in order on Ctrl-C). A node that exits during the run is recorded (``died``:
+    node, sim time, exit status, last log line) and the run goes on without it, as after a
+    ``kill``; without the plant (no sim time) or the recorder (no bag) it ends at once.
+    """
     import rclpy
     from rclpy.qos import QoSProfile, ReliabilityPolicy
     from rosgraph_msgs.msg import Clock
 
+    from trt_common import child
     from trt_msgs.srv import Step
 
     env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST', PYTHONUNBUFFERED='1')
@@ -585,6 +682,8 @@ def _fly_processes(scn, params, progress, kill):
     ex = SingleThreadedExecutor(context=ctx)
     ex.add_node(node)
     killed = None
+    died = {}
+    stop_failures = []
     scenario_file = pathlib.Path(tmp.name) / 'scenario.yaml'
     scenario_file.write_text(yaml.safe_dump(scn.to_dict()))
     params['pilot']['scenario'] = str(scenario_file)
@@ -594,8 +693,8 @@ def _fly_processes(scn, params, progress, kill):
             pfile.write_text(yaml.safe_dump({name: {'ros__parameters': params[name]}}))
             logs[name] = open(pathlib.Path(tmp.name) / f'{name}.log', 'w+')  # noqa: SIM115
             procs[name] = subprocess.Popen(
-                [_executable(name), '--ros-args', '--params-file', str(pfile)],
-                env=env, stdout=logs[name], stderr=subprocess.STDOUT)
+                child.command([_executable(name), '--ros-args', '--params-file', str(pfile)]),
+                env=env, stdout=logs[name], stderr=subprocess.STDOUT, process_group=0)
         _wait_graph(ex, node, step, procs, logs, names=set(order))
         end = scn.duration_s
         last_progress = time.monotonic()
@@ -608,12 +707,16 @@ def _fly_processes(scn, params, progress, kill):
                 procs[kill[0]].send_signal(signal.SIGKILL)
                 killed = {'node': kill[0], 't_sim_s': latest['t']}
             for name, proc in procs.items():
-                if proc.poll() is not None and (killed is None or name != killed['node']):
-                    raise RuntimeError(f'{name} exited with {proc.returncode}:\n'
-                                       + _tail(logs[name]))
+                if (name not in died and proc.poll() is not None
+                        and (killed is None or name != killed['node'])):
+                    died[name] = {'node': name, 't_sim_s': latest['t'],
+                                  'returncode': proc.returncode,
+                                  'last_log_line': _last_line(logs[name])}
+            if died.keys() & {'plant', 'recorder'}:
+                break                      # no sim time, or no bag: nothing more to fly
             if latest['t'] > last_t:
                 last_t, last_progress = latest['t'], time.monotonic()
-            elif time.monotonic() - last_progress > (STALL_AFTER_KILL_S if killed
+            elif time.monotonic() - last_progress > (STALL_AFTER_KILL_S if killed or died
                                                      else STALL_S):
                 stalled = latest['t']              # (a killed plant or controller, say)
                 break
@@ -626,12 +729,7 @@ def _fly_processes(scn, params, progress, kill):
         for name in reversed(order):                  # the recorder last, so it hears the rest
             proc = procs.get(name)
             if proc is not None and proc.poll() is None:
-                proc.send_signal(signal.SIGINT)
-                try:
-                    proc.wait(timeout=15)
-                except subprocess.TimeoutExpired:
-                    proc.kill()
-                    proc.wait()
+                stop_failures += _stop(name, proc, logs[name])
         ex.shutdown()
         node.destroy_node()
         rclpy.try_shutdown(context=ctx)
@@ -639,9 +737,46 @@ def _fly_processes(scn, params, progress, kill):
             f.close()
         tmp.cleanup()
     return {'sim_time_s': latest['t'], 'published': None, 'recorded': None,
-            'periods': None, 'killed': killed, 'stalled_at_s': stalled,
+            'periods': None, 'killed': killed, 'died': list(died.values()),
+            'stop_failures': stop_failures, 'stalled_at_s': stalled,
             'mode': params['plant']['mode'],
             'returncodes': {n: p.returncode for n, p in procs.items()}}
+
+
+#: Wall seconds a node process has to exit after SIGINT before it is killed.
+STOP_TIMEOUT_S = 15.0
+
+
+def _stop(name, proc, log):
+    """SIGINT a running node process and wait; what went wrong, as warning sentences."""
+    proc.send_signal(signal.SIGINT)
+    try:
+        proc.wait(timeout=STOP_TIMEOUT_S)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        proc.wait()
+        return [f'{name} did not stop within {STOP_TIMEOUT_S:g} s of SIGINT and was killed']
+    if proc.returncode != 0:
+        line = _last_line(log)
+        return [f'{name} exited with {_exit_text(proc.returncode)} when stopped'
+                + (f': {line}' if line else '')]
+    return []
+
+
+def _exit_text(returncode):
+    """``exit status 1`` / ``SIGKILL`` for a ``Popen.returncode``."""
+    if returncode is not None and returncode < 0:
+        try:
+            return signal.Signals(-returncode).name
+        except ValueError:
+            return f'signal {-returncode}'
+    return f'exit status {returncode}'
+
+
+def _last_line(f, n=200):
+    """The last non-empty line of a node's log file (at most ``n`` characters)."""
+    lines = [ln.strip() for ln in _tail(f).splitlines() if ln.strip()]
+    return lines[-1][:n] if lines else ''
 
 
 def _executable(name):
@@ -721,21 +856,35 @@ BAG_END_TOLERANCE_S = 0.05
 def run_warnings(scn, run, outputs):
     """What went wrong in a run, one sentence each (empty: the run and its bag are complete).
 
-    A stall before the scenario's end (``--processes``: a killed plant or controller; composed:
-    no command for :data:`STALL_S`), other processes publishing on the graph's topics (another
-    graph on the same domain), messages published but not in the bag (composed: the counts are
-    known), a bag that ends before the run did (a killed recorder).
+    A node process killed by ``--kill`` or that died during the run (``--processes``), or
+    that did not stop cleanly at the end; a stall before the scenario's end (``--processes``:
+    a killed plant or controller; composed: no command for :data:`STALL_S`), other processes
+    publishing on the graph's topics (another graph on the same domain), messages published
+    but not in the bag (composed: the counts are known), a bag that ends before the run did
+    (a killed recorder). The flight's own checks are :func:`trt_bringup.checks.flight_warnings`.
     """
     out = []
     killed = run.get('killed')
+    died = run.get('died') or []
+    if killed:
+        out.append(f"{killed['node']} was killed at t = {killed['t_sim_s']:.3f} s (--kill)")
+    for d in died:
+        out.append(f"{d['node']} died at t = {d['t_sim_s']:.3f} s "
+                   f"({_exit_text(d['returncode'])})"
+                   + (f": {d['last_log_line']}" if d.get('last_log_line') else ''))
+    out.extend(run.get('stop_failures') or [])
     if run.get('stalled_at_s') is not None:
-        why = (f" after {killed['node']} was killed at t = {killed['t_sim_s']:.3f} s"
-               if killed else '')
-        how = ('no plant, no sim time' if killed and killed['node'] == 'plant'
+        lost = killed or (died[0] if died else None)
+        why = (f" after {lost['node']} {'was killed' if lost is killed else 'died'} at "
+               f"t = {lost['t_sim_s']:.3f} s" if lost else '')
+        how = ('no plant, no sim time' if lost and lost['node'] == 'plant'
                else 'no command came' if run.get('mode') == 'realtime'
                else 'lockstep waits for every command')
         out.append(f"the graph stopped at t = {run['stalled_at_s']:.3f} s of "
                    f'{scn.duration_s:g} s{why} ({how})')
+    elif died and run['sim_time_s'] < scn.duration_s - 1e-9:
+        out.append(f"the run ended at t = {run['sim_time_s']:.3f} s of {scn.duration_s:g} s "
+                   f"(without the {' and '.join(d['node'] for d in died)})")
     foreign = run.get('foreign_publishers')
     if foreign:
         out.append("other processes published on the graph's topics ("
@@ -752,11 +901,12 @@ def run_warnings(scn, run, outputs):
         out.append('the bag misses the start of ' + ', '.join(
             f'{t} (from {x:.2f} s)' for t, x in late.items()))
     end = outputs.get('end_s')
+    recorder_lost = ('was killed' if killed and killed['node'] == 'recorder'
+                     else 'died' if any(d['node'] == 'recorder' for d in died) else None)
     if end is None or end < run['sim_time_s'] - BAG_END_TOLERANCE_S:
         out.append(f"the bag ends at t = {end if end is not None else 0:.3f} s, the run at "
                    f"{run['sim_time_s']:.3f} s" + (
-                       ' (the recorder was killed)' if killed and killed['node'] == 'recorder'
-                       else ''))
+                       f' (the recorder {recorder_lost})' if recorder_lost else ''))
     return out
 
 

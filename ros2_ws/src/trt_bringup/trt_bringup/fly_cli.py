@@ -28,7 +28,7 @@ def _fly(args):
             realtime=args.realtime, processes=args.processes,
             effects=fly_mod.parse_effects(args.effects), progress=not args.json,
             kill=_parse_kill(args.kill), duration=args.duration, dds=args.dds)
-    except RuntimeError as exc:          # a node process exited, the graph did not start
+    except RuntimeError as exc:   # a node process did not start, a write failed (fly.RunFailed)
         raise CommandFailed(exc) from None
     return report(summary, render_table(summary))
 

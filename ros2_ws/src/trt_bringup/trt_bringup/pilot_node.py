@@ -15,10 +15,6 @@ its first command, not for a setpoint, so this does not deadlock). Parameters: `
 (``/trt/setpoint``); ``use_sim_time`` is forced on.
 """
 
-import sys
-
-import rclpy
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile, ReliabilityPolicy
@@ -26,7 +22,7 @@ from rosgraph_msgs.msg import Clock
 
 from trt_bringup.conversions import setpoint_to_msg
 from trt_bringup.pilot import ScriptedPilot
-from trt_common.node_params import spin, warm_logging
+from trt_common.node_params import run_node
 from trt_control.conversions import RcWriter, clock_to_ns
 from trt_control.setpoint import mapper_config_from, rc_from_setpoint
 from trt_msgs.msg import RcInput, Setpoint
@@ -85,16 +81,4 @@ class PilotNode(Node):
 
 def main(argv=None):
     """Run the pilot node until interrupted (``pilot`` console script)."""
-    rclpy.init(args=argv if argv is not None else sys.argv)
-    node = None
-    try:
-        node = PilotNode()
-        warm_logging()
-        spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    return run_node(PilotNode, 'pilot', argv)

@@ -92,7 +92,13 @@ def _plot(args):
     if args.scenario:
         from trt_bringup.scenario import load
         scenario = load(args.scenario)
-    return make_outputs(bag, out, scenario=scenario, title=args.title or bag.name)
+    try:
+        return make_outputs(bag, out, scenario=scenario, title=args.title or bag.name)
+    except OSError as exc:                      # a full disk, no permission
+        from trt_bringup.cli import CommandFailed
+
+        where = f' {exc.filename}' if exc.filename else ''
+        raise CommandFailed(f'writing{where} failed: {exc.strerror or exc}') from None
 
 
 def register(subparsers):

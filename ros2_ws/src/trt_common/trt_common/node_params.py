@@ -266,26 +266,40 @@ def run_node(node_class, prog, args=None):
     """``main()`` of every TRT node: init, build, spin until Ctrl-C, shut down; exit status.
 
     A ``ValueError`` from the constructor (a bad parameter) is printed as ``prog: error: ...``
-    and gives status 2.
+    and gives status 2. Ctrl-C or SIGTERM ends the node quietly at any stage: status 0 once it
+    spins, 130 while it is still starting (building the node, loading its kernels), never a
+    ``KeyboardInterrupt`` traceback. (Before this function runs, :mod:`trt_common.entry` keeps
+    the imports quiet.)
     """
     import sys
 
     import rclpy
     from rclpy.executors import ExternalShutdownException
 
-    rclpy.init(args=args)
+    node = None
+    status = 0
     try:
-        node = node_class()
-    except ValueError as exc:
-        print(f'{prog}: error: {exc}', file=sys.stderr)
-        rclpy.try_shutdown()
-        return 2
-    warm_logging()
-    try:
+        rclpy.init(args=args)
+        try:
+            node = node_class()
+        except ValueError as exc:
+            print(f'{prog}: error: {exc}', file=sys.stderr)
+            return 2
+        except Exception:
+            if rclpy.ok():
+                raise
+            return 130                 # (a shutdown while building it: Ctrl-C, SIGTERM)
+        warm_logging()
         spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
+    except KeyboardInterrupt:
+        status = 0 if node is not None else 130
+    except ExternalShutdownException:
         pass
     finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+        try:
+            if node is not None:
+                node.destroy_node()
+            rclpy.try_shutdown()
+        except KeyboardInterrupt:      # a second Ctrl-C while shutting down
+            pass
+    return status

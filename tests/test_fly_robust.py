@@ -1,0 +1,347 @@
+"""``trt fly`` on bad input and under faults: one-line errors, supervision, honest exits.
+
+Each fault is injected for real: an alias-bomb file, a 50 MB scenario, a vehicle file with a
+syntax error, bad numbers and output directories, a SIGKILL of the ``--processes`` parent, a
+node killed from outside, a file-size limit that fails the recorder's writes (as a full disk
+does), Ctrl-C while a node starts.
+"""
+
+import json
+import os
+import pathlib
+import resource
+import shutil
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+
+from trt_bringup import cli
+from trt_bringup import fly as fly_mod
+
+TRT = shutil.which('trt')
+
+
+def _bomb(path):
+    """A "billion laughs" scenario of a few hundred bytes (10^9 strings once expanded)."""
+    lines = ['duration_s: 10', 'segments: []',
+             'a: &a ["lol","lol","lol","lol","lol","lol","lol","lol","lol","lol"]']
+    for i in range(1, 9):
+        p, c = chr(96 + i), chr(97 + i)
+        lines.append(f'{c}: &{c} [' + ','.join([f'*{p}'] * 10) + ']')
+    path.write_text('\n'.join(lines) + '\n')
+    return path
+
+
+def _big(path):
+    """A valid-looking 50 MB scenario."""
+    seg = '  - {channel: roll_deg, shape: sine, t0: 1, t1: 2, amplitude: 0.1}\n'
+    with open(path, 'w') as fh:
+        fh.write('duration_s: 10\nsegments:\n')
+        fh.write(seg * (50_000_000 // len(seg)))
+    return path
+
+
+def _files(tmp_path):
+    """The bad scenario files, by name: ``(path, words the error must contain)``."""
+    big_int = tmp_path / 'bigint.yaml'
+    big_int.write_text('duration_s: 1' + '0' * 400 + '\nsegments: []\n')
+    syntax = tmp_path / 'syntax.yaml'
+    syntax.write_text('duration_s: 10\nsegments:\n  - {channel: roll_deg, shape: sine\n t0: 1}\n')
+    return {
+        'alias bomb': (_bomb(tmp_path / 'bomb.yaml'), ['bomb.yaml: line ', 'aliases expanded']),
+        '50 MB': (_big(tmp_path / 'big.yaml'), ['big.yaml: larger than 1,000,000 bytes']),
+        'integer beyond float': (big_int, ['duration_s must be finite', '401 digits']),
+        'syntax error': (syntax, ['syntax.yaml:4:4: not valid YAML']),
+    }
+
+
+BAD_OPTIONS = {
+    'duration 1e300': (['--duration', '1e300'], '--duration must be at most 86400 s'),
+    'duration inf': (['--duration', 'inf'], '--duration must be a finite number'),
+    'duration nan': (['--duration', 'nan'], '--duration must be a finite number'),
+    'duration negative': (['--duration', '-1'], '--duration must be a finite number'),
+    'seed -1': (['--seed', '-1'], '--seed must be an integer from 0 to 2147483647, got -1'),
+    'kill composed': (['--kill', 'estimator@1'], '--kill needs --processes'),
+    'processes with dds': (['--processes', '--dds'], '--dds is for the composed graph'),
+}
+
+
+@pytest.fixture
+def nothing_starts(monkeypatch):
+    """Fail the test if a graph would start (composed or processes)."""
+    def refuse(*args, **kwargs):
+        raise AssertionError('a graph was started')
+    monkeypatch.setattr(fly_mod, '_fly_composed', refuse)
+    monkeypatch.setattr(fly_mod, '_fly_processes', refuse)
+
+
+def _refused(capsys, argv, words, cwd):
+    """``trt fly`` in-process: status 2, one error line with ``words``, nothing written."""
+    before = sorted(p.name for p in cwd.iterdir())
+    assert cli.main(['fly', *argv]) == 2
+    out, err = capsys.readouterr()
+    assert out == '' and err.count('\n') == 1 and err.startswith('trt fly: error: '), err
+    assert len(err) < 400
+    for w in words:
+        assert w in err, err
+    assert sorted(p.name for p in cwd.iterdir()) == before
+
+
+@pytest.mark.parametrize('case', ['alias bomb', '50 MB', 'integer beyond float',
+                                  'syntax error'])
+def test_a_bad_scenario_file_is_refused_before_anything(tmp_path, monkeypatch, capsys,
+                                                        nothing_starts, case):
+    path, words = _files(tmp_path)[case]
+    monkeypatch.chdir(tmp_path)
+    before = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+    _refused(capsys, [str(path), '--processes'], words, tmp_path)
+    _refused(capsys, [str(path), '--out', str(tmp_path / 'run')], words, tmp_path)
+    assert resource.getrusage(resource.RUSAGE_SELF).ru_maxrss - before < 100_000   # [kB]
+
+
+@pytest.mark.parametrize('case', sorted(BAD_OPTIONS))
+def test_bad_numbers_and_options_are_refused_before_anything(tmp_path, monkeypatch, capsys,
+                                                             nothing_starts, case):
+    args, message = BAD_OPTIONS[case]
+    monkeypatch.chdir(tmp_path)
+    _refused(capsys, ['hover', *args, '--out', str(tmp_path / 'run')], [message], tmp_path)
+    _refused(capsys, ['hover', *args], [message], tmp_path)           # (default runs/...)
+
+
+def test_bad_output_directories_are_refused_before_anything(tmp_path, monkeypatch, capsys,
+                                                            nothing_starts):
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / 'afile').write_text('x')
+    (tmp_path / 'full').mkdir()
+    (tmp_path / 'full' / 'old.txt').write_text('x')
+    for out, words in ((tmp_path / 'afile', ['afile: exists and is not a directory']),
+                       (tmp_path / 'afile' / 'sub', ['afile is not a directory']),
+                       (pathlib.Path('/proc/trt-fly/run'),
+                        ['--out /proc/trt-fly/run: cannot create or write /proc/trt-fly']),
+                       (tmp_path / 'full', ['full exists and is not empty'])):
+        _refused(capsys, ['hover', '--out', str(out)], words, tmp_path)
+    assert not pathlib.Path('/proc/trt-fly').exists()
+
+
+def test_an_output_directory_that_takes_no_file_is_refused_and_removed(tmp_path, monkeypatch):
+    """A read-only place (the probe write fails): refused, and the directories made go again."""
+    real = pathlib.Path.write_bytes
+
+    def read_only(self, data):
+        if self.name == '.trt-fly-write-check':
+            raise OSError(30, 'Read-only file system', str(self))
+        return real(self, data)
+    monkeypatch.setattr(pathlib.Path, 'write_bytes', read_only)
+    with pytest.raises(ValueError, match=r'cannot create or write .*: Read-only file system'):
+        fly_mod.prepare_out_dir(tmp_path / 'a' / 'b')
+    assert sorted(tmp_path.iterdir()) == []
+    monkeypatch.setattr(pathlib.Path, 'write_bytes', real)
+    assert fly_mod.prepare_out_dir(tmp_path / 'a' / 'b').is_dir()
+    assert list((tmp_path / 'a' / 'b').iterdir()) == []
+
+
+def test_the_seed_range_is_the_plants():
+    from trt_sim.plant_node import PARAM_SPECS
+
+    assert fly_mod.SEED_RANGE == PARAM_SPECS['seed'][2]
+
+
+def test_the_command_line_says_the_same_in_one_line(tmp_path):
+    """The installed ``trt``: exit 2, one line on stderr, nothing in the directory."""
+    bomb = _bomb(tmp_path / 'bomb.yaml')
+    for argv in ([str(bomb)], ['hover', '--duration', 'inf'], ['hover', '--seed', '-1']):
+        proc = subprocess.run([TRT, 'fly', *argv, '--out', str(tmp_path / 'run')], cwd=tmp_path,
+                              capture_output=True, text=True, timeout=120)
+        assert proc.returncode == 2 and proc.stdout == ''
+        assert proc.stderr.count('\n') == 1 and proc.stderr.startswith('trt fly: error: ')
+        assert sorted(p.name for p in tmp_path.iterdir()) == ['bomb.yaml']
+
+
+def test_a_vehicle_file_with_a_syntax_error_is_one_line(tmp_path):
+    """``trt lqr --vehicle`` and the plant node: exit 2, file, line and column, no traceback."""
+    bad = tmp_path / 'vehicle.yaml'
+    bad.write_text('mass: 1.2\ninertia: [[1, 0],\n  x: : 3\n')
+    expected = f'vehicle file {bad}:3:6: not valid YAML: expected the node content'
+    proc = subprocess.run([TRT, 'lqr', '--vehicle', str(bad)], capture_output=True, text=True,
+                          timeout=120)
+    assert proc.returncode == 2 and proc.stderr.startswith(f'trt lqr: error: {expected}')
+    assert proc.stderr.count('\n') == 1
+    proc = subprocess.run([shutil.which('plant'), '--ros-args', '-p',
+                           f'vehicle_config:={bad}'], capture_output=True, text=True,
+                          timeout=120)
+    assert proc.returncode == 2 and proc.stderr.startswith(f'plant: error: {expected}')
+    assert 'Traceback' not in proc.stderr
+
+
+# ------------------------------------------------------------------ processes and faults
+
+def _children(pid):
+    """Live (not zombie) child processes of ``pid``: ``{pid: executable name}``."""
+    out = {}
+    for d in pathlib.Path('/proc').iterdir():
+        if not d.name.isdigit():
+            continue
+        try:
+            stat = (d / 'stat').read_text()
+            argv = (d / 'cmdline').read_bytes().split(b'\0')
+        except OSError:
+            continue
+        state, ppid = stat.rsplit(')', 1)[1].split()[:2]
+        if int(ppid) == pid and state != 'Z':
+            exe = next((a for a in argv if b'/lib/trt_' in a), argv[0])
+            out[int(d.name)] = os.path.basename(exe.decode())
+    return out
+
+
+def _alive(pid):
+    try:
+        state = pathlib.Path(f'/proc/{pid}/stat').read_text().rsplit(')', 1)[1].split()[0]
+    except OSError:
+        return False
+    return state != 'Z'
+
+
+def _wait(predicate, timeout_s, what):
+    deadline = time.monotonic() + timeout_s
+    while not predicate():
+        assert time.monotonic() < deadline, f'timed out waiting for {what}'
+        time.sleep(0.1)
+
+
+def _bag_bytes(out):
+    return sum(p.stat().st_size for p in out.glob('bag/*.mcap'))
+
+
+@pytest.mark.ros
+def test_a_child_of_a_killed_parent_ends(tmp_path):
+    """trt_common.child: a SIGKILLed parent's child gets SIGTERM from the kernel."""
+    code = ('import subprocess, sys\n'
+            'from trt_common import child\n'
+            'p = subprocess.Popen(child.command(["sleep", "600"]), process_group=0)\n'
+            'print(p.pid, flush=True)\n'
+            'p.wait()\n')
+    parent = subprocess.Popen([sys.executable, '-c', code], stdout=subprocess.PIPE, text=True)
+    pid = int(parent.stdout.readline())
+    _wait(lambda: 'sleep' in pathlib.Path(f'/proc/{pid}/cmdline').read_text(), 30, 'the exec')
+    assert _alive(pid)
+    parent.kill()
+    parent.wait()
+    _wait(lambda: not _alive(pid), 30, 'the orphan to end')
+    # A launcher whose parent is not the one named (it died first) does not start the command.
+    late = subprocess.run([sys.executable, '-m', 'trt_common.child', '1', '15', 'echo', 'ran'],
+                          capture_output=True, text=True, timeout=60)
+    assert late.returncode == 128 + 15 and late.stdout == ''
+
+
+@pytest.mark.ros
+def test_sigkill_of_the_processes_parent_ends_every_node(ros_env, tmp_path):
+    """``trt fly --processes`` killed by SIGKILL: its six nodes end; the bag closes and stays."""
+    out = tmp_path / 'run'
+    proc = subprocess.Popen([TRT, 'fly', 'hover', '--processes', '--duration', '600', '--out',
+                             str(out)], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                            env=ros_env)
+    try:
+        _wait(lambda: _bag_bytes(out) > 50_000, 240, 'the flight to be recorded')
+        nodes = _children(proc.pid)
+        assert sorted(nodes.values()) == sorted(fly_mod.NODES), nodes
+        proc.send_signal(signal.SIGKILL)
+        proc.wait()
+        _wait(lambda: not any(_alive(p) for p in nodes), 60, 'the nodes to end')
+    finally:
+        proc.kill()
+        proc.wait()
+    size = _bag_bytes(out)
+    from trt_bringup import bagio
+    from trt_bringup.recorder import needs_repair
+    assert not needs_repair(out / 'bag')                   # the recorder closed it (SIGTERM)
+    assert bagio.bag_info(out / 'bag', auto_repair=False)['message_count'] > 0
+    time.sleep(1.0)                                        # (nothing left to write it)
+    assert _bag_bytes(out) == size
+
+
+@pytest.mark.ros
+def test_a_node_killed_from_outside_is_a_warning_and_exit_1(ros_env, tmp_path):
+    """SIGKILL of the setpoint mapper mid-run: the run goes on, says so, and exits 1."""
+    out = tmp_path / 'run'
+    proc = subprocess.Popen([TRT, 'fly', 'hover', '--processes', '--duration', '8', '--out',
+                             str(out), '--json'], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True, env=ros_env)
+    try:
+        _wait(lambda: _bag_bytes(out) > 50_000, 240, 'the flight to be recorded')
+        mapper = [p for p, exe in _children(proc.pid).items() if exe == 'setpoint_mapper']
+        assert len(mapper) == 1
+        os.kill(mapper[0], signal.SIGKILL)
+        stdout, stderr = proc.communicate(timeout=300)
+    finally:
+        proc.kill()
+    assert proc.returncode == 1, stderr
+    summary = json.loads(stdout)
+    assert not summary['complete']
+    [died] = summary['run']['died']
+    assert died['node'] == 'setpoint_mapper' and died['returncode'] == -signal.SIGKILL
+    assert 0.0 < died['t_sim_s'] < 8.0
+    warning = f"setpoint_mapper died at t = {died['t_sim_s']:.3f} s (SIGKILL)"
+    assert warning in summary['warnings'][0]
+    assert f'trt fly: warning: {warning}' in stderr and 'Traceback' not in stderr
+    assert summary['sim_time_s'] == pytest.approx(8.0)             # the others flew on
+    assert (out / 'summary.json').is_file() and (out / 'trajectory.csv').is_file()
+
+
+@pytest.mark.ros
+def test_a_full_disk_during_the_flight_is_one_error_line(ros_env, tmp_path):
+    """The recorder's writes fail (a file-size limit: EFBIG, as ENOSPC on a full disk)."""
+    out = tmp_path / 'run'
+
+    def limit():
+        resource.setrlimit(resource.RLIMIT_FSIZE, (1_000_000, 1_000_000))
+    proc = subprocess.run([TRT, 'fly', 'hover', '--duration', '20', '--out', str(out)],
+                          capture_output=True, text=True, env=ros_env, timeout=300,
+                          preexec_fn=limit)
+    assert proc.returncode == 1
+    lines = [ln for ln in proc.stderr.splitlines() if ln.startswith('trt fly: error: ')]
+    assert lines == [f"trt fly: error: writing the run's files in {out} failed during the "
+                     f'flight: File too large (EFBIG); what was written is in {out} (`trt plot '
+                     f'{out / "bag"}` reads the bag)'], proc.stderr[-2000:]
+    assert 'Traceback' not in proc.stderr
+    assert (out / 'bag').is_dir() and not (out / 'summary.json').exists()
+
+
+def _mapped(pid, name):
+    try:
+        return name in pathlib.Path(f'/proc/{pid}/maps').read_text()
+    except OSError:
+        return False
+
+
+@pytest.mark.ros
+def test_ctrl_c_while_a_node_starts_or_runs_is_quiet(ros_env):
+    """SIGINT during the node's imports: status 130; while it spins: status 0; no traceback."""
+    import rclpy
+
+    exe = shutil.which('setpoint_mapper')
+
+    def start():
+        # (a shell that runs tests in the background makes its children ignore SIGINT)
+        return subprocess.Popen([exe], stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                                text=True, env=ros_env,
+                                preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+
+    p = start()
+    _wait(lambda: _mapped(p.pid, '_multiarray_umath'), 60, 'numpy to load')  # importing
+    p.send_signal(signal.SIGINT)
+    output, _ = p.communicate(timeout=60)
+    assert p.returncode == 130 and 'Traceback' not in output, output
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx, domain_id=int(ros_env['ROS_DOMAIN_ID']))
+    try:
+        probe = rclpy.create_node('probe', context=ctx)
+        p = start()
+        _wait(lambda: 'setpoint_mapper' in probe.get_node_names(), 120, 'the node to spin')
+        p.send_signal(signal.SIGINT)
+        output, _ = p.communicate(timeout=60)
+    finally:
+        rclpy.try_shutdown(context=ctx)
+    assert p.returncode == 0 and 'Traceback' not in output, output
