@@ -60,3 +60,56 @@ def test_not_a_bag(tmp_path):
         bagio.read_bag(tmp_path / 'nope')
     with pytest.raises(ValueError, match='not a rosbag2 bag'):
         bagio.read_bag(tmp_path)
+
+
+def _slice(series, part):
+    return bagio.Series(series.topic, series.msgtype, series.t[part], series.log_t[part],
+                        {k: v[part] for k, v in series.fields.items()})
+
+
+def test_iter_bag_streams_bounded_chunks_that_join_to_read_bag(tmp_path):
+    """Small batches: every chunk holds at most max_bytes of messages; together, read_bag."""
+    n = write_bag(tmp_path / 'bag', duration=2.0)
+    whole = bagio.read_bag(tmp_path / 'bag')
+    limit = 20_000
+    chunks = list(bagio.iter_bag(tmp_path / 'bag', max_bytes=limit))
+    assert len(chunks) > 10
+    per_topic = {}
+    for c in chunks:
+        assert len(c) * bagio.MESSAGE_BYTES < limit + 400       # (one message over at most)
+        per_topic.setdefault(c.topic, []).append(c)
+    assert per_topic.keys() == whole.keys()
+    for topic, parts in per_topic.items():
+        joined = bagio._concat(parts[0].msgtype, parts)
+        assert np.array_equal(joined.t, whole[topic].t)
+        assert joined.fields.keys() == whole[topic].fields.keys()
+        for k, v in whole[topic].fields.items():
+            assert np.array_equal(joined[k], v), (topic, k)
+    assert len(whole['/trt/ground_truth']) == n
+
+
+@pytest.mark.parametrize('pieces', [1, 3, 50, 601])
+def test_the_resampler_in_chunks_gives_the_whole_trajectory(tmp_path, pieces):
+    write_bag(tmp_path / 'bag', duration=2.0)
+    gt = bagio.read_bag(tmp_path / 'bag', topics=[bagio.GROUND_TRUTH])[bagio.GROUND_TRUTH]
+    whole = bagio.trajectory(gt)
+    r = bagio.Resampler()
+    cuts = np.linspace(0, len(gt), pieces + 1).astype(int)
+    rows = [r.add(_slice(gt, slice(a, b))) for a, b in zip(cuts[:-1], cuts[1:])]
+    streamed = np.vstack(rows + [r.finish()])
+    assert streamed.shape == whole.shape == (201, 16)
+    assert np.allclose(streamed, whole, rtol=1e-12, atol=1e-12)
+    assert r.rows == 201
+
+
+def test_the_csv_is_written_as_rows_come(tmp_path):
+    out = bagio.TrajectoryCsv(tmp_path / 'sub' / 'trajectory.csv')
+    out.write(np.empty((0, 16)))
+    assert not out.path.exists()
+    rows = np.arange(48, dtype=float).reshape(3, 16)
+    out.write(rows[:2])
+    out.write(rows[2:])
+    out.close()
+    data = np.loadtxt(out.path, delimiter=',', skiprows=1)
+    assert out.path.read_text().splitlines()[0] == bagio.CSV_HEADER
+    assert np.array_equal(data, rows) and out.rows == 3

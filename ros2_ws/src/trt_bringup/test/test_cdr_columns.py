@@ -151,7 +151,10 @@ def test_batches_with_a_layout_change_read_as_before(tmp_path, monkeypatch):
     """Batches: the ones with one layout as columns, the one where it changes by rosbags."""
     names = ['a'] * 9 + ['bb'] + ['a'] * 11
     _header_bag(tmp_path / 'bag', names)
-    monkeypatch.setattr(bagio, 'BATCH', 4)
+    size = len(TS.serialize_cdr(T['std_msgs/msg/Header'](
+        stamp=T['builtin_interfaces/msg/Time'](sec=0, nanosec=0), frame_id='a'),
+        'std_msgs/msg/Header'))
+    monkeypatch.setattr(bagio, 'BATCH_BYTES_READ', 4 * (size + bagio.MESSAGE_BYTES))
     calls = []
     columns = bagio._columns
     monkeypatch.setattr(bagio, '_columns', lambda *a: calls.append(columns(*a)) or calls[-1])
@@ -191,7 +194,8 @@ def test_a_uint64_field_keeps_its_dtype_across_batches(tmp_path, monkeypatch):
         w.write('/u', k, bytes(ts.serialize_cdr(ts.types['test_msgs/msg/U'](v=v),
                                                 'test_msgs/msg/U')))
     w.close()
-    monkeypatch.setattr(bagio, 'BATCH', 4)
+    size = len(ts.serialize_cdr(ts.types['test_msgs/msg/U'](v=1), 'test_msgs/msg/U'))
+    monkeypatch.setattr(bagio, 'BATCH_BYTES_READ', 4 * (size + bagio.MESSAGE_BYTES))
     monkeypatch.setattr(bagio, 'make_typestore', lambda: ts)
     col = bagio.read_bag(tmp_path / 'bag')['/u']['v']
     assert col.dtype == np.uint64 and col.tolist() == values

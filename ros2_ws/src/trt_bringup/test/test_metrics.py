@@ -134,3 +134,98 @@ def test_summarize_without_ground_truth(tmp_path):
     assert m['peak_pitch_deg']['signed'] == pytest.approx(math.degrees(-0.05))
     assert m['max_thrust_n'] == pytest.approx(6.4)
     assert 'displacement_m' not in m
+
+
+def _chunks(n, rng, pieces=7):
+    """Random chunk boundaries over n samples (empty chunks and single samples included)."""
+    cuts = np.sort(rng.integers(0, n + 1, size=pieces))
+    return [slice(a, b) for a, b in zip(np.concatenate([[0], cuts]), np.concatenate([cuts, [n]]))]
+
+
+def _same(a, b, path=''):
+    """Nested dicts/lists equal, floats to 1e-9."""
+    if isinstance(a, dict):
+        assert a.keys() == b.keys(), path
+        for k in a:
+            _same(a[k], b[k], f'{path}/{k}')
+    elif isinstance(a, list):
+        assert len(a) == len(b), path
+        for i, (x, y) in enumerate(zip(a, b)):
+            _same(x, y, f'{path}[{i}]')
+    elif isinstance(a, float):
+        assert b == pytest.approx(a, rel=1e-9, abs=1e-9), path
+    else:
+        assert a == b, path
+
+
+@pytest.mark.parametrize('seed', range(5))
+def test_streamed_metrics_equal_the_whole_series(seed):
+    """Any chunking of the samples gives the metrics of the series in one piece."""
+    rng = np.random.default_rng(seed)
+    t = np.arange(0, 30.0, 0.01)
+    n = len(t)
+    rows = np.zeros((n, 16))
+    rows[:, 0] = t
+    rows[:, 1:4] = np.cumsum(rng.normal(0, 0.01, (n, 3)), axis=0)
+    rows[:, 4:6] = 0.02 * np.sin(t[:, None] * [1.0, 0.7]) + rng.normal(0, 0.001, (n, 2))
+    rows[:, 6] = np.angle(np.exp(1j * (3.0 + 0.3 * t)))            # yaw wraps at +-pi
+    rows[:, 10:13] = np.clip(4.8 + rng.normal(0, 1.0, (n, 3)), 0, 6.4)
+    rows[:, 13:16] = np.clip(rng.normal(0, 0.5, (n, 3)), -math.radians(50), math.radians(50))
+    windows = [{'name': 'a', 'channel': 'roll_deg', 'shape': 'sine', 'amplitude': 1.0,
+                't0': 2.0, 't1': 8.0},
+               {'name': 'b', 'channel': 'pitch_deg', 'shape': 'pulse', 'amplitude': 1.0,
+                't0': 10.005, 't1': 29.0},
+               {'name': 'c', 'channel': 'yaw_rate_dps', 'shape': 'step', 'amplitude': 1.0,
+                't0': 25.0, 't1': 40.0},
+               {'name': 'none', 't0': 50.0, 't1': 60.0}]
+    sp_t = np.arange(0, 30.0, 0.02)
+    setpoint = (sp_t, 1.0 + 0.1 * (sp_t > 12), sp_t > 5)
+    whole = metrics.trajectory_metrics(rows, windows, setpoint)
+    acc = metrics.TrajectoryMetrics(windows, 'stream')
+    sp_parts = _chunks(len(sp_t), rng)
+    for i, part in enumerate(_chunks(n, rng)):
+        if i < len(sp_parts):                 # setpoints interleaved with the rows
+            acc.add_setpoint(*(a[sp_parts[i]] for a in setpoint))
+        acc.add(rows[part])
+    for part in sp_parts[len(_chunks(n, np.random.default_rng(seed))):]:
+        acc.add_setpoint(*(a[part] for a in setpoint))
+    _same(whole, acc.result())
+    assert whole['windows']['a']['tracking'] is not None
+    mode = np.where((t > 0.33) & ((t < 12) | (t > 14)), 1, 2)
+    reason = np.where(mode == 2, np.where(t > 1, 2, 1), 0)
+    stale = np.cumsum(mode == 2)
+    c = metrics.ControllerMetrics()
+    for part in _chunks(n, rng):
+        c.add(t[part], mode[part], stale[part], reason[part])
+    _same(metrics.controller_metrics(t, mode, stale_inputs=stale, failsafe_reason=reason),
+          c.result())
+
+
+def test_the_start_up_failsafe_is_reported_apart_from_the_flight():
+    """Failsafe while the estimator calibrates is the start-up phase, with its duration."""
+    t = np.arange(0, 300) / 300
+    mode = np.array([2] * 99 + [1] * 150 + [2] * 30 + [1] * 21)     # calibration, a dropout
+    stale = np.cumsum(mode == 2)
+    reason = np.where(mode == 2, 1, 0)
+    c = metrics.controller_metrics(t, mode, stale_inputs=stale, failsafe_reason=reason)
+    assert c['startup'] == {'duration_s': pytest.approx(0.33), 'modes': ['failsafe'],
+                            'ended': True, 'stale_periods': 98}
+    assert c['failsafe_entries_t_s'] == [pytest.approx(249 / 300)]
+    assert c['failsafe_s'] == pytest.approx(129 / 300)
+    assert c['in_flight']['failsafe_s'] == pytest.approx(30 / 300)
+    assert c['in_flight']['stale_periods'] == 30
+    assert c['in_flight']['failsafe_reasons_s'] == {'attitude': pytest.approx(0.1)}
+    assert [(e['phase'], e['start_s'], e['end_s']) for e in c['failsafe_episodes']] == [
+        ('start-up', 0.0, pytest.approx(0.33)), ('in flight', pytest.approx(0.83),
+                                                 pytest.approx(0.93))]
+    never = metrics.controller_metrics(t, np.full(300, 2))
+    assert not never['startup']['ended'] and never['startup']['duration_s'] == t[-1]
+    assert never['failsafe_episodes'][0]['end_s'] is None
+
+
+def test_position_metrics_report_the_largest_altitude_change():
+    t = np.linspace(0, 10, 101)
+    z = 1.0 + np.where(t < 5, 0.3 * t, 1.5 - 0.5 * (t - 5))
+    p = metrics.position_metrics(t, 0 * t, 0 * t, z)
+    assert p['max_altitude_change_m'] == pytest.approx(1.5)
+    assert p['displacement_m']['z'] == pytest.approx(-1.0)

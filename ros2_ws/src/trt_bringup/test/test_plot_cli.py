@@ -66,3 +66,33 @@ def test_late_topics_are_named():
     s['/e'] = bagio.Series('/e', 'x/msg/Y', np.array([]), np.array([]), {})
     del s['/c']
     assert plot_cli.late_topics(s) == {} and plot_cli.late_topics({}) == {}
+
+
+def test_the_read_takes_no_more_memory_for_a_longer_flight(tmp_path, monkeypatch):
+    """A flight 8 times longer: the same peak of traced allocations (the bag is streamed).
+
+    Small batches and plot envelopes so that both flights are read in many batches and
+    both plots are decimated; what remains is the state of the metrics, the CSV writer, the
+    envelopes and one batch, none of which grows with the flight.
+    """
+    import tracemalloc
+
+    from trt_bringup import bagio, envelope
+
+    monkeypatch.setattr(bagio, 'BATCH_BYTES', 64_000)
+    monkeypatch.setattr(envelope, 'MAX_BUCKETS', 100)
+    monkeypatch.setattr(envelope.Envelope.__init__, '__defaults__', (100,))
+    peaks = []
+    for seconds in (3.0, 24.0):
+        bag = tmp_path / f'{seconds:g}' / 'bag'
+        write_bag(bag, duration=seconds)
+        if not peaks:
+            plot_cli.make_outputs(bag, tmp_path / 'warm')      # imports, caches, fonts
+        tracemalloc.start()
+        try:
+            result = plot_cli.make_outputs(bag, tmp_path / f'{seconds:g}')
+            peaks.append(tracemalloc.get_traced_memory()[1])
+        finally:
+            tracemalloc.stop()
+        assert result['metrics']['duration_s'] == pytest.approx(seconds)
+    assert peaks[1] < 1.25 * peaks[0], peaks

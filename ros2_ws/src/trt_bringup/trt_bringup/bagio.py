@@ -105,18 +105,69 @@ def open_bag(path, auto_repair=True):
 def read_bag(path, topics=None, auto_repair=True, columns=True):
     """Read a bag into ``{topic: Series}``; ``topics`` (names) limits what is decoded.
 
-    Messages are decoded :data:`BATCH` at a time as numpy columns
-    (:mod:`trt_bringup.cdr_columns`), or one by one with rosbags where a batch's messages do
-    not share one layout (a string or sequence whose length changes); both give the same
-    columns. ``columns=False``: every message one by one (for comparison). Message counts of
-    all topics without decoding: :func:`bag_info`.
+    Messages are decoded a batch at a time as numpy columns (:mod:`trt_bringup.cdr_columns`),
+    or one by one with rosbags where a batch's messages do not share one layout (a string or
+    sequence whose length changes); both give the same columns. ``columns=False``: every
+    message one by one (for comparison). Message counts of all topics without decoding:
+    :func:`bag_info`. The whole bag in memory: for a long flight use :func:`iter_bag`.
+    """
+    parts = {}
+    types = {}
+    for chunk in iter_bag(path, topics, auto_repair, columns, max_bytes=BATCH_BYTES_READ):
+        parts.setdefault(chunk.topic, []).append(chunk)
+        types[chunk.topic] = chunk.msgtype
+    return {topic: _concat(types[topic], chunks) for topic, chunks in parts.items()}
+
+
+#: Bytes of raw messages (all topics together) decoded per batch by :func:`iter_bag`: what
+#: bounds the memory of a streamed read (the decoded columns take about as much again).
+BATCH_BYTES = 8 << 20
+#: The same for :func:`read_bag`, which keeps everything anyway (fewer, larger batches).
+BATCH_BYTES_READ = 64 << 20
+#: What a pending message costs besides its bytes (its list entries), for the batch size.
+MESSAGE_BYTES = 64
+
+
+def iter_bag(path, topics=None, auto_repair=True, columns=True, max_bytes=None):
+    """The bag's messages as a stream of :class:`Series` chunks, in the bag's order.
+
+    Raw messages are gathered until ``max_bytes`` of them (all topics together; default
+    :data:`BATCH_BYTES`) are pending,
+    then every pending topic is decoded and yielded as one chunk (a chunk per topic per
+    batch; a topic's chunks are in its order, and a chunk's messages were written before
+    those of the next batch), so the memory does not grow with the bag. Each topic of
+    ``topics`` present in the bag yields at least one chunk (empty if it has no messages).
+    Wall-clock bags are shifted to start at 0 by the earliest time of the first batch (see
+    the module docstring). ``ValueError`` if the bag cannot be read.
     """
     from rosbags.rosbag2 import Reader
+    max_bytes = BATCH_BYTES if max_bytes is None else max_bytes
     path = open_bag(path, auto_repair)
     typestore = make_typestore()
     topic_types = {}
-    batches = {}            # topic -> [_decode_batch(...)] of its decoded batches, in order
     pending = {}            # topic -> ([msgtype], [raw], [log_ns]) of each message not decoded
+    yielded = set()
+    state = {'offset': None}
+
+    def flush():
+        chunks = []
+        for topic, entry in pending.items():
+            if entry[1] or (topic not in yielded and final):
+                part = _decode_batch(typestore, *entry, columns=columns)
+                chunks.append(_series(topic, topic_types[topic], part))
+                pending[topic] = ([], [], [])
+                yielded.add(topic)
+        if state['offset'] is None:
+            starts = [c.t[0] for c in chunks if len(c)]
+            first = min(starts) if starts else 0.0
+            state['offset'] = first if first > WALL_CLOCK_THRESHOLD_S else 0.0
+        for c in chunks:
+            if state['offset']:
+                c.t = c.t - state['offset']
+                c.log_t = c.log_t - state['offset']
+        return chunks
+
+    final = False
     try:
         with Reader(path) as reader:
             conns = [c for c in reader.connections if topics is None or c.topic in topics]
@@ -125,35 +176,40 @@ def read_bag(path, topics=None, auto_repair=True, columns=True):
                     register_msgdef(typestore, conn.msgtype, conn.msgdef.data)
                 topic_types[conn.topic] = conn.msgtype
                 pending[conn.topic] = ([], [], [])
+            size = 0
             for conn, log_ns, raw in reader.messages(connections=conns) if conns else ():
                 entry = pending[conn.topic]
                 entry[0].append(conn.msgtype)
                 entry[1].append(raw)
                 entry[2].append(log_ns)
-                if len(entry[1]) >= BATCH:
-                    batches.setdefault(conn.topic, []).append(
-                        _decode_batch(typestore, *entry, columns=columns))
-                    pending[conn.topic] = ([], [], [])
-            for topic, entry in pending.items():
-                if entry[1] or topic not in batches:
-                    batches.setdefault(topic, []).append(
-                        _decode_batch(typestore, *entry, columns=columns))
+                size += len(raw) + MESSAGE_BYTES
+                if size >= max_bytes:
+                    yield from flush()
+                    size = 0
+            final = True
+            yield from flush()
     except Exception as exc:
         if isinstance(exc, ValueError):
             raise
         raise ValueError(f'cannot read bag {path}: {exc}') from exc
-    out = {topic: _series(topic, topic_types[topic], parts) for topic, parts in batches.items()}
-    starts = [s.t[0] for s in out.values() if len(s)]
-    offset = min(starts) if starts and min(starts) > WALL_CLOCK_THRESHOLD_S else 0.0
-    if offset:
-        for s in out.values():
-            s.t = s.t - offset
-            s.log_t = s.log_t - offset
-    return out
 
 
-#: Messages of one topic decoded together by :func:`read_bag` (bounds its memory).
-BATCH = 65536
+def _concat(msgtype, chunks):
+    """One :class:`Series` from a topic's chunks (columns that stack in every chunk)."""
+    if len(chunks) == 1:
+        return chunks[0]
+    parts = [(c.log_t, c.t, c.fields) for c in chunks]
+    t = np.concatenate([c.t for c in chunks])
+    log_t = np.concatenate([c.log_t for c in chunks])
+    fields = {}
+    for key in parts[0][2]:
+        arrays = [p[2].get(key) for p in parts]
+        if any(a is None for a in arrays) or len({a.shape[1:] for a in arrays}) != 1:
+            continue
+        if {a.dtype for a in arrays} == {np.dtype(np.int64), np.dtype(np.uint64)}:
+            arrays = [a.astype(np.uint64) for a in arrays]   # a uint64 field: one dtype
+        fields[key] = np.concatenate(arrays)
+    return Series(chunks[0].topic, msgtype, t, log_t, fields)
 
 
 def _decode_batch(typestore, msgtypes, raws, logs, columns=True):
@@ -210,23 +266,12 @@ def _columns(typestore, msgtype, raws):
     return cols
 
 
-def _series(topic, msgtype, parts):
-    """A :class:`Series` from a topic's decoded batches (columns that stack in every one)."""
-    log_t = np.concatenate([p[0] for p in parts]) * 1e-9
-    if all(p[1] is not None for p in parts) and any(p[1].any() for p in parts if len(p[1])):
-        t = np.concatenate([p[1] for p in parts]) * 1e-9
-    else:
-        t = log_t.copy()
-    fields = {}
-    for key in parts[0][2]:
-        arrays = [p[2].get(key) for p in parts]
-        if any(a is None for a in arrays) or len({a.shape[1:] for a in arrays}) != 1:
-            continue
-        if {a.dtype for a in arrays} == {np.dtype(np.int64), np.dtype(np.uint64)}:
-            arrays = [a.astype(np.uint64) for a in arrays]   # a uint64 field: one dtype
-        arr = np.concatenate(arrays) if len(arrays) > 1 else arrays[0]
-        if len(arr) == len(t):
-            fields[key] = arr
+def _series(topic, msgtype, part):
+    """A :class:`Series` from one decoded batch (:func:`_decode_batch`); columns that stack."""
+    log_ns, stamps, cols = part
+    log_t = log_ns * 1e-9
+    t = stamps * 1e-9 if stamps is not None and stamps.any() else log_t.copy()
+    fields = {k: v for k, v in cols.items() if v is not None and len(v) == len(t)}
     return Series(topic, msgtype, t, log_t, fields)
 
 
@@ -251,47 +296,133 @@ def _wrap(a):
     return np.pi - np.mod(np.pi - a, 2.0 * np.pi)
 
 
+#: ``trajectory.csv`` columns that are angles (unwrapped before interpolating, wrapped after).
+ANGLE_COLUMNS = (4, 5, 6)
+
+
+class Resampler:
+    """Ground truth (``/trt/ground_truth`` chunks) to the ``trajectory.csv`` rows, streamed.
+
+    :meth:`add` takes one :class:`Series` chunk of trt_msgs/VehicleState and returns the rows
+    (N x 16, CSV column order) of the ``t = k / rate_hz`` grid points it completes; call
+    :meth:`finish` for the last one. Linear interpolation between consecutive samples (the
+    one before a chunk is kept), angles unwrapped across chunks. A chunk is sorted by time
+    and samples not after the last one seen are dropped (a repeated stamp keeps its first).
+    """
+
+    def __init__(self, rate_hz=100.0):
+        self.rate_hz = float(rate_hz)
+        self._prev = None        # the last sample: t and the 15 values, angles unwrapped
+        self._next_k = None
+        self.rows = 0
+
+    def _columns(self, series):
+        t = np.asarray(series.t, dtype=float)
+        order = np.argsort(t, kind='stable')
+
+        def col(key):
+            return np.asarray(series[key], dtype=float)[order]
+
+        thrust, tilt = col('thrust'), col('tilt')
+        values = np.column_stack(
+            [t[order], col('position.x'), col('position.y'), col('position.z'),
+             col('euler.x'), col('euler.y'), col('euler.z'),
+             col('angular_velocity.x'), col('angular_velocity.y'), col('angular_velocity.z'),
+             thrust[:, 0], thrust[:, 1], thrust[:, 2], tilt[:, 0], tilt[:, 1], tilt[:, 2]])
+        keep = np.concatenate([[True], np.diff(values[:, 0]) > 0]) if len(values) else []
+        values = values[keep]
+        if self._prev is not None:
+            values = values[values[:, 0] > self._prev[0]]
+        return values
+
+    def add(self, series):
+        """Rows of the grid points up to this chunk's last sample (none if it adds no time)."""
+        values = self._columns(series)
+        if not len(values):
+            return np.empty((0, 16))
+        if self._prev is None:
+            self._next_k = int(np.ceil(values[0, 0] * self.rate_hz - 1e-9))
+        else:                                  # the kept sample first: angles unwrap from it
+            values = np.vstack([self._prev, values])
+        for i in ANGLE_COLUMNS:
+            values[:, i] = np.unwrap(values[:, i])
+        k_end = int(np.floor(values[-1, 0] * self.rate_hz))
+        if k_end / self.rate_hz > values[-1, 0]:
+            k_end -= 1
+        rows = self._rows(values, self._next_k, k_end)
+        self._prev = values[-1].copy()
+        return rows
+
+    def finish(self):
+        """The grid point at the end, if the last sample is within 1e-9 of one."""
+        if self._prev is None:
+            return np.empty((0, 16))
+        k_end = int(np.floor(self._prev[0] * self.rate_hz + 1e-9))
+        return self._rows(self._prev[None, :], self._next_k, k_end)
+
+    def _rows(self, values, k0, k1):
+        if k1 < k0:
+            return np.empty((0, 16))
+        grid = np.arange(k0, k1 + 1) / self.rate_hz
+        out = np.empty((len(grid), 16))
+        out[:, 0] = grid
+        for i in range(1, 16):
+            out[:, i] = np.interp(grid, values[:, 0], values[:, i])
+        for i in ANGLE_COLUMNS:
+            out[:, i] = _wrap(out[:, i])
+        self._next_k = k1 + 1
+        self.rows += len(out)
+        return out
+
+
 def trajectory(series, rate_hz=100.0):
     """Ground truth resampled at ``rate_hz`` [Hz]: (N x 16) array in the CSV column order.
 
     ``series`` is the ``/trt/ground_truth`` :class:`Series` (trt_msgs/VehicleState). Columns:
     t [s], x y z [m, world z up], roll pitch yaw [rad, eq. 3.2], p q r [rad/s], F1..F3 [N],
-    a1..a3 [rad]. Linear interpolation onto ``t = k / rate_hz`` within the recorded span.
+    a1..a3 [rad]. Linear interpolation onto ``t = k / rate_hz`` within the recorded span
+    (:class:`Resampler` on the whole series).
     """
     if series is None or len(series) == 0:
         raise ValueError('no ground truth (/trt/ground_truth) in the bag')
-    t = np.asarray(series.t, dtype=float)
-    order = np.argsort(t, kind='stable')
-    t = t[order]
-    keep = np.concatenate([[True], np.diff(t) > 0])
-    t = t[keep]
+    resampler = Resampler(rate_hz)
+    return np.vstack([resampler.add(series), resampler.finish()])
 
-    def col(key):
-        return np.asarray(series[key], dtype=float)[order][keep]
 
-    cols = [col('position.x'), col('position.y'), col('position.z'),
-            col('euler.x'), col('euler.y'), col('euler.z'),
-            col('angular_velocity.x'), col('angular_velocity.y'), col('angular_velocity.z')]
-    thrust = np.asarray(series['thrust'], dtype=float)[order][keep]
-    tilt = np.asarray(series['tilt'], dtype=float)[order][keep]
-    cols += [thrust[:, i] for i in range(3)] + [tilt[:, i] for i in range(3)]
-    k0 = int(np.ceil(t[0] * rate_hz - 1e-9))
-    k1 = int(np.floor(t[-1] * rate_hz + 1e-9))
-    grid = np.arange(k0, k1 + 1) / rate_hz
-    out = np.empty((len(grid), 16))
-    out[:, 0] = grid
-    for i, c in enumerate(cols):
-        if i in (3, 4, 5):
-            out[:, i + 1] = _wrap(np.interp(grid, t, np.unwrap(c)))
-        else:
-            out[:, i + 1] = np.interp(grid, t, c)
-    return out
+class TrajectoryCsv:
+    """``trajectory.csv`` (header :data:`CSV_HEADER`) written as rows come (:class:`Resampler`).
+
+    The file is created with the first rows (none: no file); :meth:`close` when done.
+    """
+
+    def __init__(self, path):
+        self.path = pathlib.Path(path)
+        self.rows = 0
+        self._fh = None
+
+    def write(self, rows):
+        """Append rows (N x 16)."""
+        if not len(rows):
+            return
+        if self._fh is None:
+            self.path.parent.mkdir(parents=True, exist_ok=True)
+            self._fh = open(self.path, 'w')  # noqa: SIM115 (closed by close())
+            self._fh.write(CSV_HEADER + '\n')
+        np.savetxt(self._fh, rows, delimiter=',', fmt='%.9g')
+        self.rows += len(rows)
+
+    def close(self):
+        """Close the file (idempotent)."""
+        if self._fh is not None:
+            self._fh.close()
+            self._fh = None
 
 
 def write_trajectory_csv(series, path, rate_hz=100.0):
     """Write ``trajectory.csv`` (header :data:`CSV_HEADER`) from ground truth; returns rows."""
-    data = trajectory(series, rate_hz)
-    path = pathlib.Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    np.savetxt(path, data, delimiter=',', header=CSV_HEADER, comments='', fmt='%.9g')
-    return len(data)
+    out = TrajectoryCsv(path)
+    try:
+        out.write(trajectory(series, rate_hz))
+    finally:
+        out.close()
+    return out.rows

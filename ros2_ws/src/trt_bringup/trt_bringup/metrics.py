@@ -4,6 +4,13 @@ Inputs are plain arrays (SI, rad), so the functions serve the sim's ground truth
 flight's estimator/actuator logs alike. Outputs are in the units people read: degrees, metres,
 newtons, seconds. :func:`summarize` picks what a bag has (``/trt/ground_truth`` if present,
 otherwise ``/trt/attitude`` and ``/trt/actuator_command``) and returns one JSON-able dict.
+
+Every metric is computed by an accumulator that takes the samples in chunks, in time order
+(:class:`FlightMetrics` and the classes it holds), so a bag of any length is read in bounded
+memory (``plot_cli.make_outputs`` feeds it :func:`bagio.iter_bag`'s chunks); the array
+functions (:func:`attitude_metrics`, :func:`actuator_metrics`, ...) feed it one chunk. The
+state kept is a few numbers per metric and window, whatever the flight's length. Per-sample
+durations are forward differences (the last sample lasts as long as the one before it).
 """
 
 import math
@@ -30,108 +37,375 @@ def _dt(t):
     return np.append(d, d[-1])
 
 
-def _mask(t, t0, t1):
-    t = np.asarray(t, dtype=float)
-    return (t >= t0) & (t < t1) if t1 > t0 else np.zeros(len(t), bool)
+class _Durations:
+    """Per-sample durations of a stream (:func:`_dt` over all chunks together).
+
+    :meth:`add` returns the durations of the samples it can now time (all but the newest,
+    whose duration needs the next sample) with their columns; :meth:`finish` the last one.
+    """
+
+    def __init__(self):
+        self._held = None            # (t (1,), [column (1, ...)]) of the newest sample
+        self._last_dt = None
+
+    def add(self, t, *columns):
+        """``(dt, columns)`` of the samples timed by this chunk (possibly none)."""
+        t = np.asarray(t, dtype=float)
+        columns = [np.asarray(c) for c in columns]
+        if self._held is not None:
+            t = np.concatenate([self._held[0], t])
+            columns = [np.concatenate([h, c]) for h, c in zip(self._held[1], columns)]
+        if not len(t):
+            return np.zeros(0), columns
+        self._held = (t[-1:], [c[-1:] for c in columns])
+        if len(t) < 2:
+            return np.zeros(0), [c[:0] for c in columns]
+        dt = np.diff(t)
+        self._last_dt = dt[-1]
+        return dt, [c[:-1] for c in columns]
+
+    def finish(self):
+        """``(dt, columns)`` of the newest sample (empty if there was none)."""
+        if self._held is None:
+            return np.zeros(0), []
+        dt = np.array([self._last_dt if self._last_dt is not None else 0.0])
+        held, self._held = self._held, None
+        return dt, held[1]
 
 
-def _at(t, values, when):
-    """Value at time ``when`` [s] by linear interpolation (clamped to the recorded span)."""
-    return float(np.interp(when, t, values))
+class Peak:
+    """``{'abs', 'signed', 'max', 'min'}`` of a stream of values (see :func:`peak`)."""
+
+    def __init__(self):
+        self.abs = self.signed = self.max = self.min = None
+
+    def add(self, values):
+        """Take a chunk of values."""
+        v = np.asarray(values, dtype=float)
+        if not v.size:
+            return
+        i = int(np.argmax(np.abs(v)))
+        if self.abs is None or abs(v[i]) > self.abs:
+            self.abs, self.signed = float(abs(v[i])), float(v[i])
+        vmax, vmin = float(v.max()), float(v.min())
+        self.max = vmax if self.max is None else max(self.max, vmax)
+        self.min = vmin if self.min is None else min(self.min, vmin)
+
+    def result(self, scale=1.0):
+        """The dict (values times ``scale``), or None without values."""
+        if self.abs is None:
+            return None
+        return {k: float(getattr(self, k) * scale) for k in ('abs', 'signed', 'max', 'min')}
 
 
 def peak(values):
     """``{'abs': max |v|, 'signed': the value where |v| peaks, 'max': max v, 'min': min v}``."""
-    v = np.asarray(values, dtype=float)
-    if v.size == 0:
-        return None
-    i = int(np.argmax(np.abs(v)))
-    return {'abs': float(abs(v[i])), 'signed': float(v[i]), 'max': float(v.max()),
-            'min': float(v.min())}
+    p = Peak()
+    p.add(values)
+    return p.result()
 
 
-def _peak_deg(values):
-    p = peak(values)
-    return None if p is None else {k: _deg(v) for k, v in p.items()}
+_DEG = 180.0 / math.pi
 
 
-def attitude_metrics(t, roll, pitch, yaw, windows=()):
-    """Peak roll/pitch [deg], final yaw change and max yaw deviation [deg], per window too.
+class _Interpolated:
+    """The value of a stream at one time ``when`` (linear, clamped to the span), once known."""
 
-    ``windows``: iterable of ``{'name', 't0', 't1'}`` [s]. Yaw is unwrapped first. The yaw
-    deviation of a window is max |yaw(t) - yaw(t0)| over [t0, t1).
-    """
-    t = np.asarray(t, dtype=float)
-    yaw = np.unwrap(np.asarray(yaw, dtype=float))
-    out = {
-        'peak_roll_deg': _peak_deg(roll),
-        'peak_pitch_deg': _peak_deg(pitch),
-        'final_yaw_change_deg': _deg(yaw[-1] - yaw[0]) if len(yaw) else None,
-        'max_yaw_deviation_deg': _deg(np.max(np.abs(yaw - yaw[0]))) if len(yaw) else None,
-    }
-    per = {}
-    for w in windows or ():
-        m = _mask(t, w['t0'], w['t1'])
-        if not m.any():
-            continue
-        y0 = _at(t, yaw, w['t0'])
-        per[w['name']] = {
-            'peak_roll_deg': _peak_deg(np.asarray(roll)[m]),
-            'peak_pitch_deg': _peak_deg(np.asarray(pitch)[m]),
-            'yaw_change_deg': _deg(_at(t, yaw, w['t1']) - y0),
-            'max_yaw_deviation_deg': _deg(np.max(np.abs(yaw[m] - y0))),
-        }
-        angle = {'roll_deg': roll, 'pitch_deg': pitch}.get(w.get('channel'))
-        if w.get('shape') == 'sine' and angle is not None and w.get('amplitude'):
-            tracking = sine_tracking(t[m], np.asarray(angle)[m], w)
-            if tracking is not None:
-                per[w['name']]['tracking'] = tracking
-    if per:
-        out['windows'] = per
-    return out
+    def __init__(self, when):
+        self.when = when
+        self.value = None
+
+    def add(self, t, v):
+        """``t``, ``v``: a chunk with the sample before it prepended (if any)."""
+        if self.value is None and len(t) and self.when <= t[-1]:
+            self.value = float(np.interp(self.when, t, v))
+
+    def finish(self, last):
+        """Clamp to the last value if the stream ended before ``when``."""
+        if self.value is None:
+            self.value = last
+
+
+class _Unwrap:
+    """``np.unwrap`` across chunks: each chunk continues from the last unwrapped value."""
+
+    def __init__(self):
+        self.last = None
+
+    def add(self, a):
+        """The chunk ``a`` [rad] unwrapped."""
+        a = np.asarray(a, dtype=float)
+        if not len(a):
+            return a
+        if self.last is None:
+            out = np.unwrap(a)
+        else:
+            out = np.unwrap(np.concatenate([[self.last], a]))[1:]
+        self.last = float(out[-1])
+        return out
+
+
+class _SineFit:
+    """Projections of a window's angle and setpoint sine for :func:`sine_tracking`."""
+
+    def __init__(self, window):
+        self.window = window
+        self.period = window['t1'] - window['t0']
+        self.sums = np.zeros(4)            # ref.sin, ref.cos, y.sin, y.cos
+        self.first = self.last = None
+        self.n = 0
+
+    def add(self, t, angle):
+        if not len(t):
+            return
+        w = 2 * np.pi / self.period
+        ref = math.radians(self.window['amplitude']) * np.sin(w * (t - self.window['t0']))
+        s, c = np.sin(w * t), np.cos(w * t)
+        self.sums += [np.dot(ref, s), np.dot(ref, c), np.dot(angle, s), np.dot(angle, c)]
+        self.first = float(t[0]) if self.first is None else self.first
+        self.last = float(t[-1])
+        self.n += len(t)
+
+    def result(self):
+        if self.n < 3:
+            return None
+        dt = (self.last - self.first) / (self.n - 1)
+        if not (self.first - self.window['t0'] <= 1.5 * dt
+                and self.window['t1'] - self.last <= 1.5 * dt):
+            return None
+        zr = complex(self.sums[0], self.sums[1])
+        zy = complex(self.sums[2], self.sums[3])
+        ratio = zy / zr
+        # y = |r| sin(wt - lag): projection on (sin, cos) is (cos lag, -sin lag).
+        return {'phase_lag_deg': -math.degrees(math.atan2(ratio.imag, ratio.real)),
+                'gain': abs(ratio)}
 
 
 def sine_tracking(t, angle, window):
     """How an angle [rad] followed a sine segment's setpoint over its window (sec. 5.8).
 
     ``window``: ``{'t0', 't1', 'amplitude'}`` (amplitude in deg, one period over [t0, t1)).
-    Returns ``phase_lag_deg`` (> 0: the angle lags; ``trt_control.closed_loop.phase_lag``,
-    a Fourier fit at the segment's frequency) and ``gain`` (the angle's amplitude over the
-    setpoint's). None unless the samples cover the whole period (a run cut short inside it,
-    or a window of one sample, would give a wrong lag or none).
+    Returns ``phase_lag_deg`` (> 0: the angle lags; the Fourier fit of
+    ``trt_control.closed_loop.phase_lag`` at the segment's frequency, by sums over the
+    samples) and ``gain`` (the angle's amplitude over the setpoint's). None unless the samples
+    cover the whole period (first and last within 1.5 sample steps of its ends: a run cut
+    short inside it, or a window of one sample, would give a wrong lag or none).
     """
-    from trt_control.closed_loop import phase_lag
-
-    period = window['t1'] - window['t0']
-    if len(t) < 3:
-        return None
-    dt = float(np.median(np.diff(t)))
-    if not (t[0] - window['t0'] <= 1.5 * dt and window['t1'] - t[-1] <= 1.5 * dt):
-        return None
-    ref = math.radians(window['amplitude']) * np.sin(2 * np.pi * (t - window['t0']) / period)
-    lag, gain = phase_lag(t, ref, angle, period)
-    return {'phase_lag_deg': lag, 'gain': gain}
+    fit = _SineFit(window)
+    fit.add(np.asarray(t, dtype=float), np.asarray(angle, dtype=float))
+    return fit.result()
 
 
-def _displacement(t, x, y, z, t0, t1):
-    d = [_at(t, c, t1) - _at(t, c, t0) for c in (x, y, z)]
+class _AttitudeWindow:
+    """One window of :class:`AttitudeMetrics`."""
+
+    def __init__(self, w, tracked):
+        self.w = w
+        self.roll, self.pitch = Peak(), Peak()
+        self.y0, self.y1 = _Interpolated(w['t0']), _Interpolated(w['t1'])
+        self.dev = None
+        self.fit = _SineFit(w) if tracked else None
+
+    def add(self, t, roll, pitch, yaw, te, ye, angle):
+        self.y0.add(te, ye)
+        self.y1.add(te, ye)
+        w = self.w
+        m = (t >= w['t0']) & (t < w['t1']) if w['t1'] > w['t0'] else np.zeros(len(t), bool)
+        if not m.any():
+            return
+        self.roll.add(roll[m])
+        self.pitch.add(pitch[m])
+        d = float(np.max(np.abs(yaw[m] - self.y0.value)))
+        self.dev = d if self.dev is None else max(self.dev, d)
+        if self.fit is not None:
+            self.fit.add(t[m], angle[m])
+
+    def result(self, last_yaw):
+        if self.dev is None:
+            return None
+        self.y1.finish(last_yaw)
+        out = {'peak_roll_deg': self.roll.result(_DEG), 'peak_pitch_deg': self.pitch.result(_DEG),
+               'yaw_change_deg': _deg(self.y1.value - self.y0.value),
+               'max_yaw_deviation_deg': _deg(self.dev)}
+        tracking = self.fit.result() if self.fit is not None else None
+        if tracking is not None:
+            out['tracking'] = tracking
+        return out
+
+
+class AttitudeMetrics:
+    """Streaming :func:`attitude_metrics`: :meth:`add` chunks of (t, roll, pitch, yaw)."""
+
+    def __init__(self, windows=()):
+        self.roll, self.pitch = Peak(), Peak()
+        self._unwrap = _Unwrap()
+        self._first = None                 # first unwrapped yaw
+        self._prev = None                  # (t, unwrapped yaw) of the last sample
+        self._dev = None
+        self._windows = []
+        for w in windows or ():
+            angle = {'roll_deg': 0, 'pitch_deg': 1}.get(w.get('channel'))
+            tracked = w.get('shape') == 'sine' and angle is not None and bool(w.get('amplitude'))
+            self._windows.append((_AttitudeWindow(w, tracked), angle))
+
+    def add(self, t, roll, pitch, yaw):
+        """Take a chunk: times [s] and angles [rad] (thesis eq. 3.2)."""
+        t = np.asarray(t, dtype=float)
+        if not len(t):
+            return
+        roll, pitch = np.asarray(roll, dtype=float), np.asarray(pitch, dtype=float)
+        yaw = self._unwrap.add(yaw)
+        if self._first is None:
+            self._first = float(yaw[0])
+        self.roll.add(roll)
+        self.pitch.add(pitch)
+        d = float(np.max(np.abs(yaw - self._first)))
+        self._dev = d if self._dev is None else max(self._dev, d)
+        te = t if self._prev is None else np.concatenate([[self._prev[0]], t])
+        ye = yaw if self._prev is None else np.concatenate([[self._prev[1]], yaw])
+        for window, angle in self._windows:
+            window.add(t, roll, pitch, yaw, te, ye, (roll, pitch)[angle] if angle is not None
+                       else None)
+        self._prev = (float(t[-1]), float(yaw[-1]))
+
+    def result(self):
+        """The :func:`attitude_metrics` dict."""
+        last = self._prev[1] if self._prev is not None else None
+        out = {
+            'peak_roll_deg': self.roll.result(_DEG),
+            'peak_pitch_deg': self.pitch.result(_DEG),
+            'final_yaw_change_deg': _deg(last - self._first) if last is not None else None,
+            'max_yaw_deviation_deg': _deg(self._dev) if self._dev is not None else None,
+        }
+        per = {}
+        for window, _ in self._windows:
+            r = window.result(last)
+            if r is not None:
+                per[window.w['name']] = r
+        if per:
+            out['windows'] = per
+        return out
+
+
+def attitude_metrics(t, roll, pitch, yaw, windows=()):
+    """Peak roll/pitch [deg], final yaw change and max yaw deviation [deg], per window too.
+
+    ``windows``: iterable of ``{'name', 't0', 't1'}`` [s]. Yaw is unwrapped first. The yaw
+    deviation of a window is max |yaw(t) - yaw(t0)| over [t0, t1). A sine window of a roll or
+    pitch segment also gets ``tracking`` (:func:`sine_tracking`).
+    """
+    acc = AttitudeMetrics(windows)
+    acc.add(t, roll, pitch, yaw)
+    return acc.result()
+
+
+class PositionMetrics:
+    """Streaming :func:`position_metrics`: :meth:`add` chunks of (t, x, y, z)."""
+
+    def __init__(self, windows=()):
+        self._first = self._last = None
+        self._excursion = 0.0
+        self._climb = 0.0
+        self._prev = None
+        self._windows = [(w, [_Interpolated(w['t0']) for _ in range(3)],
+                          [_Interpolated(w['t1']) for _ in range(3)], [False])
+                         for w in windows or ()]
+
+    def add(self, t, x, y, z):
+        """Take a chunk: times [s], position [m] (world, z up)."""
+        t = np.asarray(t, dtype=float)
+        if not len(t):
+            return
+        xyz = np.column_stack([x, y, z]).astype(float)
+        if self._first is None:
+            self._first = xyz[0].copy()
+        rel = xyz - self._first
+        self._excursion = max(self._excursion, float(np.max(np.hypot(rel[:, 0], rel[:, 1]))))
+        self._climb = max(self._climb, float(np.max(np.abs(rel[:, 2]))))
+        te = t if self._prev is None else np.concatenate([[self._prev[0]], t])
+        pe = xyz if self._prev is None else np.vstack([self._prev[1], xyz])
+        for w, at0, at1, seen in self._windows:
+            for i in range(3):
+                at0[i].add(te, pe[:, i])
+                at1[i].add(te, pe[:, i])
+            seen[0] = seen[0] or bool(((t >= w['t0']) & (t < w['t1'])).any())
+        self._last = xyz[-1].copy()
+        self._prev = (float(t[-1]), xyz[-1].copy())
+
+    def result(self):
+        """The :func:`position_metrics` dict (empty without samples)."""
+        if self._first is None:
+            return {}
+        out = {'displacement_m': _displacement(self._first, self._last),
+               'max_horizontal_excursion_m': self._excursion,
+               'max_altitude_change_m': self._climb}
+        per = {}
+        for w, at0, at1, seen in self._windows:
+            if seen[0]:
+                for i in range(3):
+                    at1[i].finish(float(self._last[i]))
+                per[w['name']] = _displacement([a.value for a in at0], [a.value for a in at1])
+        if per:
+            out['windows_displacement_m'] = per
+        return out
+
+
+def _displacement(p0, p1):
+    d = [float(b - a) for a, b in zip(p0, p1)]
     return {'x': d[0], 'y': d[1], 'z': d[2], 'horizontal': math.hypot(d[0], d[1])}
 
 
 def position_metrics(t, x, y, z, windows=()):
     """Displacement [m] end minus start (x, y, z, horizontal), max horizontal excursion, windows.
 
-    A window's displacement is position at t1 minus position at t0 (interpolated).
+    ``max_altitude_change_m``: max |z - z(start)|. A window's displacement is position at t1
+    minus position at t0 (interpolated).
     """
-    t = np.asarray(t, dtype=float)
-    x, y, z = (np.asarray(c, dtype=float) for c in (x, y, z))
-    out = {'displacement_m': _displacement(t, x, y, z, t[0], t[-1]),
-           'max_horizontal_excursion_m': float(np.max(np.hypot(x - x[0], y - y[0])))}
-    per = {w['name']: _displacement(t, x, y, z, w['t0'], w['t1'])
-           for w in windows or () if _mask(t, w['t0'], w['t1']).any()}
-    if per:
-        out['windows_displacement_m'] = per
-    return out
+    acc = PositionMetrics(windows)
+    acc.add(t, x, y, z)
+    return acc.result()
+
+
+class ActuatorMetrics:
+    """Streaming :func:`actuator_metrics`: :meth:`add` chunks of (t, thrust, tilt)."""
+
+    def __init__(self, thrust_max=THRUST_MAX_N, tilt_limit=TILT_LIMIT_RAD):
+        self.thrust_max, self.tilt_limit = thrust_max, tilt_limit
+        self._times = _Durations()
+        self._tilt = self._thrust = None
+        self._sat = np.zeros(3)           # any, thrust, tilt [s]
+
+    def add(self, t, thrust, tilt):
+        """Take a chunk: times [s], thrusts N x 3 [N], tilts N x 3 [rad]."""
+        n = len(t)
+        thrust = np.asarray(thrust, dtype=float).reshape(n, -1)
+        tilt = np.asarray(tilt, dtype=float).reshape(n, -1)
+        if n:
+            if tilt.size:
+                m = float(np.max(np.abs(tilt)))
+                self._tilt = m if self._tilt is None else max(self._tilt, m)
+            if thrust.size:
+                m = float(np.max(thrust))
+                self._thrust = m if self._thrust is None else max(self._thrust, m)
+        f_sat = ((thrust <= THRUST_TOL_N) | (thrust >= self.thrust_max - THRUST_TOL_N)).any(1)
+        a_sat = (np.abs(tilt) >= self.tilt_limit - TILT_TOL_RAD).any(axis=1)
+        self._count(*self._times.add(t, f_sat, a_sat))
+
+    def _count(self, dt, cols):
+        if len(dt):
+            f_sat, a_sat = cols
+            self._sat += [np.sum(dt[f_sat | a_sat]), np.sum(dt[f_sat]), np.sum(dt[a_sat])]
+
+    def result(self):
+        """The :func:`actuator_metrics` dict."""
+        self._count(*self._times.finish())
+        return {
+            'max_tilt_deg': _deg(self._tilt) if self._tilt is not None else None,
+            'max_thrust_n': self._thrust,
+            'saturation_time_s': float(self._sat[0]),
+            'thrust_saturation_time_s': float(self._sat[1]),
+            'tilt_saturation_time_s': float(self._sat[2]),
+        }
 
 
 def actuator_metrics(t, thrust, tilt, thrust_max=THRUST_MAX_N, tilt_limit=TILT_LIMIT_RAD):
@@ -141,18 +415,102 @@ def actuator_metrics(t, thrust, tilt, thrust_max=THRUST_MAX_N, tilt_limit=TILT_L
     1e-3 N of 0 or ``thrust_max``, or any |tilt| within 1e-4 rad of ``tilt_limit``; the
     saturation time sums the durations of saturated samples.
     """
-    thrust = np.asarray(thrust, dtype=float).reshape(len(t), -1)
-    tilt = np.asarray(tilt, dtype=float).reshape(len(t), -1)
-    f_sat = (thrust <= THRUST_TOL_N) | (thrust >= thrust_max - THRUST_TOL_N)
-    a_sat = np.abs(tilt) >= tilt_limit - TILT_TOL_RAD
-    dt = _dt(t)
-    return {
-        'max_tilt_deg': _deg(np.max(np.abs(tilt))) if tilt.size else None,
-        'max_thrust_n': float(np.max(thrust)) if thrust.size else None,
-        'saturation_time_s': float(np.sum(dt[(f_sat | a_sat).any(axis=1)])),
-        'thrust_saturation_time_s': float(np.sum(dt[f_sat.any(axis=1)])),
-        'tilt_saturation_time_s': float(np.sum(dt[a_sat.any(axis=1)])),
-    }
+    acc = ActuatorMetrics(thrust_max, tilt_limit)
+    acc.add(t, thrust, tilt)
+    return acc.result()
+
+
+class AltitudeMetrics:
+    """Streaming :func:`altitude_metrics`: setpoints and altitudes as they come, in time order.
+
+    A sample at time t takes the last setpoint stamped at or before t, so samples at or after
+    the newest setpoint wait (in a buffer of at most :data:`PENDING_MAX` samples; beyond it,
+    as at the end, they take the newest) until a later setpoint says none came between.
+    """
+
+    #: Samples waiting for the next setpoint at most (a setpoint stream that stopped).
+    PENDING_MAX = 100_000
+
+    def __init__(self):
+        self._sp = None                  # (t, altitude, hold) arrays not yet superseded
+        self._sp_first = None
+        self._pending = (np.zeros(0), np.zeros(0))
+        self._times = _Durations()
+        self._sum = self._max = self._hold_s = 0.0
+        self._n = 0
+        self._setpoint = None
+        self._released = None            # time [s] of the last sample taken
+
+    def add_setpoint(self, t, altitude, hold):
+        """Take a chunk of setpoints: times [s], altitude [m], hold flags."""
+        t = np.asarray(t, dtype=float)
+        if not len(t):
+            return
+        order = np.argsort(t, kind='stable')
+        new = (t[order], np.asarray(altitude, dtype=float)[order],
+               np.asarray(hold, dtype=bool)[order])
+        if self._sp_first is None:
+            self._sp_first = float(new[0][0])
+        self._sp = new if self._sp is None else tuple(
+            np.concatenate([a, b]) for a, b in zip(self._sp, new))
+        self._release(final=False)
+
+    def add(self, t, z):
+        """Take a chunk of altitudes: times [s], z [m] (world, z up)."""
+        self._pending = (np.concatenate([self._pending[0], np.asarray(t, dtype=float)]),
+                         np.concatenate([self._pending[1], np.asarray(z, dtype=float)]))
+        self._release(final=False)
+
+    def _release(self, final):
+        t, z = self._pending
+        if self._sp is None:
+            if not len(t):
+                return
+            if final or len(t) > self.PENDING_MAX:
+                self._take(t, z, None, None)       # no setpoint at all: no hold
+                self._pending = (t[:0], z[:0])
+            return
+        sp_t = self._sp[0]
+        ready = len(t) if final or len(t) > self.PENDING_MAX else int(
+            np.searchsorted(t, sp_t[-1], side='left'))
+        if ready:
+            idx = np.clip(np.searchsorted(sp_t, t[:ready], side='right') - 1, 0, len(sp_t) - 1)
+            self._take(t[:ready], z[:ready], self._sp[1][idx], self._sp[2][idx])
+            self._pending = (t[ready:], z[ready:])
+            self._released = float(t[ready - 1])
+        if self._released is not None:
+            # later samples are not earlier than the last one taken: setpoints before its own
+            # are superseded (the state stays small however long the flight)
+            keep = max(int(np.searchsorted(sp_t, self._released, side='right')) - 1, 0)
+            self._sp = tuple(a[keep:] for a in self._sp)
+
+    def _take(self, t, z, alt, hold):
+        if hold is None:
+            hold, alt = np.zeros(len(t), bool), np.zeros(len(t))
+        else:
+            hold = hold & (t >= self._sp_first)
+        dt, (z, alt, hold) = self._times.add(t, z, alt, hold)
+        self._count(dt, z, alt, hold)
+
+    def _count(self, dt, z, alt, hold):
+        if len(dt) and hold.any():
+            err = np.abs(z[hold] - alt[hold])
+            self._sum += float(err.sum())
+            self._n += int(hold.sum())
+            self._max = max(self._max, float(err.max()))
+            self._hold_s += float(np.sum(dt[hold]))
+            self._setpoint = float(alt[hold][-1])
+
+    def result(self):
+        """The :func:`altitude_metrics` dict, or None if hold was never on."""
+        self._release(final=True)
+        dt, cols = self._times.finish()
+        if len(dt):
+            self._count(dt, *cols)
+        if not self._n:
+            return None
+        return {'mean_abs_error_m': self._sum / self._n, 'max_abs_error_m': self._max,
+                'hold_time_s': self._hold_s, 'setpoint_m': self._setpoint}
 
 
 def altitude_metrics(t, z, sp_t, sp_altitude, sp_hold):
@@ -160,25 +518,67 @@ def altitude_metrics(t, z, sp_t, sp_altitude, sp_hold):
 
     The setpoint (times ``sp_t``) is held piecewise constant (last value) onto ``t``.
     """
-    t = np.asarray(t, dtype=float)
-    sp_t = np.asarray(sp_t, dtype=float)
     if len(sp_t) == 0:
         return None
-    idx = np.clip(np.searchsorted(sp_t, t, side='right') - 1, 0, len(sp_t) - 1)
-    alt = np.asarray(sp_altitude, dtype=float)[idx]
-    hold = np.asarray(sp_hold, dtype=bool)[idx] & (t >= sp_t[0])
-    if not hold.any():
-        return None
-    err = np.abs(np.asarray(z, dtype=float)[hold] - alt[hold])
-    return {'mean_abs_error_m': float(err.mean()), 'max_abs_error_m': float(err.max()),
-            'hold_time_s': float(np.sum(_dt(t)[hold])), 'setpoint_m': float(alt[hold][-1])}
+    acc = AltitudeMetrics()
+    acc.add_setpoint(sp_t, sp_altitude, sp_hold)
+    acc.add(t, z)
+    return acc.result()
 
 
 def scenario_setpoint_series(scenario, t):
     """(t, altitude [m], altitude_hold) of a scenario sampled at the times ``t``."""
     sps = [scenario.setpoint(float(ti)) for ti in t]
     return (np.asarray(t, dtype=float), np.array([s['altitude'] for s in sps]),
-            np.array([s['altitude_hold'] for s in sps]))
+            np.array([s['altitude_hold'] for s in sps], dtype=bool))
+
+
+class TrajectoryMetrics:
+    """Streaming :func:`trajectory_metrics`: chunks of ``trajectory.csv`` rows (N x 16).
+
+    ``setpoint``: ``'stream'`` (setpoints come through :meth:`add_setpoint`), a Scenario
+    (its altitude setpoint, sampled at the rows' times), or None (no altitude metric).
+    """
+
+    def __init__(self, windows=(), setpoint=None, thrust_max=THRUST_MAX_N,
+                 tilt_limit=TILT_LIMIT_RAD):
+        self.attitude = AttitudeMetrics(windows)
+        self.position = PositionMetrics(windows)
+        self.actuators = ActuatorMetrics(thrust_max, tilt_limit)
+        self.altitude = AltitudeMetrics() if setpoint is not None else None
+        self._scenario = setpoint if setpoint not in (None, 'stream') else None
+        self._t0 = self._t1 = None
+
+    def add_setpoint(self, t, altitude, hold):
+        """Setpoints (with ``setpoint='stream'``): times [s], altitude [m], hold flags."""
+        if self.altitude is not None and self._scenario is None:
+            self.altitude.add_setpoint(t, altitude, hold)
+
+    def add(self, rows):
+        """Take a chunk of rows (:data:`bagio.CSV_HEADER` columns)."""
+        rows = np.asarray(rows, dtype=float)
+        if not len(rows):
+            return
+        t = rows[:, 0]
+        self._t0 = float(t[0]) if self._t0 is None else self._t0
+        self._t1 = float(t[-1])
+        self.attitude.add(t, rows[:, 4], rows[:, 5], rows[:, 6])
+        self.position.add(t, rows[:, 1], rows[:, 2], rows[:, 3])
+        self.actuators.add(t, rows[:, 10:13], rows[:, 13:16])
+        if self._scenario is not None:
+            self.altitude.add_setpoint(*scenario_setpoint_series(self._scenario, t))
+        if self.altitude is not None:
+            self.altitude.add(t, rows[:, 3])
+
+    def result(self):
+        """The :func:`trajectory_metrics` dict."""
+        out = {'duration_s': self._t1 - self._t0 if self._t0 is not None else 0.0}
+        out.update(self.attitude.result())
+        out.update(self.position.result())
+        out.update(self.actuators.result())
+        if self.altitude is not None:
+            out['altitude_hold'] = self.altitude.result()
+        return out
 
 
 def trajectory_metrics(traj, windows=(), setpoint=None, thrust_max=THRUST_MAX_N,
@@ -187,43 +587,242 @@ def trajectory_metrics(traj, windows=(), setpoint=None, thrust_max=THRUST_MAX_N,
 
     ``setpoint``: optional (t, altitude, altitude_hold) arrays for the altitude-hold metric.
     """
-    traj = np.asarray(traj, dtype=float)
-    t = traj[:, 0]
-    out = {'duration_s': float(t[-1] - t[0])}
-    out.update(attitude_metrics(t, traj[:, 4], traj[:, 5], traj[:, 6], windows))
-    out.update(position_metrics(t, traj[:, 1], traj[:, 2], traj[:, 3], windows))
-    out.update(actuator_metrics(t, traj[:, 10:13], traj[:, 13:16], thrust_max, tilt_limit))
+    acc = TrajectoryMetrics(windows, 'stream' if setpoint is not None else None, thrust_max,
+                            tilt_limit)
     if setpoint is not None:
-        out['altitude_hold'] = altitude_metrics(t, traj[:, 3], *setpoint)
-    return out
+        acc.add_setpoint(*setpoint)
+    acc.add(traj)
+    return acc.result()
 
 
 #: trt_msgs/ControllerStatus ``mode`` values.
 CONTROLLER_MODES = {0: 'disarmed', 1: 'active', 2: 'failsafe'}
+ACTIVE, FAILSAFE = 1, 2
+#: trt_msgs/ControllerStatus ``failsafe_reason`` bits (where the message has the field).
+FAILSAFE_REASONS = {1: 'attitude', 2: 'setpoint', 4: 'output'}
 CONTROLLER_STATUS = '/trt/controller_status'
 
 
-def controller_metrics(t, mode, max_changes=20):
+class ControllerMetrics:
+    """Streaming :func:`controller_metrics`: chunks of the controller's status stream.
+
+    The *start-up phase* runs from the first status to the first ACTIVE one (the estimator's
+    calibration: no attitude yet, so the controller holds its failsafe output); it is
+    reported as ``startup`` (``duration_s``, the modes seen, the stale periods counted in
+    it), apart from what happens in flight, after it. A run that never became active is all
+    start-up (``startup.ended`` false).
+    """
+
+    def __init__(self, max_changes=20):
+        self.max_changes = max_changes
+        self._times = _Durations()
+        self._modes = {}
+        self._flight = {}                    # mode name -> time [s] after the start-up
+        self._reasons = {}                   # reason -> time [s] in flight
+        self._changes = []
+        self._entries = []
+        self._episodes = []                  # failsafe episodes: {'start_s', 'end_s', ...}
+        self._n_episodes = 0
+        self._last = None                    # (t, mode) of the last sample
+        self._first_t = self._active_t = None
+        self._startup_modes = set()
+        self._stale = {'first': None, 'at_active': None, 'last': None}
+        self._rejected = None
+        self._final = None
+
+    def add(self, t, mode, stale_inputs=None, failsafe_reason=None, rejected_inputs=None):
+        """Take a chunk: times [s], modes and, where the message has them, the counters."""
+        t = np.asarray(t, dtype=float)
+        if not len(t):
+            return
+        order = np.argsort(t, kind='stable')
+        t, mode = t[order], np.asarray(mode)[order].astype(int)
+        reason = (np.asarray(failsafe_reason)[order].astype(int) if failsafe_reason is not None
+                  else np.zeros(len(t), int))
+        if self._first_t is None:
+            self._first_t = float(t[0])
+        if self._active_t is None:
+            active = np.flatnonzero(mode == ACTIVE)
+            upto = active[0] if len(active) else len(t)
+            self._startup_modes.update(CONTROLLER_MODES.get(m, f'mode {m}')
+                                       for m in mode[:upto].tolist())
+            if len(active):
+                self._active_t = float(t[active[0]])
+                if stale_inputs is not None:
+                    self._stale['at_active'] = int(np.asarray(stale_inputs)[order][active[0]])
+        if stale_inputs is not None:
+            stale = np.asarray(stale_inputs)[order]
+            if self._stale['first'] is None:
+                self._stale['first'] = int(stale[0])
+            self._stale['last'] = int(stale[-1])
+        if rejected_inputs is not None:
+            self._rejected = int(np.asarray(rejected_inputs)[order][-1])
+        self._mode_changes(t, mode)
+        self._count(*self._times.add(t, t, mode, reason))
+        self._last = (float(t[-1]), int(mode[-1]))
+
+    def _mode_changes(self, t, mode):
+        prev = np.concatenate([[self._last[1]], mode]) if self._last is not None else mode
+        tt = np.concatenate([[self._last[0]], t]) if self._last is not None else t
+        for i in np.flatnonzero(np.diff(prev)) + 1:
+            name = CONTROLLER_MODES.get(int(prev[i]), f'mode {prev[i]}')
+            if len(self._changes) < self.max_changes:
+                self._changes.append({'t_s': float(tt[i]), 'mode': name})
+            if prev[i] == FAILSAFE and prev[i - 1] == ACTIVE:
+                self._entries.append(float(tt[i]))
+            if prev[i] == FAILSAFE:
+                self._n_episodes += 1
+                if len(self._episodes) < self.max_changes:
+                    self._episodes.append({'start_s': float(tt[i]), 'end_s': None})
+            elif prev[i - 1] == FAILSAFE and self._episodes and \
+                    self._episodes[-1]['end_s'] is None:
+                self._episodes[-1]['end_s'] = float(tt[i])
+        if self._last is None and len(mode) and mode[0] == FAILSAFE:
+            self._n_episodes += 1
+            self._episodes.insert(0, {'start_s': float(t[0]), 'end_s': None})
+            ends = np.flatnonzero(mode != FAILSAFE)
+            if len(ends):
+                self._episodes[0]['end_s'] = float(t[ends[0]])
+
+    def _count(self, dt, cols):
+        if not len(dt):
+            return
+        times, mode, reason = cols
+        for m in np.unique(mode):
+            name = CONTROLLER_MODES.get(int(m), f'mode {m}')
+            self._modes[name] = self._modes.get(name, 0.0) + float(np.sum(dt[mode == m]))
+        if self._active_t is None:
+            return
+        flight = times >= self._active_t          # in flight: from the first ACTIVE sample
+        for m in np.unique(mode[flight]):
+            name = CONTROLLER_MODES.get(int(m), f'mode {m}')
+            self._flight[name] = self._flight.get(name, 0.0) + float(
+                np.sum(dt[flight & (mode == m)]))
+        fs = flight & (mode == FAILSAFE)
+        for bit, name in FAILSAFE_REASONS.items():
+            hit = fs & ((reason & bit) != 0)
+            if hit.any():
+                self._reasons[name] = self._reasons.get(name, 0.0) + float(np.sum(dt[hit]))
+
+    def result(self):
+        """The :func:`controller_metrics` dict (None without a status)."""
+        if self._last is None:
+            return None
+        self._count(*self._times.finish())
+        modes = dict(sorted(self._modes.items(), key=lambda kv: -kv[1]))
+        end = self._last[0]
+        startup_end = self._active_t if self._active_t is not None else end
+        stale = self._stale
+        out = {
+            'final_mode': CONTROLLER_MODES.get(self._last[1], f'mode {self._last[1]}'),
+            'modes': modes, 'failsafe_s': modes.get('failsafe', 0.0),
+            'startup': {'duration_s': startup_end - self._first_t,
+                        'modes': sorted(self._startup_modes),
+                        'ended': self._active_t is not None},
+            'in_flight': {'modes': self._flight,
+                          'failsafe_s': self._flight.get('failsafe', 0.0)},
+            'failsafe_entries_t_s': self._entries,
+            'failsafe_episodes': [dict(e, phase='start-up' if e['start_s'] < startup_end
+                                       or self._active_t is None else 'in flight')
+                                  for e in self._episodes],
+            'failsafe_episode_count': self._n_episodes,
+            'changes': self._changes,
+        }
+        if self._reasons:
+            out['in_flight']['failsafe_reasons_s'] = self._reasons
+        if stale['last'] is not None:
+            at = stale['at_active'] if stale['at_active'] is not None else stale['last']
+            out['startup']['stale_periods'] = at - stale['first']
+            out['in_flight']['stale_periods'] = stale['last'] - at
+        if self._rejected is not None:
+            out['rejected_inputs'] = self._rejected
+        return out
+
+
+def controller_metrics(t, mode, max_changes=20, stale_inputs=None, failsafe_reason=None):
     """What the controller did, from its status stream: ``t`` [s], ``mode`` (N,) values.
 
     ``final_mode``; ``modes``: time [s] in each mode seen (a sample lasts until the next);
-    ``failsafe_s``: the time in failsafe; ``failsafe_entries_t_s``: sim times [s] it went from
-    active into failsafe (lost its attitude input in flight; not the failsafe of the start,
-    before the first attitude); ``changes``: the first ``max_changes`` mode changes as
-    ``{'t_s', 'mode'}``.
+    ``failsafe_s``: the time in failsafe, start-up included; ``startup``: the start-up phase
+    (:class:`ControllerMetrics`); ``in_flight``: time per mode after it (and, with
+    ``stale_inputs`` and ``failsafe_reason``, the stale periods and time per failsafe
+    reason); ``failsafe_entries_t_s``: sim times [s] it went from active into failsafe (in
+    flight); ``failsafe_episodes``: the first ``max_changes`` failsafe episodes, start-up
+    included (``start_s``, ``end_s``: None if to the end, ``phase``);
+    ``changes``: the first ``max_changes`` mode changes as ``{'t_s', 'mode'}``.
     """
-    t = np.asarray(t, dtype=float)
-    order = np.argsort(t, kind='stable')
-    t, mode = t[order], np.asarray(mode)[order].astype(int)
-    names = [CONTROLLER_MODES.get(m, f'mode {m}') for m in mode.tolist()]
-    modes = {}
-    for name, d in zip(names, _dt(t)):
-        modes[name] = modes.get(name, 0.0) + float(d)
-    change = np.flatnonzero(np.diff(mode)) + 1
-    entries = [float(t[i]) for i in change if mode[i] == 2 and mode[i - 1] == 1]
-    return {'final_mode': names[-1], 'modes': modes, 'failsafe_s': modes.get('failsafe', 0.0),
-            'failsafe_entries_t_s': entries,
-            'changes': [{'t_s': float(t[i]), 'mode': names[i]} for i in change[:max_changes]]}
+    acc = ControllerMetrics(max_changes)
+    acc.add(t, mode, stale_inputs, failsafe_reason)
+    return acc.result()
+
+
+class FlightMetrics:
+    """All of a bag's metrics, from its chunks in bag order (what :func:`summarize` returns).
+
+    ``source``: ``'ground_truth'`` (:meth:`add_trajectory` takes the resampled
+    ``trajectory.csv`` rows) or ``'estimate'`` (attitude from :meth:`add_attitude`,
+    actuators from :meth:`add_command`). ``setpoint``: ``'stream'`` (the bag's
+    ``/trt/setpoint`` through :meth:`add_setpoint`), a Scenario, or None. ``windows``
+    default to the scenario's. Controller status through :meth:`add_status`.
+    """
+
+    def __init__(self, source='ground_truth', scenario=None, windows=(), setpoint=None,
+                 thrust_max=THRUST_MAX_N, tilt_limit=TILT_LIMIT_RAD):
+        if scenario is not None and not windows:
+            windows = scenario.windows()
+        self.source = source
+        self.trajectory = TrajectoryMetrics(windows, setpoint, thrust_max, tilt_limit)
+        self.attitude = AttitudeMetrics(windows)
+        self.actuators = ActuatorMetrics(thrust_max, tilt_limit)
+        self.controller = ControllerMetrics()
+        self._att_span = None
+
+    def add_trajectory(self, rows):
+        """Resampled ground truth rows (``bagio.Resampler``)."""
+        self.trajectory.add(rows)
+
+    def add_setpoint(self, series):
+        """A ``/trt/setpoint`` chunk (a :class:`bagio.Series`)."""
+        if (self.source == 'ground_truth' and len(series) and 'altitude' in series
+                and 'altitude_hold' in series):
+            self.trajectory.add_setpoint(series.t, series['altitude'], series['altitude_hold'])
+
+    def add_attitude(self, series):
+        """A ``/trt/attitude`` chunk (used when the bag has no ground truth)."""
+        if self.source == 'estimate' and len(series) and 'euler.x' in series:
+            self.attitude.add(series.t, series['euler.x'], series['euler.y'], series['euler.z'])
+            t0 = self._att_span[0] if self._att_span else float(series.t[0])
+            self._att_span = (t0, float(series.t[-1]))
+
+    def add_command(self, series):
+        """A ``/trt/actuator_command`` chunk (used when the bag has no ground truth)."""
+        if self.source == 'estimate' and len(series) and 'thrust' in series:
+            self.actuators.add(series.t, series['thrust'], series['tilt'])
+
+    def add_status(self, series):
+        """A ``/trt/controller_status`` chunk."""
+        if len(series) and 'mode' in series:
+            self.controller.add(series.t, series['mode'], series.fields.get('stale_inputs'),
+                                series.fields.get('failsafe_reason'),
+                                series.fields.get('rejected_inputs'))
+
+    def result(self):
+        """The metrics dict (see :func:`summarize`)."""
+        if self.source == 'ground_truth':
+            out = {'source': 'ground_truth'}
+            out.update(self.trajectory.result())
+        else:
+            out = {'source': 'estimate'}
+            if self._att_span is not None:
+                out['duration_s'] = self._att_span[1] - self._att_span[0]
+                out.update(self.attitude.result())
+            actuators = self.actuators.result()
+            if actuators['max_thrust_n'] is not None:
+                out.update(actuators)
+        controller = self.controller.result()
+        if controller is not None:
+            out['controller'] = controller
+        return out
 
 
 def summarize(series, windows=(), scenario=None, thrust_max=THRUST_MAX_N,
@@ -236,37 +835,21 @@ def summarize(series, windows=(), scenario=None, thrust_max=THRUST_MAX_N,
     ``/trt/setpoint`` if recorded, else ``scenario``. ``windows`` default to the scenario's.
     With ``/trt/controller_status``: ``controller`` (:func:`controller_metrics`).
     """
-    out = _summarize(series, windows, scenario, thrust_max, tilt_limit)
-    status = series.get(CONTROLLER_STATUS)
-    if status is not None and len(status) and 'mode' in status:
-        out['controller'] = controller_metrics(status.t, status['mode'])
-    return out
-
-
-def _summarize(series, windows, scenario, thrust_max, tilt_limit):
     from trt_bringup.bagio import GROUND_TRUTH, trajectory
-    if scenario is not None and not windows:
-        windows = scenario.windows()
+
     gt = series.get(GROUND_TRUTH)
     sp = series.get('/trt/setpoint')
-    if gt is not None and len(gt) > 1:
-        traj = trajectory(gt)
-        setpoint = None
-        if sp is not None and len(sp) and 'altitude' in sp:
-            order = np.argsort(sp.t, kind='stable')
-            setpoint = (sp.t[order], sp['altitude'][order], sp['altitude_hold'][order])
-        elif scenario is not None:
-            setpoint = scenario_setpoint_series(scenario, traj[:, 0])
-        out = {'source': 'ground_truth'}
-        out.update(trajectory_metrics(traj, windows, setpoint, thrust_max, tilt_limit))
-        return out
-    out = {'source': 'estimate'}
-    att = series.get('/trt/attitude')
-    if att is not None and len(att) > 1:
-        out['duration_s'] = float(att.t[-1] - att.t[0])
-        out.update(attitude_metrics(att.t, att['euler.x'], att['euler.y'], att['euler.z'],
-                                    windows))
-    cmd = series.get('/trt/actuator_command')
-    if cmd is not None and len(cmd) > 1:
-        out.update(actuator_metrics(cmd.t, cmd['thrust'], cmd['tilt'], thrust_max, tilt_limit))
-    return out
+    has_sp = sp is not None and len(sp) > 0 and 'altitude' in sp
+    acc = FlightMetrics('ground_truth' if gt is not None and len(gt) > 1 else 'estimate',
+                        scenario, windows, 'stream' if has_sp else scenario, thrust_max,
+                        tilt_limit)
+    if has_sp:
+        acc.add_setpoint(sp)
+    if acc.source == 'ground_truth':
+        acc.add_trajectory(trajectory(gt))
+    for topic, add in (('/trt/attitude', acc.add_attitude),
+                       ('/trt/actuator_command', acc.add_command),
+                       (CONTROLLER_STATUS, acc.add_status)):
+        if series.get(topic) is not None:
+            add(series[topic])
+    return acc.result()

@@ -24,43 +24,111 @@ def make_outputs(bag_dir, out_dir, scenario=None, title=''):
     'metrics', 'repaired', 'end_s', 'late_topics'}`` (``end_s``: the latest time [s] of the
     decoded topics; ``late_topics``: :func:`late_topics`), and ``notes`` on what is missing.
     ``ValueError`` if ``bag_dir`` is missing or not a bag.
+
+    The bag is read once, as a stream (:func:`bagio.iter_bag`): the CSV is written, the metrics
+    (:class:`metrics.FlightMetrics`) and the plots' data (:class:`envelope.Envelope`, a
+    bounded picture of each signal) are gathered as the chunks come, so the memory this takes
+    does not grow with the flight's length.
     """
-    bag_dir = pathlib.Path(bag_dir)
+    from trt_bringup.envelope import Envelope
     from trt_bringup.recorder import needs_repair
+
+    bag_dir = pathlib.Path(bag_dir)
     repaired = bag_dir.is_dir() and any(bag_dir.glob('*.mcap')) and needs_repair(bag_dir)
     info = bagio.bag_info(bag_dir)
-    series = bagio.read_bag(bag_dir, topics=PLOT_TOPICS)
+    counts = {t: v['count'] for t, v in info['topics'].items()}
+    source = 'ground_truth' if counts.get(bagio.GROUND_TRUTH, 0) > 1 else 'estimate'
+    flight = metrics.FlightMetrics(
+        source, scenario, setpoint='stream' if counts.get(SETPOINT) else scenario)
     out_dir = pathlib.Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
+    csv = bagio.TrajectoryCsv(out_dir / 'trajectory.csv')
+    resampler = bagio.Resampler()
+    plots = {name: Envelope() for name in ('trajectory', SETPOINT, ATTITUDE, COMMAND)}
+    span = {}                                  # topic -> [first, last] time [s]
+
+    def rows(r):
+        csv.write(r)
+        flight.add_trajectory(r)
+        plots['trajectory'].add(r)
+
+    try:
+        for chunk in bagio.iter_bag(bag_dir, topics=PLOT_TOPICS):
+            if len(chunk):
+                lo, hi = float(np.min(chunk.t)), float(np.max(chunk.t))
+                old = span.setdefault(chunk.topic, [lo, hi])
+                span[chunk.topic] = [min(old[0], lo), max(old[1], hi)]
+            if chunk.topic == bagio.GROUND_TRUTH and source == 'ground_truth':
+                rows(resampler.add(chunk))
+            elif chunk.topic == SETPOINT:
+                flight.add_setpoint(chunk)
+                _envelope(plots[SETPOINT], chunk, ('roll', 'pitch'))
+            elif chunk.topic == ATTITUDE:
+                flight.add_attitude(chunk)
+                if source == 'estimate':
+                    _envelope(plots[ATTITUDE], chunk, ('euler.x', 'euler.y', 'euler.z'))
+            elif chunk.topic == COMMAND:
+                flight.add_command(chunk)
+                if source == 'estimate':
+                    _envelope(plots[COMMAND], chunk, ('tilt', 'thrust'))
+            elif chunk.topic == metrics.CONTROLLER_STATUS:
+                flight.add_status(chunk)
+        if source == 'ground_truth':
+            rows(resampler.finish())
+    finally:
+        csv.close()
     files = []
     notes = []
-    gt = series.get(bagio.GROUND_TRUTH)
-    if gt is not None and len(gt) > 1:
-        csv = out_dir / 'trajectory.csv'
-        bagio.write_trajectory_csv(gt, csv)
-        files.append(str(csv))
+    if csv.rows:
+        files.append(str(csv.path))
     else:
         notes.append('no /trt/ground_truth: trajectory.csv, position panel and 3D path skipped')
     from trt_bringup import plotting  # (matplotlib: not for every trt command)
 
-    files += [str(p) for p in plotting.plot_all(series, out_dir / 'plots', title)]
-    late = late_topics(series)
+    files += [str(p) for p in plotting.plot_all(
+        _plot_series(plots), out_dir / 'plots', title, traj=plots['trajectory'].rows(),
+        path=plots['trajectory'].first_rows())]
+    late = late_topics({t: s[0] for t, s in span.items()})
     if late:
         notes.append('topics that start later than the others (their recorder or publisher '
                      'came late; metrics cover only what was recorded): '
                      + ', '.join(f'{t} at {x:.2f} s' for t, x in late.items()))
     result = {
         'bag': str(bag_dir),
-        'end_s': max((float(np.max(s.t)) for s in series.values() if len(s)), default=None),
+        'end_s': max((s[1] for s in span.values()), default=None),
         'late_topics': late,
         'repaired': bool(repaired),
         'files': files,
         'topics': info['topics'],
-        'metrics': metrics.summarize(series, scenario=scenario),
+        'metrics': flight.result(),
     }
     if notes:
         result['notes'] = notes
     return result
+
+
+SETPOINT, ATTITUDE, COMMAND = '/trt/setpoint', '/trt/attitude', '/trt/actuator_command'
+
+
+def _envelope(envelope, chunk, keys):
+    """Add a chunk's ``keys`` columns (scalars or N x k arrays) to a plot envelope."""
+    if len(chunk) and all(k in chunk for k in keys):
+        envelope.add(np.column_stack([chunk.t] + [np.asarray(chunk[k], dtype=float)
+                                                  for k in keys]))
+
+
+def _plot_series(plots):
+    """The envelopes as the :class:`bagio.Series` the plots draw (topics that have rows)."""
+    layout = {SETPOINT: {'roll': 1, 'pitch': 2},
+              ATTITUDE: {'euler.x': 1, 'euler.y': 2, 'euler.z': 3},
+              COMMAND: {'tilt': slice(1, 4), 'thrust': slice(4, 7)}}
+    out = {}
+    for topic, columns in layout.items():
+        r = plots[topic].rows()
+        if r is not None:
+            out[topic] = bagio.Series(topic, '', r[:, 0], r[:, 0],
+                                      {k: r[:, i] for k, i in columns.items()})
+    return out
 
 
 #: A decoded topic whose first message comes this much [s] after the earliest one's is late.
@@ -70,12 +138,14 @@ LATE_S = 0.5
 def late_topics(series):
     """``{topic: first time [s]}`` of the decoded topics that start :data:`LATE_S` late.
 
+    ``series``: ``{topic: Series}`` (``bagio.read_bag``) or ``{topic: first time [s]}``.
     In a ``trt fly`` or ``sim.launch.py`` bag every topic starts at 0 (the plant is held until
     the recorder hears every node); a graph recorded otherwise (``ros2 bag record`` started
     after the nodes) can lose the first seconds of some topics. Topics published at a rate under
     1 / LATE_S, or only on change, would show up here too; the graph's are all faster.
     """
-    first = {t: float(np.min(s.t)) for t, s in series.items() if len(s)}
+    first = {t: float(s) if isinstance(s, (int, float)) else float(np.min(s.t))
+             for t, s in series.items() if isinstance(s, (int, float)) or len(s)}
     if not first:
         return {}
     start = min(first.values())

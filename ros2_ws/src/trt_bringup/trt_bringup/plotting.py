@@ -29,12 +29,14 @@ def _panel(ax, t, columns, labels, ylabel):
     ax.legend(loc='upper right', fontsize='small', ncol=len(columns))
 
 
-def _panels_from_series(series):
+def _panels_from_series(series, traj=None):
     """List of (title, t, columns, labels, ylabel) for the panels the data supports."""
     panels = []
     gt = series.get(GROUND_TRUTH)
-    if gt is not None and len(gt) > 1:
-        tr = trajectory(gt)
+    if traj is None and gt is not None and len(gt) > 1:
+        traj = trajectory(gt)
+    if traj is not None and len(traj) > 1:
+        tr = traj
         t = tr[:, 0]
         panels.append(('Position', t, tr[:, 1:4].T, ('x', 'y', 'z'), 'position [m]'))
         panels.append(('Attitude', t, np.degrees(tr[:, 4:7]).T, ('roll', 'pitch', 'yaw'),
@@ -58,12 +60,14 @@ def _panels_from_series(series):
     return panels
 
 
-def plot_flight(series, out_dir, title=''):
+def plot_flight(series, out_dir, title='', traj=None):
     """Write ``flight.png`` (fig. 6.1 layout) into ``out_dir``; returns its path or None.
 
-    ``series``: ``bagio.read_bag`` output. None if the bag has nothing to plot.
+    ``series``: ``bagio.read_bag`` output (or its :mod:`~trt_bringup.envelope` of a long
+    flight); ``traj``: the ``trajectory.csv`` rows to plot instead of resampling the ground
+    truth. None if the bag has nothing to plot.
     """
-    panels = _panels_from_series(series)
+    panels = _panels_from_series(series, traj)
     if not panels:
         return None
     out_dir = pathlib.Path(out_dir)
@@ -92,12 +96,17 @@ def plot_flight(series, out_dir, title=''):
     return path
 
 
-def plot_path_3d(series, out_dir, title=''):
-    """Write ``path3d.png`` (ground-truth path, world frame z up); None without ground truth."""
+def plot_path_3d(series, out_dir, title='', path=None):
+    """Write ``path3d.png`` (ground-truth path, world frame z up); None without ground truth.
+
+    ``path``: ``trajectory.csv`` rows to draw instead of resampling the ground truth.
+    """
     gt = series.get(GROUND_TRUTH)
-    if gt is None or len(gt) < 2:
+    if path is None and gt is not None and len(gt) > 1:
+        path = trajectory(gt)
+    if path is None or len(path) < 2:
         return None
-    tr = trajectory(gt)
+    tr = path
     out_dir = pathlib.Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     fig = plt.figure(figsize=(7, 6))
@@ -117,7 +126,10 @@ def plot_path_3d(series, out_dir, title=''):
     return path
 
 
-def plot_all(series, out_dir, title=''):
-    """Write every plot the data supports into ``out_dir``; returns the list of paths."""
-    return [p for p in (plot_flight(series, out_dir, title), plot_path_3d(series, out_dir, title))
-            if p is not None]
+def plot_all(series, out_dir, title='', traj=None, path=None):
+    """Write every plot the data supports into ``out_dir``; returns the list of paths.
+
+    ``traj``, ``path``: rows for the time panels and the 3D path (see :func:`plot_flight`).
+    """
+    return [p for p in (plot_flight(series, out_dir, title, traj),
+                        plot_path_3d(series, out_dir, title, path)) if p is not None]

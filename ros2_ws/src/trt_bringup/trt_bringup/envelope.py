@@ -1,0 +1,117 @@
+"""A bounded picture of a long signal for plotting: per-bucket minimum, maximum and first row.
+
+A 10-minute flight is 60,000 rows of ``trajectory.csv``, a day 8.6 million; a plot 1,100
+pixels wide shows at most a few thousand points of it. :class:`Envelope` takes rows in
+chunks (first column time, then any number of value columns) and keeps at most about
+``2 * max_buckets`` buckets of consecutive rows: for each, the first and the last row and
+the per-column minimum and maximum. When there are too many buckets, neighbours merge (the
+bucket width doubles), so the memory stays bounded and every peak survives. :meth:`rows` gives
+the plot: each bucket's minimum at its first time and maximum at its last time (one row per
+bucket of one row: short flights are plotted as they are); :meth:`first_rows` the first row
+of each bucket and the very last row (a path in space, where mixing columns would draw points
+never flown).
+"""
+
+import numpy as np
+
+#: Buckets kept at least (up to twice as many): rows of a flight longer than this are merged.
+MAX_BUCKETS = 4000
+
+
+class Envelope:
+    """Per-bucket first row, minimum, maximum and last row of a stream of rows."""
+
+    def __init__(self, max_buckets=MAX_BUCKETS):
+        self.max_buckets = int(max_buckets)
+        self.width = 1                    # rows per full bucket
+        self._first = []                  # arrays (B, k) of full buckets, in order
+        self._min = []
+        self._max = []
+        self._last = []
+        self._count = []                  # rows in each bucket (B,)
+        self._buckets = 0
+        self._part = None                 # rows of the bucket being filled (n < width, k)
+
+    def add(self, rows):
+        """Take a chunk of rows (N x k, time in column 0, in time order)."""
+        rows = np.asarray(rows, dtype=float)
+        if not len(rows):
+            return
+        if self._part is not None:
+            rows = np.vstack([self._part, rows])
+            self._part = None
+        w = self.width
+        n = len(rows) // w * w
+        if n:
+            full = rows[:n].reshape(-1, w, rows.shape[1])
+            self._append(full[:, 0], full.min(axis=1), full.max(axis=1), full[:, -1],
+                         np.full(len(full), w))
+        if n < len(rows):
+            self._part = rows[n:]
+        while self._buckets > 2 * self.max_buckets:
+            self._merge()
+
+    def _append(self, first, lo, hi, last, count):
+        self._first.append(first)
+        self._min.append(lo)
+        self._max.append(hi)
+        self._last.append(last)
+        self._count.append(count)
+        self._buckets += len(first)
+
+    def _arrays(self):
+        if not self._first:
+            return None
+        out = [np.concatenate(a) for a in (self._first, self._min, self._max, self._last,
+                                           self._count)]
+        self._first, self._min, self._max, self._last, self._count = ([a] for a in out)
+        return out
+
+    def _merge(self):
+        """Halve the buckets: each pair becomes one (an odd last one stays as it is)."""
+        first, lo, hi, last, count = self._arrays()
+        m = len(first) // 2 * 2
+        merged = (first[0:m:2], np.minimum(lo[0:m:2], lo[1:m:2]),
+                  np.maximum(hi[0:m:2], hi[1:m:2]), last[1:m:2], count[0:m:2] + count[1:m:2])
+        rest = (first[m:], lo[m:], hi[m:], last[m:], count[m:])
+        self._first, self._min, self._max, self._last, self._count = (
+            [a, b] for a, b in zip(merged, rest))
+        self._buckets = len(merged[0]) + len(rest[0])
+        self.width *= 2
+
+    def _all(self):
+        """All buckets, the partial one included: (first, min, max, last, count)."""
+        arrays = self._arrays()
+        if self._part is not None:
+            p = self._part
+            extra = (p[:1], p.min(axis=0)[None], p.max(axis=0)[None], p[-1:],
+                     np.array([len(p)]))
+            arrays = extra if arrays is None else [np.concatenate([a, b])
+                                                   for a, b in zip(arrays, extra)]
+        return arrays
+
+    def rows(self):
+        """Rows to plot against time (see the module docstring); None without rows."""
+        arrays = self._all()
+        if arrays is None:
+            return None
+        first, lo, hi, last, count = arrays
+        single = count == 1
+        lo_rows, hi_rows = lo.copy(), hi.copy()
+        lo_rows[:, 0] = first[:, 0]
+        hi_rows[:, 0] = last[:, 0]
+        pairs = np.stack([lo_rows, hi_rows], axis=1)              # (B, 2, k)
+        keep = np.ones((len(first), 2), bool)
+        keep[single, 1] = False
+        pairs[single, 0] = first[single]
+        return pairs[keep]
+
+    def first_rows(self):
+        """The first row of each bucket and the last row seen; None without rows."""
+        arrays = self._all()
+        if arrays is None:
+            return None
+        first, last = arrays[0], arrays[3]
+        if np.array_equal(first[-1], last[-1]):
+            return first
+        return np.vstack([first, last[-1:]])
