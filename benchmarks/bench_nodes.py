@@ -39,6 +39,8 @@ def run(periods=4000):
 
     with tempfile.TemporaryDirectory() as tmp:
         params = fly.run_parameters(scenario.load('hover'), out_dir=tmp)
+        # no setpoint mapper in this loop: the controller's default hover setpoint stays fresh
+        params['controller']['setpoint_timeout_s'] = 3600.0
         ctx = rclpy.Context()
         rclpy.init(context=ctx, domain_id=int(os.environ.get('ROS_DOMAIN_ID', '0')))
         nodes = []
@@ -67,9 +69,17 @@ def _loop(periods, plant, est, ctl, rec, out):
     names = ('plant', 'estimator', 'controller', 'recorder')
     total = dict.fromkeys(names, 0)
     warm = periods // 2
+    from rclpy.time import Time
+
+    from trt_common.messages import clock_to_ns
+
+    sim_clock = est.get_clock()                        # the estimator checks stamps by it
     plant.resume()                                     # publishes period 0
     period, out[:] = list(out), []
     for k in range(periods):
+        for topic, data in period:                     # (what its time source would do)
+            if topic == '/clock':
+                sim_clock.set_ros_time_override(Time(nanoseconds=clock_to_ns(data)))
         t0 = clock()
         for topic, data in period:                     # the controller's other inputs
             if topic == '/clock':

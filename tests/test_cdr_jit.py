@@ -45,7 +45,8 @@ def test_readers_read_what_the_codec_reads(frame):
         a.header.frame_id = frame
         ref = ccv.attitude_to_arrays(serialize_message(a))
         assert att.read(serialize_message(a)) == t == ref[0]
-        assert att.sample.tolist() == [*ref[1], *ref[2], 1.0 if ref[3] else 0.0]
+        np.testing.assert_array_equal(att.sample, [*ref[1], *ref[2], 1.0 if ref[3] else 0.0])
+        assert np.isnan(att.sample[:6]).all() != ref[3]     # an invalid estimate is NaN
         c = cv.actuator_command_msg(t, np.abs(v[:3]), v[3:], armed=k % 3 != 0)
         c.header.frame_id = frame
         u, armed, t_ref = cv.actuator_command_to_u(serialize_message(c))

@@ -42,7 +42,12 @@ class Probe(Node):
 
 
 def _ideal_loop(ctx, **ctrl_params):
+    """Plant (ideal sensors) and controller on ground truth, and a probe.
+
+    There is no setpoint source, so the setpoint timeout is long unless a test sets it.
+    """
     plant = PlantNode(context=ctx, parameter_overrides=[Parameter('ideal_sensors', value=True)])
+    ctrl_params.setdefault('setpoint_timeout_s', 60.0)
     params = SIM_TIME + [Parameter('attitude_source', value='ground_truth')]
     params += [Parameter(k, value=v) for k, v in ctrl_params.items()]
     ctrl = ControllerNode(context=ctx, parameter_overrides=params)
@@ -167,37 +172,73 @@ def test_stale_attitude_enters_the_failsafe_and_says_so():
         assert min(last.thrust) > 1.0 and max(abs(a) for a in last.tilt) < 0.05
 
 
-def test_estimator_node_drops_bad_samples_and_never_propagates_them():
-    """NaN and out-of-range IMU samples are counted; every published attitude is finite."""
+def _imu(t_ns, gyro=(0.001, -0.002, 0.0005), acc=(0.0, 0.0, 9.80665)):
+    msg = Imu()
+    msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(int(t_ns), 10**9)
+    msg.angular_velocity.x, msg.angular_velocity.y, msg.angular_velocity.z = gyro
+    msg.linear_acceleration.x, msg.linear_acceleration.y, msg.linear_acceleration.z = acc
+    return msg
+
+
+def test_estimator_node_answers_bad_samples_with_an_invalid_estimate():
+    """NaN and out-of-range IMU samples are counted and answered 'invalid' (NaN values).
+
+    Never the previous estimate with the new stamp; the filter is not moved by them.
+    """
     with ros_context() as ctx:
         est = EstimatorNode(context=ctx)
         probe = Probe(ctx)
         ex = make_executor(ctx, est, probe)
-        g = 9.80665
+        bad = {120: dict(gyro=(math.nan, 0.0, 0.0)), 130: dict(gyro=(math.inf, 0.0, 0.0)),
+               140: dict(acc=(0.0, 0.0, 1e4))}
         for k in range(160):
-            gyro = [0.001, -0.002, 0.0005]
-            acc = [0.0, 0.0, g]
-            if k in (120, 130):
-                gyro = [math.nan, 0.0, 0.0]
-            if k == 140:
-                acc = [0.0, 0.0, 1e4]
-            msg = Imu()
-            msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(k * 3_333_333, 10**9)
-            msg.angular_velocity.x, msg.angular_velocity.y, msg.angular_velocity.z = gyro
-            (msg.linear_acceleration.x, msg.linear_acceleration.y,
-             msg.linear_acceleration.z) = acc
-            probe.imu_pub.publish(msg)
+            probe.imu_pub.publish(_imu(k * 3_333_333, **bad.get(k, {})))
             spin_until(ex, lambda n=k: len(probe.attitude) > n, timeout_s=5)
         ex.shutdown()
         assert len(probe.attitude) == 160
-        assert est.core.dropped_samples == 3
-        assert probe.attitude[-1].dropped_samples == 3
+        assert est.core.dropped_samples == 3 and probe.attitude[-1].dropped_samples == 3
         assert not probe.attitude[50].calibrated and probe.attitude[-1].calibrated
-        for m in probe.attitude:
+        for k, m in enumerate(probe.attitude):
+            assert cv.stamp_ns(m.header.stamp) == k * 3_333_333
             vals = [m.euler.x, m.euler.y, m.euler.z, m.angular_velocity.x, m.orientation.w]
-            assert all(math.isfinite(v) for v in vals)
+            if k in bad or k < 99:                 # rejected, or calibrating
+                assert not m.valid and all(math.isnan(v) for v in vals), k
+            else:
+                assert m.valid and all(math.isfinite(v) for v in vals), k
         # Calibrated bias removed: the rates read ~0 after calibration.
         assert abs(probe.attitude[-1].angular_velocity.y) < 1e-9
+
+
+def test_estimator_node_rejects_a_future_stamp_without_adopting_it():
+    """A sample stamped 100 s ahead of the node's clock is dropped; later samples still count.
+
+    (The node runs on sim time here; the probe plays the plant's /clock.)
+    """
+    from rosgraph_msgs.msg import Clock
+
+    with ros_context() as ctx:
+        est = EstimatorNode(context=ctx, parameter_overrides=SIM_TIME)
+        probe = Probe(ctx)
+        clock = probe.create_publisher(Clock, '/clock', GRAPH_QOS)
+        ex = make_executor(ctx, est, probe)
+        period = 3_333_333
+        for k in range(130):
+            t = k * period
+            c = Clock()
+            c.clock.sec, c.clock.nanosec = divmod(t, 10**9)
+            clock.publish(c)
+            assert spin_until(ex, lambda t=t: est.get_clock().now().nanoseconds == t,
+                              timeout_s=5)
+            if k == 110:
+                probe.imu_pub.publish(_imu(t + 100 * 10**9))      # from the future
+            probe.imu_pub.publish(_imu(t))
+            assert spin_until(ex, lambda t=t: probe.attitude and cv.stamp_ns(
+                probe.attitude[-1].header.stamp) == t, timeout_s=5)
+        ex.shutdown()
+        assert est.imu.counts.future == 1 and est.core.dropped_samples == 1
+        stamps = [cv.stamp_ns(m.header.stamp) for m in probe.attitude]
+        assert stamps == [k * period for k in range(130)]    # every real sample answered
+        assert probe.attitude[-1].valid
 
 
 def test_setpoint_mapper_timer_publishes_only_when_no_frame_came():
@@ -254,7 +295,8 @@ def test_setpoint_mapper_node_maps_sticks_and_handles_rc_loss():
             Parameter('altitude_source', value='none')])
         probe = Probe(ctx)
         ex = make_executor(ctx, mapper, probe)
-        probe.rc_pub.publish(cv.rc_msg(0, [1.0, -0.5, 0.5, 0.2, 0.0, 0.0, 0.0, 1.0]))
+        now = mapper.get_clock().now().nanoseconds
+        probe.rc_pub.publish(cv.rc_msg(now, [1.0, -0.5, 0.5, 0.2, 0.0, 0.0, 0.0, 1.0]))
         assert spin_until(ex, lambda: any(abs(s.roll - 0.3) < 1e-9 for s in probe.setpoints))
         sp = next(s for s in probe.setpoints if abs(s.roll - 0.3) < 1e-9)
         assert sp.pitch == pytest.approx(-0.15)
@@ -266,3 +308,37 @@ def test_setpoint_mapper_node_maps_sticks_and_handles_rc_loss():
         lost = probe.setpoints[-1]
         assert mapper.core.rc_lost
         assert lost.roll == 0.0 and lost.pitch == 0.0 and lost.thrust_scale < 1.0
+
+
+def test_setpoint_mapper_refuses_old_future_and_replayed_rc_frames():
+    """A frame stamped 2 s ago, one from the future and a replay are not a working link.
+
+    Each counts as an invalid frame: its sticks are not used, and with no fresh frame the RC-loss
+    action follows after rc_timeout as if they had not come.
+    """
+    from rclpy.serialization import serialize_message
+    with ros_context() as ctx:
+        mapper = SetpointMapperNode(context=ctx, parameter_overrides=[
+            Parameter('altitude_source', value='none'), Parameter('receiver.expo', value=0.0),
+            Parameter('receiver.deadband', value=0.0)])
+        now = [10**9]
+        mapper._now_ns = lambda: now[0]
+        sent = []
+        mapper._pub.publish = sent.append
+        sticks = [1.0, 0.0, 0.5, 0.0, 0.0, 0.0, 0.0, 1.0]
+        ms = 1_000_000
+
+        def frame(stamp_ns):
+            mapper._on_rc(serialize_message(cv.rc_msg(stamp_ns, sticks)))
+            return cv.setpoint_from_msg(sent[-1])
+
+        assert frame(now[0] - 2000 * ms).roll == 0.0          # 2 s old: not used
+        assert frame(now[0] + 1000 * ms).roll == 0.0          # 1 s ahead: not used
+        assert mapper.core.invalid_frames == 2 and mapper.rc.counts.future == 1
+        assert frame(now[0]).roll == pytest.approx(0.3)       # a fresh one is
+        for _ in range(1, 40):                                # then only replays of it
+            now[0] += 20 * ms
+            sp = frame(10**9)
+        assert mapper.rc.counts.repeat == 39
+        assert mapper.core.rc_lost and sp.roll == 0.0 and sp.thrust_scale < 1.0
+        mapper.destroy_node()

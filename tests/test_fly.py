@@ -76,8 +76,9 @@ def _check_columns(bag, monkeypatch):
         s = slow[topic]
         assert f.fields.keys() == s.fields.keys(), topic
         assert np.array_equal(f.t, s.t) and np.array_equal(f.log_t, s.log_t), topic
-        for key, v in s.fields.items():
-            assert f[key].dtype == v.dtype and np.array_equal(f[key], v), (topic, key)
+        for key, v in s.fields.items():               # (an invalid estimate is NaN)
+            assert f[key].dtype == v.dtype and np.array_equal(
+                f[key], v, equal_nan=v.dtype.kind in 'fc'), (topic, key)
 
 
 def test_realtime_flight_answers_every_sample_and_loses_nothing(domain, tmp_path):

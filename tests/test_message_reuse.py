@@ -48,10 +48,15 @@ def test_control_writers_equal_fresh_messages():
     for i in range(50):
         t = int(rng.integers(0, 10**12))
         q, e, w = rng.normal(size=4), rng.normal(size=3), rng.normal(size=3)
-        data = att.write(t, q, e, w, i % 2 == 0, i)
-        assert deserialize_message(data, Attitude) == ccv.attitude_msg(t, q, e, w, i % 2 == 0, i)
-        t2, e2, w2, cal = ccv.attitude_to_arrays(data)
-        assert (t2, cal) == (t, i % 2 == 0) and np.array_equal(e2, e) and np.array_equal(w2, w)
+        data = att.write(t, q, e, w, True, i)
+        assert deserialize_message(data, Attitude) == ccv.attitude_msg(t, q, e, w, True, i)
+        t2, e2, w2, valid = ccv.attitude_to_arrays(data)
+        assert (t2, valid) == (t, True) and np.array_equal(e2, e) and np.array_equal(w2, w)
+        # invalid (calibrating, or a rejected sample): NaN values, flags as given
+        calibrated = i % 2 == 0
+        m = deserialize_message(att.write(t, q, e, w, calibrated, i, valid=False), Attitude)
+        assert (m.calibrated, m.valid, m.dropped_samples) == (calibrated, False, i)
+        assert np.isnan([m.orientation.w, m.euler.x, m.angular_velocity.z]).all()
         f, a = rng.uniform(0, 6, 3), rng.normal(size=3)
         data = cmd.write(t, f, a, armed=i % 3 != 0)
         assert (deserialize_message(data, ActuatorCommand)
@@ -62,7 +67,8 @@ def test_control_writers_equal_fresh_messages():
         st = CoreStatus(mode=i % 3, state_error=rng.normal(size=n), integral=rng.normal(size=3),
                         saturated=rng.random(6) < 0.5, anti_windup_active=i % 2 == 1,
                         gain_set=f'set-{i}', gain_version=i, altitude_error=float(e[0]),
-                        stale_inputs=i * 7, thrust_scale=1.0)
+                        stale_inputs=i * 7, thrust_scale=1.0, failsafe_reason=i % 8,
+                        rejected_inputs=3 * i, altitude_stale=i % 5 == 0)
         assert (deserialize_message(status.write(t, st), ControllerStatus)
                 == ccv.status_msg(t, st))
         sp = Setpoint(roll=e[0], pitch=e[1], yaw_rate=e[2], thrust_scale=float(f[0]),
@@ -76,6 +82,6 @@ def test_control_writers_equal_fresh_messages():
         assert all(type(v) is float for v in frame[2])
         t4, valid, arr = ccv.rc_to_arrays(deserialize_message(data, RcInput))
         assert (t4, valid) == frame[:2] and np.array_equal(arr, channels)
-        data = setpoint.write(t, sp)
-        assert deserialize_message(data, SetpointMsg) == ccv.setpoint_msg(t, sp)
+        data = setpoint.write(t, sp, rc_lost=i % 3 == 0)
+        assert deserialize_message(data, SetpointMsg) == ccv.setpoint_msg(t, sp, i % 3 == 0)
         assert ccv.setpoint_from_msg(data) == ccv.setpoint_from_msg(ccv.setpoint_msg(t, sp))

@@ -61,7 +61,7 @@ def write_bag(path, duration=4.0, rate=300.0, ground_truth=True, wall_offset=0.0
             header=_hdr(t + wall_offset),
             orientation=T['geometry_msgs/msg/Quaternion'](x=0.0, y=0.0, z=0.0, w=1.0),
             euler=_v3(*s['euler']), angular_velocity=_v3(*s['rates']), calibrated=True,
-            dropped_samples=0)
+            valid=True, dropped_samples=0)
         w.add_topic('/trt/attitude', 'trt_msgs/msg/Attitude')
         w.write('/trt/attitude', ts, TS.serialize_cdr(att, 'trt_msgs/msg/Attitude'))
         cmd = T['trt_msgs/msg/ActuatorCommand'](header=_hdr(t + wall_offset),
@@ -74,7 +74,7 @@ def write_bag(path, duration=4.0, rate=300.0, ground_truth=True, wall_offset=0.0
             sp = T['trt_msgs/msg/Setpoint'](
                 header=_hdr(t + wall_offset), roll=0.0, pitch=0.0, yaw_rate=0.0,
                 thrust_scale=1.0, forward=0.0, sideways=0.0, altitude_hold=t >= 2.0,
-                altitude=1.2)
+                altitude=1.2, rc_lost=False)
             w.add_topic('/trt/setpoint', 'trt_msgs/msg/Setpoint')
             w.write('/trt/setpoint', ts, TS.serialize_cdr(sp, 'trt_msgs/msg/Setpoint'))
     w.close()

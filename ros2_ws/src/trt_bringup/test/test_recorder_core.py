@@ -26,7 +26,7 @@ def _setpoint(i):
     tm = TS.types['builtin_interfaces/msg/Time']
     msg = cls(header=hdr(stamp=tm(sec=i // 100, nanosec=(i % 100) * 10_000_000), frame_id='f'),
               roll=0.001 * i, pitch=-0.002 * i, yaw_rate=0.0, thrust_scale=1.0, forward=0.0,
-              sideways=0.0, altitude_hold=bool(i % 2), altitude=2.0)
+              sideways=0.0, altitude_hold=bool(i % 2), altitude=2.0, rc_lost=False)
     return TS.serialize_cdr(msg, 'trt_msgs/msg/Setpoint')
 
 

@@ -229,7 +229,7 @@ def python_stack(ctx, params):
 
 def fly(scenario, out_dir=None, seed=0, ideal_sensors=False, realtime=False, processes=False,
         effects=None, progress=False, kill=None, duration=None, stack=python_stack,
-        params_hook=None, dds=False):
+        params_hook=None, dds=False, faults=()):
     """Fly ``scenario`` (a built-in name, YAML path or Scenario) and write the run's outputs.
 
     ``kill``: optional ``(node_name, t_sim_s)`` (``processes`` only): SIGKILL that node's process
@@ -238,6 +238,8 @@ def fly(scenario, out_dir=None, seed=0, ideal_sensors=False, realtime=False, pro
     optional ``f(params) -> None`` to adjust the per-node parameters (``trt hil`` uses both).
     ``dds``: composed, but every message through the middleware (no intra-process delivery,
     :mod:`trt_common.intra_process`); for comparison and for debugging the DDS path.
+    ``faults``: :class:`trt_bringup.faults.Fault` records (or their ``TOPIC:KIND@T0-T1``
+    text) injected into the composed graph (:mod:`trt_bringup.faults`).
     Returns the summary dict (also written to ``out_dir/summary.json``).
     """
     scn = scenario if isinstance(scenario, scenario_mod.Scenario) else scenario_mod.load(
@@ -255,6 +257,11 @@ def fly(scenario, out_dir=None, seed=0, ideal_sensors=False, realtime=False, pro
                          f'{scn.duration_s:g} s of sim time)')
     if dds and processes:
         raise ValueError('--dds is for the composed graph (--processes always uses DDS)')
+    from trt_bringup.faults import Fault, parse_fault
+
+    faults = tuple(f if isinstance(f, Fault) else parse_fault(f) for f in faults)
+    if faults and processes:
+        raise ValueError('--fault is for the composed graph (with --processes, --kill a node)')
     out = pathlib.Path(out_dir) if out_dir is not None else default_out_dir(scn.name)
     if out.exists() and any(out.iterdir()):
         raise ValueError(f'output directory {out} exists and is not empty')
@@ -268,7 +275,7 @@ def fly(scenario, out_dir=None, seed=0, ideal_sensors=False, realtime=False, pro
             run = _fly_processes(scn, params, Progress(scn.duration_s, progress), kill)
         else:
             run = _fly_composed(scn, params, Progress(scn.duration_s, progress), stack,
-                                intra_process=not dds)
+                                intra_process=not dds, faults=faults)
     except KeyboardInterrupt:
         print(f'trt fly: interrupted; the bag so far is in {out / "bag"} '
               f'(`trt plot {out / "bag"}` makes the plots and the CSV)', file=sys.stderr)
@@ -281,10 +288,15 @@ def fly(scenario, out_dir=None, seed=0, ideal_sensors=False, realtime=False, pro
     return summary
 
 
-def _fly_composed(scn, params, progress, stack, intra_process=True):
-    """All nodes in this process on one executor; returns run facts."""
+def _fly_composed(scn, params, progress, stack, intra_process=True, faults=()):
+    """All nodes in this process on one executor; returns run facts.
+
+    ``faults``: :class:`trt_bringup.faults.Fault` records injected on the composed nodes'
+    publishers (innermost the bus, then the counter, then the faults).
+    """
     import rclpy
 
+    from trt_bringup.faults import FaultInjector
     from trt_bringup.pilot_node import PilotNode
     from trt_bringup.recorder_node import RecorderNode
     from trt_common.node_params import make_executor, warm_logging
@@ -294,6 +306,7 @@ def _fly_composed(scn, params, progress, stack, intra_process=True):
     rclpy.init(context=ctx, domain_id=int(os.environ.get('ROS_DOMAIN_ID', '0')))
     nodes = []
     executor = bus = None
+    injector = FaultInjector(faults)
     try:
         plant_params = dict(params['plant'], start_paused=True)
         plant = PlantNode(context=ctx, parameter_overrides=_overrides(plant_params))
@@ -319,6 +332,8 @@ def _fly_composed(scn, params, progress, stack, intra_process=True):
             bus = IntraProcess(executor)
             bus.attach(nodes)
         counter = PublishCounter(nodes, bus)
+        if faults:
+            injector.attach(nodes)
         wait_for_graph(executor, nodes)
         recorder.register_topics()             # not at the first period's messages
         warm_logging()
@@ -359,8 +374,10 @@ def _fly_composed(scn, params, progress, stack, intra_process=True):
                                            'mode_name', 'none'),
                 'executor': type(executor).__name__,
                 'intra_process': None if bus is None else {
-                    'delivered': bus.delivered, 'published_dds': bus.published_dds}}
+                    'delivered': bus.delivered, 'published_dds': bus.published_dds},
+                'faults': injector.counts}
     finally:
+        injector.close()
         # Nothing of this run may outlive it: its executor, kept alive by the bus's reference
         # cycle, slowed a later --realtime flight in the same process to 4 to 5 ms per
         # 3.33 ms period (bench_fly.py runs one after the other); closing the bus or shutting

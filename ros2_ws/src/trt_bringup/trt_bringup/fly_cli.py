@@ -27,7 +27,8 @@ def _fly(args):
             args.scenario, out_dir=args.out, seed=args.seed, ideal_sensors=args.ideal_sensors,
             realtime=args.realtime, processes=args.processes,
             effects=fly_mod.parse_effects(args.effects), progress=not args.json,
-            kill=_parse_kill(args.kill), duration=args.duration, dds=args.dds)
+            kill=_parse_kill(args.kill), duration=args.duration, dds=args.dds,
+            faults=args.fault)
     except RuntimeError as exc:          # a node process exited, the graph did not start
         raise CommandFailed(exc) from None
     return report(summary, render_table(summary))
@@ -102,4 +103,8 @@ def register(subparsers):
                         'listens)')
     p.add_argument('--kill', default=None, metavar='NODE@T',
                    help='fault injection (--processes): SIGKILL NODE at sim time T s')
+    p.add_argument('--fault', action='append', default=[], metavar='TOPIC:KIND@T0-T1',
+                   help='fault injection (composed graph): KIND nan, huge, future, past or '
+                        'silent on TOPIC (imu, attitude, setpoint, rc, actuator_command, baro, '
+                        'mag) for messages stamped T0 to T1 s; repeatable')
     p.set_defaults(func=_fly)

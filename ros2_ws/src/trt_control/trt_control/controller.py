@@ -6,9 +6,13 @@ firmware of Appendix C does it, at a fixed rate (300 Hz, ``dt = 1 / loop_hz``). 
 
 1. A gain set handed to :meth:`Controller.set_gains` since the last call replaces the active one
    now (atomic reference swap between two cycles; ``gain_version`` += 1).
-2. Staleness: the attitude is *stale* when its age ``t - t_att`` exceeds
-   ``(stale_periods - 0.5) / loop_hz`` (no new attitude for ``stale_periods`` periods, half a
-   period of jitter allowed) -> failsafe (step 5).
+2. Inputs. An attitude is *usable* when all six entries are finite, the angles within
+   ``+-pi`` and the rates within ``+-max_rate`` (the gyro's range); any other counts as none
+   (and in ``rejected_inputs``). The attitude is *stale* when the age ``t - t_att`` of the last
+   usable one exceeds ``(stale_periods - 0.5) / loop_hz`` (none for ``stale_periods`` periods,
+   half a period of jitter allowed) -> failsafe (step 5, reason ``FAILSAFE_ATTITUDE``). The
+   caller also says whether its setpoint is fresh (``setpoint_fresh``; the node's rule is
+   ``controller.setpoint_timeout_s``): a stale setpoint -> failsafe (``FAILSAFE_SETPOINT``).
 3. State error, firmware order ``e = [z_phi, z_theta, z_psi, e_phi, e_theta, e_psi, p, q, e_r]``::
 
        e_phi   = phi - SP.roll                  e_theta = theta - SP.pitch        [rad]
@@ -30,11 +34,13 @@ firmware of Appendix C does it, at a fixed rate (300 Hz, ``dt = 1 / loop_hz``). 
    Then ``F_i`` is clipped to ``[thrust_min, thrust_max]`` and ``a_i`` to ``+-tilt_limit``.
    Anti-windup (conditional integration): if any actuator was clipped, ``z`` keeps its old value
    (``z_cand`` is discarded) and ``anti_windup_active`` is reported; otherwise ``z = z_cand``.
-5. Failsafe (attitude stale): the attitude reference is level, rate setpoints zero and
-   feed-forward tilts zero; the attitude and rate terms are dropped (the last attitude is not
-   trusted) so ``v = u0 - K[:, :3] z`` keeps only the trim learned by the frozen integrators;
-   ``s`` ramps linearly from its last value to ``failsafe_thrust_scale`` (a slow descent) over
-   ``failsafe_ramp_s``; integrators and ``e_psi`` frozen. Fresh attitude returns to ACTIVE.
+5. Failsafe (attitude or setpoint stale, or step 4 gave a non-finite command: reason
+   ``FAILSAFE_OUTPUT``; the command is never non-finite): the attitude reference is level,
+   rate setpoints zero and feed-forward tilts zero; the attitude and rate terms are dropped
+   (the last attitude is not trusted) so ``v = u0 - K[:, :3] z`` keeps only the trim learned
+   by the frozen integrators; ``s`` ramps linearly from its last value to
+   ``failsafe_thrust_scale`` (a slow descent) over ``failsafe_ramp_s``; integrators and
+   ``e_psi`` frozen. Fresh inputs return to ACTIVE.
 6. Disarmed: thrust 0, tilt 0, integrators reset.
 
 The class is pure (no ROS, no clock): the caller passes ``t`` [s]. Steps 3 and 4 run in one
@@ -55,6 +61,17 @@ MODE_DISARMED = 0
 MODE_ACTIVE = 1
 MODE_FAILSAFE = 2
 MODE_NAMES = {MODE_DISARMED: 'disarmed', MODE_ACTIVE: 'active', MODE_FAILSAFE: 'failsafe'}
+# Failsafe reasons (bits of ControllerStatus.failsafe_reason, trt_msgs/ControllerStatus).
+FAILSAFE_ATTITUDE = 1       # no usable attitude for stale_periods periods
+FAILSAFE_SETPOINT = 2       # the caller's setpoint is stale
+FAILSAFE_OUTPUT = 4         # the control law gave a non-finite command
+FAILSAFE_REASONS = {FAILSAFE_ATTITUDE: 'attitude', FAILSAFE_SETPOINT: 'setpoint',
+                    FAILSAFE_OUTPUT: 'output'}
+
+
+def reason_names(bits):
+    """Names of the failsafe reasons set in ``bits`` (``['attitude', 'setpoint']``)."""
+    return [name for bit, name in FAILSAFE_REASONS.items() if int(bits) & bit]
 
 
 @dataclass
@@ -76,6 +93,11 @@ class Setpoint:
 
     #: Ranges of trt_msgs/Setpoint; values are clipped to them.
     RANGES = {'roll': 0.5, 'pitch': 0.5, 'yaw_rate': 2.0, 'forward': 0.87, 'sideways': 0.87}
+
+    def finite(self):
+        """True if every numeric field is finite (a setpoint with NaN or Inf is rejected)."""
+        return all(math.isfinite(float(getattr(self, name))) for name in (
+            'roll', 'pitch', 'yaw_rate', 'thrust_scale', 'forward', 'sideways', 'altitude'))
 
     def sanitized(self, fallback=None):
         """Copy with each field clipped to its range; a non-finite field takes ``fallback``'s."""
@@ -101,7 +123,8 @@ class ControllerConfig:
 
     loop_hz [Hz]; tilt_limit [rad] (sec. 2.1, 50 deg); thrust_min, thrust_max [N] per motor
     (fig. 2.2); stale_periods [-]; failsafe_thrust_scale [-]; failsafe_ramp_s [s];
-    integral_limit [rad s]; yaw_error_limit [rad].
+    integral_limit [rad s]; yaw_error_limit [rad]; max_rate [rad/s] (a larger attitude rate is
+    not usable: the gyro's range).
     """
 
     loop_hz: float = 300.0
@@ -113,6 +136,7 @@ class ControllerConfig:
     failsafe_ramp_s: float = 1.0
     integral_limit: float = 0.5
     yaw_error_limit: float = 0.5
+    max_rate: float = 34.91
 
     def __post_init__(self):
         """Validate ranges (ValueError)."""
@@ -128,6 +152,8 @@ class ControllerConfig:
             raise ValueError('failsafe_thrust_scale must be in [0, 2]')
         if self.failsafe_ramp_s < 0 or self.integral_limit <= 0 or self.yaw_error_limit <= 0:
             raise ValueError('failsafe_ramp_s >= 0, integral_limit > 0, yaw_error_limit > 0')
+        if not (math.isfinite(self.max_rate) and self.max_rate > 0):
+            raise ValueError('max_rate must be finite and > 0')
 
     @property
     def dt(self):
@@ -150,6 +176,9 @@ class ControllerStatus:
     stale_inputs: int
     thrust_scale: float
     t: float = 0.0
+    failsafe_reason: int = 0
+    rejected_inputs: int = 0
+    altitude_stale: bool = False
     extra: dict = field(default_factory=dict)
 
     @property
@@ -185,6 +214,7 @@ class Controller:
         # Load (or compile) the numba kernels now, on scratch arrays, not in the first period
         # (tens of milliseconds: a real-time period, or a lockstep timeout).
         finite6(np.zeros(6))
+        usable6(np.zeros(6), 1.0)
         active_kernel(np.zeros(3), np.zeros(6), np.zeros(5), self._packed, 0.0, 1.0,
                       np.zeros(N_OUT))
 
@@ -207,6 +237,7 @@ class Controller:
     def reset(self):
         """Clear integrators, yaw error, failsafe and staleness memory."""
         self.z = np.zeros(3)
+        self._z_saved = np.zeros(3)
         self.e_psi = 0.0
         self._t_att = None
         self._att6 = np.zeros(6)        # last usable [phi, theta, psi, p, q, r]
@@ -214,6 +245,9 @@ class Controller:
         self.u = self._out[O_U:O_U + NU]
         self._period = None             # (mode, altitude error, thrust scale, t) of it
         self.stale_inputs = 0
+        self.rejected_inputs = 0
+        self.failsafe_reason = 0
+        self.altitude_stale = False
         self._fs_t0 = None
         self._fs_s0 = 1.0
         self._last_scale = 1.0
@@ -257,15 +291,17 @@ class Controller:
         self.run_period(t, att, setpoint, altitude, attitude_time)
         return self.u.copy(), self.status()
 
-    def run_period(self, t, attitude, setpoint=None, altitude=None, attitude_time=None):
+    def run_period(self, t, attitude, setpoint=None, altitude=None, attitude_time=None,
+                   setpoint_fresh=True):
         """:meth:`update` without making objects; returns the mode.
 
         The results are left in ``u`` (6,) and the last period's fields (:meth:`status` builds
         the :class:`ControllerStatus` from them).
 
         ``attitude``: ``[phi, theta, psi, p, q, r]`` [rad, rad/s] float64 (6,), or None (no
-        new attitude; one with a NaN or Inf counts as none). The active
-        mode's arithmetic (steps 3 and 4) is one numba call, :func:`active_kernel`.
+        new attitude; one that is not usable, step 2, counts as none). ``setpoint_fresh``:
+        False when the caller's setpoint input is stale (failsafe). The active mode's
+        arithmetic (steps 3 and 4) is one numba call, :func:`active_kernel`.
         """
         cfg = self.config
         dt = cfg.dt
@@ -287,46 +323,74 @@ class Controller:
         if self._sp is None:
             self._sp = np.array([sp.roll, sp.pitch, sp.yaw_rate, sp.forward, sp.sideways])
 
-        if attitude is not None and finite6(attitude):
-            self._att6[:] = attitude
-            self._t_att = float(t if attitude_time is None else attitude_time)
+        if attitude is not None:
+            if usable6(attitude, cfg.max_rate):
+                self._att6[:] = attitude
+                self._t_att = float(t if attitude_time is None else attitude_time)
+            else:
+                self.rejected_inputs += 1
 
         out = self._out
         alt_err = 0.0
+        altitude_stale = False
+        reason = 0
+        if self._t_att is None or (t - self._t_att) > (cfg.stale_periods - 0.5) * dt:
+            reason |= FAILSAFE_ATTITUDE
+        if not setpoint_fresh:
+            reason |= FAILSAFE_SETPOINT
         if not self.armed:
             mode = MODE_DISARMED
             out[:] = 0.0
             scale = 0.0
-        elif self._t_att is None or (t - self._t_att) > (cfg.stale_periods - 0.5) * dt:
-            mode = MODE_FAILSAFE
-            self.stale_inputs += 1
-            if self._fs_t0 is None:
-                self._fs_t0, self._fs_s0 = t, self._last_scale
-            ramp = 1.0 if cfg.failsafe_ramp_s == 0 else min(
-                1.0, max(0.0, (t - self._fs_t0) / cfg.failsafe_ramp_s))
-            scale = self._fs_s0 + (cfg.failsafe_thrust_scale - self._fs_s0) * ramp
-            out[:] = 0.0
-            out[O_E:O_E + 3] = self.z
-            v = g.u0 - g.K[:, 0:3] @ self.z
-            u, sat = self._shape(v, scale, 0.0, 0.0)
-            out[O_U:O_U + NU] = u
-            out[O_SAT:O_SAT + NU] = sat
+            reason = 0
         else:
-            mode = MODE_ACTIVE
-            self._fs_t0 = None
-            scale = sp.thrust_scale
-            if sp.altitude_hold and altitude is not None and self.altitude is not None:
-                if math.isfinite(float(altitude)):
-                    phi, theta = self._att6[0], self._att6[1]
-                    scale = self.altitude.update(dt, sp.altitude, float(altitude), float(phi),
-                                                 float(theta))
-                    alt_err = sp.altitude - float(altitude)
-            self.e_psi = active_kernel(self.z, self._att6, self._sp, self._packed, self.e_psi,
-                                       scale, out)
+            mode = MODE_FAILSAFE
+            if not reason:
+                mode = MODE_ACTIVE
+                scale = sp.thrust_scale
+                if sp.altitude_hold and self.altitude is not None:
+                    if altitude is not None and math.isfinite(float(altitude)):
+                        phi, theta = self._att6[0], self._att6[1]
+                        scale = self.altitude.update(dt, sp.altitude, float(altitude),
+                                                     float(phi), float(theta))
+                        alt_err = sp.altitude - float(altitude)
+                    else:
+                        altitude_stale = True
+                z0, e_psi0 = self._z_saved, self.e_psi
+                z0[:] = self.z
+                e_psi = active_kernel(self.z, self._att6, self._sp, self._packed, self.e_psi,
+                                      scale, out)
+                if finite6(out[O_U:O_U + NU]) and math.isfinite(e_psi):
+                    self.e_psi = e_psi
+                    self._fs_t0 = None
+                else:
+                    self.z[:], self.e_psi = z0, e_psi0      # the period did not happen
+                    mode, reason, alt_err = MODE_FAILSAFE, FAILSAFE_OUTPUT, 0.0
+            if mode == MODE_FAILSAFE:
+                scale = self._failsafe(t, out)
+        self.failsafe_reason = reason
+        self.altitude_stale = altitude_stale
         self._last_scale = scale if mode != MODE_DISARMED else 1.0
         self.u = out[O_U:O_U + NU]
         self._period = (mode, alt_err, float(scale), float(t))
         return mode
+
+    def _failsafe(self, t, out):
+        """Step 5 into ``out``: the failsafe output (frozen integrators, ramped thrust scale)."""
+        cfg, g = self.config, self._gains
+        self.stale_inputs += 1
+        if self._fs_t0 is None:
+            self._fs_t0, self._fs_s0 = t, self._last_scale
+        ramp = 1.0 if cfg.failsafe_ramp_s == 0 else min(
+            1.0, max(0.0, (t - self._fs_t0) / cfg.failsafe_ramp_s))
+        scale = self._fs_s0 + (cfg.failsafe_thrust_scale - self._fs_s0) * ramp
+        out[:] = 0.0
+        out[O_E:O_E + 3] = self.z
+        v = g.u0 - g.K[:, 0:3] @ self.z
+        u, sat = self._shape(v, scale, 0.0, 0.0)
+        out[O_U:O_U + NU] = u
+        out[O_SAT:O_SAT + NU] = sat
+        return scale
 
     def status(self):
         """:class:`ControllerStatus` of the last period (None before the first)."""
@@ -339,18 +403,21 @@ class Controller:
             mode=mode, state_error=out[O_E:O_E + NX_FULL].copy(), integral=self.z.copy(),
             saturated=sat, anti_windup_active=mode == MODE_ACTIVE and any(sat),
             gain_set=self._gains.name, gain_version=self.gain_version, altitude_error=alt_err,
-            stale_inputs=self.stale_inputs, thrust_scale=scale, t=t)
+            stale_inputs=self.stale_inputs, thrust_scale=scale, t=t,
+            failsafe_reason=self.failsafe_reason, rejected_inputs=self.rejected_inputs,
+            altitude_stale=self.altitude_stale)
 
     def period_fields(self):
         """The last period's fields, for writing its status without building one.
 
-        ``(mode, out, z, gain set name, gain_version, altitude error, stale_inputs)``; ``out``
-        (``O_U``, ``O_SAT``, ``O_E`` layout) and ``z`` are the live arrays (read them before
-        the next period).
+        ``(mode, out, z, gain set name, gain_version, altitude error, stale_inputs,
+        failsafe_reason, rejected_inputs, altitude_stale)``; ``out`` (``O_U``, ``O_SAT``,
+        ``O_E`` layout) and ``z`` are the live arrays (read them before the next period).
         """
         mode, alt_err, _scale, _t = self._period
         return (mode, self._out, self.z, self._gains.name, self.gain_version, alt_err,
-                self.stale_inputs)
+                self.stale_inputs, self.failsafe_reason, self.rejected_inputs,
+                self.altitude_stale)
 
     def _shape(self, v, scale, forward, sideways):
         """SP_u and limits: thrust scale, feed-forward tilts, clipping; returns (u, saturated)."""
@@ -385,6 +452,18 @@ def finite6(x):
     """True if all six entries are finite."""
     for i in range(6):
         if not math.isfinite(x[i]):
+            return False
+    return True
+
+
+@njit(cache=True)
+def usable6(att, max_rate):
+    """Step 2: ``[phi, theta, psi, p, q, r]`` finite, angles within +-pi, rates within +-max_rate.
+
+    (NaN fails every comparison, so it is not usable either.)
+    """
+    for i in range(3):
+        if not (abs(att[i]) <= math.pi + 1e-9 and abs(att[3 + i]) <= max_rate):
             return False
     return True
 
@@ -451,7 +530,8 @@ def controller_config_from(cfg=None, params=None):
     """
     from trt_control.config import load_controller_config
 
-    c = load_controller_config(cfg)['controller']
+    full = load_controller_config(cfg)
+    c = full['controller']
     if params is None:
         from trt_sim.params import load_params
         params = load_params()
@@ -462,4 +542,5 @@ def controller_config_from(cfg=None, params=None):
         failsafe_thrust_scale=float(c['failsafe_thrust_scale']),
         failsafe_ramp_s=float(c['failsafe_ramp_s']),
         integral_limit=float(c['integral_limit']),
-        yaw_error_limit=float(c['yaw_error_limit']))
+        yaw_error_limit=float(c['yaw_error_limit']),
+        max_rate=float(full['estimator']['gyro_range_rad_s']))

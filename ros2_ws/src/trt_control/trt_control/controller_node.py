@@ -5,15 +5,14 @@ Inputs: ``/trt/attitude`` (or ``/trt/ground_truth`` with ``attitude_source: grou
 ``/trt/actuator_command`` and ``/trt/controller_status``, one of each per control period. Raw
 subscriptions and CDR-bytes publishing (``trt_common.cdr``).
 
-Timing: the control period is the plant's: each ``/clock`` tick opens a period, and the period is
-*served* (one call of ``Controller.update``, eq. 5.10) when the attitude stamped for it arrives
-(the real-time plant sends a period's tick after the command, so there the attitude usually
-comes first and serves the period itself). A period whose attitude does not come is served
-without one: when a later clock tick or a later attitude arrives (real time), or after
-``input_timeout_s`` of wall time (lockstep, where the clock waits for us).
-After ``controller.stale_periods`` such periods the core enters its failsafe (level, slow
-descent; ``trt_control.controller``) and the status says ``MODE_FAILSAFE``. Until the estimator
-reports ``calibrated`` its attitude is not used (the controller holds its failsafe output).
+Timing and inputs: :mod:`trt_control.period_schedule` (when a period is served, and the
+freshness rule of :mod:`trt_common.freshness` for the attitude and the setpoint). The core
+enters its failsafe (level, slow descent; ``trt_control.controller``) when the attitude has
+been missing, invalid or out of range for ``controller.stale_periods`` periods, when no
+setpoint has been fresh for ``setpoint_timeout_s``, or when the control law's command is not
+finite; the status says ``MODE_FAILSAFE`` and why (``failsafe_reason``), and the node logs each
+entry. Fresh valid input returns it to ACTIVE. An altitude (barometer or truth) older than
+``altitude_timeout_s`` is not used (``altitude_stale``).
 
 Live tuning: setting ``lqr.q_diag`` or ``lqr.r_diag`` re-solves the LQR in a worker thread and the
 new gains replace the old ones between two control periods (``gain_version`` counts swaps);
@@ -22,6 +21,7 @@ new gains replace the old ones between two control periods (``gain_version`` cou
 
 import sys
 import threading
+import time
 
 import numpy as np
 from rcl_interfaces.msg import SetParametersResult
@@ -30,12 +30,20 @@ from rclpy.clock import ClockType
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 
+from trt_common.freshness import FUTURE, OLD, REPEAT, USE
 from trt_common.node_params import run_node
 from trt_control import conversions as cv
 from trt_control import lqr
 from trt_control.altitude import altitude_from_config
-from trt_control.controller import Controller, controller_config_from
+from trt_control.controller import (
+    MODE_FAILSAFE,
+    Controller,
+    controller_config_from,
+    reason_names,
+    usable6,
+)
 from trt_control.node_common import GRAPH_QOS, AltitudeInput, core_config, declare_node_params
+from trt_control.period_schedule import RESEND, PeriodSchedule
 from trt_msgs.msg import ActuatorCommand, Attitude, ControllerStatus, Setpoint, VehicleState
 
 
@@ -75,15 +83,18 @@ class ControllerNode(Node):
         self.core = Controller(gains_from_values(self.values, self.base_gains),
                                controller_config_from(cfg), altitude_from_config(cfg),
                                armed=bool(self.values['armed']))
-        self.altitude = AltitudeInput(self, self.values['altitude_source'])
+        period_ns = 1e9 / float(cfg['controller']['loop_hz'])
+        self.altitude = AltitudeInput(self, self.values['altitude_source'],
+                                      timeout_s=float(self.values['altitude_timeout_s']))
+        self.schedule = PeriodSchedule(
+            period_ns, (int(cfg['controller']['stale_periods']) - 0.5) * period_ns,
+            float(self.values['setpoint_timeout_s']) * 1e9, float(self.values['input_timeout_s']))
         self.setpoint = None
         self._new_setpoint = False
         self.attitude = None          # (t_ns, [phi theta psi p q r]) of the newest usable one
-        self.pending_ns = None        # clock period waiting to be served
-        self.pending_wall = None
-        self.served_ns = None
         self.periods = 0
         self.tuning_errors = 0
+        self._mode = None             # (mode, reason) of the last period, for the log
         self._tuning_lock = threading.Lock()
         self._pub_cmd = self.create_publisher(ActuatorCommand, '/trt/actuator_command', GRAPH_QOS)
         self._pub_status = self.create_publisher(ControllerStatus, '/trt/controller_status',
@@ -101,16 +112,20 @@ class ControllerNode(Node):
         self.create_subscription(Setpoint, '/trt/setpoint', self._on_setpoint, GRAPH_QOS,
                                  raw=True)
         self.create_subscription(Clock, '/clock', self._on_clock, GRAPH_QOS, raw=True)
-        self._timeout = float(self.values['input_timeout_s'])
         # Wall (steady) clock: in lockstep sim time stands still until this node answers.
-        self.create_timer(self._timeout / 2.0, self._on_timeout,
+        self.create_timer(self.schedule.wall_timeout_s / 2.0, self._on_wall_timer,
                           clock=RosClock(clock_type=ClockType.STEADY_TIME))
         self.add_on_set_parameters_callback(self._on_set_parameters)
 
     # ------------------------------------------------------------------ inputs
     def _on_setpoint(self, msg):
-        self.setpoint = cv.setpoint_from_msg(msg)
-        self._new_setpoint = True      # the core checks a setpoint once, when it is new
+        t_ns, sp = cv.setpoint_stamped(msg)
+        verdict = self.schedule.on_setpoint(t_ns, sp.finite())
+        if verdict is USE:
+            self.setpoint = sp
+            self._new_setpoint = True  # the core checks a setpoint once, when it is new
+        elif verdict is not REPEAT:
+            self._rejected('setpoint', verdict, t_ns)
 
     @property
     def last_status(self):
@@ -126,69 +141,79 @@ class ControllerNode(Node):
         g = cv.vehicle_state_to_arrays(msg)
         self._attitude_arrived(g['t_ns'], np.concatenate([g['euler'], g['omega']]), True)
 
-    def _attitude_arrived(self, t_ns, attitude, usable):
-        """Keep a usable attitude and serve the period it answers (or resend for a repeat).
+    def _attitude_arrived(self, t_ns, attitude, valid):
+        """Check an attitude, keep it if usable, serve what the schedule says.
 
         ``attitude``: ``[phi, theta, psi, p, q, r]`` [rad, rad/s] (the first six entries are
-        used, copied).
+        used, copied). ``valid``: the estimator's flag.
         """
-        if self.served_ns is not None and t_ns <= self.served_ns:
-            if t_ns == self.served_ns and self._last_cmd is not None:
-                self._pub_cmd.publish(self._last_cmd)     # lockstep resend: same answer
+        usable = bool(valid) and bool(usable6(attitude, self.core.config.max_rate))
+        if valid and not usable:
+            self.core.rejected_inputs += 1
+        verdict, serves = self.schedule.on_attitude(t_ns, usable)
+        if serves is RESEND:
+            if self._last_cmd is not None:
+                self._pub_cmd.publish(self._last_cmd)    # lockstep resend: same answer
             return
-        self._serve_missed(t_ns)
-        if usable:
+        if verdict is FUTURE or verdict is OLD:
+            self._rejected('attitude', verdict, t_ns)
+            return
+        if verdict is USE:
             self.attitude = (t_ns, attitude[:6].copy())
-        if self.pending_ns is None or t_ns >= self.pending_ns:
-            self._serve(t_ns, fresh=usable)
-
-    def _serve_missed(self, t_ns):
-        """Serve the pending period without an attitude if ``t_ns`` is past it, unserved."""
-        if (self.pending_ns is not None and t_ns > self.pending_ns
-                and (self.served_ns is None or self.served_ns < self.pending_ns)):
-            self._serve(self.pending_ns, fresh=False)
+        for serve in serves:
+            self._serve(serve)
 
     def _on_clock(self, msg):
-        t_ns = cv.clock_to_ns(msg)
-        self._serve_missed(t_ns)
-        if self.pending_ns is None or t_ns > self.pending_ns:
-            self.pending_ns = t_ns
-            self.pending_wall = self.get_clock_wall()
+        for serve in self.schedule.on_clock(cv.clock_to_ns(msg), time.monotonic()):
+            self._serve(serve)
 
-    def _on_timeout(self):
+    def _on_wall_timer(self):
         """Lockstep: serve a period whose attitude has not come within ``input_timeout_s``."""
-        if self.pending_ns is None or self.pending_wall is None:
-            return
-        if self.served_ns is not None and self.served_ns >= self.pending_ns:
-            return
-        if self.get_clock_wall() - self.pending_wall > self._timeout:
-            self._serve(self.pending_ns, fresh=False)
+        for serve in self.schedule.on_wall_timer(time.monotonic()):
+            self.get_logger().warning(
+                f'period t = {serve.t_ns * 1e-9:.6f} s served without its attitude after '
+                f'{self.schedule.wall_timeout_s} s wall (input_timeout_s): the estimator did '
+                f'not answer ({self.schedule.timeout_serves} such periods)',
+                throttle_duration_sec=1.0)
+            self._serve(serve)
 
-    @staticmethod
-    def get_clock_wall():
-        """Monotonic wall time [s] (timeouts are about the graph, not the sim)."""
-        import time
-
-        return time.monotonic()
+    def _rejected(self, what, verdict, t_ns):
+        self.core.rejected_inputs += 1
+        why = 'stamped in the future' if verdict is FUTURE else 'not newer than the last one'
+        self.get_logger().warning(
+            f'{what} at t = {t_ns * 1e-9:.6f} s rejected ({why}; clock '
+            f'{self.schedule.now_ns() * 1e-9:.6f} s); {self.core.rejected_inputs} inputs '
+            'rejected so far', throttle_duration_sec=1.0)
 
     # ------------------------------------------------------------------ the period
-    def _serve(self, t_ns, fresh):
-        """One control period at ``t_ns``: unpack, call the core, publish command and status."""
-        if fresh and self.attitude is not None:
+    def _serve(self, serve):
+        """One control period: unpack, call the core, publish command and status."""
+        t_ns = serve.t_ns
+        if serve.fresh and self.attitude is not None:
             att_t, att = self.attitude
         else:
             att_t, att = None, None
         setpoint, self._new_setpoint = (self.setpoint if self._new_setpoint else None), False
         core = self.core
-        core.run_period(t_ns * 1e-9, att, setpoint, self.altitude.value,
-                        attitude_time=None if att_t is None else att_t * 1e-9)
-        self.served_ns = t_ns
-        pending = self.pending_ns or t_ns
-        self.pending_ns = pending if pending > t_ns else t_ns
+        mode = core.run_period(t_ns * 1e-9, att, setpoint, self.altitude.value_at(t_ns),
+                               attitude_time=None if att_t is None else att_t * 1e-9,
+                               setpoint_fresh=self.schedule.setpoint_fresh(t_ns))
         self.periods += 1
         self._last_cmd = self._cmd_writer.write_u(t_ns, core.u, core.armed)
         self._pub_cmd.publish(self._last_cmd)
         self._pub_status.publish(self._status_writer.write_period(t_ns, core))
+        if (mode, core.failsafe_reason) != self._mode:
+            self._log_mode(t_ns, mode, core.failsafe_reason)
+
+    def _log_mode(self, t_ns, mode, reason):
+        """Log entering and leaving the failsafe (not every period)."""
+        previous, self._mode = self._mode, (mode, reason)
+        t = t_ns * 1e-9
+        if mode == MODE_FAILSAFE:
+            self.get_logger().warning(f'failsafe at t = {t:.3f} s: '
+                                      + ', '.join(reason_names(reason)))
+        elif previous is not None and previous[0] == MODE_FAILSAFE:
+            self.get_logger().info(f'failsafe ended at t = {t:.3f} s: inputs fresh again')
 
     # ------------------------------------------------------------------ live tuning
     def _on_set_parameters(self, params):

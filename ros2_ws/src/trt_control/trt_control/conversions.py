@@ -38,53 +38,66 @@ __all__ = ['AttitudeReader', 'AttitudeWriter', 'CommandWriter', 'ImuReader', 'Rc
            'SetpointWriter', 'StatusWriter',
            'actuator_command_msg', 'attitude_msg', 'attitude_to_arrays', 'clock_to_ns',
            'imu_to_arrays', 'rc_frame', 'rc_msg', 'rc_to_arrays', 'setpoint_from_msg',
-           'setpoint_msg', 'stamp_ns', 'status_msg', 'vehicle_state_to_arrays']
+           'setpoint_msg', 'setpoint_stamped', 'stamp_ns', 'status_msg',
+           'vehicle_state_to_arrays']
 
 SETPOINT_FIELDS = ('roll', 'pitch', 'yaw_rate', 'thrust_scale', 'forward', 'sideways',
                    'altitude_hold', 'altitude')
-_ATTITUDE = Reader(Attitude, 'euler', 'angular_velocity', 'calibrated')
+_ATTITUDE = Reader(Attitude, 'euler', 'angular_velocity', 'calibrated', 'valid')
 _SETPOINT = Reader(SetpointMsg, *SETPOINT_FIELDS)
 _RC = Reader(RcInput, 'normalized', 'valid')
 
 
-def attitude_msg(t_ns, q_wxyz, euler, rates, calibrated, dropped):
-    """``trt_msgs/Attitude`` (frame ``base_link``) from the estimator's arrays."""
+def attitude_msg(t_ns, q_wxyz, euler, rates, calibrated, dropped, valid=None):
+    """``trt_msgs/Attitude`` (frame ``base_link``) from the estimator's arrays.
+
+    ``valid`` defaults to ``calibrated``. An invalid estimate carries NaN in its orientation,
+    Euler angles and rates (Attitude.msg), whatever the arrays hold.
+    """
+    valid = bool(calibrated) if valid is None else bool(valid)
+    if not valid:
+        q_wxyz, euler, rates = (NAN,) * 4, (NAN,) * 3, (NAN,) * 3
     return Attitude(header=header(t_ns, 'base_link'), orientation=quaternion(q_wxyz),
                     euler=vector3(euler), angular_velocity=vector3(rates),
-                    calibrated=bool(calibrated), dropped_samples=int(dropped))
+                    calibrated=bool(calibrated), valid=valid, dropped_samples=int(dropped))
 
 
 def attitude_to_arrays(msg):
-    """``trt_msgs/Attitude`` (object or CDR) -> (t [ns], euler, rates [rad/s], calibrated)."""
+    """``trt_msgs/Attitude`` (object or CDR) -> (t [ns], euler, rates [rad/s], valid)."""
     r = _ATTITUDE
     v = r.slots(msg)
     return (r.stamp_ns(v), np.array(v[r['euler']]), np.array(v[r['angular_velocity']]),
-            bool(v[r['calibrated'].start]))
+            bool(v[r['valid'].start]))
 
 
 class AttitudeReader(FieldReader):
-    """``/trt/attitude``: ``sample`` = euler [rad] (3), rates [rad/s] (3), calibrated (1 / 0)."""
+    """``/trt/attitude``: ``sample`` = euler [rad] (3), rates [rad/s] (3), valid (1 / 0)."""
 
     def __init__(self):
-        super().__init__(Attitude, 'euler', 'angular_velocity', 'calibrated')
+        super().__init__(Attitude, 'euler', 'angular_velocity', 'valid')
 
 
 def setpoint_from_msg(msg):
     """``trt_msgs/Setpoint`` (object or CDR) -> core :class:`~trt_control.controller.Setpoint`."""
+    return setpoint_stamped(msg)[1]
+
+
+def setpoint_stamped(msg):
+    """``trt_msgs/Setpoint`` (object or CDR) -> (stamp [ns], core ``Setpoint``)."""
     r = _SETPOINT
     v = r.slots(msg)
     sp = {f: v[r[f].start] for f in SETPOINT_FIELDS}
     sp['altitude_hold'] = bool(sp['altitude_hold'])
-    return Setpoint(**sp)
+    return r.stamp_ns(v), Setpoint(**sp)
 
 
-def setpoint_msg(t_ns, sp):
+def setpoint_msg(t_ns, sp, rc_lost=False):
     """Core :class:`~trt_control.controller.Setpoint` -> ``trt_msgs/Setpoint``."""
     return SetpointMsg(header=header(t_ns, 'base_link'), roll=float(sp.roll),
                        pitch=float(sp.pitch), yaw_rate=float(sp.yaw_rate),
                        thrust_scale=float(sp.thrust_scale), forward=float(sp.forward),
                        sideways=float(sp.sideways), altitude_hold=bool(sp.altitude_hold),
-                       altitude=float(sp.altitude))
+                       altitude=float(sp.altitude), rc_lost=bool(rc_lost))
 
 
 def rc_to_arrays(msg):
@@ -130,53 +143,74 @@ def status_msg(t_ns, status):
         saturated=[bool(v) for v in status.saturated],
         anti_windup_active=bool(status.anti_windup_active), gain_set=str(status.gain_set),
         gain_version=int(status.gain_version), altitude_error=float(status.altitude_error),
-        stale_inputs=int(status.stale_inputs))
+        stale_inputs=int(status.stale_inputs), failsafe_reason=int(status.failsafe_reason),
+        rejected_inputs=int(status.rejected_inputs), altitude_stale=bool(status.altitude_stale))
 
 
 class AttitudeWriter:
     """CDR bytes of :func:`attitude_msg` (what the estimator node publishes)."""
 
     def __init__(self):
-        self._w = writer(attitude_msg(0, (1.0, 0.0, 0.0, 0.0), (0.0,) * 3, (0.0,) * 3, False, 0),
-                         ('orientation', 'euler', 'angular_velocity', 'calibrated',
-                          'dropped_samples'))
-        self._buf = cdr_jit.Buffer(self._w.codec, attitude_msg(
-            0, (1.0, 0.0, 0.0, 0.0), (0.0,) * 3, (0.0,) * 3, False, 0))
+        template = attitude_msg(0, (1.0, 0.0, 0.0, 0.0), (0.0,) * 3, (0.0,) * 3, False, 0)
+        self._w = writer(template, ('orientation', 'euler', 'angular_velocity', 'calibrated',
+                                    'valid', 'dropped_samples'))
+        self._buf = cdr_jit.Buffer(self._w.codec, template)
         self._offs = np.array([self._buf.offset(f) for f in (
-            'header.stamp', 'orientation', 'euler', 'angular_velocity', 'calibrated',
+            'header.stamp', 'orientation', 'euler', 'angular_velocity', 'calibrated', 'valid',
             'dropped_samples')], np.int64)
         state = np.zeros(13)
         state[0] = 1.0
         self.write_state(0, state, False, 0)        # load the kernel now (cdr_jit.TailReader)
 
-    def write(self, t_ns, q_wxyz, euler, rates, calibrated, dropped):
-        """Bytes of ``attitude_msg(t_ns, q_wxyz, euler, rates, calibrated, dropped)``."""
-        w, x, y, z = q_wxyz
-        return self._w.write(t_ns, (x, y, z, w), euler, rates, bool(calibrated), int(dropped))
+    def write(self, t_ns, q_wxyz, euler, rates, calibrated, dropped, valid=None):
+        """Bytes of ``attitude_msg(t_ns, q_wxyz, euler, rates, calibrated, dropped, valid)``."""
+        msg = attitude_msg(t_ns, q_wxyz, euler, rates, calibrated, dropped, valid)
+        o = msg.orientation
+        return self._w.write(t_ns, (o.x, o.y, o.z, o.w), _xyz(msg.euler),
+                             _xyz(msg.angular_velocity), msg.calibrated, msg.valid,
+                             msg.dropped_samples)
 
-    def write_state(self, t_ns, state, calibrated, dropped):
+    def write_state(self, t_ns, state, calibrated, dropped, valid=None):
         """:meth:`write` of an estimator ``state``, in one numba call.
 
         ``state``: ``AttitudeEstimator.state`` (q, bias, bias integral, rates); the Euler
-        angles are computed from its q.
+        angles are computed from its q. ``valid`` defaults to ``calibrated``; an invalid
+        estimate is written with NaN orientation, angles and rates.
         """
-        _write_attitude(self._buf.mem, self._offs, int(t_ns), state, bool(calibrated),
+        valid = bool(calibrated) if valid is None else bool(valid)
+        _write_attitude(self._buf.mem, self._offs, int(t_ns), state, bool(calibrated), valid,
                         int(dropped))
         return self._buf.tobytes()
 
 
+def _xyz(v):
+    return (v.x, v.y, v.z)
+
+
+NAN = float('nan')
+
+
 @njit(cache=True)
-def _write_attitude(mem, offs, t_ns, s, calibrated, dropped):
+def _write_attitude(mem, offs, t_ns, s, calibrated, valid, dropped):
     """Kernel of :meth:`AttitudeWriter.write_state` (``offs``: field offsets in ``mem``)."""
     cdr_jit.put_stamp(mem, offs[0], t_ns)
     f = mem.view(np.float64)
     o = offs[1] // 8
-    f[o], f[o + 1], f[o + 2], f[o + 3] = s[1], s[2], s[3], s[0]     # x y z w
-    euler_into(s[0:4], f[offs[2] // 8:offs[2] // 8 + 3])
-    o = offs[3] // 8
-    f[o], f[o + 1], f[o + 2] = s[10], s[11], s[12]
+    e = offs[2] // 8
+    r = offs[3] // 8
+    if valid:
+        f[o], f[o + 1], f[o + 2], f[o + 3] = s[1], s[2], s[3], s[0]     # x y z w
+        euler_into(s[0:4], f[e:e + 3])
+        f[r], f[r + 1], f[r + 2] = s[10], s[11], s[12]
+    else:
+        for i in range(4):
+            f[o + i] = np.nan
+        for i in range(3):
+            f[e + i] = np.nan
+            f[r + i] = np.nan
     mem[offs[4]] = 1 if calibrated else 0
-    mem.view(np.uint32)[offs[5] // 4] = dropped
+    mem[offs[5]] = 1 if valid else 0
+    mem.view(np.uint32)[offs[6] // 4] = dropped
 
 
 @njit(cache=True)
@@ -187,10 +221,12 @@ def _write_command(mem, offs, t_ns, u, armed):
 
 
 @njit(cache=True)
-def _write_status(mem, offs, t_ns, mode, out, z, version, alt_err, stale):
+def _write_status(mem, offs, t_ns, mode, out, z, version, alt_err, stale, reason, rejected,
+                  alt_stale):
     """Kernel of :meth:`StatusWriter.write_period` (``out``: the controller's output array)."""
     cdr_jit.put_stamp(mem, offs[0], t_ns)
     mem[offs[1]] = mode
+    mem[offs[9]] = reason
     f = mem.view(np.float64)
     n_e = len(out) - O_E
     for i in range(n_e):
@@ -206,6 +242,8 @@ def _write_status(mem, offs, t_ns, mode, out, z, version, alt_err, stale):
     mem.view(np.uint32)[offs[6] // 4] = version
     f[offs[7] // 8] = alt_err
     mem.view(np.uint32)[offs[8] // 4] = stale
+    mem.view(np.uint32)[offs[10] // 4] = rejected
+    mem[offs[11]] = 1 if alt_stale else 0
 
 
 class CommandWriter:
@@ -234,8 +272,9 @@ class CommandWriter:
 class StatusWriter:
     """CDR bytes of :func:`status_msg` (the controller's status)."""
 
-    FIELDS = ('mode', 'state_error', 'integral', 'saturated', 'anti_windup_active', 'gain_set',
-              'gain_version', 'altitude_error', 'stale_inputs')
+    FIELDS = ('mode', 'failsafe_reason', 'state_error', 'integral', 'saturated',
+              'anti_windup_active', 'gain_set', 'gain_version', 'altitude_error', 'stale_inputs',
+              'rejected_inputs', 'altitude_stale')
 
     def __init__(self):
         self._w = writer(ControllerStatus(header=header(0, 'base_link')), self.FIELDS)
@@ -248,10 +287,11 @@ class StatusWriter:
         The layout depends on the gain set's name (a string in the message): one buffer per
         name seen.
         """
-        mode, out, z, name, version, alt_err, stale = controller.period_fields()
+        (mode, out, z, name, version, alt_err, stale, reason, rejected,
+         alt_stale) = controller.period_fields()
         buf, offs = self._layouts.get(name) or self._layout(name, len(out) - O_E, len(z))
         _write_status(buf.mem, offs, int(t_ns), int(mode), out, z, int(version),
-                      float(alt_err), int(stale))
+                      float(alt_err), int(stale), int(reason), int(rejected), bool(alt_stale))
         return buf.tobytes()
 
     def _layout(self, name, n_e=9, n_z=3):
@@ -263,18 +303,22 @@ class StatusWriter:
             gain_set=name))
         offs = np.array([buf.offset(f) for f in (
             'header.stamp', 'mode', 'state_error', 'integral', 'saturated',
-            'anti_windup_active', 'gain_version', 'altitude_error', 'stale_inputs')], np.int64)
-        _write_status(buf.mem, offs, 0, 0, np.zeros(O_E + n_e), np.zeros(n_z), 0, 0.0, 0)
+            'anti_windup_active', 'gain_version', 'altitude_error', 'stale_inputs',
+            'failsafe_reason', 'rejected_inputs', 'altitude_stale')], np.int64)
+        _write_status(buf.mem, offs, 0, 0, np.zeros(O_E + n_e), np.zeros(n_z), 0, 0.0, 0, 0, 0,
+                      False)
         self._layouts[name] = (buf, offs)
         return buf, offs
 
     def write(self, t_ns, status):
         """Bytes of ``status_msg(t_ns, status)``."""
         return self._w.write(
-            t_ns, int(status.mode), [float(v) for v in status.state_error],
+            t_ns, int(status.mode), int(status.failsafe_reason),
+            [float(v) for v in status.state_error],
             [float(v) for v in status.integral], [bool(v) for v in status.saturated],
             bool(status.anti_windup_active), str(status.gain_set), int(status.gain_version),
-            float(status.altitude_error), int(status.stale_inputs))
+            float(status.altitude_error), int(status.stale_inputs),
+            int(status.rejected_inputs), bool(status.altitude_stale))
 
 
 class RcWriter:
@@ -293,11 +337,12 @@ class SetpointWriter:
     """CDR bytes of :func:`setpoint_msg` (the setpoint mapper's output)."""
 
     def __init__(self):
-        self._w = writer(SetpointMsg(header=header(0, 'base_link')), SETPOINT_FIELDS)
+        self._w = writer(SetpointMsg(header=header(0, 'base_link')),
+                         (*SETPOINT_FIELDS, 'rc_lost'))
 
-    def write(self, t_ns, sp):
-        """Bytes of ``setpoint_msg(t_ns, sp)``."""
+    def write(self, t_ns, sp, rc_lost=False):
+        """Bytes of ``setpoint_msg(t_ns, sp, rc_lost)``."""
         # (in SETPOINT_FIELDS order, written out: a generator per message cost more)
         return self._w.write(t_ns, float(sp.roll), float(sp.pitch), float(sp.yaw_rate),
                              float(sp.thrust_scale), float(sp.forward), float(sp.sideways),
-                             bool(sp.altitude_hold), float(sp.altitude))
+                             bool(sp.altitude_hold), float(sp.altitude), bool(rc_lost))

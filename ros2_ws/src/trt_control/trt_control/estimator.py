@@ -111,11 +111,19 @@ def filter_kernel(s, gx, gy, gz, ax, ay, az, dt, mahony, k, kp, ki, g):
 
 
 @njit(cache=True)
-def step_kernel(s, sample, dt, mahony, k, kp, ki, g, gyro_range, acc_range):
-    """Range test (NaN and Inf fail it) then :func:`filter_kernel`; False: sample dropped."""
+def in_range_kernel(sample, gyro_range, acc_range):
+    """True if gyro ``sample[:3]`` and accel ``sample[3:6]`` are within range (NaN, Inf fail)."""
     for i in range(3):
         if not (abs(sample[i]) <= gyro_range and abs(sample[3 + i]) <= acc_range):
             return False
+    return True
+
+
+@njit(cache=True)
+def step_kernel(s, sample, dt, mahony, k, kp, ki, g, gyro_range, acc_range):
+    """Range test (NaN and Inf fail it) then :func:`filter_kernel`; False: sample dropped."""
+    if not in_range_kernel(sample, gyro_range, acc_range):
+        return False
     filter_kernel(s, sample[0], sample[1], sample[2], sample[3], sample[4], sample[5], dt,
                   mahony, k, kp, ki, g)
     return True
@@ -173,6 +181,7 @@ class AttitudeEstimator:
         # after calibration (tens of milliseconds: a real-time period, or a lockstep timeout).
         step_kernel(self.state.copy(), np.zeros(6), self.dt, self.filter == 'mahony',
                     self.acc_gain, self.kp, self.ki, self.g, self.gyro_range, self.acc_range)
+        self.sample_valid(np.zeros(6))
 
     def reset(self):
         """Forget calibration and attitude (back to the start-up state)."""
@@ -212,6 +221,10 @@ class AttitudeEstimator:
         rg, ra = self.gyro_range, self.acc_range
         return (all(abs(v) <= rg for v in gyro.tolist())
                 and all(abs(v) <= ra for v in accel.tolist()))
+
+    def sample_valid(self, sample):
+        """:meth:`valid` of a node's ``sample`` (gyro [rad/s] then accel [m/s^2], (6,) float64)."""
+        return bool(in_range_kernel(sample, self.gyro_range, self.acc_range))
 
     def update(self, gyro, accel, dt=None):
         """Process one IMU sample; returns :class:`EstimatorOutput` or None.

@@ -6,6 +6,7 @@ meaning taken from the YAML comment. ``core_config`` turns the declared values b
 mapping the core's ``*_from_config`` builders take, the one place parameters reach the core.
 """
 
+import math
 import pathlib
 
 from sensor_msgs.msg import FluidPressure
@@ -27,11 +28,18 @@ CONFIG_DIR = pathlib.Path(__file__).resolve().parent / 'config'
 NODE_SPECS = {
     'publish_during_calibration': ('-', 'publish attitude (calibrated=false) while calibrating',
                                    None),
+    'imu_timeout_s': ('s', 'longest IMU gap the filter integrates over; after a longer one '
+                      'the step restarts at the nominal period', (0.001, 10.0)),
     'attitude_source': ('-', 'estimator (/trt/attitude) or ground_truth (/trt/ground_truth)',
                         None),
     'altitude_source': ('-', 'baro (/trt/baro), ground_truth or none', None),
-    'input_timeout_s': ('s', 'wall time after which a period without attitude is served stale',
-                        (0.001, 10.0)),
+    'input_timeout_s': ('s', 'lockstep: wall time after which a period whose attitude did not '
+                        'come is served without one (the estimator did not answer)',
+                        (0.001, 60.0)),
+    'setpoint_timeout_s': ('s', 'no fresh setpoint for this long (sim time) -> failsafe',
+                           (0.01, 3600.0)),
+    'altitude_timeout_s': ('s', 'an altitude older than this (sim time) is not used',
+                           (0.01, 60.0)),
     'armed': ('-', 'start armed', None),
     'lqr.config': ('-', "LQR YAML path ('' = trt_control/config/lqr.yaml)", None),
     'lqr.q_diag': ('-', 'Q diagonal in the augmented order; [0.0] = from lqr.config', None),
@@ -72,13 +80,21 @@ _TRUTH_Z = Reader(VehicleState, 'position.z')
 
 
 class AltitudeInput:
-    """Latest height estimate [m] (world z up) from the barometer or ground truth (raw subs)."""
+    """Latest height estimate [m] (world z up) from the barometer or ground truth (raw subs).
 
-    def __init__(self, node, source, qos=GRAPH_QOS):
+    ``value`` is the newest; :meth:`value_at` gives it only while fresh: stamped no later than
+    the consumer's period plus one and a half barometer periods (not from the future) and at
+    most ``timeout_s`` old (``trt_common.freshness``). A non-finite altitude is not kept.
+    """
+
+    def __init__(self, node, source, qos=GRAPH_QOS, timeout_s=0.2):
         if source not in ('baro', 'ground_truth', 'none'):
             raise ValueError(f'altitude_source: expected baro, ground_truth or none, got '
                              f'{source!r}')
         self.value = None
+        self.t_ns = None
+        self.rejected = 0
+        self._timeout_ns = float(timeout_s) * 1e9
         if source == 'baro':
             self._baro = FieldReader(FluidPressure, 'fluid_pressure')
             self._baro_params = default_params().sensors.baro
@@ -87,9 +103,22 @@ class AltitudeInput:
             node.create_subscription(VehicleState, '/trt/ground_truth', self._on_truth, qos,
                                      raw=True)
 
+    def value_at(self, t_ns):
+        """The altitude [m] if fresh at consumer time ``t_ns`` [ns], else None."""
+        if self.t_ns is None or not (0 <= t_ns - self.t_ns <= self._timeout_ns):
+            return None
+        return self.value
+
+    def _keep(self, t_ns, value):
+        if math.isfinite(value) and (self.t_ns is None or t_ns > self.t_ns):
+            self.value, self.t_ns = value, t_ns
+        else:
+            self.rejected += 1
+
     def _on_baro(self, msg):
-        self._baro.read(msg)
-        self.value = altitude_from_pressure(float(self._baro.sample[0]), self._baro_params)
+        t_ns = self._baro.read(msg)
+        self._keep(t_ns, altitude_from_pressure(float(self._baro.sample[0]), self._baro_params))
 
     def _on_truth(self, msg):
-        self.value = float(_TRUTH_Z.slots(msg)[_TRUTH_Z['position.z'].start])
+        values = _TRUTH_Z.slots(msg)
+        self._keep(_TRUTH_Z.stamp_ns(values), float(values[_TRUTH_Z['position.z'].start]))

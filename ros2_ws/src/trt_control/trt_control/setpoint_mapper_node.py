@@ -9,7 +9,13 @@ A setpoint is published for every RC frame, and on a ``publish_rate_hz`` timer (
 noticed even when no frame arrives at all, and frames at the timer's rate do not give two
 setpoints per frame. The tick decides by the node's clock, not by counting ticks: in a fast
 lockstep run ticks can come late and back to back at one sim instant (an executor busy for
-several periods, ``trt_common.intra_process``), and they then give at most one setpoint. Raw
+several periods, ``trt_common.intra_process``), and they then give at most one setpoint.
+
+RC frames follow :mod:`trt_common.freshness` by the frame's own stamp and the node's clock: a
+frame stamped in the future, not newer than the last one used, or older than
+``receiver.rc_timeout_s`` counts as an invalid frame (it is counted, its sticks are not used,
+and it does not hold off the RC-loss action); a repeat of the last frame is not new evidence
+of a working link either. The altitude is used only while fresh (``altitude_timeout_s``). Raw
 subscription and CDR-bytes publishing (``trt_common.cdr``).
 """
 
@@ -17,6 +23,7 @@ import sys
 
 from rclpy.node import Node
 
+from trt_common.freshness import USE, InputStream
 from trt_common.node_params import run_node
 from trt_control import conversions as cv
 from trt_control.node_common import GRAPH_QOS, AltitudeInput, core_config, declare_node_params
@@ -30,8 +37,12 @@ class SetpointMapperNode(Node):
     def __init__(self, name='setpoint_mapper', **kwargs):
         super().__init__(name, **kwargs)
         self.values = declare_node_params(self, 'setpoint_mapper', ('receiver',))
-        self.core = SetpointMapper(mapper_config_from(core_config(self.values)))
-        self.altitude = AltitudeInput(self, self.values['altitude_source'])
+        config = mapper_config_from(core_config(self.values))
+        self.core = SetpointMapper(config)
+        self.altitude = AltitudeInput(self, self.values['altitude_source'],
+                                      timeout_s=float(self.values['altitude_timeout_s']))
+        self.rc = InputStream('/trt/rc', 1e9 / float(self.values['publish_rate_hz']),
+                              config.rc_timeout * 1e9)
         self.frames = 0
         self._period_ns = int(round(1e9 / float(self.values['publish_rate_hz'])))
         self._last_frame_ns = None     # node clock [ns] of the last RC frame
@@ -45,12 +56,15 @@ class SetpointMapperNode(Node):
         return self.get_clock().now().nanoseconds
 
     def _on_rc(self, msg):
-        """Map one RC frame and publish the setpoint."""
-        _t, valid, normalized = cv.rc_frame(msg)
+        """Check and map one RC frame and publish the setpoint."""
+        t_frame, valid, normalized = cv.rc_frame(msg)
         self.frames += 1
         t_ns = self._last_frame_ns = self._now_ns()
-        sp = self.core.update(t_ns * 1e-9, valid, normalized, self.altitude.value)
-        self._pub.publish(self._writer.write(t_ns, sp))
+        fresh = t_ns - t_frame < self.rc.timeout_ns
+        if self.rc.check(t_frame, t_ns, valid and fresh) is not USE:
+            valid = False                      # counted by the core as an invalid frame
+        sp = self.core.update(t_ns * 1e-9, valid, normalized, self.altitude.value_at(t_ns))
+        self._pub.publish(self._writer.write(t_ns, sp, self.core.rc_lost))
 
     def _on_timer(self):
         """Periodic setpoint when frames have stopped (and RC-loss detection then)."""
@@ -61,8 +75,8 @@ class SetpointMapperNode(Node):
         if (self._last_frame_ns is not None
                 and 0 <= t_ns - self._last_frame_ns < self._period_ns * 1.5):
             return                             # the frame's own setpoint is the latest
-        sp = self.core.update(t_ns * 1e-9, altitude=self.altitude.value)
-        self._pub.publish(self._writer.write(t_ns, sp))
+        sp = self.core.update(t_ns * 1e-9, altitude=self.altitude.value_at(t_ns))
+        self._pub.publish(self._writer.write(t_ns, sp, self.core.rc_lost))
 
 
 def main(args=None):

@@ -21,3 +21,7 @@ float64 sideways            # [rad] feed-forward tilt of the rear motor 3;
 # Altitude hold (sec. 5.7)
 bool altitude_hold          # true: the altitude controller overrides thrust_scale
 float64 altitude            # [m] desired height in the world frame (z up); used if altitude_hold
+
+# Where it comes from
+bool rc_lost                # true: no valid RC frame for receiver.rc_timeout_s; this setpoint is
+                            #     the mapper's RC-loss action (level, zero rates, slow descent)

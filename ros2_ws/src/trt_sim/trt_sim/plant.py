@@ -10,13 +10,22 @@ truth), then holds the actuator command for that period while the physics advanc
 ``t_{k+1}`` in RK4 steps of ``physics_dt`` (``Simulator.advance_to``: the physics tick nearest
 each period boundary, so the sim clock never drifts).
 
-Lockstep (as PX4 SITL's lockstep): the plant advances period ``k`` only once a command stamped
-``>= t_k`` has arrived, so a run is deterministic and as fast as the graph can go. Real time: a
-wall-clock timer advances one period each ``1 / control_rate_hz`` s with the latest command.
+Lockstep (as PX4 SITL's lockstep): the plant advances period ``k`` only once it has *accepted*
+a command stamped ``>= t_k``, so a run is deterministic and as fast as the graph can go. Real
+time: a wall-clock timer advances one period each ``1 / control_rate_hz`` s with the latest
+command.
 
-Commands with NaN/Inf, negative thrust, thrust above ``thrust_max`` or tilt beyond
+Commands (:meth:`PlantCore.offer`) follow :mod:`trt_common.freshness` by the plant's clock: a
+command stamped more than a period and a half after the current period, or not newer than the
+last one accepted, is rejected and counted (a resend of the last one is a repeat and is
+ignored). Commands with NaN/Inf, negative thrust, thrust above ``thrust_max`` or tilt beyond
 ``tilt_limit`` are rejected and counted; the last valid command is held. Before the first valid
 command the plant holds the thesis TRT trim ``u0`` (sec. 5.2), so it hovers (ideally) on its own.
+
+Command loss (``command_timeout_s`` > 0, the real-time plant): when no command has been accepted
+for longer than that (sim time, counted from the start before the first), the motors stop as
+ESCs do on signal loss (thrust 0, servos hold their last tilt) until a command is accepted
+again; ``stats.command_lost_periods`` and ``stats.command_loss_episodes`` count it.
 """
 
 import math
@@ -24,6 +33,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from trt_common.freshness import INVALID, USE, InputStream
 from trt_common.jit import njit
 
 from .params import default_params
@@ -49,6 +59,7 @@ class PlantConfig:
     initial_position: tuple = (0.0, 0.0, 1.0)   # m, world
     initial_attitude: tuple = (0.0, 0.0, 0.0)   # rad, thesis Euler convention (eq. 3.2)
     hold_s: float = 0.0                      # s, vehicle held still at the start (on a stand)
+    command_timeout_s: float = 0.0           # s, command loss -> motors stop; 0 = never
 
     def __post_init__(self):
         """Validate rates and the initial state; errors name the field."""
@@ -65,6 +76,8 @@ class PlantConfig:
                                  f'({self.control_rate_hz}), got {rate}')
         if not (0.0 <= self.hold_s < 1e6):
             raise ValueError(f'hold_s: must be >= 0 s, got {self.hold_s}')
+        if not (0.0 <= self.command_timeout_s < 1e6):
+            raise ValueError(f'command_timeout_s: must be >= 0 s, got {self.command_timeout_s}')
         for name in ('initial_position', 'initial_attitude'):
             v = np.asarray(getattr(self, name), dtype=float)
             if v.shape != (3,) or not np.all(np.isfinite(v)):
@@ -83,6 +96,8 @@ class CommandStats:
     rejected: int = 0
     last_reject_reason: str = ''
     reasons: dict = field(default_factory=dict)
+    command_lost_periods: int = 0     # periods flown with the motors stopped (command loss)
+    command_loss_episodes: int = 0
 
 
 class PlantCore:
@@ -110,6 +125,11 @@ class PlantCore:
         self._held = None              # the command held (N, rad), see held_u
         self._held_checked = False     # True: submit() checked and copied it
         self._held_view = None         # held_u's read-only view of it, made when asked
+        period_ns = NS_PER_S / c.control_rate_hz
+        self.commands = InputStream('/trt/actuator_command', period_ns,
+                                    max(c.command_timeout_s, 1.0 / c.control_rate_hz) * NS_PER_S)
+        self._timeout = c.command_timeout_s > 0
+        self._lost = False
         self.reset()
 
     # ------------------------------------------------------------------ time
@@ -141,6 +161,22 @@ class PlantCore:
             return (f'tilt {math.degrees(max(tilt)):.3g} deg beyond the limit '
                     f'{math.degrees(a.tilt_limit):.3g} deg')
         return ''
+
+    def offer(self, t_ns, u, armed=True):
+        """A command stamped ``t_ns`` [ns]: the freshness rule, then :meth:`submit`.
+
+        Returns the verdict of :mod:`trt_common.freshness`: ``USE`` (accepted and held),
+        ``INVALID`` (values rejected, counted in ``stats``), ``REPEAT``, ``OLD`` or ``FUTURE``
+        (ignored; counted in ``commands.counts``).
+        """
+        u = np.asarray(u, dtype=float)
+        ok = u.shape == (6,) and command_ok(u, *self._limits)
+        verdict = self.commands.check(t_ns, self.time_ns, ok)
+        if verdict is USE:
+            self.submit(u, armed)
+        elif verdict is INVALID:
+            self.submit(u, armed)             # counts the rejection and its reason
+        return verdict
 
     def submit(self, u, armed=True):
         """Offer a command; returns True if accepted (then held), False if rejected (counted)."""
@@ -197,10 +233,32 @@ class PlantCore:
         if t_ns < self._hold_end_ns:                      # self.holding
             self._reset_ns = t_ns
             return k
+        held, checked = self._held, self._held_checked
+        if self._timeout and self._command_lost():
+            held, checked = self._stopped(held), False
         # a command submit() checked is not checked again; one set from outside is
-        self.sim.advance_to(self._held, (t_ns - self._reset_ns) / NS_PER_S,
-                            check=not self._held_checked)
+        self.sim.advance_to(held, (t_ns - self._reset_ns) / NS_PER_S, check=not checked)
         return k
+
+    def _command_lost(self):
+        """Command loss at the period just ended (module docstring); counts it."""
+        c = self.commands
+        start = self.time_ns - (NS_PER_S // self._rate_hz)     # the period just flown
+        age = start - (c.last_used_ns if c.last_used_ns is not None else 0)
+        lost = age > c.timeout_ns
+        if lost:
+            self.stats.command_lost_periods += 1
+            if not self._lost:
+                self.stats.command_loss_episodes += 1
+        self._lost = lost
+        return lost
+
+    @staticmethod
+    def _stopped(u):
+        """``u`` with the motors stopped and the servos where they were."""
+        out = np.array(u, dtype=float)
+        out[:3] = 0.0
+        return out
 
     def reset(self, position=None, attitude=None):
         """Put the vehicle back at rest at the initial state; sim time keeps running forward."""

@@ -42,6 +42,7 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import FluidPressure, Imu, MagneticField
 from std_srvs.srv import Trigger
 
+from trt_common.freshness import FUTURE, INVALID, OLD, REPEAT
 from trt_common.node_params import (
     GRAPH_QOS,
     START_LOG_S,
@@ -87,6 +88,8 @@ PARAM_SPECS = {
     'wait_for_nodes': ('-', "space-separated node names: publish period 0 only once they are "
                        "discovered and their subscriptions of the plant's topics are matched "
                        "(with start_paused: and after RESUME); '' = at once", None),
+    'command_timeout_s': ('s', 'real time: no command accepted for this long (sim time) -> the '
+                          'motors stop, as ESCs on signal loss; 0 = never', (0.0, 3600.0)),
     'start_timeout_s': ('s', 'wall time after which a plant held at the start (start_paused, '
                         'wait_for_nodes) starts anyway, with a warning; 0 = no limit',
                         (0.0, 86400.0)),
@@ -116,7 +119,9 @@ def plant_from_parameters(values):
         seed=int(values['seed']), ideal_sensors=bool(values['ideal_sensors']),
         initial_position=tuple(float(v) for v in values['initial_position']),
         initial_attitude=tuple(np.radians([float(v) for v in values['initial_attitude_deg']])),
-        hold_s=float(values['hold_s']))
+        hold_s=float(values['hold_s']),
+        command_timeout_s=(float(values['command_timeout_s']) if values['mode'] == 'realtime'
+                           else 0.0))
     return PlantCore(params, config)
 
 
@@ -210,19 +215,27 @@ class PlantNode(Node):
         return [(p.topic_name, p.get_subscription_count()) for p in self._stream_pubs]
 
     def _on_command(self, data):
-        """Check and hold a command (CDR); in lockstep it also releases the pending period."""
+        """Check and hold a command (CDR); in lockstep an accepted one releases the period."""
         t_ns = self._command.read(data)
-        if self.lockstep and t_ns < self.core.time_ns:
-            return  # answer to an earlier (resent) period
-        if not self.lockstep and t_ns == self.core.time_ns:
-            self.publish_deferred()            # the period is answered: now its other streams
         sample = self._command.sample
-        if not self.core.submit(sample[:6], sample[6] != 0.0):
+        core = self.core
+        verdict = core.offer(t_ns, sample[:6], sample[6] != 0.0)
+        if not self.lockstep and t_ns == core.time_ns:
+            self.publish_deferred()            # the period is answered: now its other streams
+        if verdict is REPEAT or verdict is OLD:
+            return                             # the answer to an earlier (resent) period
+        if verdict is FUTURE:
             self.get_logger().warning(
-                f'rejected actuator command ({self.core.stats.rejected} so far): '
-                f'{self.core.stats.last_reject_reason}; holding the last valid command',
+                f'rejected actuator command stamped t = {t_ns * 1e-9:.6f} s at plant time '
+                f'{core.time_ns * 1e-9:.6f} s (from the future; '
+                f'{core.commands.counts.future} so far)', throttle_duration_sec=1.0)
+        elif verdict is INVALID:
+            self.get_logger().warning(
+                f'rejected actuator command ({core.stats.rejected} so far): '
+                f'{core.stats.last_reject_reason}; holding the last valid command',
                 throttle_duration_sec=1.0)
-        if self.lockstep and self._started and not self.paused:
+        elif (self.lockstep and t_ns >= core.time_ns and self._started
+              and not self.paused):
             self._advance_and_publish()
 
     def _tick(self):

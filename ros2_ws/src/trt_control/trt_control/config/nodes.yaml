@@ -4,11 +4,15 @@
 estimator:
   ros__parameters:
     publish_during_calibration: true   # publish attitude (calibrated=false) while calibrating
+    imu_timeout_s: 0.05                # s sim time: longest IMU gap the filter integrates over
 controller:
   ros__parameters:
     attitude_source: estimator   # estimator: /trt/attitude; ground_truth: /trt/ground_truth
     altitude_source: baro        # baro: /trt/baro (MS5611 model); ground_truth; none
-    input_timeout_s: 0.02        # s wall: a clock period with no attitude by then is served stale
+    input_timeout_s: 0.5         # s wall, lockstep: a period whose attitude never came is served
+                                 # without one after this (only when the estimator is silent)
+    setpoint_timeout_s: 0.3      # s sim time: no fresh setpoint for this long -> failsafe
+    altitude_timeout_s: 0.2      # s sim time: an older altitude is not used (baro is 50 Hz)
     armed: true                  # start armed
     lqr.config: ''               # LQR YAML ('' = trt_control/config/lqr.yaml)
     lqr.q_diag: [0.0]            # Q diagonal; [0.0] = from lqr.config. Setting it re-solves live
@@ -18,3 +22,4 @@ setpoint_mapper:
   ros__parameters:
     altitude_source: baro        # baro | ground_truth | none (RC-loss descent, hold latch)
     publish_rate_hz: 50.0        # Hz sim time: setpoint timer (ticks with no RC frame in 1.5 periods)
+    altitude_timeout_s: 0.2      # s sim time: an older altitude is not used (baro is 50 Hz)

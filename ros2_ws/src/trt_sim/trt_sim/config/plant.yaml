@@ -18,6 +18,7 @@ plant:
     hold_s: 0.0                 # s, vehicle held still at the start (estimator calibration)
     start_paused: false         # true: publish nothing until ~/step RESUME (recorders first)
     wait_for_nodes: ''          # 'recorder estimator ...': period 0 once they are all matched
+    command_timeout_s: 0.25     # s sim time, real time only: no command for this long -> motors stop
     start_timeout_s: 0.0        # s wall: a plant held at the start starts anyway after this; 0 = never
     realtime_first: [imu]       # realtime: streams sent before the command; the rest after it
     effects:                    # effects the thesis left out (sec. 3.3); all off = the thesis
