@@ -25,8 +25,12 @@ BURN = 'while True:\n    pass\n'
 
 @contextlib.contextmanager
 def busy_cores(n=None):
-    """``n`` processes (default one more than the cores) spinning on the CPU while inside."""
-    n = (os.cpu_count() or 2) + 1 if n is None else n
+    """``n`` processes (default four per core) spinning on the CPU while inside.
+
+    Four per core: with a 0.02 s lockstep fallback (the old ``input_timeout_s``) one twin
+    pair in three differed under this load, with three burners on two cores none did.
+    """
+    n = 4 * (os.cpu_count() or 2) if n is None else n
     procs = [subprocess.Popen([sys.executable, '-c', BURN]) for _ in range(n)]
     try:
         yield procs
