@@ -7,7 +7,7 @@ from rclpy.serialization import serialize_message
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import FluidPressure, Imu, MagneticField
 
-from trt_bringup import bagio, cdr_columns, recorder
+from trt_bringup import bagio, cdr_columns, msgdefs
 from trt_msgs.msg import (
     ActuatorCommand,
     Attitude,
@@ -29,9 +29,9 @@ def _name(cls):
 @pytest.mark.parametrize('cls', TYPES, ids=lambda c: c.__name__)
 def test_columns_of_rclpy_bytes_equal_rosbags(cls):
     """Each type the graph records, filled at random: columns equal rosbags' decoding."""
-    ts = recorder.make_typestore()
+    ts = msgdefs.make_typestore()
     name = _name(cls)
-    recorder.ensure_type(ts, name)
+    msgdefs.ensure_type(ts, name)
     for seed in range(4):
         raw = serialize_message(sample(cls, seed))
         raws = [raw] * 3

@@ -21,8 +21,8 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import FluidPressure, Imu
 
 import trt_msgs.msg as tm
-from trt_bringup import bagio, recorder
-from trt_bringup.recorder_node import RecorderNode
+from trt_bringup import bag_repair, bagio, msgdefs
+from trt_bringup.recorder_node import DERIVED, FLUSH_CHECK_S, RecorderNode
 
 pytestmark = pytest.mark.ros
 
@@ -59,6 +59,18 @@ def ctx(ros_env):
     rclpy.try_shutdown(context=context)
 
 
+def _serialized(cls, seed):
+    """CDR bytes of a sample message."""
+    from rclpy.serialization import serialize_message
+
+    return serialize_message(sample(cls, seed))
+
+
+def _recorded(counts):
+    """The counts of the topics recorded from the graph (not those the recorder derives)."""
+    return {t: c for t, c in counts.items() if t not in DERIVED}
+
+
 def _publishers(node, topics):
     return {t: node.create_publisher(cls, t, QOS) for t, cls in topics.items()}
 
@@ -84,23 +96,27 @@ def test_counts_and_content_in_process(ctx, tmp_path):
                 pub.publish(msg)
                 sent[topic].append(to_plain(msg))
             ex.spin_once(timeout_sec=0)
-        assert spin_until(ex, lambda: rec.counts == {t: n for t in pubs}), rec.counts
+        assert spin_until(ex, lambda: _recorded(rec.counts) == {t: n for t in pubs}), rec.counts
         counts = rec.close()
     finally:
         ex.shutdown()
         rec.destroy_node()
         talker.destroy_node()
-    assert counts == {t: n for t in sent}
-    assert not recorder.needs_repair(bag)
-    ts = recorder.make_typestore()
+    assert _recorded(counts) == {t: n for t in sent}
+    assert set(counts) - set(sent) == set(DERIVED)          # odometry and /tf, from the truth
+    assert not bag_repair.needs_repair(bag)
+    ts = msgdefs.make_typestore()
     got = {t: [] for t in sent}
     with Reader(bag) as reader:
         for conn in reader.connections:
+            if conn.topic in DERIVED:
+                continue
             assert conn.msgcount == n, conn.topic
             assert conn.msgdef.data, conn.topic              # definition embedded
-            recorder.register_msgdef(ts, conn.msgtype, conn.msgdef.data)
+            msgdefs.register_msgdef(ts, conn.msgtype, conn.msgdef.data)
             assert conn.msgtype == _typename({**TOPICS, **DISCOVERED}[conn.topic])
-        for conn, _t, raw in reader.messages():
+        for conn, _t, raw in reader.messages(
+                connections=[c for c in reader.connections if c.topic not in DERIVED]):
             got[conn.topic].append(_plain_rosbags(ts.deserialize_cdr(raw, conn.msgtype)))
     for topic in sent:
         assert got[topic] == sent[topic], topic
@@ -122,20 +138,20 @@ def test_topics_are_registered_before_their_first_message(ctx, tmp_path, monkeyp
     try:
         assert not bag.exists()
         rec.register_topics()
-        assert set(rec._writer.topics) == set(topics)              # in the bag, no messages
+        assert set(_recorded(rec._writer.topics)) == set(topics)   # in the bag, no messages
         added = []
-        monkeypatch.setattr(rec._writer, 'add_topic', lambda *a: added.append(a))
+        monkeypatch.setattr(rec._writer, 'add_topic', lambda *a, **k: added.append(a))
         pubs = _publishers(talker, TOPICS)
         assert spin_until(ex, lambda: all(p.get_subscription_count() for p in pubs.values()))
         for topic, pub in pubs.items():
             pub.publish(sample(pub.msg_type, topic))
-        assert spin_until(ex, lambda: rec.counts == {t: 1 for t in pubs}), rec.counts
+        assert spin_until(ex, lambda: _recorded(rec.counts) == {t: 1 for t in pubs}), rec.counts
         assert added == []
         monkeypatch.undo()
         first = next(iter(topics))
         rec._unregistered.add(first)
         monkeypatch.setattr(rec._writer, 'add_topic',
-                            lambda *a: (_ for _ in ()).throw(ValueError('no definition')))
+                            lambda *a, **k: (_ for _ in ()).throw(ValueError('no definition')))
         rec.register_topics()
         monkeypatch.undo()
         assert first not in rec.subscribed and first in rec._failed
@@ -192,7 +208,7 @@ def test_sigint_closes_bag_cleanly(ctx, ros_env, tmp_path):
             proc.kill()
     assert proc.returncode == 0, err[-2000:]
     assert '/trt/setpoint=200' in out
-    assert not recorder.needs_repair(bag)                # index and footer written
+    assert not bag_repair.needs_repair(bag)                # index and footer written
     assert bagio.bag_info(bag)['topics']['/trt/setpoint']['count'] == 200
 
 
@@ -211,14 +227,14 @@ def test_sigkill_leaves_readable_bag(ctx, ros_env, tmp_path):
         if proc.poll() is None:
             proc.kill()
         proc.wait(timeout=10)
-    assert recorder.needs_repair(bag)                    # it never closed
+    assert bag_repair.needs_repair(bag)                    # it never closed
     with Reader(bag) as reader:                          # readable as the kill left it
         counts = {c.topic: 0 for c in reader.connections}
         for conn, _t, _raw in reader.messages():
             counts[conn.topic] += 1
     assert counts['/clock'] == 200 and 200 <= counts['/trt/setpoint'] <= 400
     info = bagio.bag_info(bag)                           # repairs (indexes) then reads
-    assert not recorder.needs_repair(bag)
+    assert not bag_repair.needs_repair(bag)
     assert info['topics']['/trt/setpoint']['count'] == counts['/trt/setpoint']
 
 
@@ -278,42 +294,175 @@ def test_pilot_publishes_scenario_at_50hz_of_sim_time(ctx, tmp_path, output):
         assert roll == pytest.approx(scenario.setpoint(t)['roll'], abs=1e-12)
 
 
-def test_flush_after_defers_time_flushes_to_the_named_topic(ctx, tmp_path):
-    """With ``flush_after`` an old chunk waits for that topic's next message, then is written."""
+class FakeClock:
+    """A monotonic clock [s] the test moves by hand (the bag writer's flush clock)."""
+
+    def __init__(self):
+        self.t = 1000.0
+
+    def __call__(self):
+        return self.t
+
+
+def test_flush_deadline_and_the_early_flush_after_the_named_topic(ctx, tmp_path):
+    """The flush deadline, and the early flush after the ``flush_after`` topic.
+
+    A chunk goes out at a ``flush_after`` message once 0.8 of the interval has passed, at any
+    message once the whole interval has, and from the flush check when messages stop.
+    """
     from rclpy.parameter import Parameter
 
     bag = tmp_path / 'bag'
     rec = RecorderNode(output=bag, context=ctx, topics={
         '/trt/setpoint': 'trt_msgs/msg/Setpoint',
         '/trt/actuator_command': 'trt_msgs/msg/ActuatorCommand'},
-        parameter_overrides=[Parameter('flush_interval_s', value=0.01),
+        parameter_overrides=[Parameter('flush_interval_s', value=1.0),
                              Parameter('flush_after', value=['/trt/actuator_command']),
                              Parameter('discovery_period_s', value=60.0)])   # no tick flush
+    clock = rec._writer.clock = FakeClock()
     talker = rclpy.create_node('talker', context=ctx)
     ex = SingleThreadedExecutor(context=ctx)
     ex.add_node(rec)
     ex.add_node(talker)
+    size = rec._writer.mcap_path.stat
+
+    def send(topic, cls, n):
+        pubs[topic].publish(sample(cls, f'{topic}{n}'))
+        assert spin_until(ex, lambda: rec.counts.get(topic) == n)
+
     try:
         pubs = _publishers(talker, {'/trt/setpoint': tm.Setpoint,
                                     '/trt/actuator_command': tm.ActuatorCommand})
         assert spin_until(ex, lambda: all(p.get_subscription_count() for p in pubs.values()))
-        pubs['/trt/setpoint'].publish(sample(tm.Setpoint, 'first'))
-        assert spin_until(ex, lambda: rec.counts.get('/trt/setpoint') == 1)
-        size0 = rec._writer.mcap_path.stat().st_size
-        for i in range(5):                                 # older than the interval, no flush
-            time.sleep(0.003)
-            pubs['/trt/setpoint'].publish(sample(tm.Setpoint, f's{i}'))
-        assert spin_until(ex, lambda: rec.counts.get('/trt/setpoint') == 6)
-        assert rec._writer.mcap_path.stat().st_size == size0
-        pubs['/trt/actuator_command'].publish(sample(tm.ActuatorCommand, 'c'))
-        assert spin_until(ex, lambda: rec.counts.get('/trt/actuator_command') == 1)
-        assert rec._writer.mcap_path.stat().st_size > size0 + 6 * 60   # the chunk is on disk
+        rec.register_topics()                               # opens the bag at clock.t
+        send('/trt/setpoint', tm.Setpoint, 1)
+        size0 = size().st_size
+        clock.t += 0.85
+        send('/trt/setpoint', tm.Setpoint, 2)               # 0.85 of the interval: kept
+        assert size().st_size == size0
+        send('/trt/actuator_command', tm.ActuatorCommand, 1)    # after 0.8: the early flush
+        size1 = size().st_size
+        assert size1 > size0 + 2 * 60
+        clock.t += 0.99
+        send('/trt/setpoint', tm.Setpoint, 3)
+        assert size().st_size == size1
+        clock.t += 0.01                                     # the whole interval: any message
+        send('/trt/setpoint', tm.Setpoint, 4)
+        size2 = size().st_size
+        assert size2 > size1
+        send('/trt/setpoint', tm.Setpoint, 5)
+        clock.t += 0.5
+        rec._flush_check()                                  # messages stopped: not yet due
+        assert size().st_size == size2
+        clock.t += 0.5
+        rec._flush_check()                                  # due: the check writes it
+        assert size().st_size > size2
+        assert rec._flush_timer.timer_period_ns == int(FLUSH_CHECK_S * 1e9)
         counts = rec.close()
     finally:
         ex.shutdown()
         rec.destroy_node()
         talker.destroy_node()
-    assert counts == {'/trt/setpoint': 6, '/trt/actuator_command': 1}
+    assert counts == {'/trt/setpoint': 5, '/trt/actuator_command': 1}
+
+
+def test_nothing_is_written_before_the_first_clock(ctx, tmp_path):
+    """With sim time, messages before the first /clock wait for it and take its time."""
+    from rclpy.parameter import Parameter
+
+    bag = tmp_path / 'bag'
+    rec = RecorderNode(output=bag, context=ctx, topics={
+        '/trt/setpoint': 'trt_msgs/msg/Setpoint', '/clock': 'rosgraph_msgs/msg/Clock'},
+        parameter_overrides=[Parameter('use_sim_time', value=True)])
+    talker = rclpy.create_node('talker', context=ctx)
+    ex = SingleThreadedExecutor(context=ctx)
+    ex.add_node(rec)
+    ex.add_node(talker)
+    try:
+        pubs = _publishers(talker, {'/trt/setpoint': tm.Setpoint, '/clock': Clock})
+        assert spin_until(ex, lambda: all(p.get_subscription_count() for p in pubs.values()))
+        for i in range(3):                                  # a graph already running
+            pubs['/trt/setpoint'].publish(sample(tm.Setpoint, f'early{i}'))
+        assert spin_until(ex, lambda: len(rec._held) == 3)
+        assert rec.counts.get('/trt/setpoint', 0) == 0
+        for n, t_s in enumerate((108.0, 108.5), start=1):
+            clock = Clock()
+            clock.clock.sec = int(t_s)
+            clock.clock.nanosec = int(t_s % 1 * 1e9)
+            pubs['/clock'].publish(clock)
+            assert spin_until(ex, lambda n=n: rec.counts.get('/clock') == n)
+            pubs['/trt/setpoint'].publish(sample(tm.Setpoint, f'late{t_s}'))
+        assert spin_until(ex, lambda: rec.counts.get('/trt/setpoint') == 5)
+        rec.close()
+    finally:
+        ex.shutdown()
+        rec.destroy_node()
+        talker.destroy_node()
+    with Reader(bag) as reader:
+        times = {c.topic: [] for c in reader.connections}
+        for conn, t_ns, _raw in reader.messages():
+            times[conn.topic].append(t_ns)
+    assert times['/clock'] == [108_000_000_000, 108_000_000_000]   # (the 2nd: the 1st's time)
+    assert times['/trt/setpoint'] == [108_000_000_000] * 4 + [108_500_000_000]
+    assert min(min(v) for v in times.values()) == 108_000_000_000    # no log time 0
+
+
+def test_no_clock_at_all_records_nothing_and_says_so(ctx, tmp_path):
+    """Sim time and no /clock: the held messages are dropped at close (counted)."""
+    from rclpy.parameter import Parameter
+
+    rec = RecorderNode(output=tmp_path / 'bag', context=ctx,
+                       topics={'/trt/setpoint': 'trt_msgs/msg/Setpoint'},
+                       parameter_overrides=[Parameter('use_sim_time', value=True)])
+    try:
+        rec._on_message('/trt/setpoint', b'\x00\x01\x00\x00' + bytes(80))
+        assert len(rec._held) == 1
+        counts = rec.close()
+    finally:
+        rec.destroy_node()
+    assert counts == {'/trt/setpoint': 0} and rec.dropped_before_clock == 1
+
+
+def test_a_full_disk_stops_recording_with_a_readable_bag(ctx, tmp_path, monkeypatch):
+    """A write that fails (ENOSPC): one error, recording stops, the bag reads as it was."""
+    import errno
+
+    from trt_bringup import recorder
+
+    bag = tmp_path / 'bag'
+    rec = RecorderNode(output=bag, context=ctx,
+                       topics={'/trt/setpoint': 'trt_msgs/msg/Setpoint'})
+    try:
+        rec.register_topics()
+        raw = _serialized(tm.Setpoint, 'x')
+        for _ in range(10):
+            rec._on_message('/trt/setpoint', raw)
+        rec._writer.flush()
+
+        def full(fd, buffers):
+            raise OSError(errno.ENOSPC, 'No space left on device')
+
+        monkeypatch.setattr(recorder.os, 'writev', full)
+        for _ in range(10):
+            rec._on_message('/trt/setpoint', raw)
+        rec._writer.clock = lambda: 1e12                    # the flush is due
+        rec._on_message('/trt/setpoint', raw)
+        assert rec.error and 'No space left' in rec.error
+        rec._on_message('/trt/setpoint', raw)               # ignored from now on
+        rec.close()
+    finally:
+        rec.destroy_node()
+    with Reader(bag) as reader:
+        assert reader.message_count == 10
+    assert bagio.bag_info(bag)['topics']['/trt/setpoint']['count'] == 10
+
+
+def test_an_unwritable_output_fails_before_anything_starts(ctx, tmp_path):
+    (tmp_path / 'file').write_text('x')
+    with pytest.raises(ValueError, match='not a directory'):
+        RecorderNode(output=tmp_path / 'file' / 'bag', context=ctx)
+    with pytest.raises(ValueError, match='exists already'):
+        RecorderNode(output=tmp_path / 'file', context=ctx)
 
 
 BEST_EFFORT_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,

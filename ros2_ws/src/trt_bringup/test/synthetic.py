@@ -4,11 +4,11 @@ import math
 import numpy as np
 from rosbags.typesys import Stores, get_typestore
 
-from trt_bringup import recorder
+from trt_bringup import msgdefs, recorder
 
 TS = get_typestore(Stores.ROS2_JAZZY)
 for _t in ('VehicleState', 'Attitude', 'ActuatorCommand', 'Setpoint'):
-    recorder.ensure_type(TS, f'trt_msgs/msg/{_t}')
+    msgdefs.ensure_type(TS, f'trt_msgs/msg/{_t}')
 T = TS.types
 
 

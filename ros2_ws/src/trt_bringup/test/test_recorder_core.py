@@ -1,13 +1,14 @@
 """Streaming MCAP bag writer: readable while open, after SIGKILL and after a torn write.
 
-Also: indexed when closed, definitions embedded, counts exact.
+Also: indexed when closed, definitions embedded, counts exact, rosbag2's channel metadata,
+zstd chunks, a close that signals cannot cut short, a full disk. Time-based flushing runs on a
+clock the tests set (no wall-clock sleeps).
 """
 import os
 import pathlib
 import signal
 import subprocess
 import sys
-import time
 
 import pytest
 import yaml
@@ -15,9 +16,9 @@ from mcap.reader import make_reader
 from rosbags.rosbag2 import Reader, ReaderError
 from rosbags.typesys import Stores, get_typestore
 
-from trt_bringup import recorder
+from trt_bringup import bag_metadata, bag_repair, msgdefs, recorder
 
-TS = recorder.ensure_type(get_typestore(Stores.ROS2_JAZZY), 'trt_msgs/msg/Setpoint')
+TS = msgdefs.ensure_type(get_typestore(Stores.ROS2_JAZZY), 'trt_msgs/msg/Setpoint')
 
 
 def _setpoint(i):
@@ -60,7 +61,7 @@ def test_closed_bag_is_indexed_and_complete(tmp_path):
     bag = tmp_path / 'bag'
     w = _write(bag, 500, chunk_bytes=4096)
     assert w.counts == {'/trt/setpoint': 500, '/clock': 500}
-    assert not recorder.needs_repair(bag)
+    assert not bag_repair.needs_repair(bag)
     counts, rolls, defs = _read(bag)
     assert counts == {'/trt/setpoint': 500, '/clock': 500}
     assert rolls == pytest.approx([0.001 * i for i in range(500)])
@@ -81,7 +82,7 @@ def test_open_bag_is_readable_after_each_flush(tmp_path):
     bag = tmp_path / 'bag'
     w = _write(bag, 300, close=False, chunk_bytes=2048)
     w.flush()
-    assert recorder.needs_repair(bag)                   # not closed ...
+    assert bag_repair.needs_repair(bag)                   # not closed ...
     counts, rolls, _ = _read(bag)                       # ... but readable as it is
     assert counts == {'/trt/setpoint': 300, '/clock': 300}
     with open(bag / 'bag.mcap', 'rb') as f:
@@ -109,38 +110,42 @@ def test_unknown_type_is_a_clear_error(tmp_path):
 
 
 WRITER_CHILD = r"""
-import sys, time
+import sys
 sys.path.insert(0, {testdir!r})
 import test_recorder_core as t
-w = t._write({bag!r}, 400, close=False, chunk_bytes=4096, flush_interval_s=0.05)
+w = t._write({bag!r}, 400, close=False, chunk_bytes=4096, compression={compression!r})
 w.flush()
-print('flushed', flush=True)
 i = 400
 while True:
     w.write('/trt/setpoint', i * 10_000_000, t._setpoint(i))
     i += 1
-    time.sleep(0.001)
+    if i % 50 == 0:
+        w.flush()
+    if i == 600:
+        print('flushed', flush=True)
 """
 
 
-def test_sigkill_leaves_readable_bag(tmp_path):
+@pytest.mark.parametrize('compression', ['', 'zstd'])
+def test_sigkill_leaves_readable_bag(tmp_path, compression):
+    """A writer killed while it writes on (flushing every 50): readable without repair."""
     bag = tmp_path / 'bag'
-    code = WRITER_CHILD.format(testdir=str(pathlib.Path(__file__).parent), bag=str(bag))
+    code = WRITER_CHILD.format(testdir=str(pathlib.Path(__file__).parent), bag=str(bag),
+                               compression=compression)
     proc = subprocess.Popen([sys.executable, '-c', code], stdout=subprocess.PIPE, text=True)
     try:
         assert proc.stdout.readline().strip() == 'flushed'
-        time.sleep(0.3)
     finally:
         os.kill(proc.pid, signal.SIGKILL)
         proc.wait(timeout=10)
     assert not (bag / 'metadata.yaml.tmp').exists() or (bag / 'metadata.yaml').exists()
     counts, rolls, _ = _read(bag)                       # no repair needed to read it
     assert counts['/clock'] == 400
-    assert counts['/trt/setpoint'] >= 400
+    assert counts['/trt/setpoint'] >= 600
     assert rolls == pytest.approx([0.001 * i for i in range(len(rolls))])
-    result = recorder.repair(bag)                       # then make it indexed
+    result = bag_repair.repair(bag)                       # then make it indexed
     assert result['repaired'] and result['counts']['/trt/setpoint'] == counts['/trt/setpoint']
-    assert not recorder.needs_repair(bag)
+    assert not bag_repair.needs_repair(bag)
     assert _read(bag)[0] == counts
 
 
@@ -154,7 +159,7 @@ def test_repair_after_torn_write(tmp_path, cut):
     (bag / 'metadata.yaml').unlink()
     with pytest.raises(ReaderError):
         Reader(mcap).open()                             # torn: unreadable as it is
-    result = recorder.repair(bag)
+    result = bag_repair.repair(bag)
     assert result['repaired']
     counts, rolls, _ = _read(bag)
     n = counts.get('/trt/setpoint', 0)
@@ -163,7 +168,7 @@ def test_repair_after_torn_write(tmp_path, cut):
     with open(mcap, 'rb') as f:
         reader = make_reader(f, validate_crcs=True)
         assert sum(1 for _ in reader.iter_messages()) == sum(counts.values())
-    assert recorder.repair(bag)['repaired'] is False    # idempotent
+    assert bag_repair.repair(bag)['repaired'] is False    # idempotent
 
 
 def test_metadata_yaml_reads_back_equal():
@@ -178,26 +183,37 @@ def test_metadata_yaml_reads_back_equal():
     rng = random.Random(0)
     alphabet = 'ab/_:"\\ #-éü{}[],&*!|>%@`\'' + 'xyz'
     for n_topics in (0, 1, 3, 12):
-        state = recorder._State()
+        state = bag_metadata.BagState()
         for i in range(n_topics):
             name = '/' + ''.join(rng.choice(alphabet) for _ in range(rng.randrange(1, 20)))
             name = name if i else 'null'
             msgtype = f'pkg_{i}/msg/T{i}'
             state.schemas.setdefault(msgtype, (i + 1, 'ros2msg', 'x', f'RIHS01_{i:064x}'))
-            state.channels[name] = (i + 1, i + 1, msgtype, '[]')
+            state.channels[name] = (i + 1, i + 1, msgtype, [bag_metadata.qos_profile(depth=i)])
             state.counts[i + 1] = rng.randrange(0, 2**40)
         state.start, state.end = rng.randrange(0, 2**62), 2**63 - 1
-        data = recorder._metadata_dict(state, 'bag_0.mcap')
-        assert yaml.safe_load(recorder._dump_yaml(data)) == data
+        data = bag_metadata.metadata_dict(state, 'bag_0.mcap')
+        assert yaml.safe_load(bag_metadata.dump_yaml(data)) == data
+
+
+class FakeClock:
+    """A monotonic clock [s] the test moves by hand."""
+
+    def __init__(self):
+        self.t = 100.0
+
+    def __call__(self):
+        return self.t
 
 
 def test_deferred_flush_waits_for_the_caller(tmp_path):
     """``auto_flush=False``: an old chunk stays in memory until ``maybe_flush``; a full one not."""
+    clock = FakeClock()
     w = recorder.BagWriter(tmp_path / 'bag', flush_interval_s=0.05, auto_flush=False,
-                           chunk_bytes=4096)
+                           chunk_bytes=4096, clock=clock)
     w.add_topic('/trt/setpoint', 'trt_msgs/msg/Setpoint')
     size0 = w.mcap_path.stat().st_size
-    time.sleep(0.06)
+    clock.t += 0.06
     w.write('/trt/setpoint', 1, _setpoint(1))
     assert w.mcap_path.stat().st_size == size0            # interval passed, still not flushed
     w.maybe_flush(factor=1e6)
@@ -225,15 +241,17 @@ def test_metadata_follows_the_chunks_at_most_once_per_interval(tmp_path, monkeyp
     real = recorder._write_metadata_yaml
     monkeypatch.setattr(recorder, '_write_metadata_yaml',
                         lambda *a: (rewrites.append(1), real(*a)))
-    w = recorder.BagWriter(bag, flush_interval_s=0.3, auto_flush=False, chunk_bytes=1024)
+    clock = FakeClock()
+    w = recorder.BagWriter(bag, flush_interval_s=0.3, auto_flush=False, chunk_bytes=1024,
+                           clock=clock)
     w.add_topic('/trt/setpoint', 'trt_msgs/msg/Setpoint')
-    time.sleep(0.31)
+    clock.t += 0.31
     for i in range(300):                                  # many full chunks, within 0.3 s
         w.write('/trt/setpoint', i, _setpoint(i))
     chunks = w._pos // 1024
     assert chunks > 10 and len(rewrites) <= 3             # add_topic, one or two flushes
     assert _metadata_count(bag) < 300                     # behind, by at most the interval
-    time.sleep(0.31)
+    clock.t += 0.31
     w.maybe_flush()                                       # the last chunk, and metadata
     assert _metadata_count(bag) == 300
     n = len(rewrites)
@@ -286,7 +304,7 @@ def test_a_write_that_fails_leaves_the_bag_as_it_was(tmp_path):
     counts, rolls, _ = _read(bag)
     assert counts == {'/trt/setpoint': 101}
     assert rolls == pytest.approx([0.001] + [0.001 * i for i in range(100)])
-    assert not recorder.needs_repair(bag)
+    assert not bag_repair.needs_repair(bag)
 
 
 def test_short_writes_and_many_parts_still_give_the_same_file(tmp_path, monkeypatch):
@@ -350,3 +368,139 @@ def test_a_failed_chunk_write_keeps_the_chunk_for_the_next_flush(tmp_path, monke
         reader = make_reader(f, validate_crcs=True)
         assert reader.get_summary().statistics.message_count == 250
         assert sum(1 for _ in reader.iter_messages()) == 250
+
+
+def test_auto_flush_follows_the_writers_clock(tmp_path):
+    """``auto_flush``: a write flushes once ``flush_interval_s`` has passed on the clock."""
+    clock = FakeClock()
+    w = recorder.BagWriter(tmp_path / 'bag', flush_interval_s=0.2, clock=clock)
+    w.add_topic('/trt/setpoint', 'trt_msgs/msg/Setpoint')
+    size0 = w.mcap_path.stat().st_size
+    clock.t += 0.19
+    w.write('/trt/setpoint', 1, _setpoint(1))
+    assert w.mcap_path.stat().st_size == size0 and w.flush_age == pytest.approx(0.19)
+    clock.t += 0.01
+    w.write('/trt/setpoint', 2, _setpoint(2))
+    assert w.mcap_path.stat().st_size > size0 and w.flush_age == 0.0
+    assert _read(tmp_path / 'bag')[0] == {'/trt/setpoint': 2}
+    w.close()
+
+
+def test_channels_carry_rosbag2s_qos_and_type_hash(tmp_path):
+    """Channel metadata and metadata.yaml as rosbag2 Jazzy writes them; rosbags parses both."""
+    bag = tmp_path / 'bag'
+    w = recorder.BagWriter(bag)
+    qos = [bag_metadata.qos_profile(depth=10, reliability='best_effort')]
+    w.add_topic('/trt/setpoint', 'trt_msgs/msg/Setpoint', qos=qos)
+    w.add_topic('/clock', 'rosgraph_msgs/msg/Clock')
+    w.write('/trt/setpoint', 5, _setpoint(0))
+    w.close()
+    rihs = TS.hash_rihs01('trt_msgs/msg/Setpoint')
+    with open(bag / 'bag.mcap', 'rb') as f:
+        channels = {c.topic: c for c in make_reader(f).get_summary().channels.values()}
+    meta = channels['/trt/setpoint'].metadata
+    assert meta['topic_type_hash'] == rihs
+    assert yaml.safe_load(meta['offered_qos_profiles']) == qos
+    assert channels['/clock'].metadata['offered_qos_profiles'] == '[]'
+    info = yaml.safe_load((bag / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
+    (topic,) = [t['topic_metadata'] for t in info['topics_with_message_count']
+                if t['topic_metadata']['name'] == '/trt/setpoint']
+    assert topic['offered_qos_profiles'] == qos and topic['type_description_hash'] == rihs
+    assert qos[0]['deadline'] == {'sec': 9223372036, 'nsec': 854775807}   # infinite
+    with Reader(bag) as r:                                # rosbags reads the QoS back
+        (conn,) = [c for c in r.connections if c.topic == '/trt/setpoint']
+        (profile,) = conn.ext.offered_qos_profiles
+        assert profile.depth == 10 and profile.reliability.name == 'BEST_EFFORT'
+        assert conn.digest == rihs
+
+
+def test_zstd_chunks_are_smaller_and_read_back_equal(tmp_path):
+    """Zstd chunk compression: the same messages, fewer bytes; repair keeps compressed chunks."""
+    _write(tmp_path / 'plain' / 'bag', 2000, chunk_bytes=16384)
+    _write(tmp_path / 'zstd' / 'bag', 2000, chunk_bytes=16384, compression='zstd')
+    plain, packed = (tmp_path / d / 'bag' for d in ('plain', 'zstd'))
+    assert _read(packed) == _read(plain)
+    assert (packed / 'bag.mcap').stat().st_size < 0.5 * (plain / 'bag.mcap').stat().st_size
+    with open(packed / 'bag.mcap', 'rb') as f:
+        reader = make_reader(f, validate_crcs=True)
+        assert {c.compression for c in reader.get_summary().chunk_indexes} == {'zstd'}
+        assert sum(1 for _ in reader.iter_messages()) == 4000
+    w = _write(tmp_path / 'open' / 'bag', 2000, close=False, chunk_bytes=16384,
+               compression='zstd')
+    w.flush()
+    result = bag_repair.repair(tmp_path / 'open' / 'bag')
+    assert result['counts'] == {'/trt/setpoint': 2000, '/clock': 2000}
+    with pytest.raises(ValueError, match='compression'):
+        recorder.BagWriter(tmp_path / 'x', compression='lz5')
+
+
+def test_a_signal_during_close_waits_until_both_files_agree(tmp_path, monkeypatch):
+    """A SIGINT in the middle of close() is handled after it: metadata.yaml counts the file."""
+    bag = tmp_path / 'bag'
+    w = _write(bag, 300, close=False, chunk_bytes=10**9, auto_flush=False)
+    seen = []
+    old = signal.signal(signal.SIGINT, lambda *_: seen.append(
+        yaml.safe_load((bag / 'metadata.yaml').read_text())))
+    real = recorder._summary_blob
+
+    def summary_then_ctrl_c(*args):
+        os.kill(os.getpid(), signal.SIGINT)             # the second Ctrl-C, mid-close
+        return real(*args)
+
+    monkeypatch.setattr(recorder, '_summary_blob', summary_then_ctrl_c)
+    try:
+        w.close()
+    finally:
+        signal.signal(signal.SIGINT, old)
+    assert len(seen) == 1                               # handled, once, after the close
+    assert seen[0]['rosbag2_bagfile_information']['message_count'] == 600
+    assert not bag_repair.needs_repair(bag)
+
+
+def test_a_metadata_yaml_that_disagrees_is_repaired(tmp_path):
+    """A closed file whose metadata.yaml is stale (an interrupted close) needs and gets repair."""
+    bag = tmp_path / 'bag'
+    _write(bag, 50)
+    meta = bag / 'metadata.yaml'
+    meta.write_text(meta.read_text().replace('message_count: 100', 'message_count: 42'))
+    assert bag_repair.needs_repair(bag)
+    assert bag_repair.repair(bag)['repaired']
+    assert not bag_repair.needs_repair(bag)
+    assert _metadata_count(bag) == 100
+
+
+def test_a_full_disk_leaves_the_bag_readable(tmp_path, monkeypatch):
+    """ENOSPC in every write from some point: the error is raised, the file stays readable."""
+    import errno
+    bag = tmp_path / 'bag'
+    w = _write(bag, 100, close=False, chunk_bytes=10**9, auto_flush=False)
+    w.flush()
+    real = os.writev
+
+    def full(fd, buffers):
+        real(fd, [bytes(buffers[0])[:5]])               # a few bytes go out, then no space
+        raise OSError(errno.ENOSPC, 'No space left on device')
+
+    monkeypatch.setattr(recorder.os, 'writev', full)
+    for i in range(100, 150):
+        w.write('/trt/setpoint', i * 10_000_000, _setpoint(i))
+    with pytest.raises(OSError, match='No space'):
+        w.flush()
+    counts, rolls, _ = _read(bag)                       # readable, as before the failed write
+    assert counts == {'/trt/setpoint': 100, '/clock': 100}
+    with pytest.raises(OSError, match='No space'):
+        w.close()
+    assert _read(bag)[0] == counts
+    assert bag_repair.repair(bag)['counts'] == counts
+
+
+def test_an_unwritable_output_is_a_clear_error(tmp_path):
+    """A bag under a file, or in a read-only directory: ValueError naming the bag."""
+    (tmp_path / 'file').write_text('x')
+    with pytest.raises(ValueError, match='cannot write the bag .*file/bag'):
+        recorder.BagWriter(tmp_path / 'file' / 'bag').open()
+    if os.geteuid() != 0:                               # (root writes anywhere)
+        ro = tmp_path / 'ro'
+        ro.mkdir(mode=0o500)
+        with pytest.raises(ValueError, match='cannot write the bag'):
+            recorder.BagWriter(ro / 'bag').open()

@@ -24,7 +24,8 @@ import pathlib
 import numpy as np
 
 from trt_bringup import cdr_columns
-from trt_bringup.recorder import make_typestore, needs_repair, register_msgdef, repair
+from trt_bringup.bag_repair import needs_repair, repair
+from trt_bringup.msgdefs import make_typestore, register_msgdef
 
 CSV_HEADER = 't,x,y,z,roll,pitch,yaw,p,q,r,F1,F2,F3,a1,a2,a3'
 GROUND_TRUTH = '/trt/ground_truth'
@@ -295,3 +296,54 @@ def write_trajectory_csv(series, path, rate_hz=100.0):
     path.parent.mkdir(parents=True, exist_ok=True)
     np.savetxt(path, data, delimiter=',', header=CSV_HEADER, comments='', fmt='%.9g')
     return len(data)
+
+
+def _file_size(n):
+    """rosbag2's size text: ``16.0 MiB``."""
+    for unit in ('B', 'KiB', 'MiB', 'GiB', 'TiB'):
+        if n < 1024 or unit == 'TiB':
+            return f'{n} B' if unit == 'B' else f'{n:.1f} {unit}'
+        n /= 1024.0
+    return ''
+
+
+def _stamp_text(ns):
+    """rosbag2's time text: ``Jan  1 1970 00:00:40.003 (40.003000000)`` (local time)."""
+    import time as _time
+
+    sec, nsec = divmod(int(ns), 1_000_000_000)
+    day = _time.strftime('%b %e %Y %H:%M:%S', _time.localtime(sec))
+    return f'{day}.{nsec // 1_000_000:03d} ({sec}.{nsec:09d})'
+
+
+def info_text(path):
+    """``ros2 bag info`` of a bag in rosbag2's layout (Files, Bag size, ..., Topic information).
+
+    Counts and times from the bag's index (repaired first if its recorder was killed).
+    """
+    from rosbags.rosbag2 import Reader
+    path = open_bag(path)
+    try:
+        with Reader(path) as reader:
+            files = sorted(pathlib.Path(path).glob('*.mcap')) if path.is_dir() else [path]
+            start, end = (reader.start_time, reader.end_time) if reader.message_count else (0, 0)
+            topics = {}
+            for c in reader.connections:
+                entry = topics.setdefault(c.topic, [c.msgtype, 0])
+                entry[1] += c.msgcount
+            distro = getattr(reader, 'ros_distro', None) or 'jazzy'
+    except Exception as exc:
+        raise ValueError(f'cannot read bag {path}: {exc}') from exc
+    pad = ' ' * 19
+    lines = ['', 'Files:             ' + ('\n' + pad).join(f.name for f in files),
+             f'Bag size:          {_file_size(sum(f.stat().st_size for f in files))}',
+             'Storage id:        mcap', f'ROS Distro:        {distro}',
+             f'Duration:          {(end - start) * 1e-9:.3f}s',
+             f'Start:             {_stamp_text(start)}',
+             f'End:               {_stamp_text(end)}',
+             f'Messages:          {sum(n for _t, n in topics.values())}']
+    rows = [f'Topic: {t} | Type: {typ} | Count: {n} | Serialization Format: cdr'
+            for t, (typ, n) in topics.items()]
+    lines.append('Topic information: ' + ('\n' + pad).join(rows))
+    lines += ['Service:           0', 'Service information: ']
+    return '\n'.join(lines)

@@ -2,7 +2,7 @@
 
 Works on bags from ``trt fly`` and on any rosbag2 MCAP bag with ``/trt/*`` topics (e.g. from the
 real flight controller through the bridge): what the bag lacks is skipped, not an error. A bag
-whose recorder was killed is repaired first (see :func:`trt_bringup.recorder.repair`).
+whose recorder was killed is repaired first (see :func:`trt_bringup.bag_repair.repair`).
 """
 
 import pathlib
@@ -26,7 +26,7 @@ def make_outputs(bag_dir, out_dir, scenario=None, title=''):
     ``ValueError`` if ``bag_dir`` is missing or not a bag.
     """
     bag_dir = pathlib.Path(bag_dir)
-    from trt_bringup.recorder import needs_repair
+    from trt_bringup.bag_repair import needs_repair
     repaired = bag_dir.is_dir() and any(bag_dir.glob('*.mcap')) and needs_repair(bag_dir)
     info = bagio.bag_info(bag_dir)
     series = bagio.read_bag(bag_dir, topics=PLOT_TOPICS)

@@ -1,133 +1,96 @@
-"""Crash-tolerant streaming rosbag2 writer in MCAP storage (no rclpy).
+"""Crash-tolerant streaming rosbag2 writer in MCAP storage: the MCAP writing (no rclpy).
 
-Why not ``rosbags.rosbag2.Writer``: its MCAP storage keeps the current 1 MiB chunk in memory and
-writes the footer, the index and ``metadata.yaml`` only in ``close()``. A SIGKILLed recorder
-therefore leaves an ``.mcap`` without footer and no ``metadata.yaml``, which neither the rosbags
-reader (it checks the end magic and needs ``metadata.yaml`` for a directory) nor ``ros2 bag info``
-opens. This writer produces the same rosbag2 layout (``<bag>/metadata.yaml`` version 9 and
-``<bag>/<bag>.mcap`` with profile ``ros2``, ``ros2msg`` schemas holding the full message
-definitions and RIHS01 type hashes, CDR payloads) but keeps the file readable at every moment:
+The bag is rosbag2's layout as ``ros2 bag record`` in Jazzy leaves it: ``<bag>/metadata.yaml``
+version 9 (:mod:`trt_bringup.bag_metadata`) and ``<bag>/<bag>.mcap`` with profile ``ros2``,
+``ros2msg`` schemas holding the full message definitions (:mod:`trt_bringup.msgdefs`), channels
+whose metadata carries ``offered_qos_profiles`` (the publishers' QoS, rosbag2's YAML) and
+``topic_type_hash`` (RIHS01), CDR payloads, and at close a ``rosbag2`` metadata record and the
+full summary. Repair of a killed recorder's bag: :mod:`trt_bringup.bag_repair`.
+
+The file is readable at every moment:
 
 - messages go into a small in-memory chunk (``chunk_bytes``, 256 KiB) that is written, with its
-  message-index records, when it is full or ``flush_interval_s`` (0.25 s wall) has passed;
+  message-index records, when it is full or when the caller's deadline says so (``flush``,
+  ``maybe_flush``; with ``auto_flush`` every ``flush_interval_s`` of the writer's clock);
 - after every chunk the writer appends a *provisional tail*, ``DataEnd`` plus a ``Footer`` with
   ``summary_start = 0`` and the end magic, and the next chunk overwrites it. A footer without a
   summary is valid MCAP: readers (rosbags, the ``mcap`` package, Foxglove) scan the data section;
 - ``metadata.yaml`` is rewritten atomically (temp file + rename) whenever a topic is added, so
   it always lists every topic in the file, and at a flush once ``flush_interval_s`` has passed
-  since its last rewrite (counts at most that old, or as of the last flush when messages stop;
-  the rename alone took about 2 ms here, which at every 256 KiB chunk of a fast lockstep run
-  was 2 us per message);
-- ``close()`` writes the full summary (schemas, channels, chunk indexes, statistics, summary
-  offsets) and the rosbag2 metadata record, then the final ``metadata.yaml``: an indexed file,
-  as ``ros2 bag record`` leaves.
+  since its last rewrite (the rename alone took about 2 ms, which at every 256 KiB chunk of a
+  fast lockstep run was 2 us per message);
+- ``close()`` writes the last chunk, the summary (schemas, channels, chunk indexes,
+  statistics, summary offsets) and the rosbag2 metadata record, then the final
+  ``metadata.yaml``, with SIGINT and SIGTERM held back meanwhile (a second Ctrl-C during the
+  close cannot leave a metadata.yaml that disagrees with the file: the signal is handled once
+  both are written).
 
-A SIGKILL loses at most the messages of the chunk still in memory (at most ``flush_interval_s``
-of wall time, or ``chunk_bytes``). Each chunk, its indexes and the tail go to the OS in one
-``writev`` call (more only if the OS writes less); the page cache keeps them when the process
-dies (power loss needs ``fsync``, ``fsync=True``). A write that fails (a full disk) keeps the
-chunk in memory for the next flush and leaves the bag's index as it was. If a kill lands inside
-a write the tail is torn; :func:`repair` (run by
-``trt plot`` / :func:`trt_bringup.bagio.open_bag`) then cuts the file at the last complete chunk
-and writes a full index and ``metadata.yaml``, so the bag becomes exactly what a clean close
-would have left minus the lost messages.
+``compression='zstd'``: each chunk's records are zstd-compressed (level 1) as MCAP chunk
+compression, what rosbag2's MCAP storage does with ``--storage-preset-profile zstd_fast``
+(``compression_format`` in metadata.yaml stays '', as rosbag2 leaves it then; rosbag2's own
+``--compression-format zstd`` compresses whole files or messages, which no MCAP reader
+decodes by itself). The crash-safety promise is the same: a compressed chunk goes out whole
+with its indexes and the tail, so a killed writer loses only the chunk in memory
+(``tests`` kill a compressing writer and read the bag without repair).
 
-Message definitions come from a rosbags typestore (ROS 2 Jazzy types built in); any other type
-(``trt_msgs/msg/*``) is registered on first use from ``share/<pkg>/msg/<Name>.msg`` found on
-``AMENT_PREFIX_PATH`` (:func:`ensure_type`).
+A SIGKILL loses at most the chunk still in memory: the messages of the last flush interval
+(the recorder node's deadline, :mod:`trt_bringup.recorder_node`), or ``chunk_bytes``. Each
+chunk, its indexes and the tail go to the OS in one ``writev`` call (more only if the OS writes
+less); the page cache keeps them when the process dies (power loss needs ``fsync=True``). A
+write that fails (a full disk) keeps the chunk in memory for the next flush, leaves the index
+as it was and cuts the file back to the last complete chunk with a fresh provisional tail, so
+the bag stays readable as it was before the failed write; the error goes to the caller.
+
+Why not ``rosbags.rosbag2.Writer``: its MCAP storage keeps the current chunk in memory and
+writes the footer, the index and ``metadata.yaml`` only in ``close()``, so a SIGKILLed recorder
+leaves a file neither rosbags nor ``ros2 bag info`` opens. Why not the ``mcap`` package's
+``Writer`` for the messages: it can keep the crash-safety promise (its ``flush()`` writes the
+chunk; a stream wrapper can add the provisional tail), but its ``add_message`` builds a record
+object and writes its fields one by one: 5.9 us per message against 1.8 us for the one
+``struct`` pack and append below (``python benchmarks/bench_recorder.py``, 200,000 messages
+of 200 B on 7 channels; a microbenchmark of ``add_message`` alone gave 15.6 against 3.4 us
+in a busier moment). The composed graph records about 7 messages per 300 Hz period and its
+whole period costs about 140 us of CPU (``benchmarks/bench_fly.py``): the package's writer
+would add about 29 us per period, some 20 % of the real-time factor. The format written here
+is checked against the ``mcap`` package's reader (CRCs validated) in the tests, and
+:func:`trt_bringup.bag_repair.needs_repair` reads the summary with it.
 """
 
+import contextlib
 import io
-import json
 import os
 import pathlib
+import signal
 import struct
+import threading
 import time
 import zlib
 from array import array
 
 import numpy as np
 
+from trt_bringup.bag_metadata import BagState, dump_yaml, metadata_dict, qos_yaml
+from trt_bringup.bag_metadata import write_metadata_yaml as _write_metadata_yaml
+from trt_bringup.msgdefs import make_typestore, message_definition
+
 MAGIC = b'\x89MCAP0\r\n'
 OP_HEADER, OP_FOOTER, OP_SCHEMA, OP_CHANNEL, OP_MESSAGE = 0x01, 0x02, 0x03, 0x04, 0x05
 OP_CHUNK, OP_MESSAGE_INDEX, OP_CHUNK_INDEX = 0x06, 0x07, 0x08
 OP_STATISTICS, OP_METADATA, OP_METADATA_INDEX, OP_SUMMARY_OFFSET, OP_DATA_END = (
     0x0B, 0x0C, 0x0D, 0x0E, 0x0F)
-ROSBAG2_VERSION = 9
 LIBRARY = 'trt_bringup recorder'
-_MAX_TS = 2**63 - 1
+COMPRESSIONS = ('', 'zstd')
+ZSTD_LEVEL = 1
 
 
-# ----------------------------------------------------------------------------- typestore
+def zstd_module():
+    """The zstd module rosbags reads chunks with (``compression.zstd`` or ``backports.zstd``)."""
+    try:
+        from compression import zstd
+    except ImportError:
+        from backports import zstd
+    return zstd
 
-
-def make_typestore():
-    """A rosbags typestore with the ROS 2 Jazzy types (std, geometry, sensor, rosgraph, ...)."""
-    from rosbags.typesys import Stores, get_typestore
-    return get_typestore(Stores.ROS2_JAZZY)
-
-
-def _find_msg_file(msgtype, search_paths=None):
-    """Path of ``pkg/msg/Name.msg`` under a ``share/`` of AMENT_PREFIX_PATH, or None."""
-    pkg, _, name = msgtype.split('/')
-    prefixes = search_paths if search_paths is not None else [
-        p for p in os.environ.get('AMENT_PREFIX_PATH', '').split(os.pathsep) if p]
-    for prefix in prefixes:
-        candidate = pathlib.Path(prefix) / 'share' / pkg / 'msg' / f'{name}.msg'
-        if candidate.is_file():
-            return candidate
-    return None
-
-
-def ensure_type(typestore, msgtype, search_paths=None):
-    """Register ``msgtype`` (``pkg/msg/Name``) and the types it uses into ``typestore``.
-
-    Types already known are left alone; others are parsed from their installed ``.msg`` files
-    (rosbags ``get_types_from_msg``). Raises ``ValueError`` if a definition cannot be found.
-    """
-    from rosbags.typesys import get_types_from_msg
-    pending = [msgtype]
-    seen = set()
-    while pending:
-        name = pending.pop()
-        if name in typestore.fielddefs or name in seen:
-            continue
-        seen.add(name)
-        if name.count('/') != 2:
-            raise ValueError(f'message type {name!r} is not of the form pkg/msg/Name')
-        path = _find_msg_file(name, search_paths)
-        if path is None:
-            raise ValueError(f'no message definition for {name}: share/{name}.msg not found on '
-                             'AMENT_PREFIX_PATH')
-        types = get_types_from_msg(path.read_text(), name)
-        typestore.register(types)
-        for _consts, fields in types.values():
-            for _fname, (_kind, desc) in fields:
-                pending.extend(_referenced_types(desc))
-    return typestore
-
-
-def _referenced_types(desc):
-    """Message type names referenced by a rosbags field description (nested arrays too)."""
-    out = []
-    stack = [desc]
-    while stack:
-        item = stack.pop()
-        if isinstance(item, str) and item.count('/') == 2:
-            out.append(item)
-        elif isinstance(item, tuple):
-            stack.extend(item)
-    return out
-
-
-def message_definition(typestore, msgtype):
-    """(``ros2msg`` definition text with dependencies, RIHS01 hash) of ``msgtype``."""
-    ensure_type(typestore, msgtype)
-    text, _md5 = typestore.generate_msgdef(msgtype, ros_version=2)
-    return text, typestore.hash_rihs01(msgtype)
-
-
-# ----------------------------------------------------------------------------- MCAP records
 
 
 def _u16(v):
@@ -164,9 +127,11 @@ def _schema_record(sid, name, encoding, data):
     return _record(OP_SCHEMA, _u16(sid) + _str(name) + _str(encoding) + _bytes(data.encode()))
 
 
-def _channel_record(cid, sid, topic, qos_text):
+def _channel_record(cid, sid, topic, qos, type_hash):
+    """Channel record with rosbag2 Jazzy's metadata: offered QoS (YAML) and the type hash."""
     return _record(OP_CHANNEL, _u16(cid) + _u16(sid) + _str(topic) + _str('cdr')
-                   + _strmap({'offered_qos_profiles': qos_text}))
+                   + _strmap({'offered_qos_profiles': qos_yaml(qos),
+                              'topic_type_hash': type_hash}))
 
 
 def _tail():
@@ -183,23 +148,8 @@ _LOG_TIME_AT = 1 + 8 + 2 + 4        # offset of the log time in a message record
 _IOV_MAX = 1024                     # buffers per writev call (Linux IOV_MAX)
 
 
-class _State:
-    """Everything the summary and metadata.yaml need: schemas, channels, chunks, counts."""
 
-    def __init__(self):
-        self.schemas = {}       # name -> (id, encoding, text, rihs01)
-        self.channels = {}      # topic -> (id, schema id, msgtype, qos text)
-        self.chunk_indexes = []  # ChunkIndex record bodies
-        self.counts = {}        # channel id -> messages in chunks written to the file
-        self.start = _MAX_TS
-        self.end = 0
-
-    def topic_counts(self):
-        """Messages per topic name."""
-        return {topic: self.counts.get(c[0], 0) for topic, c in self.channels.items()}
-
-
-def _chunk_blob(state, chunk_start, buf, msgs):
+def _chunk_blob(state, chunk_start, buf, msgs, compression=''):
     """Chunk record plus its message-index records, as a list of parts; counts the chunk.
 
     ``msgs``: channel id -> ``array('Q')`` of the offsets in ``buf`` of that channel's message
@@ -207,7 +157,8 @@ def _chunk_blob(state, chunk_start, buf, msgs):
     message); each index lists ``(log time, offset)`` sorted by time, then offset. Appends the
     ChunkIndex to ``state`` and adds the messages to its counts and time range. ``buf``
     itself is one of the parts (not copied: the caller writes the parts before it reuses
-    ``buf``); the rest are the record headers and indexes.
+    ``buf``); the rest are the record headers and indexes. ``compression='zstd'``: the chunk's
+    data is ``buf`` compressed (the indexes' offsets stay those in ``buf``).
     """
     raw = np.frombuffer(buf, np.uint8)
     at = np.arange(_LOG_TIME_AT, _LOG_TIME_AT + 8)
@@ -227,10 +178,12 @@ def _chunk_blob(state, chunk_start, buf, msgs):
     t_start = min(int(ts[0]) for ts, _ in times.values())      # (each sorted, none empty)
     t_end = max(int(ts[-1]) for ts, _ in times.values())
     n = len(buf)
-    head = (_u64(t_start) + _u64(t_end) + _u64(n) + _u32(zlib.crc32(buf)) + _str('')
-            + _u64(n))
-    chunk_len = 1 + 8 + len(head) + n
-    parts = [bytes([OP_CHUNK]) + _u64(len(head) + n) + head, buf]
+    data = zstd_module().compress(bytes(buf), ZSTD_LEVEL) if compression else buf
+    m = len(data)
+    head = (_u64(t_start) + _u64(t_end) + _u64(n) + _u32(zlib.crc32(buf)) + _str(compression)
+            + _u64(m))
+    chunk_len = 1 + 8 + len(head) + m
+    parts = [bytes([OP_CHUNK]) + _u64(len(head) + m) + head, data]
     offsets = {}
     pos = chunk_start + chunk_len
     for cid in sorted(times):
@@ -248,86 +201,9 @@ def _chunk_blob(state, chunk_start, buf, msgs):
     offset_map = b''.join(_u16(c) + _u64(o) for c, o in offsets.items())
     state.chunk_indexes.append(
         _u64(t_start) + _u64(t_end) + _u64(chunk_start) + _u64(chunk_len)
-        + _u32(len(offset_map)) + offset_map + _u64(index_len) + _str('')
-        + _u64(n) + _u64(n))
+        + _u32(len(offset_map)) + offset_map + _u64(index_len) + _str(compression)
+        + _u64(m) + _u64(n))
     return parts
-
-
-def _metadata_dict(state, mcap_name):
-    """rosbag2 ``metadata.yaml`` content (version 9) for ``state``."""
-    total = sum(state.counts.values())
-    start = state.start if total else 0
-    duration = max(0, state.end - state.start) if total else 0
-    return {'rosbag2_bagfile_information': {
-        'version': ROSBAG2_VERSION,
-        'storage_identifier': 'mcap',
-        'relative_file_paths': [mcap_name],
-        'duration': {'nanoseconds': duration},
-        'starting_time': {'nanoseconds_since_epoch': start},
-        'message_count': total,
-        'topics_with_message_count': [
-            {'topic_metadata': {'name': topic, 'type': msgtype, 'serialization_format': 'cdr',
-                                'offered_qos_profiles': [],
-                                'type_description_hash': state.schemas[msgtype][3]},
-             'message_count': state.counts.get(cid, 0)}
-            for topic, (cid, _sid, msgtype, _qos) in state.channels.items()],
-        'compression_format': '',
-        'compression_mode': '',
-        'files': [{'path': mcap_name, 'starting_time': {'nanoseconds_since_epoch': start},
-                   'duration': {'nanoseconds': duration}, 'message_count': total}],
-        'custom_data': None,
-        'ros_distro': 'jazzy',
-    }}
-
-
-def _yaml_lines(data, indent, out):
-    """Block-style YAML lines of nested dicts/lists of str, int, float, bool and None."""
-    pad = ' ' * indent
-    items = data.items() if isinstance(data, dict) else enumerate(data)
-    for key, value in items:
-        head = pad + ('- ' if isinstance(data, list) else f'{key}: ')
-        if isinstance(value, (dict, list)) and value:
-            if isinstance(data, list) and isinstance(value, dict):
-                first = len(out)
-                _yaml_lines(value, indent + 2, out)
-                out[first] = pad + '- ' + out[first][indent + 2:]
-                continue
-            out.append(head.rstrip())
-            _yaml_lines(value, indent + 2, out)
-        else:
-            out.append(head + _yaml_scalar(value))
-    return out
-
-
-def _yaml_scalar(value):
-    if value is None:
-        return 'null'
-    if isinstance(value, bool):
-        return 'true' if value else 'false'
-    if isinstance(value, (int, float)):
-        return repr(value)
-    if isinstance(value, (dict, list)):
-        return '{}' if isinstance(value, dict) else '[]'
-    return json.dumps(str(value))         # a JSON string is a YAML double-quoted scalar
-
-
-def _dump_yaml(data):
-    """YAML text of the metadata mapping (what ``yaml.safe_load`` reads back as ``data``).
-
-    Written here rather than with PyYAML: its representer is pure Python even with libyaml
-    (1.7 ms for one metadata.yaml on this machine, rewritten at every chunk inside the
-    recorder's callback); this is about 40 times faster. tests/test_recorder_core.py checks it
-    reads back equal.
-    """
-    return '\n'.join(_yaml_lines(data, 0, [])) + '\n'
-
-
-def _write_metadata_yaml(bag_dir, state, mcap_name):
-    """Atomically (temp file + rename) write ``metadata.yaml``."""
-    text = _dump_yaml(_metadata_dict(state, mcap_name))
-    tmp = bag_dir / 'metadata.yaml.tmp'
-    tmp.write_text(text)
-    os.replace(tmp, bag_dir / 'metadata.yaml')
 
 
 def _summary_blob(state, data_end_pos, mcap_name):
@@ -340,7 +216,7 @@ def _summary_blob(state, data_end_pos, mcap_name):
         out.write(blob)
         pos += len(blob)
 
-    meta_text = _dump_yaml(_metadata_dict(state, mcap_name)['rosbag2_bagfile_information'])
+    meta_text = dump_yaml(metadata_dict(state, mcap_name)['rosbag2_bagfile_information'])
     metadata_start = pos
     put(_record(OP_METADATA, _str('rosbag2') + _strmap({'serialized_metadata': meta_text})))
     metadata_len = pos - metadata_start
@@ -350,8 +226,8 @@ def _summary_blob(state, data_end_pos, mcap_name):
     for op, blobs in (
             (OP_SCHEMA, [_schema_record(sid, name, enc, text)
                          for name, (sid, enc, text, _h) in state.schemas.items()]),
-            (OP_CHANNEL, [_channel_record(cid, sid, topic, qos)
-                          for topic, (cid, sid, _t, qos) in state.channels.items()]),
+            (OP_CHANNEL, [_channel_record(cid, sid, topic, qos, state.schemas[t][3])
+                          for topic, (cid, sid, t, qos) in state.channels.items()]),
             (OP_CHUNK_INDEX, [_record(OP_CHUNK_INDEX, b) for b in state.chunk_indexes]),
             (OP_METADATA_INDEX, [_record(OP_METADATA_INDEX, _u64(metadata_start)
                                          + _u64(metadata_len) + _str('rosbag2'))])):
@@ -379,19 +255,46 @@ def _summary_blob(state, data_end_pos, mcap_name):
 # ----------------------------------------------------------------------------- writer
 
 
+@contextlib.contextmanager
+def signals_held(signums=(signal.SIGINT, signal.SIGTERM)):
+    """Hold ``signums`` back for the block; each that came meanwhile is raised again after it.
+
+    Python runs signal handlers in the main thread, whichever thread the OS delivered the
+    signal to, so the handlers are swapped for ones that only note the signal (from the main
+    thread; elsewhere, where the handlers cannot be changed and do not interrupt this thread,
+    the block runs as it is).
+    """
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    pending = []
+    old = {s: signal.signal(s, lambda signum, _frame: pending.append(signum)) for s in signums}
+    try:
+        yield
+    finally:
+        for s, handler in old.items():
+            signal.signal(s, handler)
+        for s in dict.fromkeys(pending):
+            signal.raise_signal(s)
+
+
 class BagWriter:
     """Streaming rosbag2 (MCAP storage) writer for raw CDR messages; see the module docstring.
 
     ``path``: the bag directory to create (must not exist). Nothing touches the disk before
     :meth:`open` (called by the first :meth:`add_topic` if needed). ``chunk_bytes`` [B] and
-    ``flush_interval_s`` [s, wall] bound what a killed process can lose; ``fsync`` also syncs
-    each chunk to the device (power-loss safety; slower). ``auto_flush=False``: :meth:`write`
-    flushes only a full chunk and the caller calls :meth:`maybe_flush` when it suits it (the
-    recorder node: after the last message of a control period).
+    ``flush_interval_s`` [s on ``clock``] bound what a killed process can lose; ``fsync`` also
+    syncs each chunk to the device (power-loss safety; slower). ``auto_flush=False``:
+    :meth:`write` flushes only a full chunk and the caller calls :meth:`maybe_flush` when it
+    suits it (the recorder node: after the last message of a control period).
+    ``compression``: '' or ``'zstd'`` (chunk compression). ``clock``: seconds, monotonic
+    (``time.monotonic``; tests give their own).
     """
 
-    def __init__(self, path, *, typestore=None, chunk_bytes=256 * 1024, flush_interval_s=0.25,
-                 fsync=False, auto_flush=True):
+    def __init__(self, path, *, typestore=None, chunk_bytes=256 * 1024, flush_interval_s=0.2,
+                 fsync=False, auto_flush=True, compression='', clock=time.monotonic):
+        if compression not in COMPRESSIONS:
+            raise ValueError(f'compression: expected one of {COMPRESSIONS}, got {compression!r}')
         self.path = pathlib.Path(path)
         self.mcap_path = self.path / f'{self.path.name}.mcap'
         self.typestore = typestore
@@ -399,15 +302,19 @@ class BagWriter:
         self.flush_interval_s = float(flush_interval_s)
         self.auto_flush = bool(auto_flush)
         self.fsync = bool(fsync)
-        self._state = _State()
+        self.compression = compression
+        self.clock = clock
+        self._state = BagState()
         self._file = None
         self._closed = False
         self._seq = 0
         self._metadata_stale = False    # chunks written since metadata.yaml was
         self._last_metadata = -float('inf')
+        self._last_flush = -float('inf')
         self._chunk = bytearray()       # message records of the chunk in memory
         self._chunk_msgs = {}           # channel id -> array('Q') of record offsets in _chunk
         self._writers = {}              # topic -> message_writer(topic)
+        self._pos = 0
 
     # -- lifecycle
 
@@ -416,8 +323,21 @@ class BagWriter:
         """True between :meth:`open` and :meth:`close`."""
         return self._file is not None
 
+    @property
+    def closed(self):
+        """True once :meth:`close` has finished."""
+        return self._closed
+
+    @property
+    def flush_age(self):
+        """Seconds on the writer's clock since the last flush (inf before the first)."""
+        return self.clock() - self._last_flush
+
     def open(self):
-        """Create the bag directory, the ``.mcap`` (header + provisional tail), metadata.yaml."""
+        """Create the bag directory, the ``.mcap`` (header + provisional tail), metadata.yaml.
+
+        ``ValueError`` naming the path if it exists or cannot be created or written.
+        """
         if self._file is not None:
             return
         if self._closed:
@@ -426,31 +346,40 @@ class BagWriter:
             raise ValueError(f'bag directory {self.path} exists already; not overwriting')
         if self.typestore is None:
             self.typestore = make_typestore()
-        self.path.mkdir(parents=True)
-        self._file = open(self.mcap_path, 'xb', buffering=0)  # noqa: SIM115 (kept open)
-        head = MAGIC + _record(OP_HEADER, _str('ros2') + _str(LIBRARY))
-        self._pos = 0
-        self._put([head, _tail()])
-        self._last_flush = time.monotonic()
+        try:
+            self.path.mkdir(parents=True)
+            self._file = open(self.mcap_path, 'xb', buffering=0)  # noqa: SIM115 (kept open)
+            head = MAGIC + _record(OP_HEADER, _str('ros2') + _str(LIBRARY))
+            self._pos = 0
+            self._put([head, _tail()])
+        except OSError as exc:
+            raise ValueError(f'cannot write the bag {self.path}: {exc.strerror or exc}') from exc
+        self._last_flush = self.clock()
         self._write_metadata()
 
     def close(self):
         """Write the pending chunk, the full index/summary and the final ``metadata.yaml``.
 
-        Safe to call twice; opens (and so leaves an empty, valid bag) if never opened.
+        Safe to call twice; opens (and so leaves an empty, valid bag) if never opened. SIGINT
+        and SIGTERM are held back until both files are written (module docstring). If a write
+        fails (a full disk) the file keeps its last complete chunk and a provisional tail
+        (readable; :func:`trt_bringup.bag_repair.repair` indexes it) and the error is raised.
         """
         if self._closed:
             return
-        self.open()
-        self._flush_chunk(write_tail=False)
-        blob = _summary_blob(self._state, self._pos, self.mcap_path.name)
-        self._put([blob], keep_tail=False)
-        if self.fsync:
-            os.fsync(self._file.fileno())
-        self._file.close()
-        self._file = None
-        self._closed = True
-        self._write_metadata()
+        with signals_held():
+            self.open()
+            try:
+                self._flush_chunk(write_tail=True)
+                blob = _summary_blob(self._state, self._pos, self.mcap_path.name)
+                self._put([blob], keep_tail=False)
+                if self.fsync:
+                    os.fsync(self._file.fileno())
+            finally:
+                self._file.close()
+                self._file = None
+                self._closed = True
+                self._write_metadata()         # (what the file holds, closed or not)
 
     def __enter__(self):
         """Open the bag."""
@@ -477,12 +406,14 @@ class BagWriter:
             counts[topic] += len(self._chunk_msgs.get(cid, ()))
         return counts
 
-    def add_topic(self, topic, msgtype):
+    def add_topic(self, topic, msgtype, qos=()):
         """Register ``topic`` of ``msgtype`` (``pkg/msg/Name``); returns its channel id.
 
-        Writes the schema (full ``ros2msg`` definition) and the channel record at once.
-        Registering the same topic and type again returns the existing id; a different type on
-        a known topic raises ``ValueError``.
+        ``qos``: the publishers' offered QoS profiles (:func:`bag_metadata.qos_profile` dicts),
+        kept in the channel's metadata and in metadata.yaml. Writes the schema (full
+        ``ros2msg`` definition) and the channel record at once. Registering the same topic and
+        type again returns the existing id; a different type on a known topic raises
+        ``ValueError``.
         """
         self.open()
         state = self._state
@@ -499,12 +430,17 @@ class BagWriter:
             records += _schema_record(sid, msgtype, 'ros2msg', text)
         sid = state.schemas[msgtype][0]
         cid = len(state.channels) + 1
-        state.channels[topic] = (cid, sid, msgtype, '[]')
+        qos = [dict(q) for q in qos]
+        state.channels[topic] = (cid, sid, msgtype, qos)
         state.counts[cid] = 0
-        records += _channel_record(cid, sid, topic, '[]')
+        records += _channel_record(cid, sid, topic, qos, state.schemas[msgtype][3])
         # Schema/channel records go to the top level of the data section, before the chunk
         # that first uses them (the pending chunk is written after them).
-        self._put([records, _tail()])
+        try:
+            self._put([records, _tail()])
+        except BaseException:
+            del state.channels[topic]
+            raise
         self._write_metadata()
         return cid
 
@@ -548,17 +484,19 @@ class BagWriter:
             self._seq += 1
             if len(chunk) >= self.chunk_bytes:
                 self.flush()
-            elif self.auto_flush and time.monotonic() - self._last_flush >= self.flush_interval_s:
+            elif self.auto_flush and self.clock() - self._last_flush >= self.flush_interval_s:
                 self.flush()
 
         self._writers[topic] = write
         return write
 
     def maybe_flush(self, factor=1.0):
-        """Flush if ``factor * flush_interval_s`` of wall time has passed since the last flush."""
+        """Flush if ``factor * flush_interval_s`` has passed since the last flush; True if so."""
         if (self._file is not None
-                and time.monotonic() - self._last_flush >= factor * self.flush_interval_s):
+                and self.clock() - self._last_flush >= factor * self.flush_interval_s):
             self.flush()
+            return True
+        return False
 
     def flush(self):
         """Write the chunk in memory (with indexes and a provisional tail).
@@ -568,7 +506,7 @@ class BagWriter:
         """
         if self._file is None:
             return
-        self._last_flush = now = time.monotonic()
+        self._last_flush = now = self.clock()
         if self._flush_chunk(write_tail=True):
             self._metadata_stale = True
         if self._metadata_stale and now - self._last_metadata >= self.flush_interval_s:
@@ -577,7 +515,7 @@ class BagWriter:
     def _write_metadata(self):
         _write_metadata_yaml(self.path, self._state, self.mcap_path.name)
         self._metadata_stale = False
-        self._last_metadata = time.monotonic()
+        self._last_metadata = self.clock()
 
     # -- internals
 
@@ -593,12 +531,12 @@ class BagWriter:
             return False
         state = self._state
         before = (dict(state.counts), len(state.chunk_indexes), state.start, state.end)
-        parts = _chunk_blob(state, self._pos, self._chunk, self._chunk_msgs)
+        parts = _chunk_blob(state, self._pos, self._chunk, self._chunk_msgs, self.compression)
         try:
             self._put(parts + [_tail()] if write_tail else parts, keep_tail=write_tail)
         except BaseException:
             # Not written: the index forgets the chunk, which stays in memory for the next
-            # flush (the file is cut back to the data position by the next write).
+            # flush (the file was cut back to the data position, with a tail).
             state.counts, n, state.start, state.end = before
             del state.chunk_indexes[n:]
             raise
@@ -611,14 +549,17 @@ class BagWriter:
         """Write the bytes ``parts`` at the data position (overwriting the provisional tail).
 
         One ``writev`` call in the common case (no copy joins them first). With ``keep_tail``
-        the parts end with a provisional tail, which the next write replaces.
+        the parts end with a provisional tail, which the next write replaces. If a write fails,
+        the file is cut back to the data position and given a tail again (best effort: with
+        the torn bytes gone the few bytes of a tail fit where they did before), then the error
+        is raised.
         """
         f = self._file
-        f.seek(self._pos)
+        fd = f.fileno()
         views = [memoryview(p).cast('B') for p in parts if len(p)]
         total = sum(len(v) for v in views)
-        fd = f.fileno()
         try:
+            os.lseek(fd, self._pos, os.SEEK_SET)
             while views:
                 n = os.writev(fd, views[:_IOV_MAX])
                 while views and n >= len(views[0]):
@@ -626,238 +567,13 @@ class BagWriter:
                     views.pop(0)
                 if n:
                     views[0] = views[0][n:]
+            os.ftruncate(fd, self._pos + total)
+        except BaseException:
+            with contextlib.suppress(OSError):
+                os.ftruncate(fd, self._pos)
+                os.pwrite(fd, _tail(), self._pos)
+            raise
         finally:
             for v in views:
                 v.release()
-        f.truncate()                           # (at the OS position: the file is unbuffered)
         self._pos += total - (TAIL_LEN if keep_tail else 0)
-
-
-# ----------------------------------------------------------------------------- repair
-
-
-def _scan(buf):
-    """Scan an MCAP data section; returns (state, cut position, pending chunk info, closed?).
-
-    Reads schemas, channels and chunks (with their message-index records) as long as records
-    are complete; stops at DataEnd/Footer or at the first torn record.
-    """
-    state = _State()
-    ids_to_topic = {}
-    schema_by_id = {}
-    pos = len(MAGIC)
-    pending = None    # last chunk: dict(start, end, t0, t1, msgs, data_len, idx)
-    good = pos
-    closed = False
-
-    def finish_pending():
-        nonlocal pending
-        if pending is not None and set(pending['idx']) == set(pending['msgs']):
-            offset_map = b''.join(_u16(c) + _u64(o) for c, o in sorted(pending['idx'].items()))
-            state.chunk_indexes.append(
-                _u64(pending['t0']) + _u64(pending['t1']) + _u64(pending['start'])
-                + _u64(pending['end'] - pending['start']) + _u32(len(offset_map)) + offset_map
-                + _u64(pending['idx_end'] - pending['end']) + _str('')
-                + _u64(pending['data_len']) + _u64(pending['data_len']))
-            pending = None
-            return True
-        return pending is None
-
-    while pos + 9 <= len(buf):
-        op = buf[pos]
-        (length,) = struct.unpack_from('<Q', buf, pos + 1)
-        end = pos + 9 + length
-        if end > len(buf):
-            break
-        body = buf[pos + 9:end]
-        if op in (OP_DATA_END, OP_FOOTER):
-            closed = op == OP_DATA_END and _closed_footer(buf)
-            break
-        if op == OP_MESSAGE_INDEX and pending is not None:
-            (cid,) = struct.unpack_from('<H', body, 0)
-            pending['idx'][cid] = pos
-            pending['idx_end'] = end
-            if set(pending['idx']) == set(pending['msgs']):
-                good = end
-            pos = end
-            continue
-        if not finish_pending():
-            break    # the previous chunk's indexes are incomplete: cut after that chunk
-        if op == OP_SCHEMA:
-            sid, = struct.unpack_from('<H', body, 0)
-            name, p = _read_str(body, 2)
-            enc, p = _read_str(body, p)
-            (n,) = struct.unpack_from('<I', body, p)
-            text = bytes(body[p + 4:p + 4 + n]).decode()
-            schema_by_id[sid] = name
-            state.schemas[name] = (sid, enc, text, '')
-        elif op == OP_CHANNEL:
-            cid, sid = struct.unpack_from('<HH', body, 0)
-            topic, _ = _read_str(body, 4)
-            state.channels[topic] = (cid, sid, schema_by_id.get(sid, ''), '[]')
-            state.counts[cid] = 0
-            ids_to_topic[cid] = topic
-        elif op == OP_CHUNK:
-            t0, t1, size, crc = struct.unpack_from('<QQQI', body, 0)
-            comp, p = _read_str(body, 28)
-            (clen,) = struct.unpack_from('<Q', body, p)
-            data = bytes(body[p + 8:p + 8 + clen])
-            if comp or clen != size or zlib.crc32(data) != crc:
-                break
-            msgs = _chunk_messages(data)
-            for cid, entries in msgs.items():
-                state.counts[cid] = state.counts.get(cid, 0) + len(entries)
-                state.start = min(state.start, min(e[0] for e in entries))
-                state.end = max(state.end, max(e[0] for e in entries))
-            pending = {'start': pos, 'end': end, 't0': t0, 't1': t1, 'msgs': msgs,
-                       'data_len': size, 'idx': {}, 'idx_end': end}
-            if not msgs:
-                finish_pending()
-        good = end if pending is None else pending['end']
-        pos = end
-    incomplete = None
-    if pending is not None and not finish_pending():
-        incomplete = pending
-        good = pending['end']
-    return state, good, incomplete, closed
-
-
-def _closed_footer(buf):
-    """True if ``buf`` ends with a footer whose summary_start is set (a closed file)."""
-    if len(buf) < TAIL_LEN or bytes(buf[-8:]) != MAGIC:
-        return False
-    (summary_start,) = struct.unpack_from('<Q', buf, len(buf) - 8 - 20)
-    return summary_start != 0
-
-
-def _read_str(body, p):
-    (n,) = struct.unpack_from('<I', body, p)
-    return bytes(body[p + 4:p + 4 + n]).decode(), p + 4 + n
-
-
-def _chunk_messages(data):
-    """Channel id -> [(log time, offset)] of the message records in uncompressed chunk data."""
-    msgs = {}
-    pos = 0
-    while pos + 9 <= len(data):
-        op = data[pos]
-        (length,) = struct.unpack_from('<Q', data, pos + 1)
-        if op == OP_MESSAGE:
-            cid, _seq, ts = struct.unpack_from('<HIQ', data, pos + 9)
-            msgs.setdefault(cid, []).append((ts, pos))
-        pos += 9 + length
-    return msgs
-
-
-def needs_repair(path):
-    """True if the bag at ``path`` was not closed (killed recorder): no indexed footer."""
-    bag = pathlib.Path(path)
-    files = sorted(bag.glob('*.mcap')) if bag.is_dir() else [bag]
-    if not files:
-        return False
-    for f in files:
-        with open(f, 'rb') as fh:
-            size = fh.seek(0, 2)
-            if size < len(MAGIC) + TAIL_LEN:
-                return True
-            fh.seek(size - TAIL_LEN)
-            if not _closed_footer(fh.read()):
-                return True
-    return not (bag / 'metadata.yaml').is_file() if bag.is_dir() else False
-
-
-def repair(path):
-    """Finish a bag whose recorder died: cut torn data, write index, footer and metadata.yaml.
-
-    ``path`` is the bag directory. Returns a dict ``{'repaired': bool, 'counts': {topic: n},
-    'truncated_bytes': n}``. A bag that was closed cleanly is left untouched
-    (``repaired: False``). Type hashes are recomputed from the embedded definitions' types.
-    """
-    bag = pathlib.Path(path)
-    files = sorted(bag.glob('*.mcap'))
-    if len(files) != 1:
-        raise ValueError(f'{bag}: expected one .mcap file, found {len(files)}')
-    mcap = files[0]
-    buf = memoryview(mcap.read_bytes())
-    if len(buf) < len(MAGIC) or bytes(buf[:len(MAGIC)]) != MAGIC:
-        raise ValueError(f'{mcap}: not an MCAP file')
-    state, good, incomplete, closed = _scan(buf)
-    if closed and (bag / 'metadata.yaml').is_file():
-        return {'repaired': False, 'counts': state.topic_counts(), 'truncated_bytes': 0}
-    if closed:
-        # Closed file without metadata.yaml: regenerate it from the summary-less scan.
-        _fill_hashes(state)
-        _write_metadata_yaml(bag, state, mcap.name)
-        return {'repaired': True, 'counts': state.topic_counts(), 'truncated_bytes': 0}
-    extra = b''
-    if incomplete is not None:
-        # A complete chunk whose message indexes were torn: write them again after it.
-        data = bytes(buf[incomplete['start']:incomplete['end']])
-        extra = _reindex_chunk(state, incomplete, data)
-    if len(MAGIC) + 9 > good:
-        raise ValueError(f'{mcap}: no complete header record; nothing to recover')
-    truncated = len(buf) - good
-    del buf
-    _fill_hashes(state)
-    with open(mcap, 'r+b') as fh:
-        fh.seek(good)
-        fh.write(extra)
-        fh.truncate()
-        fh.write(_summary_blob(state, good + len(extra), mcap.name))
-    _write_metadata_yaml(bag, state, mcap.name)
-    return {'repaired': True, 'counts': state.topic_counts(), 'truncated_bytes': truncated}
-
-
-def _reindex_chunk(state, chunk, record):
-    """Message-index records for a chunk already on disk; appends its ChunkIndex to ``state``."""
-    parts = []
-    offsets = {}
-    pos = chunk['end']
-    for cid in sorted(chunk['msgs']):
-        entries = chunk['msgs'][cid]
-        rec = _record(OP_MESSAGE_INDEX, _u16(cid) + _u32(16 * len(entries))
-                      + b''.join(_u64(ts) + _u64(off) for ts, off in sorted(entries)))
-        offsets[cid] = pos
-        pos += len(rec)
-        parts.append(rec)
-    offset_map = b''.join(_u16(c) + _u64(o) for c, o in offsets.items())
-    state.chunk_indexes.append(
-        _u64(chunk['t0']) + _u64(chunk['t1']) + _u64(chunk['start'])
-        + _u64(len(record)) + _u32(len(offset_map)) + offset_map
-        + _u64(pos - chunk['end']) + _str('') + _u64(chunk['data_len'])
-        + _u64(chunk['data_len']))
-    return b''.join(parts)
-
-
-def register_msgdef(typestore, msgtype, text):
-    """Register the types of an embedded ``ros2msg`` definition (with its dependency blocks).
-
-    ``text`` is what a bag's schema holds: the main definition, then blocks separated by a line
-    of 80 ``=`` and headed ``MSG: pkg/Name``. Types already in ``typestore`` are kept.
-    """
-    from rosbags.typesys import get_types_from_msg
-    for block in text.split('=' * 80 + '\n'):
-        name = msgtype
-        if block.startswith('MSG: '):
-            header, _, block = block.partition('\n')
-            name = header[5:].strip()
-            if name.count('/') == 1:
-                pkg, typ = name.split('/')
-                name = f'{pkg}/msg/{typ}'
-        if name not in typestore.fielddefs:
-            typestore.register(get_types_from_msg(block, name))
-    return typestore
-
-
-def _fill_hashes(state):
-    """Recompute RIHS01 hashes of the schemas read back from a file (for metadata.yaml)."""
-    typestore = make_typestore()
-    for name, (sid, enc, text, rihs) in list(state.schemas.items()):
-        if rihs:
-            continue
-        try:
-            register_msgdef(typestore, name, text)
-            rihs = typestore.hash_rihs01(name)
-        except Exception:  # noqa: BLE001 (an unparsable schema only loses its hash)
-            rihs = ''
-        state.schemas[name] = (sid, enc, text, rihs)

@@ -16,17 +16,41 @@ Timestamps: the bag's log time is the receive time on the node's clock (sim time
 ``use_sim_time``, as in the sim; wall time for the real flight controller), as rosbag2 does;
 header stamps stay inside the messages and :mod:`trt_bringup.bagio` uses them for analysis.
 Receive times are monotonic, which also keeps a killed recorder's un-indexed file readable in
-order.
+order. With sim time nothing is written before the first ``/clock`` (as rosbag2): messages
+that come earlier (a recorder started on a running graph; in ``--realtime`` the first
+period's IMU sample, which the plant sends before its ``/clock``) are held, at most
+:data:`HOLD_MAX`, and written at the first ``/clock`` with its time as their log time; if no
+``/clock`` ever comes they are dropped at close, with a warning. The node subscribes
+``/clock`` for this even when it does not record it.
 
-Flush timing: a chunk is written when it is full or ``flush_interval_s`` old. With
-``flush_after`` (topic names; ``trt fly`` sets ``/trt/controller_status``) the time-based flush
-waits for the next message of one of those topics: the controller publishes its status after
-the command, so the plant has the command already (in lockstep the status is the period's
-last message; in real time the plant's held-back messages follow it), and the few
-milliseconds of a flush do not fall between an IMU sample and the command it causes (a
-discovery tick still flushes once ``2 * flush_interval_s`` have passed). Discovery moves there
-too: with ``flush_after`` it runs after such a message once ``discovery_period_s`` has passed,
-and the tick does it only when those messages have stopped for ``2 * discovery_period_s``.
+Flush timing (what a SIGKILL can lose): the chunk in memory is written when it is full, and
+at the latest ``flush_interval_s`` (0.2 s, wall) after the last flush: any message checks that
+deadline, and a flush timer every :data:`FLUSH_CHECK_S` (0.05 s) checks it when messages stop,
+so a killed recorder loses at most the messages it received in the last 0.25 s of wall time
+(messages still in the middleware's queues, not yet delivered to it, are lost too). With
+``flush_after`` (topic names; ``trt fly`` sets ``/trt/controller_status``) the flush comes
+early, at a message of those topics once ``0.8 * flush_interval_s`` has passed: the controller
+publishes its status after the command, so the plant has the command already (in lockstep the
+status is the period's last message; in real time the plant's held-back messages follow it),
+and the few milliseconds of a flush do not fall between an IMU sample and the command it
+causes. Discovery moves there too: with ``flush_after`` it runs after such a message once
+``discovery_period_s`` has passed, and the tick does it only when those messages have stopped
+for ``2 * discovery_period_s``.
+
+Offered QoS: each topic's channel (and metadata.yaml) lists its publishers' QoS profiles as
+the recorder saw them when the topic went into the bag (``get_publishers_info_by_topic``), as
+rosbag2 records them. ``compression`` (``''`` or ``zstd``): the bag's chunk compression
+(:mod:`trt_bringup.recorder`).
+
+Derived ``/tf``: where ``tf2_msgs`` is not installed (no node can publish ``/tf``), the
+recorder writes ``/tf`` into the bag itself from ``/trt/ground_truth``
+(:mod:`trt_bringup.odometry`, at ``tf_rate_hz``), so Foxglove's 3D panel shows the flight;
+with ``tf2_msgs`` the state publisher publishes it and ``/tf`` is recorded as a topic.
+
+Errors: an output that cannot be created is a ``ValueError`` naming it (``main``: exit 2). A
+write that fails while recording (a full disk) is logged once as an error; the recorder stops
+writing, keeps the bag readable as it was before the failed write (``error`` says why) and
+closes it as far as the disk allows.
 
 A discovery costs ``get_topic_names_and_types`` once, ``count_publishers`` per subscribed
 topic, and the publishers' QoS only for a topic whose publisher count changed: a few
@@ -50,6 +74,7 @@ import argparse
 import functools
 import importlib
 import math
+import os
 import pathlib
 import sys
 import threading
@@ -61,12 +86,34 @@ from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-from trt_bringup.recorder import BagWriter, make_typestore
+from trt_bringup import odometry
+from trt_bringup.conversions import AttitudeReader, TruthReader, offered_qos
+from trt_bringup.msgdefs import make_typestore
+from trt_bringup.recorder import COMPRESSIONS, BagWriter
 from trt_common.cdr import time_ns_at
 from trt_common.node_params import START_LOG_S, StartGate, node_names, spin, warm_logging
 from trt_msgs.srv import Step
 
 QOS_DEPTH = 1000
+#: Messages held before the first /clock (sim time) at most; later ones are dropped.
+HOLD_MAX = 10000
+#: [s] wall period of the flush check (a flush is due ``flush_interval_s`` after the last).
+FLUSH_CHECK_S = 0.05
+#: With ``flush_after``: the early flush at such a message, as a share of the interval.
+EARLY_FLUSH = 0.8
+GROUND_TRUTH = '/trt/ground_truth'
+ATTITUDE = '/trt/attitude'
+#: Topics the recorder writes itself (``derive_rate_hz``), never subscribed.
+DERIVED = (odometry.ODOMETRY_TRUTH, odometry.ODOMETRY_ESTIMATE, odometry.TF_TOPIC)
+
+
+def tf2_available():
+    """True if ``tf2_msgs`` is importable (then the state publisher can publish ``/tf``)."""
+    try:
+        importlib.import_module('tf2_msgs.msg')
+    except ImportError:
+        return False
+    return True
 
 
 def message_class(msgtype):
@@ -106,6 +153,24 @@ def parse_topics(entries):
     return out
 
 
+def check_output(path):
+    """``ValueError`` if a bag cannot be created at ``path`` (exists, or not writable).
+
+    Creates nothing: the parent (or its nearest existing ancestor) must be a writable
+    directory.
+    """
+    path = pathlib.Path(path)
+    if path.exists():
+        raise ValueError(f'recorder output {path} exists already; not overwriting')
+    parent = path.absolute().parent
+    while not parent.exists():
+        parent = parent.parent
+    if not parent.is_dir():
+        raise ValueError(f'recorder output {path}: {parent} is not a directory')
+    if not os.access(parent, os.W_OK | os.X_OK):
+        raise ValueError(f'recorder output {path}: {parent} is not writable')
+
+
 def wanted_by_default(topic):
     """True for the topics recorded without an explicit list: ``/trt/*`` and ``/clock``."""
     return topic == '/clock' or topic.startswith('/trt/')
@@ -131,16 +196,22 @@ class RecorderNode(Node):
         self.declare_parameter('topics', [''])
         self.declare_parameter('record_all_trt', True)
         self.declare_parameter('discovery_period_s', 0.2)
-        self.declare_parameter('flush_interval_s', 0.25)
+        self.declare_parameter('flush_interval_s', 0.2)
         self.declare_parameter('chunk_bytes', 256 * 1024)
+        self.declare_parameter('compression', '')
+        self.declare_parameter('derive_rate_hz', 50.0)
+        self.declare_parameter('vehicle_config', '')
         self.declare_parameter('flush_after', [''])
         self.declare_parameter('resume_plant', '')
         self.declare_parameter('wait_for_nodes', '')
         path = output if output is not None else self.get_parameter('output').value
         path = pathlib.Path(path or default_output())
-        if path.exists():
-            raise ValueError(f'recorder output {path} exists already; not overwriting')
+        check_output(path)
         self.output = path
+        compression = self.get_parameter('compression').value
+        if compression not in COMPRESSIONS:
+            raise ValueError(f'compression: expected one of {list(COMPRESSIONS)}, got '
+                             f'{compression!r}')
         self._explicit = dict(topics) if isinstance(topics, dict) else parse_topics(
             topics if topics is not None else self.get_parameter('topics').value)
         self._record_all = bool(self.get_parameter('record_all_trt').value)
@@ -151,7 +222,21 @@ class RecorderNode(Node):
         self._writer = BagWriter(path, typestore=make_typestore(),
                                  chunk_bytes=self.get_parameter('chunk_bytes').value,
                                  flush_interval_s=self.get_parameter('flush_interval_s').value,
-                                 auto_flush=not self._flush_after)
+                                 auto_flush=not self._flush_after, compression=compression)
+        self.error = None        # why writing stopped (a full disk), or None
+        self._held = []          # (topic, data) received before the first /clock (sim time)
+        self.dropped_before_clock = 0
+        self._derive = None      # (FlightFrames, truth Decimator, estimate Decimator)
+        rate = float(self.get_parameter('derive_rate_hz').value)
+        if rate > 0:
+            from trt_sim.params import load_params
+
+            arms = load_params(self.get_parameter('vehicle_config').value or None).arms
+            self._derive = (odometry.FlightFrames(arms), odometry.Decimator(rate),
+                            odometry.Decimator(rate))
+            self._truth_reader = TruthReader()
+            self._attitude_reader = AttitudeReader()
+        self._derive_tf = self._derive is not None and not tf2_available()
         self._lock = threading.Lock()
         self._subs = {}          # topic -> (subscription, type, reliability)
         self._writes = {}        # topic -> the bag's message_writer of it (after its first)
@@ -163,7 +248,7 @@ class RecorderNode(Node):
         self._discovery_period = float(self.get_parameter('discovery_period_s').value)
         self._last_discovery = -math.inf     # monotonic [s] of the last discovery
         for topic, msgtype in self._explicit.items():
-            if msgtype:
+            if msgtype and not self._derived(topic):
                 self._subscribe(topic, msgtype)
         self._resume = None               # (client of the plant's ~/step, StartGate)
         service = self.get_parameter('resume_plant').value
@@ -171,9 +256,15 @@ class RecorderNode(Node):
             gate = StartGate(self, node_names(self.get_parameter('wait_for_nodes').value),
                              self._endpoints, 'publishers')
             self._resume = (self.create_client(Step, service), gate)
+        if self.get_clock().ros_time_is_active and '/clock' not in self._subs:
+            # The first /clock starts the bag even when /clock is not recorded.
+            self.create_subscription(message_class('rosgraph_msgs/msg/Clock'), '/clock',
+                                     self._on_clock, QoSProfile(depth=QOS_DEPTH), raw=True)
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
         self._timer = self.create_timer(self.get_parameter('discovery_period_s').value,
                                         self._tick, clock=self._steady)
+        self._flush_timer = self.create_timer(FLUSH_CHECK_S, self._flush_check,
+                                              clock=self._steady)
 
     # -- public
 
@@ -199,7 +290,7 @@ class RecorderNode(Node):
         for node in nodes:
             for pub in node.publishers:
                 topic = pub.topic_name
-                if topic in self._subs or topic in self._failed:
+                if topic in self._subs or topic in self._failed or self._derived(topic):
                     continue
                 if topic in self._explicit or (self._record_all and wanted_by_default(topic)):
                     cls = pub.msg_type
@@ -212,7 +303,7 @@ class RecorderNode(Node):
     def discover(self):
         """Subscribe to newly seen wanted topics; adapt reliability to the publishers' QoS."""
         for topic, types in self.get_topic_names_and_types():
-            if topic in self._failed or not types:
+            if topic in self._failed or not types or self._derived(topic):
                 continue
             if topic in self._subs:
                 self._adapt_qos(topic)
@@ -233,7 +324,7 @@ class RecorderNode(Node):
         timeout in some runs, which then answered period 0 twice.
         """
         with self._lock:
-            if self._closed or not self._unregistered:
+            if self._closed or not self._unregistered or self.error:
                 return
             self._writer.open()                # (its errors are not a topic's)
             for topic in sorted(self._unregistered):
@@ -247,12 +338,30 @@ class RecorderNode(Node):
         """
         self._unregistered.discard(topic)
         try:
-            self._writer.add_topic(topic, self._subs[topic][1])
+            self._writer.add_topic(topic, self._subs[topic][1], qos=[
+                offered_qos(i.qos_profile) for i in self.get_publishers_info_by_topic(topic)])
+            for derived, msgtype in self._derived_from(topic):
+                self._writer.add_topic(derived, msgtype)
             return True
         except ValueError as exc:              # no definition rosbags can read
             self._failed.add(topic)
             self.get_logger().error(f'not recording {topic}: {exc}')
             return False
+
+    def _derived(self, topic):
+        """True for a topic the recorder writes itself (not subscribed)."""
+        return self._derive is not None and topic in DERIVED
+
+    def _derived_from(self, topic):
+        """``(topic, type)`` of what the recorder derives from ``topic``'s messages."""
+        if self._derive is None:
+            return []
+        if topic == GROUND_TRUTH:
+            return [(odometry.ODOMETRY_TRUTH, odometry.ODOMETRY_TYPE)] + (
+                [(odometry.TF_TOPIC, odometry.TF_TYPE)] if self._derive_tf else [])
+        if topic == ATTITUDE:
+            return [(odometry.ODOMETRY_ESTIMATE, odometry.ODOMETRY_TYPE)]
+        return []
 
     def close(self):
         """Flush and close the bag (index, footer, metadata.yaml); returns the counts. Idempotent.
@@ -262,10 +371,20 @@ class RecorderNode(Node):
         with self._lock:
             if not self._closed:
                 self._closed = True
-                self._writer.open()
-                for topic in sorted(self._unregistered):
-                    self._register(topic)
-                self._writer.close()
+                if self._held:
+                    self.get_logger().warning(
+                        f'no /clock came: {len(self._held)} messages received before it not '
+                        'recorded (with sim time the bag starts at the first /clock)')
+                    self.dropped_before_clock += len(self._held)
+                    self._held.clear()
+                try:
+                    if not self.error:
+                        self._writer.open()
+                        for topic in sorted(self._unregistered):
+                            self._register(topic)
+                    self._writer.close()
+                except OSError as exc:
+                    self._write_failed(exc)
             return dict(self._writer.counts)
 
     def destroy_node(self):
@@ -329,39 +448,94 @@ class RecorderNode(Node):
         """
         stamp = self._sim_now
         if stamp is None:
+            if self.get_clock().ros_time_is_active:
+                self._hold(topic, data)        # nothing before the first /clock
+                return
             stamp = self.get_clock().now().nanoseconds
         with self._lock:
-            if self._closed:
+            if self._closed or self.error:
                 return
-            write = self._writes.get(topic)
-            if write is None:                  # the topic's first message
-                if topic in self._failed:
-                    return
-                if topic in self._unregistered and not self._register(topic):
-                    return                     # (heard before register_topics ran)
-                write = self._writes[topic] = self._writer.message_writer(topic)
-            write(stamp, data)
+            try:
+                self._write(topic, stamp, data)
+            except OSError as exc:
+                self._write_failed(exc)
+                return
             if topic not in self._flush_after:
                 return
-            self._writer.maybe_flush()
         if time.monotonic() - self._last_discovery >= self._discovery_period:
             self._discover_now()
+
+    def _write(self, topic, stamp, data):
+        """Write one message (the lock held), what is derived from it, and flush when due."""
+        write = self._writes.get(topic)
+        if write is None:                      # the topic's first message
+            if topic in self._failed:
+                return
+            if topic in self._unregistered and not self._register(topic):
+                return                         # (heard before register_topics ran)
+            write = self._writes[topic] = self._writer.message_writer(topic)
+        write(stamp, data)
+        if self._derive is not None and (topic == GROUND_TRUTH or topic == ATTITUDE):
+            self._write_derived(topic, stamp, data)
+        if self._flush_after:
+            self._writer.maybe_flush(EARLY_FLUSH if topic in self._flush_after else 1.0)
+
+    def _write_derived(self, topic, stamp, data):
+        """Odometry (and ``/tf``) from a ground-truth or attitude message, decimated."""
+        frames, truth_rate, estimate_rate = self._derive
+        t_ns = time_ns_at(data, 4)             # the header stamp
+        if t_ns is None:
+            return
+        if topic == GROUND_TRUTH:
+            if not truth_rate(t_ns):
+                return
+            p, v, q, w, tilt = self._truth_reader.read(data)
+            self._writer.write(odometry.ODOMETRY_TRUTH, stamp,
+                               frames.truth_odometry(t_ns, p, v, q, w))
+            if self._derive_tf:
+                self._writer.write(odometry.TF_TOPIC, stamp, frames.tf(t_ns, p, q, tilt))
+        elif estimate_rate(t_ns):
+            self._writer.write(odometry.ODOMETRY_ESTIMATE, stamp,
+                               frames.estimate_odometry(t_ns, **self._attitude_reader.read(data)))
+
+    def _hold(self, topic, data):
+        """Keep a message received before the first /clock (at most HOLD_MAX)."""
+        with self._lock:
+            if len(self._held) < HOLD_MAX:
+                self._held.append((topic, bytes(data)))
+            else:
+                self.dropped_before_clock += 1
+
+    def _write_failed(self, exc):
+        """A write failed (a full disk): log once, stop writing; the bag stays readable."""
+        if self.error is None:
+            self.error = f'cannot write the bag {self.output}: {exc.strerror or exc}'
+            self.get_logger().error(self.error + '; recording stopped, the bag keeps what '
+                                    'was written before (readable; `trt plot` indexes it)')
 
     def _on_clock(self, data):
         """Record a ``/clock`` message, then take its time as the sim-time receive clock.
 
         The message itself is stamped with the clock as it was when it arrived (before this
-        tick), as the node clock's own ``/clock`` subscription would see it.
+        tick), as the node clock's own ``/clock`` subscription would see it; the first one,
+        and the messages held before it, with its own time.
         """
-        self._on_message('/clock', data)
-        self._sim_now = (clock_ns(data) if self.get_clock().ros_time_is_active else None)
+        t_ns = clock_ns(data) if self.get_clock().ros_time_is_active else None
+        if self._sim_now is None and t_ns is not None:
+            self._sim_now = t_ns
+            held, self._held = self._held, []
+            for topic, raw in held:
+                self._on_message(topic, raw)
+        if '/clock' in self._subs:
+            self._on_message('/clock', data)
+        self._sim_now = t_ns
 
     def _discover_now(self):
         self._last_discovery = time.monotonic()
         self.discover()
 
     def _tick(self):
-        """Periodic (wall time): discovery, flushing when messages stop, resuming the plant."""
+        """Periodic (wall time): discovery, resuming the plant."""
         if self._closed:
             return
         if (not self._flush_after
@@ -369,9 +543,16 @@ class RecorderNode(Node):
             self._discover_now()
         if self._resume is not None:
             self._resume_plant()
+
+    def _flush_check(self):
+        """Periodic (wall time, FLUSH_CHECK_S): flush once the interval has passed."""
         with self._lock:
-            if not self._closed:
-                self._writer.maybe_flush(2.0 if self._flush_after else 1.0)
+            if self._closed or self.error:
+                return
+            try:
+                self._writer.maybe_flush()
+            except OSError as exc:
+                self._write_failed(exc)
 
     def _endpoints(self):
         """``(topic, matched publishers)`` of each subscription (for the start gate)."""
@@ -418,11 +599,14 @@ def main(argv=None):
         return 2
     finally:
         if node is not None:
-            counts = node.close()
+            try:
+                counts = node.close()          # (SIGINT and SIGTERM wait until it is done)
+            except KeyboardInterrupt:
+                counts = node.counts
             node.destroy_node()
             print(' '.join(f'{t}={n}' for t, n in sorted(counts.items())), flush=True)
     rclpy.try_shutdown()
-    return 0
+    return 1 if node is not None and node.error else 0
 
 
 if __name__ == '__main__':

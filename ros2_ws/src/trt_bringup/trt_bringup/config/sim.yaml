@@ -37,7 +37,13 @@ recorder:
     output: bag                  # bag directory to create (must not exist; '': rosbag2_<time>)
     record_all_trt: true         # also record any other /trt/* topic discovered
     discovery_period_s: 0.2      # [s] wall time
-    flush_interval_s: 0.25       # [s] wall time: at most this much is lost on SIGKILL
+    flush_interval_s: 0.2        # [s] wall time: the chunk in memory goes out at least this
+                                 # often (checked every 0.05 s): a SIGKILL loses at most the
+                                 # last 0.25 s of messages received
+    compression: ''              # '' or zstd: MCAP chunk compression
+    derive_rate_hz: 50.0         # [Hz] of sim time: odometry (and /tf without tf2_msgs)
+                                 # written from ground truth and attitude; 0 = none
+    vehicle_config: ''           # vehicle YAML (rotor arms of the /tf rotor frames)
     flush_after: [/trt/controller_status]  # flush after the period's last message (the
                                            # controller publishes it after the command)
     chunk_bytes: 262144          # [B]
