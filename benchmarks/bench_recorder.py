@@ -78,7 +78,7 @@ def main(argv=None):
     if args.json:
         print(json.dumps(out))
     else:
-        print(f"python benchmarks/bench_recorder.py --messages {args.messages}")
+        print(f'python benchmarks/bench_recorder.py --messages {args.messages}')
         for name, v in out.items():
             print(f"{name:14s} {v['us_per_message']:6.2f} us per message")
     return 0

@@ -79,3 +79,25 @@ def test_control_writers_equal_fresh_messages():
         data = setpoint.write(t, sp)
         assert deserialize_message(data, SetpointMsg) == ccv.setpoint_msg(t, sp)
         assert ccv.setpoint_from_msg(data) == ccv.setpoint_from_msg(ccv.setpoint_msg(t, sp))
+
+
+def test_the_sensor_models_variances_go_into_the_covariance_fields():
+    """PlantMessages(variances) writes them once; the kernels' writes keep them."""
+    from trt_sim.sensors import SensorSuite
+
+    v = SensorSuite(seed=3).variances(1 / 300)
+    assert all(x > 0 for x in v.values())
+    assert SensorSuite(ideal=True).variances(1 / 300) == dict.fromkeys(v, 0.0)
+    m = cv.PlantMessages(v)
+    x = np.zeros(13)
+    x[6] = 1.0
+    for k in range(3):
+        readings = np.arange(10.0) + k
+        mag_b, baro_b, imu_b = m.period_bytes(k * 1000, 7, x, x[:3], np.zeros(6), readings)[2:]
+        imu = deserialize_message(imu_b, Imu)
+        assert imu == cv.imu_msg(k * 1000, readings[0:3], readings[3:6], v['gyro'], v['accel'])
+        assert list(imu.angular_velocity_covariance[[0, 4, 8]]) == [v['gyro']] * 3
+        assert deserialize_message(mag_b, MagneticField) == cv.mag_msg(k * 1000, readings[6:9],
+                                                                       v['mag'])
+        assert deserialize_message(baro_b, FluidPressure) == cv.baro_msg(k * 1000, readings[9],
+                                                                         v['baro'])

@@ -14,6 +14,7 @@ setup(
         ('share/' + package_name, ['package.xml']),
         ('share/' + package_name + '/config', glob(package_name + '/config/*.yaml')),
         ('share/' + package_name + '/launch', glob('launch/*.launch.py')),
+        ('share/' + package_name + '/layouts', glob('layouts/*')),
         ('share/' + package_name + '/config/scenarios',
          glob(package_name + '/config/scenarios/*.yaml')),
     ],

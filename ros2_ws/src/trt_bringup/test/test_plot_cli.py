@@ -25,7 +25,8 @@ def test_plot_outputs(tmp_path):
     result = _run([str(tmp_path / 'run' / 'bag'), '--scenario', 'hover'])
     json.dumps(result)
     names = sorted(p.split('/')[-1] for p in result['files'])
-    assert names == ['flight.png', 'path3d.png', 'trajectory.csv']
+    assert names == ['flight.png', 'path3d.png', 'report.html', 'trajectory.csv']
+    assert (tmp_path / 'run' / 'plots' / 'report.html').stat().st_size > 1_000_000  # JS inline
     assert (tmp_path / 'run' / 'trajectory.csv').is_file()        # default out: the run dir
     assert result['topics']['/trt/ground_truth']['count'] == n
     assert result['metrics']['displacement_m']['x'] == pytest.approx(2.0)
@@ -35,7 +36,7 @@ def test_plot_outputs(tmp_path):
 def test_plot_bag_without_ground_truth(tmp_path):
     write_bag(tmp_path / 'bag', duration=1.0, ground_truth=False)
     result = _run([str(tmp_path / 'bag'), '--out', str(tmp_path / 'out')])
-    assert [p.split('/')[-1] for p in result['files']] == ['flight.png']
+    assert [p.split('/')[-1] for p in result['files']] == ['flight.png', 'report.html']
     assert 'ground_truth' in result['notes'][0]
 
 

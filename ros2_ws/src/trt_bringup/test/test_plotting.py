@@ -2,6 +2,8 @@
 import pathlib
 import sys
 
+import pytest
+
 from trt_bringup import bagio, plotting
 
 sys.path.insert(0, str(pathlib.Path(__file__).parent))  # the synthetic helper
@@ -25,3 +27,51 @@ def test_plots_without_ground_truth(tmp_path):
 
 def test_nothing_to_plot(tmp_path):
     assert plotting.plot_all({}, tmp_path / 'plots') == []
+
+
+def test_report_panels_decimation_and_sensor_mode(tmp_path):
+    """The report's panels from a synthetic bag; min-max decimation keeps extremes in order."""
+    import numpy as np
+
+    from trt_bringup import report
+
+    t = np.linspace(0.0, 100.0, 100_001)
+    y = np.sin(t)
+    y[12_345] = 50.0                                  # a spike every-n-th sampling would lose
+    td, yd = report.decimate(t, y)
+    assert len(td) <= report.MAX_POINTS and np.all(np.diff(td) >= 0)
+    assert yd.max() == 50.0 and yd.min() == pytest.approx(-1.0, abs=1e-6)
+    assert report.decimate(t[:10], y[:10])[1].tolist() == y[:10].tolist()   # short: as is
+    write_bag(tmp_path / 'bag', duration=2.0)
+    series = bagio.read_bag(tmp_path / 'bag')
+    titles = [p.title for p in report.panels(series)]
+    assert titles[0].startswith('Attitude') and any('commanded' in x for x in titles)
+    assert report.sensor_mode(series) == 'estimator'   # (no /trt/imu in the synthetic bag)
+    page = report.write_report(series, tmp_path / 'out', 'synthetic', {'bag': 'x'})
+    text = page.read_text()
+    assert 'Bokeh' in text and '<script type="text/javascript" src=' not in text
+    assert report.write_report({}, tmp_path / 'none') is None
+
+
+def test_flight_png_legends_beside_the_data_styles_title_and_tilt(tmp_path, monkeypatch):
+    """flight.png: legends, trace styles, title and the tilt-setpoint panel.
+
+    Legends right of their axes, F1..F3 in three line styles, the mode in the title, and a
+    tilt-setpoint panel once the run commands a forward tilt.
+    """
+    figs = []
+    monkeypatch.setattr(plotting.plt, 'close', figs.append)
+    write_bag(tmp_path / 'bag', duration=2.0)
+    series = bagio.read_bag(tmp_path / 'bag')
+    series['/trt/setpoint'].fields['forward'] = series['/trt/setpoint']['forward'] + 0.05
+    plotting.plot_flight(series, tmp_path / 'out', 'run', 'ideal sensors')
+    (fig,) = figs
+    fig.canvas.draw()
+    axes = fig.get_axes()
+    assert fig._suptitle.get_text() == 'run (ideal sensors)'
+    assert [a.get_title(loc='left') for a in axes][-1] == 'Tilt setpoint'
+    for ax in axes:
+        legend = ax.get_legend()
+        assert legend.get_window_extent().x0 >= ax.get_window_extent().x1, ax.get_title('left')
+    thrust = next(a for a in axes if a.get_title(loc='left').startswith('Motor thrust'))
+    assert len({line.get_linestyle() for line in thrust.get_lines()}) == 3

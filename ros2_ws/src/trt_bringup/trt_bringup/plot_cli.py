@@ -1,4 +1,8 @@
-"""``trt plot BAG_DIR [--out DIR]``: trajectory.csv, plots and metrics from any recorded bag.
+"""``trt plot BAG_DIR [--out DIR]``: trajectory.csv, plots, report and metrics from any bag.
+
+Outputs: ``trajectory.csv``, ``plots/flight.png`` and ``plots/path3d.png``
+(:mod:`trt_bringup.plotting`) and ``plots/report.html``, the interactive flight report
+(:mod:`trt_bringup.report`).
 
 Works on bags from ``trt fly`` and on any rosbag2 MCAP bag with ``/trt/*`` topics (e.g. from the
 real flight controller through the bridge): what the bag lacks is skipped, not an error. A bag
@@ -11,9 +15,10 @@ import numpy as np
 
 from trt_bringup import bagio, metrics
 
-#: Topics decoded for the outputs (all topics are still counted).
+#: Topics decoded for the outputs (all topics are still counted): the metrics', the plots' and
+#: the report's (:data:`trt_bringup.report.TOPICS`).
 PLOT_TOPICS = (bagio.GROUND_TRUTH, '/trt/attitude', '/trt/actuator_command', '/trt/setpoint',
-               metrics.CONTROLLER_STATUS)
+               metrics.CONTROLLER_STATUS, '/trt/imu', '/trt/link_stats', '/trt/fc/timing')
 
 
 def make_outputs(bag_dir, out_dir, scenario=None, title=''):
@@ -41,9 +46,17 @@ def make_outputs(bag_dir, out_dir, scenario=None, title=''):
         files.append(str(csv))
     else:
         notes.append('no /trt/ground_truth: trajectory.csv, position panel and 3D path skipped')
-    from trt_bringup import plotting  # (matplotlib: not for every trt command)
+    from trt_bringup import plotting, report  # (matplotlib, bokeh: not for every trt command)
 
-    files += [str(p) for p in plotting.plot_all(series, out_dir / 'plots', title)]
+    mode = report.sensor_mode(series)
+    files += [str(p) for p in plotting.plot_all(series, out_dir / 'plots', title, mode)]
+    page = report.write_report(series, out_dir / 'plots', title or bag_dir.name, facts={
+        'sensing': mode or 'unknown', 'bag': str(bag_dir),
+        'messages': f"{info['message_count']} in {len(info['topics'])} topics",
+        'duration': f"{info['duration_s']:.3f} s",
+        **({'scenario': scenario.name} if scenario is not None else {})})
+    if page is not None:
+        files.append(str(page))
     late = late_topics(series)
     if late:
         notes.append('topics that start later than the others (their recorder or publisher '

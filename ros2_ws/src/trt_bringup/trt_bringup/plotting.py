@@ -1,7 +1,13 @@
 """Flight plots in the layout of thesis fig. 6.1, plus a 3D path (matplotlib, Agg backend).
 
 ``flight.png``: four panels stacked over time: position x, y, z [m]; attitude roll, pitch,
-yaw [deg]; motor angle a1, a2, a3 [deg]; motor thrust F1, F2, F3 [N]. ``path3d.png``: the
+yaw [deg] with the roll and pitch setpoints; motor angle a1, a2, a3 [deg]; motor thrust F1, F2,
+F3 [N]; and, when the run commands them, the forward and sideways tilt setpoints [rad] (the
+input of thesis fig. 6.2). Each legend stands beside its panel, outside the data; the three
+traces of a panel differ in colour and line style (solid, dashed, dotted: F1 and F2 of a
+hover overlap and stay visible). The title names the sensor mode
+(:func:`trt_bringup.report.sensor_mode`). The interactive report is
+:mod:`trt_bringup.report`. ``path3d.png``: the
 ground-truth path in the world frame (z up). From a bag without ground truth (the real flight
 controller through the bridge) the panels that have data are drawn (attitude from
 ``/trt/attitude``, motor angle and thrust from ``/trt/actuator_command``) and the rest is left
@@ -19,14 +25,20 @@ import numpy as np  # noqa: E402
 from trt_bringup.bagio import GROUND_TRUTH, trajectory  # noqa: E402
 
 _COLOURS = ('tab:blue', 'tab:orange', 'tab:green')
+_STYLES = ('-', '--', ':')
 
 
 def _panel(ax, t, columns, labels, ylabel):
-    for col, label, colour in zip(columns, labels, _COLOURS):
-        ax.plot(t, col, label=label, color=colour, linewidth=1.2)
+    for col, label, colour, style in zip(columns, labels, _COLOURS, _STYLES):
+        ax.plot(t, col, label=label, color=colour, linestyle=style,
+                linewidth=1.6 if style == ':' else 1.2)
     ax.set_ylabel(ylabel)
     ax.grid(True, alpha=0.3)
-    ax.legend(loc='upper right', fontsize='small', ncol=len(columns))
+
+
+def _legend(ax):
+    """The panel's legend beside it, right of the axes (never over the data)."""
+    ax.legend(loc='upper left', bbox_to_anchor=(1.01, 1.0), fontsize='small', borderaxespad=0)
 
 
 def _panels_from_series(series):
@@ -58,14 +70,33 @@ def _panels_from_series(series):
     return panels
 
 
-def plot_flight(series, out_dir, title=''):
+def _tilt_setpoint_panel(series):
+    """``('Tilt setpoint', ...)`` if the run commands a forward or sideways tilt, else None."""
+    sp = series.get('/trt/setpoint')
+    if sp is None or len(sp) < 2 or 'forward' not in sp:
+        return None
+    if not (np.any(sp['forward']) or np.any(sp['sideways'])):
+        return None
+    return ('Tilt setpoint', sp.t, [sp['forward'], sp['sideways']], ('forward', 'sideways'),
+            'tilt setpoint [rad]')
+
+
+def _full_title(title, mode):
+    return f'{title} ({mode})' if title and mode else title or mode
+
+
+def plot_flight(series, out_dir, title='', mode=''):
     """Write ``flight.png`` (fig. 6.1 layout) into ``out_dir``; returns its path or None.
 
-    ``series``: ``bagio.read_bag`` output. None if the bag has nothing to plot.
+    ``series``: ``bagio.read_bag`` output; ``mode``: the sensor mode, put in the title. None
+    if the bag has nothing to plot.
     """
     panels = _panels_from_series(series)
     if not panels:
         return None
+    tilt = _tilt_setpoint_panel(series)
+    if tilt is not None:
+        panels.append(tilt)
     out_dir = pathlib.Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     fig, axes = plt.subplots(len(panels), 1, sharex=True, figsize=(10, 2.4 * len(panels) + 0.8),
@@ -78,21 +109,23 @@ def plot_flight(series, out_dir, title=''):
         for ax, (name, *_rest) in zip(axes[:, 0], panels):
             if name.startswith('Attitude'):
                 ax.step(sp.t, np.degrees(sp['roll']), where='post', color=_COLOURS[0],
-                        linestyle='--', linewidth=0.8, label='roll setpoint')
+                        linestyle='-.', linewidth=0.8, label='roll setpoint')
                 ax.step(sp.t, np.degrees(sp['pitch']), where='post', color=_COLOURS[1],
-                        linestyle='--', linewidth=0.8, label='pitch setpoint')
-                ax.legend(loc='upper right', fontsize='small', ncol=3)
+                        linestyle='-.', linewidth=0.8, label='pitch setpoint')
+    for ax in axes[:, 0]:
+        _legend(ax)
     axes[-1, 0].set_xlabel('time [s]')
-    if title:
-        fig.suptitle(title)
+    full = _full_title(title, mode)
+    if full:
+        fig.suptitle(full)
     fig.tight_layout()
     path = out_dir / 'flight.png'
-    fig.savefig(path, dpi=110)
+    fig.savefig(path, dpi=110, bbox_inches='tight')
     plt.close(fig)
     return path
 
 
-def plot_path_3d(series, out_dir, title=''):
+def plot_path_3d(series, out_dir, title='', mode=''):
     """Write ``path3d.png`` (ground-truth path, world frame z up); None without ground truth."""
     gt = series.get(GROUND_TRUTH)
     if gt is None or len(gt) < 2:
@@ -109,7 +142,7 @@ def plot_path_3d(series, out_dir, title=''):
     ax.set_ylabel('y [m]')
     ax.set_zlabel('z [m]')
     ax.legend(loc='upper left', fontsize='small')
-    ax.set_title(title or 'Path (world frame, z up)')
+    ax.set_title(_full_title(title, mode) or 'Path (world frame, z up)')
     fig.tight_layout()
     path = out_dir / 'path3d.png'
     fig.savefig(path, dpi=110)
@@ -117,7 +150,7 @@ def plot_path_3d(series, out_dir, title=''):
     return path
 
 
-def plot_all(series, out_dir, title=''):
+def plot_all(series, out_dir, title='', mode=''):
     """Write every plot the data supports into ``out_dir``; returns the list of paths."""
-    return [p for p in (plot_flight(series, out_dir, title), plot_path_3d(series, out_dir, title))
-            if p is not None]
+    return [p for p in (plot_flight(series, out_dir, title, mode),
+                        plot_path_3d(series, out_dir, title, mode)) if p is not None]

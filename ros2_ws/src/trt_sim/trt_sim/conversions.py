@@ -38,7 +38,8 @@ from .sensors import DUE_BARO, DUE_IMU, DUE_MAG, DUE_TRUTH
 def imu_msg(t_ns, gyro, accel, gyro_var=0.0, accel_var=0.0):
     """``sensor_msgs/Imu`` in ``base_link`` from gyro [rad/s] and specific force [m/s^2].
 
-    The IMU reports no orientation (``orientation_covariance[0] = -1``, as REP 145 asks).
+    The IMU reports no orientation (``orientation_covariance[0] = -1``, as REP 145 asks);
+    ``gyro_var`` [(rad/s)^2] and ``accel_var`` [(m/s^2)^2] go on the covariance diagonals.
     """
     msg = Imu(header=header(t_ns, BODY_FRAME))
     msg.angular_velocity = vector3(gyro)
@@ -87,9 +88,14 @@ class PlantMessages:
     Each ``*_msg`` method returns the serialised form of the message the module's function of
     the same name builds for the same arguments (frames and covariances come from that
     function's message; tests/test_message_reuse.py deserialises and compares).
+    ``variances``: the sensor models' ``SensorSuite.variances`` (``gyro``, ``accel``, ``mag``,
+    ``baro``), written once into the messages' covariance fields (the per-period kernels
+    fill only stamps and readings); None: zero (unknown).
     """
 
-    def __init__(self):
+    def __init__(self, variances=None):
+        v = {'gyro': 0.0, 'accel': 0.0, 'mag': 0.0, 'baro': 0.0, **(variances or {})}
+        self.variances = v
         zero = (0.0, 0.0, 0.0)
         self._truth = writer(
             vehicle_state_msg(0, zero, zero, (1.0, 0.0, 0.0, 0.0), zero, zero, zero, zero, zero),
@@ -100,9 +106,10 @@ class PlantMessages:
         self._clock_buf = cdr_jit.Buffer(codec(Clock), clock_msg(0))
         self._truth_buf = cdr_jit.Buffer(codec(VehicleState), vehicle_state_msg(
             0, zero, zero, (1.0, 0.0, 0.0, 0.0), zero, zero, zero, zero, zero))
-        self._mag_buf = cdr_jit.Buffer(codec(MagneticField), mag_msg(0, zero))
-        self._baro_buf = cdr_jit.Buffer(codec(FluidPressure), baro_msg(0, 0.0))
-        self._imu_buf = cdr_jit.Buffer(codec(Imu), imu_msg(0, zero, zero))
+        self._mag_buf = cdr_jit.Buffer(codec(MagneticField), mag_msg(0, zero, v['mag']))
+        self._baro_buf = cdr_jit.Buffer(codec(FluidPressure), baro_msg(0, 0.0, v['baro']))
+        self._imu_buf = cdr_jit.Buffer(codec(Imu), imu_msg(0, zero, zero, v['gyro'],
+                                                           v['accel']))
         self._buffers = (self._clock_buf, self._truth_buf, self._mag_buf, self._baro_buf,
                          self._imu_buf)                         # PERIOD_STREAMS order
         self._mem, starts = cdr_jit.share_memory(self._buffers)
@@ -135,19 +142,19 @@ class PlantMessages:
         return b.tobytes()
 
     def imu_msg(self, t_ns, gyro, accel):
-        """``sensor_msgs/Imu`` (see :func:`imu_msg`, zero variances); gyro, accel (3,)."""
+        """``sensor_msgs/Imu`` (see :func:`imu_msg`, the set variances); gyro, accel (3,)."""
         cdr_jit.put_stamp_and_vectors(self._mem, self._imu_offs, int(t_ns),
                                       np.asarray(gyro, float), np.asarray(accel, float))
         return self._imu_buf.tobytes()
 
     def mag_msg(self, t_ns, field_tesla):
-        """``sensor_msgs/MagneticField`` [T] (see :func:`mag_msg`, zero variance)."""
+        """``sensor_msgs/MagneticField`` [T] (see :func:`mag_msg`, the set variance)."""
         cdr_jit.put_stamp(self._mem, self._mag_offs[0], int(t_ns))
         cdr_jit.put_doubles(self._mem, self._mag_offs[1], np.asarray(field_tesla, float))
         return self._mag_buf.tobytes()
 
     def baro_msg(self, t_ns, pressure_pa):
-        """``sensor_msgs/FluidPressure`` [Pa] (see :func:`baro_msg`, zero variance)."""
+        """``sensor_msgs/FluidPressure`` [Pa] (see :func:`baro_msg`, the set variance)."""
         cdr_jit.put_stamp(self._mem, self._baro_offs[0], int(t_ns))
         cdr_jit.put_doubles(self._mem, self._baro_offs[1], np.array([float(pressure_pa)]))
         return self._baro_buf.tobytes()

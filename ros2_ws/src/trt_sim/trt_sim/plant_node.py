@@ -151,7 +151,8 @@ class PlantNode(Node):
         else:
             self.create_timer(period, self._tick)
         self._started = False
-        self._msgs = cv.PlantMessages()
+        self._msgs = cv.PlantMessages(self.core.sensors.variances(
+            1.0 / self.core.config.imu_rate_hz))          # covariances of the models
         self._command = cv.CommandReader()
         self._period_k = None           # period whose outputs are in self._period_out
         self._period_out = ()           # (publisher, message) of that period, in order

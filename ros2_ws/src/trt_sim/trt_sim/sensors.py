@@ -302,6 +302,26 @@ class SensorSuite:
         x0[6] = 1.0
         self.sample_state(x0, np.zeros(3), 9.81, 0, 0.01)    # load the kernel (nothing due)
 
+    def variances(self, imu_dt):
+        """Measurement variances of the three models, for the messages' covariance fields.
+
+        Per axis: white noise plus quantisation (``lsb^2 / 12``). Gyro and accelerometer
+        ``(N / sqrt(dt))^2 + lsb^2 / 12`` for the IMU sample period ``imu_dt`` [s]
+        [(rad/s)^2, (m/s^2)^2]; magnetometer ``noise_std^2 + lsb^2 / 12`` [T^2]; barometer the
+        same [Pa^2]. The turn-on bias and its walk are not in them (a consumer that
+        estimates the bias, as the estimator does, wants the noise). Ideal sensors: 0.
+        Returns ``{'gyro', 'accel', 'mag', 'baro'}``.
+        """
+        def var(noise, lsb, ideal):
+            return 0.0 if ideal else float(noise) ** 2 + float(lsb) ** 2 / 12.0
+
+        imu, mag, baro = self.imu.cfg, self.mag.cfg, self.baro.cfg
+        root = math.sqrt(float(imu_dt))
+        return {'gyro': var(imu.gyro_noise_density / root, imu.gyro_lsb, self.imu.ideal),
+                'accel': var(imu.accel_noise_density / root, imu.accel_lsb, self.imu.ideal),
+                'mag': var(mag.noise_std, mag.lsb, self.mag.ideal),
+                'baro': var(baro.noise_std, baro.lsb, self.baro.ideal)}
+
     def sample(self, sim, dt):
         """Return a dict of readings from simulator ``sim`` for sample period ``dt`` s.
 
