@@ -19,13 +19,14 @@ from domains import next_domain
 from rosbags.rosbag2 import Reader
 
 from trt_bringup import bagio, msgdefs, odometry, report
-from trt_bringup.fly import fly
+from trt_bringup.fly import fly, load_sim_params
 
 pytestmark = pytest.mark.ros
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 LAYOUTS = ROOT / 'ros2_ws' / 'src' / 'trt_bringup' / 'layouts'
 CHROMIUM, DRIVER = shutil.which('chromium'), shutil.which('chromedriver')
+RATE = load_sim_params()['recorder']['derive_rate_hz']      # [Hz] of the derived topics
 
 
 SCENARIO = """description: roll sine, then a forward tilt (report and frames test)
@@ -82,13 +83,13 @@ def _euler(q):
 
 
 def test_ground_truth_odometry_matches_trajectory_csv(run):
-    """Pose and body rates of /trt/odometry/ground_truth are trajectory.csv's, at 50 Hz."""
+    """Pose and body rates of /trt/odometry/ground_truth are trajectory.csv's, at RATE."""
     out, _summary = run
     msgs = _messages(out / 'bag', odometry.ODOMETRY_TRUTH)
     csv = _csv(out)
     t = np.array([_stamp(m) for _t, m in msgs])
-    assert np.allclose(np.diff(t), 0.02, atol=2e-3)            # 50 Hz of sim time
-    assert len(msgs) == pytest.approx(6.0 * 50, abs=2)
+    assert np.allclose(np.diff(t), 1 / RATE, atol=2e-3)        # of sim time
+    assert len(msgs) == pytest.approx(6.0 * RATE, abs=2)
     for _t, m in msgs:
         assert (m.header.frame_id, m.child_frame_id) == ('world', 'base_link')
     inside = (t >= csv['t'][0]) & (t <= csv['t'][-1])
@@ -114,7 +115,7 @@ def test_tf_has_the_body_and_three_tilting_rotors(run):
     arms = default_params().arms
     msgs = _messages(out / 'bag', odometry.TF_TOPIC)
     csv = _csv(out)
-    assert len(msgs) == pytest.approx(6.0 * 50, abs=2)
+    assert len(msgs) == pytest.approx(6.0 * RATE, abs=2)
     tilts = []
     for _t, m in msgs:
         frames = [(tr.header.frame_id, tr.child_frame_id) for tr in m.transforms]
@@ -147,7 +148,7 @@ def test_estimate_odometry_is_the_attitude_estimate(run):
     out, _summary = run
     est = _messages(out / 'bag', odometry.ODOMETRY_ESTIMATE)
     att = {_stamp(m): m for _t, m in _messages(out / 'bag', '/trt/attitude')}
-    assert len(est) == pytest.approx(6.0 * 50, abs=2)
+    assert len(est) == pytest.approx(6.0 * RATE, abs=2)
     for _t, m in est:
         a = att[_stamp(m)]                                       # the same sample's stamp
         q = m.pose.pose.orientation

@@ -631,3 +631,47 @@ def test_clock_ns_reads_plain_cdr_and_hands_the_rest_to_rclpy(monkeypatch):
     monkeypatch.setattr(rclpy.serialization, 'deserialize_message',
                         lambda raw, cls: seen.append(raw[:2]) or cls())
     assert clock_ns(b'\x00\x07\x00\x00' + le[4:]) == 0 and seen == [b'\x00\x07']
+
+
+def test_state_publisher_publishes_the_recorders_odometry(ctx):
+    """The live node's odometry is the bytes the recorder derives (same core, same rate)."""
+    from nav_msgs.msg import Odometry
+    from rclpy.serialization import deserialize_message
+
+    from trt_bringup import odometry
+    from trt_bringup.state_publisher_node import StatePublisherNode
+    from trt_sim import conversions as cv
+
+    node = StatePublisherNode(context=ctx)
+    talker = rclpy.create_node('talker', context=ctx)
+    got = []
+    talker.create_subscription(Odometry, odometry.ODOMETRY_TRUTH, got.append, QOS, raw=True)
+    pub = talker.create_publisher(tm.VehicleState, '/trt/ground_truth', QOS)
+    ex = SingleThreadedExecutor(context=ctx)
+    ex.add_node(node)
+    ex.add_node(talker)
+    try:
+        assert spin_until(ex, lambda: pub.get_subscription_count() > 0
+                          and node.count_subscribers(odometry.ODOMETRY_TRUTH) > 0)
+        m = cv.PlantMessages()
+        x = [0.0] * 13
+        x[0:3], x[3:6], x[6] = [1.0, 2.0, 3.0], [0.5, 0.0, 0.0], 1.0
+        import numpy as np
+
+        first = m.vehicle_state_from(0, np.array(x), np.zeros(3), np.zeros(6))
+        pub.publish(first)                                # through DDS: the wiring
+        assert spin_until(ex, lambda: len(got) == 1)
+        for k in range(1, 30):                            # 300 Hz -> 25 Hz: 2 more kept
+            node._on_truth(m.vehicle_state_from(k * 3_333_333, np.array(x), np.zeros(3),
+                                                np.zeros(6)))
+        assert spin_until(ex, lambda: len(got) == 3)
+    finally:
+        ex.shutdown()
+        node.destroy_node()
+        talker.destroy_node()
+    msgs = [deserialize_message(bytes(g), Odometry) for g in got]
+    assert [m.header.stamp.nanosec for m in msgs] == [k * 3_333_333 for k in (0, 13, 25)]
+    assert msgs[0].pose.pose.position.z == 3.0 and msgs[0].twist.twist.linear.x == 0.5
+    frames = odometry.FlightFrames(node.frames.arms)
+    assert bytes(got[0]) == frames.truth_odometry(0, (1.0, 2.0, 3.0), (0.5, 0.0, 0.0),
+                                                  (1.0, 0.0, 0.0, 0.0), (0.0, 0.0, 0.0))

@@ -31,6 +31,7 @@ setup(
             'trt = trt_bringup.cli:main',
             'pilot = trt_bringup.pilot_node:main',
             'recorder = trt_bringup.recorder_node:main',
+            'state_publisher = trt_bringup.state_publisher_node:main',
         ],
     },
 )

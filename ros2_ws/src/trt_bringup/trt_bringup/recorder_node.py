@@ -199,7 +199,7 @@ class RecorderNode(Node):
         self.declare_parameter('flush_interval_s', 0.2)
         self.declare_parameter('chunk_bytes', 256 * 1024)
         self.declare_parameter('compression', '')
-        self.declare_parameter('derive_rate_hz', 50.0)
+        self.declare_parameter('derive_rate_hz', 25.0)
         self.declare_parameter('vehicle_config', '')
         self.declare_parameter('flush_after', [''])
         self.declare_parameter('resume_plant', '')

@@ -41,7 +41,7 @@ recorder:
                                  # often (checked every 0.05 s): a SIGKILL loses at most the
                                  # last 0.25 s of messages received
     compression: ''              # '' or zstd: MCAP chunk compression
-    derive_rate_hz: 50.0         # [Hz] of sim time: odometry (and /tf without tf2_msgs)
+    derive_rate_hz: 25.0         # [Hz] of sim time: odometry (and /tf without tf2_msgs)
                                  # written from ground truth and attitude; 0 = none
     vehicle_config: ''           # vehicle YAML (rotor arms of the /tf rotor frames)
     flush_after: [/trt/controller_status]  # flush after the period's last message (the
