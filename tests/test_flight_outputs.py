@@ -144,13 +144,19 @@ def test_tf_has_the_body_and_three_tilting_rotors(run):
 
 
 def test_estimate_odometry_is_the_attitude_estimate(run):
-    """/trt/odometry/estimate: the estimator's orientation and rates; position not estimated."""
+    """/trt/odometry/estimate: the estimator's orientation and rates; position not estimated.
+
+    None while the estimate is invalid (the calibration's first 0.33 s).
+    """
     out, _summary = run
     est = _messages(out / 'bag', odometry.ODOMETRY_ESTIMATE)
     att = {_stamp(m): m for _t, m in _messages(out / 'bag', '/trt/attitude')}
-    assert len(est) == pytest.approx(6.0 * RATE, abs=2)
+    first_valid = min(t for t, m in att.items() if m.valid)
+    assert 0.3 < first_valid < 0.4
+    assert len(est) == pytest.approx((6.0 - first_valid) * RATE, abs=2)
     for _t, m in est:
         a = att[_stamp(m)]                                       # the same sample's stamp
+        assert a.valid
         q = m.pose.pose.orientation
         assert (q.w, q.x, q.y, q.z) == (a.orientation.w, a.orientation.x, a.orientation.y,
                                         a.orientation.z)

@@ -57,12 +57,15 @@ class AttitudeReader:
 
         have = Attitude.get_fields_and_field_types()
         self.optional = tuple(f for f in ATTITUDE_OPTIONAL if f in have)
-        self._r = Reader(Attitude, 'orientation', 'angular_velocity', *self.optional)
+        self._r = Reader(Attitude, 'valid', 'orientation', 'angular_velocity', *self.optional)
+        self._valid = self._r['valid'].start
         self._at = [self._r[f] for f in ('orientation', 'angular_velocity', *self.optional)]
 
     def read(self, msg):
-        """The keywords of one message (module docstring)."""
+        """The keywords of one message (module docstring); None for an invalid estimate."""
         v = self._r.slots(msg)
+        if not v[self._valid]:
+            return None
         q, w, *opt = (v[s] for s in self._at)
         out = {'q_wxyz': (q[3], q[0], q[1], q[2]), 'omega': tuple(w), 'velocity': None,
                'orientation_cov': None, 'velocity_cov': None}

@@ -495,8 +495,10 @@ class RecorderNode(Node):
             if self._derive_tf:
                 self._writer.write(odometry.TF_TOPIC, stamp, frames.tf(t_ns, p, q, tilt))
         elif estimate_rate(t_ns):
-            self._writer.write(odometry.ODOMETRY_ESTIMATE, stamp,
-                               frames.estimate_odometry(t_ns, **self._attitude_reader.read(data)))
+            estimate = self._attitude_reader.read(data)
+            if estimate is not None:           # (an invalid estimate has no pose)
+                self._writer.write(odometry.ODOMETRY_ESTIMATE, stamp,
+                                   frames.estimate_odometry(t_ns, **estimate))
 
     def _hold(self, topic, data):
         """Keep a message received before the first /clock (at most HOLD_MAX)."""

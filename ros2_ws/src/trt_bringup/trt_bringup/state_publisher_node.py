@@ -72,8 +72,9 @@ class StatePublisherNode(Node):
         t_ns = time_ns_at(data, 4)
         if t_ns is None or not self._estimate_rate(t_ns):
             return
-        self._pub_estimate.publish(self.frames.estimate_odometry(t_ns,
-                                                                 **self._attitude.read(data)))
+        estimate = self._attitude.read(data)
+        if estimate is not None:               # (an invalid estimate has no pose)
+            self._pub_estimate.publish(self.frames.estimate_odometry(t_ns, **estimate))
 
 
 def main(argv=None):
