@@ -675,3 +675,31 @@ def test_state_publisher_publishes_the_recorders_odometry(ctx):
     frames = odometry.FlightFrames(node.frames.arms)
     assert bytes(got[0]) == frames.truth_odometry(0, (1.0, 2.0, 3.0), (0.5, 0.0, 0.0),
                                                   (1.0, 0.0, 0.0, 0.0), (0.0, 0.0, 0.0))
+
+
+def test_a_resent_message_is_recorded_once(ctx, tmp_path):
+    """The same bytes again on a topic (a lockstep resend) are counted, not written again.
+
+    A message that differs in anything (here only its stamp) is a new one.
+    """
+    from rclpy.serialization import serialize_message
+
+    from trt_common.messages import header
+
+    bag = tmp_path / 'bag'
+    rec = RecorderNode(output=bag, context=ctx,
+                       topics={'/trt/setpoint': 'trt_msgs/msg/Setpoint'})
+    try:
+        first = serialize_message(tm.Setpoint(header=header(5, 'base_link'), roll=0.1))
+        again = serialize_message(tm.Setpoint(header=header(5, 'base_link'), roll=0.1))
+        later = serialize_message(tm.Setpoint(header=header(6, 'base_link'), roll=0.1))
+        for data in (first, again, again, later, first):
+            rec._on_message('/trt/setpoint', data)
+        assert rec.counts['/trt/setpoint'] == 3 and rec.repeats == {'/trt/setpoint': 2}
+        assert rec.heard['/trt/setpoint'] == 5
+        rec.close()
+    finally:
+        rec.destroy_node()
+    with Reader(bag) as reader:
+        stamps = [raw for _c, _t, raw in reader.messages()]
+    assert stamps == [first, later, first]

@@ -369,6 +369,7 @@ def _fly_composed(scn, params, progress, stack, intra_process=True, faults=()):
                 'loop_cpu_s': loop_cpu,
                 'published': published,
                 'recorded': bag_counts, 'periods': plant.core.k,
+                'repeats_not_recorded': dict(recorder.repeats),
                 'commands_rejected': plant.core.stats.rejected,
                 'controller_mode': getattr(getattr(controller, 'last_status', None),
                                            'mode_name', 'none'),
@@ -554,7 +555,7 @@ def _drain(executor, recorder, counter, timeout_s=5.0):
     deadline = time.monotonic() + timeout_s
     while True:
         published = counter.counts
-        rec = recorder.counts
+        rec = recorder.heard
         if all(rec.get(t, 0) >= n for t, n in published.items() if t in recorder.subscribed):
             return published
         if time.monotonic() >= deadline:
@@ -760,9 +761,10 @@ def run_warnings(scn, run, outputs):
                    f"on ROS_DOMAIN_ID {os.environ.get('ROS_DOMAIN_ID', '0')}? Its messages "
                    "mixed with this one's; give each run its own domain")
     published, recorded = run.get('published'), run.get('recorded')
+    repeats = run.get('repeats_not_recorded') or {}
     if published and recorded is not None:
         for topic, n in sorted(published.items()):
-            if topic in recorded and recorded[topic] < n:
+            if topic in recorded and recorded[topic] + repeats.get(topic, 0) < n:
                 out.append(f'{topic}: {n} messages published, {recorded[topic]} in the bag')
     late = outputs.get('late_topics')
     if late:

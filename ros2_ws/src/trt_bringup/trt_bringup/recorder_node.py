@@ -240,6 +240,8 @@ class RecorderNode(Node):
         self._lock = threading.Lock()
         self._subs = {}          # topic -> (subscription, type, reliability)
         self._writes = {}        # topic -> the bag's message_writer of it (after its first)
+        self._previous = {}      # topic -> the bytes last written on it (resends are repeats)
+        self.repeats = {}        # topic -> messages not written: the same bytes again
         self._unregistered = set()   # topics subscribed but not yet in the bag
         self._sim_now = None     # ns, sim time of the last /clock received (sim time only)
         self._failed = set()
@@ -273,6 +275,15 @@ class RecorderNode(Node):
         """Topic -> messages written to the bag so far."""
         with self._lock:
             return dict(self._writer.counts)
+
+    @property
+    def heard(self):
+        """Topic -> messages received: written, or repeats of the one before (``repeats``)."""
+        with self._lock:
+            out = dict(self._writer.counts)
+            for topic, n in self.repeats.items():
+                out[topic] = out.get(topic, 0) + n
+            return out
 
     @property
     def subscribed(self):
@@ -466,7 +477,16 @@ class RecorderNode(Node):
             self._discover_now()
 
     def _write(self, topic, stamp, data):
-        """Write one message (the lock held), what is derived from it, and flush when due."""
+        """Write one message (the lock held), what is derived from it, and flush when due.
+
+        A message byte for byte the previous one on its topic (stamp included) is the lockstep
+        plant's resend of a period, and the answers to it: it is counted in ``repeats`` and
+        not written again, so a bag holds each period once however often it was resent.
+        """
+        if data == self._previous.get(topic):
+            self.repeats[topic] = self.repeats.get(topic, 0) + 1
+            return
+        self._previous[topic] = bytes(data)
         write = self._writes.get(topic)
         if write is None:                      # the topic's first message
             if topic in self._failed:
