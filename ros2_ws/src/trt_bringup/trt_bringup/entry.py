@@ -5,3 +5,4 @@ from trt_common.entry import quiet_main
 trt = quiet_main('trt_bringup.cli:main')
 pilot = quiet_main('trt_bringup.pilot_node:main')
 recorder = quiet_main('trt_bringup.recorder_node:main')
+state_publisher = quiet_main('trt_bringup.state_publisher_node:main')

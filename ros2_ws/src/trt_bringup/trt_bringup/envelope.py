@@ -14,15 +14,17 @@ never flown).
 
 import numpy as np
 
-#: Buckets kept at least (up to twice as many): rows of a flight longer than this are merged.
-MAX_BUCKETS = 4000
+#: Buckets kept at least (up to twice as many), each drawn by two points: the 100 Hz rows of
+#: trajectory.csv are kept as they are for 40 s, a 300 Hz topic for 13 s (the report draws
+#: at most 4,000 points of a trace).
+MAX_BUCKETS = 2000
 
 
 class Envelope:
     """Per-bucket first row, minimum, maximum and last row of a stream of rows."""
 
-    def __init__(self, max_buckets=MAX_BUCKETS):
-        self.max_buckets = int(max_buckets)
+    def __init__(self, max_buckets=None):
+        self.max_buckets = int(MAX_BUCKETS if max_buckets is None else max_buckets)
         self.width = 1                    # rows per full bucket
         self._first = []                  # arrays (B, k) of full buckets, in order
         self._min = []
@@ -44,10 +46,11 @@ class Envelope:
         n = len(rows) // w * w
         if n:
             full = rows[:n].reshape(-1, w, rows.shape[1])
-            self._append(full[:, 0], full.min(axis=1), full.max(axis=1), full[:, -1],
-                         np.full(len(full), w))
+            # copies, not views: a view would keep the whole chunk alive
+            self._append(full[:, 0].copy(), full.min(axis=1), full.max(axis=1),
+                         full[:, -1].copy(), np.full(len(full), w))
         if n < len(rows):
-            self._part = rows[n:]
+            self._part = rows[n:].copy()
         while self._buckets > 2 * self.max_buckets:
             self._merge()
 
@@ -115,3 +118,67 @@ class Envelope:
         if np.array_equal(first[-1], last[-1]):
             return first
         return np.vstack([first, last[-1:]])
+
+
+class BoundedSeries:
+    """Bounded pictures of a bag's topics, fed chunk by chunk: an :class:`Envelope` per topic.
+
+    Every numeric field of a topic's first chunk (scalars and N x k arrays) becomes columns of
+    its envelope; :meth:`series` gives ``{topic: bagio.Series}`` with the same field names and
+    shapes, bounded in length, for the plots and the report (which decimate for display
+    anyway). Fields named in ``unwrap`` (angles [rad]) are unwrapped across the whole stream
+    first, so a bucket never mixes both sides of +-pi. A chunk without one of the fields, or
+    with another shape, has NaN there.
+    """
+
+    def __init__(self, max_buckets=None, unwrap=('euler.x', 'euler.y', 'euler.z')):
+        self.max_buckets = MAX_BUCKETS if max_buckets is None else max_buckets
+        self.unwrap = set(unwrap)
+        self._topics = {}      # topic -> [msgtype, layout [(key, start, width, 2-D)], env, {}]
+
+    def add(self, chunk):
+        """Take a :class:`bagio.Series` chunk."""
+        from trt_bringup.metrics import _Unwrap
+
+        n = len(chunk)
+        if not n:
+            return
+        entry = self._topics.get(chunk.topic)
+        if entry is None:
+            layout, start = [], 1
+            for key in sorted(chunk.fields):
+                v = np.asarray(chunk.fields[key])
+                if v.dtype.kind in 'biuf' and v.ndim in (1, 2) and len(v) == n:
+                    width = 1 if v.ndim == 1 else v.shape[1]
+                    layout.append((key, start, width, v.ndim == 2))
+                    start += width
+            entry = [chunk.msgtype, layout, Envelope(self.max_buckets),
+                     {key: _Unwrap() for key, *_ in layout if key in self.unwrap}]
+            self._topics[chunk.topic] = entry
+        _msgtype, layout, env, unwraps = entry
+        width = 1 + sum(w for _k, _s, w, _2d in layout)
+        rows = np.full((n, width), np.nan)
+        rows[:, 0] = chunk.t
+        for key, start, w, two_d in layout:
+            v = chunk.fields.get(key)
+            if v is None or np.shape(v) != ((n, w) if two_d else (n,)):
+                continue
+            v = np.asarray(v, dtype=float)
+            if key in unwraps:
+                v = unwraps[key].add(v)
+            rows[:, start:start + w] = v.reshape(n, w)
+        env.add(rows)
+
+    def series(self):
+        """``{topic: bagio.Series}`` of the bounded pictures (topics with samples)."""
+        from trt_bringup.bagio import Series
+
+        out = {}
+        for topic, (msgtype, layout, env, _u) in self._topics.items():
+            rows = env.rows()
+            if rows is None:
+                continue
+            fields = {key: rows[:, start:start + w] if two_d else rows[:, start]
+                      for key, start, w, two_d in layout}
+            out[topic] = Series(topic, msgtype, rows[:, 0], rows[:, 0], fields)
+        return out

@@ -1,8 +1,12 @@
-"""``trt plot BAG_DIR [--out DIR]``: trajectory.csv, plots and metrics from any recorded bag.
+"""``trt plot BAG_DIR [--out DIR]``: trajectory.csv, plots, report and metrics from any bag.
+
+Outputs: ``trajectory.csv``, ``plots/flight.png`` and ``plots/path3d.png``
+(:mod:`trt_bringup.plotting`) and ``plots/report.html``, the interactive flight report
+(:mod:`trt_bringup.report`).
 
 Works on bags from ``trt fly`` and on any rosbag2 MCAP bag with ``/trt/*`` topics (e.g. from the
 real flight controller through the bridge): what the bag lacks is skipped, not an error. A bag
-whose recorder was killed is repaired first (see :func:`trt_bringup.recorder.repair`).
+whose recorder was killed is repaired first (see :func:`trt_bringup.bag_repair.repair`).
 """
 
 import pathlib
@@ -11,13 +15,14 @@ import numpy as np
 
 from trt_bringup import bagio, metrics
 
-#: Topics decoded for the outputs (all topics are still counted).
+#: Topics decoded for the outputs (all topics are still counted): the metrics', the plots' and
+#: the report's (:data:`trt_bringup.report.TOPICS`).
 PLOT_TOPICS = (bagio.GROUND_TRUTH, '/trt/attitude', '/trt/actuator_command', '/trt/setpoint',
-               metrics.CONTROLLER_STATUS)
+               metrics.CONTROLLER_STATUS, '/trt/imu', '/trt/link_stats', '/trt/fc/timing')
 
 
 def make_outputs(bag_dir, out_dir, scenario=None, title=''):
-    """Write ``trajectory.csv`` and ``plots/*.png`` for ``bag_dir`` into ``out_dir``.
+    """Write ``trajectory.csv``, ``plots/*.png`` and the report for ``bag_dir`` into ``out_dir``.
 
     ``scenario``: optional :class:`~trt_bringup.scenario.Scenario` for per-segment windows and
     the altitude setpoint. Returns ``{'bag', 'files', 'topics': {topic: {'type', 'count'}},
@@ -26,12 +31,14 @@ def make_outputs(bag_dir, out_dir, scenario=None, title=''):
     ``ValueError`` if ``bag_dir`` is missing or not a bag.
 
     The bag is read once, as a stream (:func:`bagio.iter_bag`): the CSV is written, the metrics
-    (:class:`metrics.FlightMetrics`) and the plots' data (:class:`envelope.Envelope`, a
-    bounded picture of each signal) are gathered as the chunks come, so the memory this takes
-    does not grow with the flight's length.
+    (:class:`metrics.FlightMetrics`), the plots' and the report's data (bounded pictures of
+    each signal, :mod:`trt_bringup.envelope`; the two report panels that need every sample,
+    :mod:`trt_bringup.streamed_panels`) are gathered as the chunks come, so the memory this
+    takes does not grow with the flight's length.
     """
-    from trt_bringup.envelope import Envelope
-    from trt_bringup.recorder import needs_repair
+    from trt_bringup.bag_repair import needs_repair
+    from trt_bringup.envelope import BoundedSeries, Envelope
+    from trt_bringup.streamed_panels import EstimateError, GyroSpectrum
 
     bag_dir = pathlib.Path(bag_dir)
     repaired = bag_dir.is_dir() and any(bag_dir.glob('*.mcap')) and needs_repair(bag_dir)
@@ -44,13 +51,15 @@ def make_outputs(bag_dir, out_dir, scenario=None, title=''):
     out_dir.mkdir(parents=True, exist_ok=True)
     csv = bagio.TrajectoryCsv(out_dir / 'trajectory.csv')
     resampler = bagio.Resampler()
-    plots = {name: Envelope() for name in ('trajectory', SETPOINT, ATTITUDE, COMMAND)}
-    span = {}                                  # topic -> [first, last] time [s]
+    trajectory = Envelope()                   # the CSV's rows, for flight.png and path3d.png
+    bounded = BoundedSeries()                 # every decoded topic, for the plots and report
+    error, spectrum = EstimateError(), GyroSpectrum(counts.get(IMU, 0))
+    span = {}                                 # topic -> [first, last] time [s]
 
     def rows(r):
         csv.write(r)
         flight.add_trajectory(r)
-        plots['trajectory'].add(r)
+        trajectory.add(r)
 
     try:
         for chunk in bagio.iter_bag(bag_dir, topics=PLOT_TOPICS):
@@ -58,21 +67,22 @@ def make_outputs(bag_dir, out_dir, scenario=None, title=''):
                 lo, hi = float(np.min(chunk.t)), float(np.max(chunk.t))
                 old = span.setdefault(chunk.topic, [lo, hi])
                 span[chunk.topic] = [min(old[0], lo), max(old[1], hi)]
-            if chunk.topic == bagio.GROUND_TRUTH and source == 'ground_truth':
-                rows(resampler.add(chunk))
+            bounded.add(chunk)
+            if chunk.topic == bagio.GROUND_TRUTH:
+                error.add_truth(chunk)
+                if source == 'ground_truth':
+                    rows(resampler.add(chunk))
             elif chunk.topic == SETPOINT:
                 flight.add_setpoint(chunk)
-                _envelope(plots[SETPOINT], chunk, ('roll', 'pitch'))
             elif chunk.topic == ATTITUDE:
                 flight.add_attitude(chunk)
-                if source == 'estimate':
-                    _envelope(plots[ATTITUDE], chunk, ('euler.x', 'euler.y', 'euler.z'))
+                error.add_estimate(chunk)
             elif chunk.topic == COMMAND:
                 flight.add_command(chunk)
-                if source == 'estimate':
-                    _envelope(plots[COMMAND], chunk, ('tilt', 'thrust'))
             elif chunk.topic == metrics.CONTROLLER_STATUS:
                 flight.add_status(chunk)
+            elif chunk.topic == IMU:
+                spectrum.add(chunk)
         if source == 'ground_truth':
             rows(resampler.finish())
     finally:
@@ -83,11 +93,24 @@ def make_outputs(bag_dir, out_dir, scenario=None, title=''):
         files.append(str(csv.path))
     else:
         notes.append('no /trt/ground_truth: trajectory.csv, position panel and 3D path skipped')
-    from trt_bringup import plotting  # (matplotlib: not for every trt command)
+    from trt_bringup import plotting, report  # (matplotlib, bokeh: not for every trt command)
 
+    series = bounded.series()
+    plot_series = dict(series)
+    plot_series.pop(bagio.GROUND_TRUTH, None)     # (drawn from the CSV's rows instead)
+    mode = report.sensor_mode(series)
     files += [str(p) for p in plotting.plot_all(
-        _plot_series(plots), out_dir / 'plots', title, traj=plots['trajectory'].rows(),
-        path=plots['trajectory'].first_rows())]
+        plot_series, out_dir / 'plots', title, mode, traj=trajectory.rows(),
+        path_rows=trajectory.first_rows())]
+    found = report.panels(series, builders={report.estimate_panel: error.panels,
+                                            report.gyro_spectrum_panel: spectrum.panels})
+    page = report.write_report(series, out_dir / 'plots', title or bag_dir.name, facts={
+        'sensing': mode or 'unknown', 'bag': str(bag_dir),
+        'messages': f"{info['message_count']} in {len(info['topics'])} topics",
+        'duration': f"{info['duration_s']:.3f} s",
+        **({'scenario': scenario.name} if scenario is not None else {})}, found=found)
+    if page is not None:
+        files.append(str(page))
     late = late_topics({t: s[0] for t, s in span.items()})
     if late:
         notes.append('topics that start later than the others (their recorder or publisher '
@@ -107,28 +130,8 @@ def make_outputs(bag_dir, out_dir, scenario=None, title=''):
     return result
 
 
-SETPOINT, ATTITUDE, COMMAND = '/trt/setpoint', '/trt/attitude', '/trt/actuator_command'
-
-
-def _envelope(envelope, chunk, keys):
-    """Add a chunk's ``keys`` columns (scalars or N x k arrays) to a plot envelope."""
-    if len(chunk) and all(k in chunk for k in keys):
-        envelope.add(np.column_stack([chunk.t] + [np.asarray(chunk[k], dtype=float)
-                                                  for k in keys]))
-
-
-def _plot_series(plots):
-    """The envelopes as the :class:`bagio.Series` the plots draw (topics that have rows)."""
-    layout = {SETPOINT: {'roll': 1, 'pitch': 2},
-              ATTITUDE: {'euler.x': 1, 'euler.y': 2, 'euler.z': 3},
-              COMMAND: {'tilt': slice(1, 4), 'thrust': slice(4, 7)}}
-    out = {}
-    for topic, columns in layout.items():
-        r = plots[topic].rows()
-        if r is not None:
-            out[topic] = bagio.Series(topic, '', r[:, 0], r[:, 0],
-                                      {k: r[:, i] for k, i in columns.items()})
-    return out
+SETPOINT, ATTITUDE, COMMAND, IMU = ('/trt/setpoint', '/trt/attitude', '/trt/actuator_command',
+                                   '/trt/imu')
 
 
 #: A decoded topic whose first message comes this much [s] after the earliest one's is late.
