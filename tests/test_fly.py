@@ -312,7 +312,8 @@ def test_processes_mode_kill_estimator_enters_failsafe(domain, tmp_path):
     assert len(after) > 10 and set(after.tolist()) == {2}    # MODE_FAILSAFE
     _check_outputs(tmp_path / 'run', summary)
     first = {t: float(s.t[0]) for t, s in bagio.read_bag(tmp_path / 'run' / 'bag').items()
-             if len(s)}                                  # the recorder held period 0 for all
+             if len(s) and t != '/trt/odometry/estimate'}   # (that one: once valid)
+    # the recorder held period 0 for all
     assert max(first.values()) <= 2 / 300 + 1e-9, first
     # ... and the run reports it (summary and the terminal table), from the bag
     c = summary['metrics']['controller']

@@ -255,7 +255,7 @@ def test_sigkill_of_the_processes_parent_ends_every_node(ros_env, tmp_path):
         proc.wait()
     size = _bag_bytes(out)
     from trt_bringup import bagio
-    from trt_bringup.recorder import needs_repair
+    from trt_bringup.bag_repair import needs_repair
     assert not needs_repair(out / 'bag')                   # the recorder closed it (SIGTERM)
     assert bagio.bag_info(out / 'bag', auto_repair=False)['message_count'] > 0
     time.sleep(1.0)                                        # (nothing left to write it)
@@ -290,21 +290,58 @@ def test_a_node_killed_from_outside_is_a_warning_and_exit_1(ros_env, tmp_path):
     assert (out / 'summary.json').is_file() and (out / 'trajectory.csv').is_file()
 
 
-@pytest.mark.ros
-def test_a_full_disk_during_the_flight_is_one_error_line(ros_env, tmp_path):
-    """The recorder's writes fail (a file-size limit: EFBIG, as ENOSPC on a full disk)."""
-    out = tmp_path / 'run'
-
+def _limited(nbytes):
+    """``preexec_fn``: files of at most ``nbytes`` (a write past it fails with EFBIG)."""
     def limit():
-        resource.setrlimit(resource.RLIMIT_FSIZE, (1_000_000, 1_000_000))
+        resource.setrlimit(resource.RLIMIT_FSIZE, (nbytes, nbytes))
+    return limit
+
+
+@pytest.mark.ros
+def test_a_full_disk_during_the_flight_ends_it_and_says_so(ros_env, tmp_path):
+    """The bag's writes fail (a file-size limit: EFBIG, as ENOSPC on a full disk).
+
+    The recorder stops writing and keeps the bag as it was; the run ends there. Its outputs
+    come from that bag, with the recorder's failure as a warning; or, where the bag must be
+    indexed first and that write fails too (the file is at the limit), the run is one error
+    line naming both. Either way: status 1, no traceback, and the bag reads afterwards.
+    """
+    from trt_bringup import bagio
+
+    out = tmp_path / 'run'
+    proc = subprocess.run([TRT, 'fly', 'hover', '--duration', '60', '--out', str(out),
+                           '--json'], capture_output=True, text=True, env=ros_env,
+                          timeout=600, preexec_fn=_limited(6_000_000))
+    assert proc.returncode == 1, proc.stderr[-2000:]
+    assert 'Traceback' not in proc.stderr
+    recorder = 'cannot write the bag'
+    if proc.stdout.strip():
+        summary = json.loads(proc.stdout)
+        [w] = [w for w in summary['warnings'] if w.startswith('the recorder stopped writing')]
+        assert recorder in w and 'File too large' in w
+        assert f'trt fly: warning: {w}' in proc.stderr
+        assert not summary['complete'] and 0 < summary['sim_time_s'] < 60
+    else:
+        [line] = [ln for ln in proc.stderr.splitlines() if ln.startswith('trt fly: error: ')]
+        assert 'File too large (EFBIG)' in line and f'the recorder stopped: {recorder}' in line
+    info = bagio.bag_info(out / 'bag')                  # (indexed here, where it can be)
+    assert info['message_count'] > 1000 and 1.0 < info['duration_s'] < 60
+
+
+@pytest.mark.ros
+def test_a_disk_too_full_for_the_outputs_is_one_error_line(ros_env, tmp_path):
+    """Writes fail for the bag and then for the outputs: one error line naming both."""
+    out = tmp_path / 'run'
     proc = subprocess.run([TRT, 'fly', 'hover', '--duration', '20', '--out', str(out)],
                           capture_output=True, text=True, env=ros_env, timeout=300,
-                          preexec_fn=limit)
+                          preexec_fn=_limited(1_000_000))
     assert proc.returncode == 1
     lines = [ln for ln in proc.stderr.splitlines() if ln.startswith('trt fly: error: ')]
-    assert lines == [f"trt fly: error: writing the run's files in {out} failed during the "
-                     f'flight: File too large (EFBIG); what was written is in {out} (`trt plot '
-                     f'{out / "bag"}` reads the bag)'], proc.stderr[-2000:]
+    assert len(lines) == 1, proc.stderr[-2000:]
+    assert lines[0].startswith('trt fly: error: writing ') and 'File too large (EFBIG)' in \
+        lines[0]
+    assert f'what was written is in {out}' in lines[0]
+    assert 'before that the recorder stopped: cannot write the bag' in lines[0]
     assert 'Traceback' not in proc.stderr
     assert (out / 'bag').is_dir() and not (out / 'summary.json').exists()
 

@@ -279,7 +279,9 @@ def fly(scenario, out_dir=None, seed=0, ideal_sensors=False, realtime=False, pro
                                                  realtime=realtime, processes=processes,
                                                  dds=dds, effects=params['plant']))
     except OSError as exc:
-        raise RunFailed(_write_failure(exc, out, during="the run's outputs")) from None
+        rec_error = (run.get('recorder_error') or {}).get('error')
+        raise RunFailed(_write_failure(exc, out, during="the run's outputs") + (
+            f'; before that the recorder stopped: {rec_error}' if rec_error else '')) from None
 
 
 class RunFailed(RuntimeError):
@@ -425,7 +427,8 @@ def _fly_composed(scn, params, progress, stack, intra_process=True, faults=()):
         recorder.register_topics()             # not at the first period's messages
         warm_logging()
         end_ns = int(round(scn.duration_s * 1e9))
-        done = _end_future(plant, end_ns, progress)
+        done = _end_future(plant, end_ns, progress,
+                           stop=lambda: getattr(recorder, 'error', None) is not None)
         t_loop = time.monotonic()
         cpu_loop = time.process_time()
         plant.resume()
@@ -465,7 +468,10 @@ def _fly_composed(scn, params, progress, stack, intra_process=True, faults=()):
                 'executor': type(executor).__name__,
                 'intra_process': None if bus is None else {
                     'delivered': bus.delivered, 'published_dds': bus.published_dds},
-                'faults': injector.counts}
+                'faults': injector.counts,
+                'recorder_error': (      # (the run ended at the period it was seen)
+                    {'error': recorder.error, 't_sim_s': plant.core.time_ns * 1e-9}
+                    if getattr(recorder, 'error', None) else None)}
     finally:
         injector.close()
         # Nothing of this run may outlive it: its executor, kept alive by the bus's reference
@@ -483,8 +489,11 @@ def _fly_composed(scn, params, progress, stack, intra_process=True, faults=()):
         rclpy.try_shutdown(context=ctx)
 
 
-def _end_future(plant, end_ns, progress):
+def _end_future(plant, end_ns, progress, stop=None):
     """A future the plant completes when it publishes the period starting at ``end_ns``.
+
+    ``stop``: optional ``f() -> bool``, asked after each period: true ends the run there too
+    (the recorder could not write: nothing more would be kept).
 
     The executor then stops right after that callback (the lockstep loop ends at the same
     period as a loop of ``spin_once`` checking the plant's time would), and the plant holds:
@@ -503,7 +512,7 @@ def _end_future(plant, end_ns, progress):
         t_ns = plant.core.time_ns
         if bar:
             progress.update(t_ns * 1e-9)
-        if t_ns >= end_ns and not done.done():
+        if (t_ns >= end_ns or (stop is not None and stop())) and not done.done():
             plant.paused = True        # no further period, whatever the executor runs next
             done.set_result(t_ns)
 
@@ -891,6 +900,10 @@ def run_warnings(scn, run, outputs):
                    f"({_exit_text(d['returncode'])})"
                    + (f": {d['last_log_line']}" if d.get('last_log_line') else ''))
     out.extend(run.get('stop_failures') or [])
+    rec_error = run.get('recorder_error')
+    if rec_error:
+        out.append(f"the recorder stopped writing at t = {rec_error['t_sim_s']:.3f} s: "
+                   f"{rec_error['error']}; the run ended there")
     if run.get('stalled_at_s') is not None:
         lost = killed or (died[0] if died else None)
         why = (f" after {lost['node']} {'was killed' if lost is killed else 'died'} at "
@@ -911,7 +924,7 @@ def run_warnings(scn, run, outputs):
                    "mixed with this one's; give each run its own domain")
     published, recorded = run.get('published'), run.get('recorded')
     repeats = run.get('repeats_not_recorded') or {}
-    if published and recorded is not None:
+    if published and recorded is not None and not rec_error:   # (it said why already)
         for topic, n in sorted(published.items()):
             if topic in recorded and recorded[topic] + repeats.get(topic, 0) < n:
                 out.append(f'{topic}: {n} messages published, {recorded[topic]} in the bag')
@@ -922,7 +935,7 @@ def run_warnings(scn, run, outputs):
     end = outputs.get('end_s')
     recorder_lost = ('was killed' if killed and killed['node'] == 'recorder'
                      else 'died' if any(d['node'] == 'recorder' for d in died) else None)
-    if end is None or end < run['sim_time_s'] - BAG_END_TOLERANCE_S:
+    if not rec_error and (end is None or end < run['sim_time_s'] - BAG_END_TOLERANCE_S):
         out.append(f"the bag ends at t = {end if end is not None else 0:.3f} s, the run at "
                    f"{run['sim_time_s']:.3f} s" + (
                        f' (the recorder {recorder_lost})' if recorder_lost else ''))

@@ -262,34 +262,58 @@ def spin(node, slice_s=1.0):
         executor.remove_node(node)
 
 
+def _init_with_signals_held(rclpy, args):
+    """``rclpy.init`` with SIGINT and SIGTERM held until it returns, then delivered.
+
+    rclpy installs its signal handlers during ``init`` and shuts down the contexts it knows
+    when a signal comes; a Ctrl-C between the two was consumed with no context to shut down,
+    and the node then spun on, deaf to it (seen once in about 30 Ctrl-C's at start-up). Held,
+    the signal arrives once the context exists, and shuts it down.
+    """
+    import signal
+
+    held = {signal.SIGINT, signal.SIGTERM}
+    old = signal.pthread_sigmask(signal.SIG_BLOCK, held)
+    try:
+        rclpy.init(args=args)
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, old)
+
+
 def run_node(node_class, prog, args=None):
     """``main()`` of every TRT node: init, build, spin until Ctrl-C, shut down; exit status.
 
     A ``ValueError`` from the constructor (a bad parameter) is printed as ``prog: error: ...``
     and gives status 2. Ctrl-C or SIGTERM ends the node quietly at any stage: status 0 once it
-    spins, 130 while it is still starting (building the node, loading its kernels), never a
-    ``KeyboardInterrupt`` traceback. (Before this function runs, :mod:`trt_common.entry` keeps
-    the imports quiet.)
+    spins, 130 while it is still starting (a first Ctrl-C while it builds the node and loads
+    its kernels is held until that is done, :class:`trt_common.entry.DeferredInterrupt`),
+    never a ``KeyboardInterrupt`` traceback. (Before this function runs,
+    :mod:`trt_common.entry` keeps the imports quiet.)
     """
     import sys
 
     import rclpy
     from rclpy.executors import ExternalShutdownException
 
+    from trt_common.entry import DeferredInterrupt
+
     node = None
     status = 0
     try:
-        rclpy.init(args=args)
-        try:
-            node = node_class()
-        except ValueError as exc:
-            print(f'{prog}: error: {exc}', file=sys.stderr)
-            return 2
-        except Exception:
-            if rclpy.ok():
-                raise
-            return 130                 # (a shutdown while building it: Ctrl-C, SIGTERM)
-        warm_logging()
+        with DeferredInterrupt() as held:          # (building: numba loads its kernels)
+            _init_with_signals_held(rclpy, args)
+            try:
+                node = node_class()
+            except ValueError as exc:
+                print(f'{prog}: error: {exc}', file=sys.stderr)
+                return 2
+            except Exception:
+                if rclpy.ok():
+                    raise
+                return 130             # (a shutdown while building it: Ctrl-C, SIGTERM)
+            warm_logging()
+        if held.count or not rclpy.ok():
+            return 130                 # Ctrl-C while it was starting
         spin(node)
     except KeyboardInterrupt:
         status = 0 if node is not None else 130
