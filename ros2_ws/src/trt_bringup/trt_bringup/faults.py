@@ -79,6 +79,8 @@ def parse_fault(text):
     if not (sep and sep2 and topic and kind and times):
         raise ValueError(f'--fault: expected TOPIC:KIND@T0[-T1], got {text!r:.80}')
     topic = topic if topic.startswith('/') else f'/trt/{topic}'
+    if times.startswith('-'):
+        raise ValueError(f'--fault: start must be a time >= 0 s, got {times!r:.40}')
     start, _dash, end = times.partition('-')
     try:
         t0 = float(start)

@@ -371,6 +371,11 @@ def _fly_composed(scn, params, progress, stack, intra_process=True, faults=()):
                 'recorded': bag_counts, 'periods': plant.core.k,
                 'repeats_not_recorded': dict(recorder.repeats),
                 'commands_rejected': plant.core.stats.rejected,
+                'commands_ignored': {k: getattr(plant.core.commands.counts, k)
+                                     for k in ('future', 'old', 'repeat')},
+                'command_loss_episodes': plant.core.stats.command_loss_episodes,
+                'command_lost_s': plant.core.stats.command_lost_periods
+                / plant.core.config.control_rate_hz,
                 'controller_mode': getattr(getattr(controller, 'last_status', None),
                                            'mode_name', 'none'),
                 'executor': type(executor).__name__,
@@ -766,6 +771,14 @@ def run_warnings(scn, run, outputs):
         for topic, n in sorted(published.items()):
             if topic in recorded and recorded[topic] + repeats.get(topic, 0) < n:
                 out.append(f'{topic}: {n} messages published, {recorded[topic]} in the bag')
+    if run.get('command_loss_episodes'):
+        out.append(f"no valid actuator command for longer than the plant's command_timeout_s "
+                   f"{run['command_loss_episodes']} time(s): the motors stopped for "
+                   f"{run.get('command_lost_s', 0.0):.2f} s in all")
+    ignored = run.get('commands_ignored') or {}
+    if run.get('commands_rejected') or ignored.get('future'):
+        out.append(f"the plant rejected {run.get('commands_rejected', 0)} actuator commands "
+                   f"(values) and {ignored.get('future', 0)} stamped in the future")
     late = outputs.get('late_topics')
     if late:
         out.append('the bag misses the start of ' + ', '.join(

@@ -94,10 +94,20 @@ class Setpoint:
     #: Ranges of trt_msgs/Setpoint; values are clipped to them.
     RANGES = {'roll': 0.5, 'pitch': 0.5, 'yaw_rate': 2.0, 'forward': 0.87, 'sideways': 0.87}
 
-    def finite(self):
-        """True if every numeric field is finite (a setpoint with NaN or Inf is rejected)."""
-        return all(math.isfinite(float(getattr(self, name))) for name in (
-            'roll', 'pitch', 'yaw_rate', 'thrust_scale', 'forward', 'sideways', 'altitude'))
+    #: Altitude beyond which a setpoint is not believed [m].
+    ALTITUDE_RANGE = 1e4
+
+    def in_range(self):
+        """True if every field is finite and within its range; the node rejects any other.
+
+        Ranges: ``RANGES``, thrust_scale [0, 2], altitude +-``ALTITUDE_RANGE`` (NaN fails).
+        """
+        tol = 1.0 + 1e-9
+        for name, lim in self.RANGES.items():
+            if not abs(float(getattr(self, name))) <= lim * tol:
+                return False
+        return (0.0 <= float(self.thrust_scale) <= 2.0 * tol
+                and abs(float(self.altitude)) <= self.ALTITUDE_RANGE)
 
     def sanitized(self, fallback=None):
         """Copy with each field clipped to its range; a non-finite field takes ``fallback``'s."""

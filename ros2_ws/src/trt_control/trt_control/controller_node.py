@@ -120,7 +120,7 @@ class ControllerNode(Node):
     # ------------------------------------------------------------------ inputs
     def _on_setpoint(self, msg):
         t_ns, sp = cv.setpoint_stamped(msg)
-        verdict = self.schedule.on_setpoint(t_ns, sp.finite())
+        verdict = self.schedule.on_setpoint(t_ns, sp.in_range())
         if verdict is USE:
             self.setpoint = sp
             self._new_setpoint = True  # the core checks a setpoint once, when it is new

@@ -18,7 +18,8 @@ Altitude hold: on the switch's rising edge the altitude estimate (or ``default_a
 none is given) is latched as the setpoint; while on, ``altitude_hold = True``. An optional
 channel 8 (an altitude knob, [0, 1]) sets the held altitude to ``knob * altitude_range`` [m].
 
-RC loss: no *valid* frame (``valid`` true, finite, at least 7 channels) for ``rc_timeout`` s
+RC loss: no *valid* frame (``valid`` true, at least 7 channels, each finite and within
+``+-RC_RANGE``) for ``rc_timeout`` s
 (0.5 s; also before the first valid frame) -> level attitude, zero yaw rate and tilts, and a slow
 descent: with an altitude estimate, altitude hold with the setpoint ramping down at
 ``loss_descent_rate`` [m/s] from the altitude at the moment of loss; without one,
@@ -33,6 +34,7 @@ from trt_control.controller import Setpoint, clamp
 CH_ROLL, CH_PITCH, CH_THROTTLE, CH_YAW, CH_FORWARD, CH_SIDEWAYS, CH_ALT_HOLD, CH_ARM = range(8)
 CH_ALT_KNOB = 8          # optional altitude knob [0, 1] -> [0, altitude_range] m while holding
 MIN_CHANNELS = 7
+RC_RANGE = 1.1           # |normalized| beyond this: a broken frame (rejected)
 
 
 def unshape_stick(y, deadband=0.0, expo=0.0):
@@ -164,10 +166,14 @@ class SetpointMapper:
 
     @staticmethod
     def frame_valid(valid, normalized):
-        """True for a frame flagged valid with at least 7 finite channels."""
+        """True for a frame flagged valid with at least 7 channels, each within +-RC_RANGE.
+
+        (NaN fails the range test too.) Channels are [-1, 1] or [0, 1]; a receiver's end
+        points may overshoot a little, a value beyond ``RC_RANGE`` is a broken frame.
+        """
         if not valid or normalized is None or len(normalized) < MIN_CHANNELS:
             return False
-        return all(map(math.isfinite, normalized))
+        return all(-RC_RANGE <= v <= RC_RANGE for v in normalized)
 
     def update(self, t, valid=None, normalized=None, altitude=None):
         """Process an RC frame at time ``t`` [s] (or just a clock tick with ``normalized=None``).
