@@ -24,6 +24,7 @@ from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 
+from trt_bringup import node_specs
 from trt_bringup.conversions import setpoint_to_msg
 from trt_bringup.pilot import ScriptedPilot
 from trt_common.node_params import spin, warm_logging
@@ -40,13 +41,10 @@ class PilotNode(Node):
         kwargs['parameter_overrides'] = [
             *kwargs['parameter_overrides'], Parameter('use_sim_time', value=True)]
         super().__init__('pilot', **kwargs)
-        self.declare_parameter('scenario', 'hover')
-        self.declare_parameter('rate_hz', 50.0)
-        self.declare_parameter('setpoint_topic', '/trt/setpoint')
-        self.declare_parameter('output', 'rc')
-        spec = scenario if scenario is not None else self.get_parameter('scenario').value
-        self.pilot = ScriptedPilot(spec, self.get_parameter('rate_hz').value)
-        self.output = self.get_parameter('output').value
+        self.values = node_specs.declare(self, 'pilot', node_specs.PILOT)
+        spec = scenario if scenario is not None else self.values['scenario']
+        self.pilot = ScriptedPilot(spec, self.values['rate_hz'])
+        self.output = self.values['output']
         if self.output not in ('rc', 'setpoint'):
             raise ValueError(f"output: expected 'rc' or 'setpoint', got {self.output!r}")
         reliable = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
@@ -56,7 +54,7 @@ class PilotNode(Node):
             self._pub = self.create_publisher(RcInput, '/trt/rc', reliable)
         else:
             self._pub = self.create_publisher(
-                Setpoint, self.get_parameter('setpoint_topic').value, reliable)
+                Setpoint, self.values['setpoint_topic'], reliable)
         # Best effort matches a /clock publisher of either reliability; a lost tick only delays
         # the next setpoint to the following clock message.
         clock_qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT)

@@ -86,7 +86,7 @@ from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-from trt_bringup import odometry
+from trt_bringup import node_specs, odometry
 from trt_bringup.conversions import AttitudeReader, TruthReader, offered_qos
 from trt_bringup.msgdefs import make_typestore
 from trt_bringup.recorder import COMPRESSIONS, BagWriter
@@ -192,46 +192,35 @@ class RecorderNode(Node):
 
     def __init__(self, output=None, topics=None, **kwargs):
         super().__init__('recorder', **kwargs)
-        self.declare_parameter('output', 'bag')
-        self.declare_parameter('topics', [''])
-        self.declare_parameter('record_all_trt', True)
-        self.declare_parameter('discovery_period_s', 0.2)
-        self.declare_parameter('flush_interval_s', 0.2)
-        self.declare_parameter('chunk_bytes', 256 * 1024)
-        self.declare_parameter('compression', '')
-        self.declare_parameter('derive_rate_hz', 25.0)
-        self.declare_parameter('vehicle_config', '')
-        self.declare_parameter('flush_after', [''])
-        self.declare_parameter('resume_plant', '')
-        self.declare_parameter('wait_for_nodes', '')
-        path = output if output is not None else self.get_parameter('output').value
+        self.values = node_specs.declare(self, 'recorder', node_specs.RECORDER)
+        path = output if output is not None else self.values['output']
         path = pathlib.Path(path or default_output())
         check_output(path)
         self.output = path
-        compression = self.get_parameter('compression').value
+        compression = self.values['compression']
         if compression not in COMPRESSIONS:
             raise ValueError(f'compression: expected one of {list(COMPRESSIONS)}, got '
                              f'{compression!r}')
         self._explicit = dict(topics) if isinstance(topics, dict) else parse_topics(
-            topics if topics is not None else self.get_parameter('topics').value)
-        self._record_all = bool(self.get_parameter('record_all_trt').value)
-        self._flush_after = frozenset(parse_topics(self.get_parameter('flush_after').value))
+            topics if topics is not None else self.values['topics'])
+        self._record_all = bool(self.values['record_all_trt'])
+        self._flush_after = frozenset(parse_topics(self.values['flush_after']))
         # The type store (message definitions for the bag's schemas) is made here, not at the
         # first message: it imports rosbags' type tables (about 0.5 s), which would stall the
         # graph's first period.
         self._writer = BagWriter(path, typestore=make_typestore(),
-                                 chunk_bytes=self.get_parameter('chunk_bytes').value,
-                                 flush_interval_s=self.get_parameter('flush_interval_s').value,
+                                 chunk_bytes=self.values['chunk_bytes'],
+                                 flush_interval_s=self.values['flush_interval_s'],
                                  auto_flush=not self._flush_after, compression=compression)
         self.error = None        # why writing stopped (a full disk), or None
         self._held = []          # (topic, data) received before the first /clock (sim time)
         self.dropped_before_clock = 0
         self._derive = None      # (FlightFrames, truth Decimator, estimate Decimator)
-        rate = float(self.get_parameter('derive_rate_hz').value)
+        rate = float(self.values['derive_rate_hz'])
         if rate > 0:
             from trt_sim.params import load_params
 
-            arms = load_params(self.get_parameter('vehicle_config').value or None).arms
+            arms = load_params(self.values['vehicle_config'] or None).arms
             self._derive = (odometry.FlightFrames(arms), odometry.Decimator(rate),
                             odometry.Decimator(rate))
             self._truth_reader = TruthReader()
@@ -247,15 +236,15 @@ class RecorderNode(Node):
         self._failed = set()
         self._publisher_counts = {}    # topic -> publishers seen at the last QoS check
         self._closed = False
-        self._discovery_period = float(self.get_parameter('discovery_period_s').value)
+        self._discovery_period = float(self.values['discovery_period_s'])
         self._last_discovery = -math.inf     # monotonic [s] of the last discovery
         for topic, msgtype in self._explicit.items():
             if msgtype and not self._derived(topic):
                 self._subscribe(topic, msgtype)
         self._resume = None               # (client of the plant's ~/step, StartGate)
-        service = self.get_parameter('resume_plant').value
+        service = self.values['resume_plant']
         if service:
-            gate = StartGate(self, node_names(self.get_parameter('wait_for_nodes').value),
+            gate = StartGate(self, node_names(self.values['wait_for_nodes']),
                              self._endpoints, 'publishers')
             self._resume = (self.create_client(Step, service), gate)
         if self.get_clock().ros_time_is_active and '/clock' not in self._subs:
@@ -263,7 +252,7 @@ class RecorderNode(Node):
             self.create_subscription(message_class('rosgraph_msgs/msg/Clock'), '/clock',
                                      self._on_clock, QoSProfile(depth=QOS_DEPTH), raw=True)
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
-        self._timer = self.create_timer(self.get_parameter('discovery_period_s').value,
+        self._timer = self.create_timer(self.values['discovery_period_s'],
                                         self._tick, clock=self._steady)
         self._flush_timer = self.create_timer(FLUSH_CHECK_S, self._flush_check,
                                               clock=self._steady)

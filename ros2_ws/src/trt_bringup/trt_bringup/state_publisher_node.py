@@ -15,7 +15,7 @@ import sys
 
 from rclpy.node import Node
 
-from trt_bringup import odometry
+from trt_bringup import node_specs, odometry
 from trt_bringup.conversions import AttitudeReader, TruthReader
 from trt_common.cdr import time_ns_at
 from trt_common.node_params import GRAPH_QOS, run_node
@@ -30,12 +30,11 @@ class StatePublisherNode(Node):
 
         from trt_msgs.msg import Attitude, VehicleState
 
-        self.declare_parameter('rate_hz', 25.0)
-        self.declare_parameter('vehicle_config', '')
-        rate = float(self.get_parameter('rate_hz').value)
+        self.values = node_specs.declare(self, 'state_publisher', node_specs.STATE_PUBLISHER)
+        rate = float(self.values['rate_hz'])
         from trt_sim.params import load_params
 
-        arms = load_params(self.get_parameter('vehicle_config').value or None).arms
+        arms = load_params(self.values['vehicle_config'] or None).arms
         self.frames = odometry.FlightFrames(arms)
         self._truth_rate = odometry.Decimator(rate)
         self._estimate_rate = odometry.Decimator(rate)

@@ -17,6 +17,9 @@ entry. Fresh valid input returns it to ACTIVE. An altitude (barometer or truth) 
 Live tuning: setting ``lqr.q_diag`` or ``lqr.r_diag`` re-solves the LQR in a worker thread and the
 new gains replace the old ones between two control periods (``gain_version`` counts swaps);
 ``gains.k`` (54 values) sets K directly. Invalid weights or gains are refused with the reason.
+The three parameters read back what is in force: the design's Q and R diagonals and its K (at
+start the ``lqr.config`` design unless the parameter file sets them; ``[0.0]`` in a file means
+"from ``lqr.config``"). After a direct ``gains.k`` the weights read ``[0.0]``: no design.
 """
 
 import sys
@@ -47,26 +50,41 @@ from trt_control.period_schedule import RESEND, PeriodSchedule
 from trt_msgs.msg import ActuatorCommand, Attitude, ControllerStatus, Setpoint, VehicleState
 
 
-def gains_from_values(values, base):
+def gains_from_values(values, base, changed=None, design=None):
     """The GainSet the tuning parameters ask for, or ``base`` when they ask for the default.
 
     ``values``: the node's ``lqr.*`` / ``gains.k`` parameter values; ``base``: the GainSet of
-    ``lqr.config``. Raises ``ValueError`` (with the reason) for bad weights or gains.
+    ``lqr.config``; ``changed``: the names a request sets (None at start-up: every value that
+    is not the ``[0.0]`` of "from lqr.config" counts); ``design``: the design in force, whose
+    weights fill in one that reads ``[0.0]``. ``gains.k`` set -> that K directly; else the LQR
+    of the weights. Raises ``ValueError`` (with the reason) for bad weights or gains.
     """
     k = [float(v) for v in values['gains.k']]
-    if k != [0.0]:
+    manual = ('gains.k' in changed) if changed is not None else k != [0.0]
+    if manual:
         if len(k) != lqr.NU * lqr.NX_FULL:
             raise ValueError(f'gains.k needs {lqr.NU * lqr.NX_FULL} values, got {len(k)}')
         return lqr.gains_from_matrix(np.reshape(k, (lqr.NU, lqr.NX_FULL)), base.u0,
                                      name='manual', integrate=base.integrate)
-    q = [float(v) for v in values['lqr.q_diag']]
-    r = [float(v) for v in values['lqr.r_diag']]
-    if q == [0.0] and r == [0.0]:
+    Q, R = _weights(values, design if design is not None and design.Q.size else base)
+    if np.array_equal(Q, base.Q) and np.array_equal(R, base.R):
         return base
-    Q = np.diag(q) if q != [0.0] else base.Q
-    R = np.diag(r) if r != [0.0] else base.R
     A, B, u0 = lqr.plant()
     return lqr.lqr_design(A, B, Q, R, u0, base.integrate, name=f'{base.name}-tuned')
+
+
+def _weights(values, fill):
+    """(Q, R) of the ``lqr.q_diag`` / ``lqr.r_diag`` values; ``[0.0]`` takes ``fill``'s."""
+    q = [float(v) for v in values['lqr.q_diag']]
+    r = [float(v) for v in values['lqr.r_diag']]
+    return (np.diag(q) if q != [0.0] else fill.Q), (np.diag(r) if r != [0.0] else fill.R)
+
+
+def read_back(gains):
+    """The ``lqr.q_diag``, ``lqr.r_diag`` and ``gains.k`` values of ``gains`` (in force)."""
+    q = np.diag(gains.Q).tolist() if gains.Q.size else [0.0]
+    r = np.diag(gains.R).tolist() if gains.R.size else [0.0]
+    return {'lqr.q_diag': q, 'lqr.r_diag': r, 'gains.k': np.ravel(gains.K).tolist()}
 
 
 class ControllerNode(Node):
@@ -115,6 +133,8 @@ class ControllerNode(Node):
         # Wall (steady) clock: in lockstep sim time stands still until this node answers.
         self.create_timer(self.schedule.wall_timeout_s / 2.0, self._on_wall_timer,
                           clock=RosClock(clock_type=ClockType.STEADY_TIME))
+        self._writing_back = False
+        self._read_back(self.core.gains)
         self.add_on_set_parameters_callback(self._on_set_parameters)
 
     # ------------------------------------------------------------------ inputs
@@ -218,6 +238,8 @@ class ControllerNode(Node):
     # ------------------------------------------------------------------ live tuning
     def _on_set_parameters(self, params):
         """Validate tuning changes now; re-solve in a worker thread; refuse the rest."""
+        if self._writing_back:
+            return SetParametersResult(successful=True)    # (the node's own read-back)
         tuning = {p.name: p.value for p in params
                   if p.name in ('lqr.q_diag', 'lqr.r_diag', 'gains.k')}
         others = [p.name for p in params if p.name not in tuning]
@@ -226,37 +248,49 @@ class ControllerNode(Node):
                                        reason=f'read-only while running: {others}')
         values = {**self.values, **tuning}
         try:
-            self._check_tuning(values)
+            self._check_tuning(values, tuning)
         except ValueError as exc:
             return SetParametersResult(successful=False, reason=str(exc))
         self.values = values
-        threading.Thread(target=self._retune, args=(values,), daemon=True).start()
+        threading.Thread(target=self._retune, args=(values, set(tuning)), daemon=True).start()
         return SetParametersResult(successful=True)
 
-    def _check_tuning(self, values):
+    def _check_tuning(self, values, changed):
         """Cheap checks before accepting: sizes, symmetry/definiteness, finiteness."""
         n_aug = lqr.NX + len(self.base_gains.integrate)
-        q = [float(v) for v in values['lqr.q_diag']]
-        r = [float(v) for v in values['lqr.r_diag']]
-        Q = np.diag(q) if q != [0.0] else self.base_gains.Q
-        R = np.diag(r) if r != [0.0] else self.base_gains.R
-        lqr.validate_weights(Q, R, n_aug)
-        k = [float(v) for v in values['gains.k']]
-        if k != [0.0]:
+        if 'gains.k' in changed:
+            k = [float(v) for v in values['gains.k']]
             if len(k) != lqr.NU * lqr.NX_FULL or not np.all(np.isfinite(k)):
                 raise ValueError(f'gains.k needs {lqr.NU * lqr.NX_FULL} finite values')
+            return
+        design = self.core.gains if self.core.gains.Q.size else self.base_gains
+        Q, R = _weights(values, design)
+        lqr.validate_weights(Q, R, n_aug)
 
-    def _retune(self, values):
+    def _retune(self, values, changed):
         """Worker thread: design the new gain set, hand it to the core for the next period."""
         with self._tuning_lock:
             try:
-                gains = gains_from_values(values, self.base_gains)
+                gains = gains_from_values(values, self.base_gains, changed, self.core.gains)
             except ValueError as exc:
                 self.tuning_errors += 1
                 self.get_logger().error(f'gain change refused: {exc}')
                 return
             self.core.set_gains(gains)
+            self._read_back(gains)
             self.get_logger().info(f'new gain set {gains.name!r} queued')
+
+    def _read_back(self, gains):
+        """Make the tuning parameters read ``gains`` (the set in force, or about to be)."""
+        from rclpy.parameter import Parameter
+
+        values = read_back(gains)
+        self._writing_back = True
+        try:
+            self.set_parameters([Parameter(n, value=v) for n, v in values.items()])
+        finally:
+            self._writing_back = False
+        self.values.update(values)
 
 
 def main(args=None):
