@@ -434,9 +434,9 @@ def test_a_full_disk_stops_recording_with_a_readable_bag(ctx, tmp_path, monkeypa
                        topics={'/trt/setpoint': 'trt_msgs/msg/Setpoint'})
     try:
         rec.register_topics()
-        raw = _serialized(tm.Setpoint, 'x')
+        raws = iter(_serialized(tm.Setpoint, f'x{i}') for i in range(40))  # (each distinct)
         for _ in range(10):
-            rec._on_message('/trt/setpoint', raw)
+            rec._on_message('/trt/setpoint', next(raws))
         rec._writer.flush()
 
         def full(fd, buffers):
@@ -444,11 +444,11 @@ def test_a_full_disk_stops_recording_with_a_readable_bag(ctx, tmp_path, monkeypa
 
         monkeypatch.setattr(recorder.os, 'writev', full)
         for _ in range(10):
-            rec._on_message('/trt/setpoint', raw)
+            rec._on_message('/trt/setpoint', next(raws))
         rec._writer.clock = lambda: 1e12                    # the flush is due
-        rec._on_message('/trt/setpoint', raw)
+        rec._on_message('/trt/setpoint', next(raws))
         assert rec.error and 'No space left' in rec.error
-        rec._on_message('/trt/setpoint', raw)               # ignored from now on
+        rec._on_message('/trt/setpoint', next(raws))        # ignored from now on
         rec.close()
     finally:
         rec.destroy_node()
