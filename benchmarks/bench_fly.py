@@ -204,14 +204,15 @@ class _Probe:
         self.plant = None
 
     def install(self):
-        """Wrap PlantNode methods (this process only); returns an undo callable."""
+        """Wrap PlantNode and PlantSchedule methods (this process only); returns an undo."""
         from trt_sim.conversions import actuator_command_to_u
         from trt_sim.plant_node import PlantNode
+        from trt_sim.plant_schedule import PlantSchedule
 
         probe = self
-        orig_init, orig_cmd, orig_adv = (PlantNode.__init__, PlantNode._on_command,
-                                         PlantNode._advance_and_publish)
-        orig_out = PlantNode._period_outputs
+        orig_init, orig_cmd, orig_send = (PlantNode.__init__, PlantNode._on_command,
+                                          PlantNode._send)
+        orig_adv = PlantSchedule._advance
         now = time.monotonic_ns
 
         def init(self, *a, **k):
@@ -226,35 +227,19 @@ class _Probe:
             probe.period_wall.append(now())
             return orig_adv(self)
 
-        def period_outputs(self):
-            out = orig_out(self)
-            imu = [m for p, m in out if p is self._pub_imu]
-            if imu:
-                stamp = self.core.time_ns
-                pub = self._pub_imu
-                publish = pub.publish
+        def send(self, out):
+            if any(stream == 'imu' for stream, _data in out):
+                probe.imu_wall.setdefault(self.core.time_ns, now())   # (its first publish)
+            return orig_send(self, out)
 
-                def timed(msg, _publish=publish, _stamp=stamp):
-                    probe.imu_wall.setdefault(_stamp, now())
-                    return _publish(msg)
-
-                out = [(_Timed(timed) if p is pub else p, m) for p, m in out]
-            return out
-
-        PlantNode.__init__, PlantNode._on_command = init, on_command
-        PlantNode._advance_and_publish, PlantNode._period_outputs = advance, period_outputs
+        PlantNode.__init__, PlantNode._on_command, PlantNode._send = init, on_command, send
+        PlantSchedule._advance = advance
 
         def undo():
-            PlantNode.__init__, PlantNode._on_command = orig_init, orig_cmd
-            PlantNode._advance_and_publish, PlantNode._period_outputs = orig_adv, orig_out
+            PlantNode.__init__, PlantNode._on_command, PlantNode._send = (orig_init, orig_cmd,
+                                                                          orig_send)
+            PlantSchedule._advance = orig_adv
         return undo
-
-
-class _Timed:
-    """A stand-in publisher whose ``publish`` is the probe's timed call."""
-
-    def __init__(self, publish):
-        self.publish = publish
 
 
 def _pct(values, q):

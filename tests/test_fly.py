@@ -312,7 +312,8 @@ def test_processes_mode_kill_estimator_enters_failsafe(domain, tmp_path):
     assert len(after) > 10 and set(after.tolist()) == {2}    # MODE_FAILSAFE
     _check_outputs(tmp_path / 'run', summary)
     first = {t: float(s.t[0]) for t, s in bagio.read_bag(tmp_path / 'run' / 'bag').items()
-             if len(s)}                                  # the recorder held period 0 for all
+             if len(s) and t != '/trt/odometry/estimate'}   # (that one: once valid)
+    # the recorder held period 0 for all
     assert max(first.values()) <= 2 / 300 + 1e-9, first
     # ... and the run reports it (summary and the terminal table), from the bag
     c = summary['metrics']['controller']
@@ -347,17 +348,20 @@ def test_the_plant_holds_at_the_end_period():
 
         def __init__(self):
             self.core = type('Core', (), {'time_ns': 0})()
+            self.schedule = type('Schedule', (), {'on_published': []})()
             self.published = 0
 
-        def _publish_outputs(self):
+        def publish(self):
             self.published += 1
+            for callback in self.schedule.on_published:
+                callback(self.published, self.core.time_ns)
 
     plant = Plant()
     done = _end_future(plant, 10, Progress(1.0, False))
-    plant._publish_outputs()
+    plant.publish()
     assert not done.done() and not plant.paused
     plant.core.time_ns = 10
-    plant._publish_outputs()
+    plant.publish()
     assert done.done() and plant.paused and plant.published == 2
 
 

@@ -136,8 +136,7 @@ def _publish_log(plant):
     stamp = {'/clock': messages.clock_to_ns, '/trt/imu': lambda d: cv.imu_to_arrays(d)[0],
              '/trt/ground_truth': lambda d: cv.vehicle_state_to_arrays(d)['t_ns'],
              '/trt/mag': lambda d: None, '/trt/baro': lambda d: None}
-    for pub in (plant._pub_clock, plant._pub_imu, plant._pub_mag, plant._pub_baro,
-                plant._pub_truth):
+    for pub in plant._pubs.values():
         pub.publish = (lambda data, _t=pub.topic_name: log.append((_t, stamp[_t](data))))
     return log
 
@@ -412,7 +411,7 @@ def test_a_subscriber_that_can_never_match_does_not_hold_the_start():
         rec = Recorder(ctx)
         ex = make_executor(ctx, plant, echo, rec)
         assert spin_until(ex, lambda: plant.published_periods >= 1, timeout_s=10)
-        assert plant._stream_pubs[0].get_subscription_count() == 1   # the echo never matched
+        assert plant._pubs['clock'].get_subscription_count() == 1   # the echo never matched
         ex.shutdown()
 
 

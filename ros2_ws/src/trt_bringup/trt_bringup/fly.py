@@ -411,19 +411,16 @@ def _end_future(plant, end_ns, progress):
     from rclpy.task import Future
 
     done = Future()
-    publish = plant._publish_outputs
     bar = progress.bar is not None
 
-    def publish_outputs():
-        publish()
-        t_ns = plant.core.time_ns
+    def published(_k, t_ns):
         if bar:
             progress.update(t_ns * 1e-9)
         if t_ns >= end_ns and not done.done():
             plant.paused = True        # no further period, whatever the executor runs next
             done.set_result(t_ns)
 
-    plant._publish_outputs = publish_outputs
+    plant.schedule.on_published.append(published)
     if plant.core.time_ns >= end_ns:
         done.set_result(plant.core.time_ns)
     return done

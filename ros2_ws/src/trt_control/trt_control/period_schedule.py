@@ -8,7 +8,9 @@ when a later clock tick or a later attitude arrives (real time), or after ``wall
 wall time (lockstep, where the clock waits for the controller: the estimator answers every IMU
 sample, valid or not, so this is only for an estimator that does not answer at all; a period
 served so is counted in ``timeout_serves``, and a lockstep run with such periods depends on the
-machine's speed).
+machine's speed). Once a period has been served so, the attitude source counts as *lost*: the
+next periods are served at their clock tick without waiting, until an attitude arrives again,
+so a dead estimator costs one ``wall_timeout_s``, not one per period.
 
 Inputs follow :mod:`trt_common.freshness` by the controller's clock (the newest ``/clock`` tick):
 an attitude or setpoint stamped in the future or out of order is rejected and counted and
@@ -63,6 +65,7 @@ class PeriodSchedule:
         self.served_ns = None       # last period served
         self.first_ns = None        # first period served (setpoint grace)
         self.timeout_serves = 0
+        self.source_lost = False    # served by the wall timeout; no attitude since
 
     def now_ns(self):
         """The controller's clock [ns]: the newest tick (or period served); 0 before any."""
@@ -78,6 +81,8 @@ class PeriodSchedule:
         if self.pending_ns is None or t_ns > self.pending_ns:
             self.pending_ns = t_ns
             self.pending_wall = wall_s
+            if self.source_lost:
+                out.append(self._serve(t_ns, fresh=False))
         return out
 
     def on_attitude(self, t_ns, usable):
@@ -87,6 +92,8 @@ class PeriodSchedule:
         last served.
         """
         verdict = self.attitude.check(t_ns, self.now_ns(), usable)
+        if verdict is USE or verdict is INVALID:
+            self.source_lost = False        # the estimator answers again
         if verdict is REPEAT or (verdict is INVALID and t_ns == self.served_ns):
             return verdict, (RESEND if t_ns == self.served_ns else [])
         if verdict is not USE and verdict is not INVALID:
@@ -110,6 +117,7 @@ class PeriodSchedule:
             return []
         if wall_s - self.pending_wall > self.wall_timeout_s:
             self.timeout_serves += 1
+            self.source_lost = True
             return [self._serve(self.pending_ns, fresh=False, by_timeout=True)]
         return []
 

@@ -31,6 +31,7 @@ from trt_common.messages import (
 )
 from trt_msgs.msg import ActuatorCommand, VehicleState
 
+from .plant_schedule import STREAMS as PERIOD_STREAMS  # noqa: F401 (the order of period_bytes)
 from .rotations import euler_into
 from .sensors import DUE_BARO, DUE_IMU, DUE_MAG, DUE_TRUTH
 
@@ -195,7 +196,6 @@ class PlantMessages:
 
 
 #: The streams of :meth:`PlantMessages.period_bytes`, in its (the lockstep) order.
-PERIOD_STREAMS = ('clock', 'ground_truth', 'mag', 'baro', 'imu')
 
 
 @njit(cache=True)

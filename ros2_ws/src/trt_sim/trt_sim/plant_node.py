@@ -8,33 +8,16 @@ Subscribes ``/trt/actuator_command`` (trt_msgs/ActuatorCommand); publishes ``/cl
 Timing modes and command checks: see ``trt_sim.plant``. Messages go out as CDR bytes and the
 command comes in through a raw subscription (``trt_common.cdr``; the same bytes on the wire).
 
-Start. Period 0 goes out as soon as the node spins, unless ``start_paused`` (then at
-``~/step`` RESUME, as the composed ``trt fly`` sends once its graph is matched) or
-``wait_for_nodes`` names nodes: then also not before each of them is discovered and their
-subscriptions of the plant's topics are matched (``trt_common.node_params.StartGate``), so that
-in a launched graph the estimator and the recorder hear period 0 whatever order the processes
-start in. A held plant logs why every 5 s; ``start_timeout_s`` makes it start anyway (with a
-warning) after that much wall time (a RESUME that comes later changes nothing). No command
-advances it and no real-time tick runs before period 0 is out; a ``~/step`` STEP does, as an
-explicit request: it publishes period 0 first, gate or not.
-
-Order of a period's messages. Lockstep: ``/clock`` first, then ground truth, mag, baro and the
-IMU sample. Real time: the streams named in ``realtime_first`` first (default the IMU sample;
-``trt fly --ideal-sensors`` names the ground truth, which its controller reads instead), and
-the period's other messages (stamped the same) once the command stamped for that period has
-arrived, or at the next tick if none came, or when the plant pauses, steps, resets or
-``publish_deferred`` is called. An executor takes events first in, first out, so this keeps
-the IMU -> estimator -> controller -> command path from queueing behind the recorder's, the
-pilot's and the clock subscribers' callbacks (as a flight controller runs its control loop
-first and logging in the slack). The altitude controller and the setpoint mapper then see
-each barometer sample one period later than in lockstep, and the controller gets a period's
-``/clock`` tick after its attitude.
+Timing (start hold, pause and step, the lockstep resend, the real-time order of a period's
+messages) lives in :mod:`trt_sim.plant_schedule`; this node wires its topics, services and
+timers to it and publishes what it returns. ``wait_for_nodes`` makes the start gate
+(``trt_common.node_params.StartGate``): period 0 only once each named node is discovered and
+its subscriptions of the plant's topics are matched, so that in a launched graph the estimator
+and the recorder hear period 0 whatever order the processes start in.
 """
 
-import math
 import pathlib
 import sys
-from time import monotonic
 
 import numpy as np
 from rclpy.node import Node
@@ -42,7 +25,7 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import FluidPressure, Imu, MagneticField
 from std_srvs.srv import Trigger
 
-from trt_common.freshness import FUTURE, INVALID, OLD, REPEAT
+from trt_common.freshness import FUTURE, INVALID
 from trt_common.node_params import (
     GRAPH_QOS,
     START_LOG_S,
@@ -58,10 +41,10 @@ from trt_msgs.srv import Step
 from . import conversions as cv
 from .params import load_params
 from .plant import PlantConfig, PlantCore
+from .plant_schedule import STREAMS, PlantSchedule
 
 CONFIG_DIR = pathlib.Path(__file__).resolve().parent / 'config'
 
-STREAMS = cv.PERIOD_STREAMS    # ('clock', 'ground_truth', 'mag', 'baro', 'imu'): lockstep order
 
 EFFECTS = ('motor_lag', 'servo_slew', 'servo_saturation', 'thrust_saturation', 'drag',
            'rotor_drag', 'rotor_gyro', 'ground', 'wind')
@@ -126,7 +109,7 @@ def plant_from_parameters(values):
 
 
 class PlantNode(Node):
-    """ROS shell around ``PlantCore``: unpack commands, call the core, publish its outputs."""
+    """ROS shell around ``PlantCore`` and ``PlantSchedule``: unpack, call, publish."""
 
     def __init__(self, name='plant', **kwargs):
         super().__init__(name, **kwargs)
@@ -134,97 +117,71 @@ class PlantNode(Node):
         self.values = declare_all(self, PARAM_SPECS, defaults, read_only=True)
         self.core = plant_from_parameters(self.values)
         self.lockstep = self.values['mode'] == 'lockstep'
-        self.paused = bool(self.values['start_paused'])
-        self.published_periods = 0
-        self._pub_clock = self.create_publisher(Clock, '/clock', GRAPH_QOS)
-        self._pub_imu = self.create_publisher(Imu, '/trt/imu', GRAPH_QOS)
-        self._pub_mag = self.create_publisher(MagneticField, '/trt/mag', GRAPH_QOS)
-        self._pub_baro = self.create_publisher(FluidPressure, '/trt/baro', GRAPH_QOS)
-        self._pub_truth = self.create_publisher(VehicleState, '/trt/ground_truth', GRAPH_QOS)
-        self._stream_pubs = (self._pub_clock, self._pub_truth, self._pub_mag, self._pub_baro,
-                             self._pub_imu)                    # STREAMS order
+        self._pubs = {
+            'clock': self.create_publisher(Clock, '/clock', GRAPH_QOS),
+            'ground_truth': self.create_publisher(VehicleState, '/trt/ground_truth', GRAPH_QOS),
+            'mag': self.create_publisher(MagneticField, '/trt/mag', GRAPH_QOS),
+            'baro': self.create_publisher(FluidPressure, '/trt/baro', GRAPH_QOS),
+            'imu': self.create_publisher(Imu, '/trt/imu', GRAPH_QOS)}
         self.create_subscription(ActuatorCommand, '/trt/actuator_command', self._on_command,
                                  GRAPH_QOS, raw=True)
         self.create_service(Trigger, '~/reset', self._on_reset)
         self.create_service(Step, '~/step', self._on_step)
-        period = 1.0 / self.core.config.control_rate_hz
-        self._resend_s = float(self.values['lockstep_resend_s'])
-        self._last_publish = -math.inf      # monotonic [s] of the last period published
-        if self.lockstep:
-            # checked twice per resend interval: a resend comes 1 to 1.5 intervals after
-            self._resend_timer = self.create_timer(self._resend_s / 2, self._resend)
-        else:
-            self.create_timer(period, self._tick)
-        self._started = False
         self._msgs = cv.PlantMessages(self.core.sensors.variances(
             1.0 / self.core.config.imu_rate_hz))          # covariances of the models
         self._command = cv.CommandReader()
-        self._period_k = None           # period whose outputs are in self._period_out
-        self._period_out = ()           # (publisher, message) of that period, in order
-        self._deferred = []             # real time: the period's messages after its command
-        self._period_names = ()         # stream name of each pair of self._period_out
-        self._first = set(self.values['realtime_first'])
-        unknown = self._first - set(STREAMS)
-        if unknown:
-            raise ValueError(f'realtime_first: unknown streams {sorted(unknown)}; expected '
-                             f'some of {list(STREAMS)}')
         wait_for = node_names(self.values['wait_for_nodes'])
-        self._gate = (StartGate(self, wait_for, self._endpoints, 'subscriptions')
-                      if wait_for else None)
-        self._start_timeout = float(self.values['start_timeout_s'])
-        self._held_since = None         # monotonic [s] of the first start check
+        gate = StartGate(self, wait_for, self._endpoints, 'subscriptions') if wait_for else None
+        resend_s = float(self.values['lockstep_resend_s'])
+        self.schedule = PlantSchedule(
+            self.core, self.lockstep, self._period_outputs,
+            paused=bool(self.values['start_paused']),
+            realtime_first=tuple(self.values['realtime_first']), resend_s=resend_s,
+            start_timeout_s=float(self.values['start_timeout_s']), gate=gate)
+        if self.lockstep:
+            # checked twice per resend interval: a resend comes 1 to 1.5 intervals after
+            self.create_timer(resend_s / 2, lambda: self._send(self.schedule.resend()))
+        else:
+            self.create_timer(1.0 / self.core.config.control_rate_hz, self._tick)
         # Polled while held (paused, gated): its log lines and timeout need a running check.
         self._start_timer = self.create_timer(
-            0.0 if self._gate is None and not self.paused else 0.05, self._start_once)
+            0.0 if gate is None and not self.schedule.paused else 0.05, self._start_once)
+
+    # The schedule's state, as the node's (``trt fly`` and the tests read and set them).
+    paused = property(lambda self: self.schedule.paused,
+                      lambda self, v: setattr(self.schedule, 'paused', bool(v)))
+    published_periods = property(lambda self: self.schedule.published_periods)
 
     # ------------------------------------------------------------------ callbacks
+    def _send(self, out):
+        pubs = self._pubs
+        for stream, data in out:
+            pubs[stream].publish(data)
+
     def _start_once(self):
-        """Publish period 0 once nothing holds it any more, then stop polling.
-
-        Held by ``start_paused`` (until ``~/step`` RESUME) and by the ``wait_for_nodes`` gate;
-        logs why every ``START_LOG_S`` after the first; ``start_timeout_s`` ends the hold.
-        """
-        if self._started:
+        """Publish period 0 once nothing holds it any more, then stop polling."""
+        out, note = self.schedule.start_check()
+        if note is not None:
+            level, text = note
+            if level == 'warning':
+                self.get_logger().warning(text)
+            else:
+                self.get_logger().info(text, throttle_duration_sec=START_LOG_S)
+        if self.schedule.started:
             self._start_timer.cancel()
-            return
-        now = monotonic()
-        if self._held_since is None:
-            self._held_since = now
-        reasons = ['start_paused: waiting for ~/step RESUME'] if self.paused else []
-        if self._gate is not None:
-            reasons += self._gate.blockers()
-        held = now - self._held_since
-        if reasons and self._start_timeout and held >= self._start_timeout:
-            self.get_logger().warning(f'starting after {held:.1f} s held (start_timeout_s) '
-                                      'although: ' + '; '.join(reasons))
-            self.paused = False
-        elif reasons:
-            if held >= START_LOG_S:
-                self.get_logger().info('period 0 held: ' + '; '.join(reasons),
-                                       throttle_duration_sec=START_LOG_S)
-            return
-        self._run_from_here()
-
-    def _run_from_here(self):
-        """Leave the start-up hold (if in it) and publish the pending period."""
-        self._started = True
-        self._start_timer.cancel()
-        self._publish_outputs()
+        self._send(out)
 
     def _endpoints(self):
         """``(topic, matched subscriptions)`` of each publisher (for the start gate)."""
-        return [(p.topic_name, p.get_subscription_count()) for p in self._stream_pubs]
+        return [(p.topic_name, p.get_subscription_count()) for p in self._pubs.values()]
 
     def _on_command(self, data):
-        """Check and hold a command (CDR); in lockstep an accepted one releases the period."""
+        """Check and hold a command (CDR); the schedule says what that releases."""
         t_ns = self._command.read(data)
         sample = self._command.sample
+        verdict, out = self.schedule.command(t_ns, sample[:6], sample[6] != 0.0)
+        self._send(out)
         core = self.core
-        verdict = core.offer(t_ns, sample[:6], sample[6] != 0.0)
-        if not self.lockstep and t_ns == core.time_ns:
-            self.publish_deferred()            # the period is answered: now its other streams
-        if verdict is REPEAT or verdict is OLD:
-            return                             # the answer to an earlier (resent) period
         if verdict is FUTURE:
             self.get_logger().warning(
                 f'rejected actuator command stamped t = {t_ns * 1e-9:.6f} s at plant time '
@@ -235,126 +192,57 @@ class PlantNode(Node):
                 f'rejected actuator command ({core.stats.rejected} so far): '
                 f'{core.stats.last_reject_reason}; holding the last valid command',
                 throttle_duration_sec=1.0)
-        elif (self.lockstep and t_ns >= core.time_ns and self._started
-              and not self.paused):
-            self._advance_and_publish()
 
     def _tick(self):
         """Real-time mode: one period per wall-clock timer tick (once period 0 is out)."""
-        if self._started and not self.paused:
-            self._advance_and_publish()
+        self._send(self.schedule.tick())
 
     def _resend(self):
-        """Lockstep: resend the pending period's outputs once ``lockstep_resend_s`` has passed.
-
-        Timed from the last publish (wall time), not by counting timer ticks: ticks that
-        queued up while the executor was busy (the graph's start-up) would otherwise run back
-        to back and resend a period that was only just published.
-        """
-        if (self._started and not self.paused
-                and monotonic() - self._last_publish >= self._resend_s):
-            self._publish_outputs()
+        """Lockstep: resend the pending period once ``lockstep_resend_s`` has passed."""
+        self._send(self.schedule.resend())
 
     def _on_reset(self, request, response):
         """Put the vehicle back at its initial state (sim time keeps running forward)."""
-        self.publish_deferred()
-        self.core.reset()
-        self._period_k = None
+        self._send(self.schedule.reset())
         response.success = True
         response.message = f'reset at t = {self.core.time_ns / 1e9:.6f} s'
         return response
 
     def _on_step(self, request, response):
         """Pause, resume, or advance N periods with the held command while paused."""
-        if request.action == Step.Request.ACTION_PAUSE:
-            self.pause()
-        elif request.action == Step.Request.ACTION_RESUME:
-            self.resume()
-        elif request.action == Step.Request.ACTION_STEP:
-            if not self.paused:
-                response.success = False
-                response.message = 'step needs the plant paused first'
-                response.sim_time = self.core.time_ns / 1e9
-                return response
-            if not 1 <= request.periods <= 100000:
-                response.success = False
-                response.message = f'periods must be in [1, 100000], got {request.periods}'
-                response.sim_time = self.core.time_ns / 1e9
-                return response
-            if not self._started:              # from the start-up hold: period 0 first
-                self._run_from_here()
-            for _ in range(request.periods):
-                self._advance_and_publish()
-            self.publish_deferred()            # paused: nothing waits for a command
-        else:
-            response.success = False
-            response.message = f'unknown action {request.action}'
-            response.sim_time = self.core.time_ns / 1e9
-            return response
         response.success = True
-        response.message = 'paused' if self.paused else 'running'
+        try:
+            if request.action == Step.Request.ACTION_PAUSE:
+                self.pause()
+            elif request.action == Step.Request.ACTION_RESUME:
+                self.resume()
+            elif request.action == Step.Request.ACTION_STEP:
+                self._send(self.schedule.step(request.periods))
+            else:
+                raise ValueError(f'unknown action {request.action}')
+            response.message = 'paused' if self.paused else 'running'
+        except ValueError as exc:
+            response.success = False
+            response.message = str(exc)
         response.sim_time = self.core.time_ns / 1e9
         return response
 
     def pause(self):
         """Stop advancing; the current period's held messages (real time) go out now."""
-        self.paused = True
-        self.publish_deferred()
+        self._send(self.schedule.pause())
 
     def resume(self):
-        """Leave pause and publish the pending period; or leave the start-up hold.
-
-        Period 0 then goes out at once, or when the ``wait_for_nodes`` gate opens (a launched
-        recorder resumes the plant when it hears everyone; the plant still waits until the
-        nodes it waits for hear it).
-        """
-        if self._started and not self.paused:
-            return                  # running (start_timeout_s started it): nothing to resume
-        self.paused = False
-        if self._started or self._gate is None or self._gate.is_open:
-            self._run_from_here()
-
-    # ------------------------------------------------------------------ publishing
-    def _advance_and_publish(self):
-        self.core.advance()
-        self._publish_outputs()
-
-    def _publish_outputs(self):
-        """Publish the current period: every stream due (lockstep), or ``realtime_first``.
-
-        In real time the rest waits in ``_deferred`` for :meth:`publish_deferred`. The outputs
-        of a period are computed once (the sensor models draw their noise then); a resend or a
-        resume of the same period publishes the same messages again, so resends never change
-        a run.
-        """
-        self._last_publish = monotonic()
-        if self._period_k != self.core.k:
-            self.publish_deferred()            # real time: the last period got no command
-            self._period_out = self._period_outputs()
-            self._period_k = self.core.k
-        out = self._period_out
-        if not self.lockstep:
-            first, rest = [], []
-            for pair, name in zip(out, self._period_names):
-                (first if name in self._first else rest).append(pair)
-            if first:                          # else nothing this period waits: send it all
-                out, self._deferred = first, rest
-        for pub, msg in out:
-            pub.publish(msg)
-        self.published_periods += 1
+        """Leave pause (or the start-up hold) and publish the pending period."""
+        self._send(self.schedule.resume())
 
     def publish_deferred(self):
         """Real time: publish the current period's messages held back behind the first ones."""
-        deferred, self._deferred = self._deferred, []
-        for pub, msg in deferred:
-            pub.publish(msg)
+        self._send(self.schedule.publish_deferred())
 
     def _period_outputs(self):
-        """The current period's ``(publisher, message)`` pairs in ``STREAMS`` order."""
+        """The current period's ``(stream, bytes)`` pairs in ``STREAMS`` order."""
         data = self._msgs.period_bytes(*self.core.sample_period())
-        if not self.lockstep:                  # (the names sort real time's first streams)
-            self._period_names = tuple(n for n, d in zip(STREAMS, data) if d is not None)
-        return [(pub, d) for pub, d in zip(self._stream_pubs, data) if d is not None]
+        return [(name, d) for name, d in zip(STREAMS, data) if d is not None]
 
 
 def main(args=None):
