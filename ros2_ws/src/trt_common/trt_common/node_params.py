@@ -13,17 +13,13 @@ import yaml
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 
+# in a pure module: the plant's schedule reads START_LOG_S without importing ROS
+from trt_common.start_timing import START_LOG_S as START_LOG_S
+from trt_common.start_timing import START_SETTLE_S
+
 #: Reliable, keep-last QoS for the graph's topics (lockstep must not lose a sample).
 GRAPH_QOS = QoSProfile(depth=20, reliability=ReliabilityPolicy.RELIABLE,
                        history=HistoryPolicy.KEEP_LAST)
-
-
-#: Wall time [s] a :class:`StartGate`'s condition must hold, with the graph unchanged: a node
-#: appears in the graph before all its endpoints do, and two other nodes match each other
-#: a little after this node sees both.
-START_SETTLE_S = 0.5
-#: Wall time [s] between the log lines of a node held at its start.
-START_LOG_S = 5.0
 
 
 def node_names(text):

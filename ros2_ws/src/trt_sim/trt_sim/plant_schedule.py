@@ -35,7 +35,7 @@ import math
 from time import monotonic
 
 from trt_common.freshness import USE
-from trt_common.node_params import START_LOG_S
+from trt_common.start_timing import START_LOG_S
 
 STREAMS = ('clock', 'ground_truth', 'mag', 'baro', 'imu')       # lockstep order
 
