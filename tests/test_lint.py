@@ -20,6 +20,7 @@ def test_ruff_tests_and_benchmarks():
 @pytest.mark.linter
 def test_shell_scripts_parse():
     """The set-up and test scripts are valid bash."""
-    for script in ('scripts/setup', 'scripts/test', 'scripts/env.sh', '.ci/run'):
+    for script in ('scripts/setup', 'scripts/test', 'scripts/env.sh', '.ci/run',
+                   'docker/entrypoint.sh'):
         proc = subprocess.run(['bash', '-n', str(ROOT / script)], capture_output=True, text=True)
         assert proc.returncode == 0, f'{script}: {proc.stderr}'
