@@ -126,6 +126,16 @@ int32_t trt_asin_q29(int32_t s_q30);
 /* psi from q in Q15 and trt_atan2_q29 (fixed build's telemetry yaw, fc.c): within
  * 1.5e-5 + 7.6e-5 / |(x, y)| rad, |(x, y)| = cos(theta) / 2 */
 float trt_att_yaw_q(const trt_att_t *f);
+/* The MAVLink ZYX Euler angles of the attitude (roll, pitch, yaw, rad): the body-to-world
+ * rotation C (FLU -> ENU) becomes R = M C F with F = diag(1, -1, -1) (FRD -> FLU) and M the
+ * ENU -> NED swap (x <-> y, z -> -z), so with C's quaternion [w x y z]
+ *   roll  = atan2(2 (yz + wx), 1 - 2 (x^2 + y^2))
+ *   pitch = asin(2 (xz - wy))
+ *   yaw   = atan2(1 - 2 (y^2 + z^2), 2 (xy + wz))
+ * (nose up, right wing down and a clockwise turn seen from above are positive). Fixed build:
+ * the integer atan2 / asin on the filter's Q28 products and q in Q15 (the bounds of
+ * trt_att_tilt_q and trt_att_yaw_q); float build: trt_atan2_fast / trt_asin_fast. */
+void trt_att_mavlink(const trt_att_t *f, float rpy[3]);
 
 /* ---- setpoint ---------------------------------------------------------------------------------*/
 typedef struct {
@@ -203,15 +213,32 @@ enum { TRT_DISARMED = 0, TRT_ARMED = 1, TRT_FAILSAFE = 2 };
 enum { /* reasons, bit field in trt_fsm_t.events (latched until read by the app) */
     TRT_EV_ARMED = 1, TRT_EV_DISARMED = 2, TRT_EV_FAILSAFE = 4, TRT_EV_RECOVERED = 8,
     TRT_EV_LANDED = 16, TRT_EV_FS_TIMEOUT = 32, TRT_EV_ARM_REFUSED = 64,
-    TRT_EV_LINK_LOST = 128 /* with TRT_EV_FAILSAFE: the sensor link (HIL frames) timed out */
+    TRT_EV_SENSOR_LOST = 128, /* with TRT_EV_FAILSAFE: no valid sensor sample for the timeout */
+    TRT_EV_DISARM_REFUSED = 256 /* a disarm command in flight without the force value */
 };
 enum { /* trt_fsm_t.fs_cause: why FAILSAFE was entered (latched until the state is left) */
-    TRT_FS_RC_LOST = 1, TRT_FS_LINK_LOST = 2
+    TRT_FS_RC_LOST = 1, TRT_FS_SENSOR_LOST = 2
 };
+enum { /* trt_fsm_t.refuse / trt_fsm_arm_blockers(): what keeps the board from arming */
+    TRT_ARM_NO_RC = 1,          /* no valid RC frame for fs_rc_timeout_s */
+    TRT_ARM_NOT_CALIBRATED = 2, /* the gyro calibration (first samples) is not done */
+    TRT_ARM_THROTTLE = 4,       /* throttle stick not below 5 % */
+    TRT_ARM_NO_SENSORS = 8,     /* no valid sensor sample for fs_rc_timeout_s */
+    TRT_ARM_FAILSAFE = 16       /* in FAILSAFE (leaves it by itself) */
+};
+enum { /* trt_fsm_t.cmd_result: the answer to the last arm / disarm command */
+    TRT_CMD_NONE = 0, TRT_CMD_ACCEPTED = 1,
+    TRT_CMD_REJECTED = 2, /* arming blocked now (trt_fsm_t.refuse says why); may work later */
+    TRT_CMD_DENIED = 3    /* disarm refused: in flight, and not forced */
+};
+/* trt_fsm_in_t.arm_cmd / trt_fc_in_t.arm_cmd values */
+#define TRT_ARM 1
+#define TRT_DISARM (-1)
+#define TRT_DISARM_FORCE (-2) /* MAV_CMD_COMPONENT_ARM_DISARM param2 = 21196: also in flight */
 
 typedef struct {
     uint8_t state;
-    uint8_t events;
+    uint16_t events;
     uint16_t rc_age;        /* loops since the last valid RC frame (saturating) */
     uint16_t stick_ticks;   /* arm/disarm stick gesture duration */
     uint16_t fs_ticks;      /* loops in failsafe */
@@ -226,20 +253,26 @@ typedef struct {
     int32_t fs_step;        /* ramp step per loop, Q24 */
     int32_t last_thrust;    /* last pilot thrust scale, Q24 */
     uint8_t fs_cause;       /* TRT_FS_* bits while in FAILSAFE, 0 otherwise */
+    uint8_t cmd_result;     /* TRT_CMD_* of the last arm_cmd handled (the app clears it) */
+    uint8_t refuse;         /* TRT_ARM_* bits of the last refused arming */
 } trt_fsm_t;
 
 typedef struct {
     uint8_t rc_new;         /* a valid RC frame arrived since the last step */
-    int8_t arm_cmd;         /* +1 arm request, -1 disarm request, 0 none */
+    int8_t arm_cmd;         /* TRT_ARM, TRT_DISARM, TRT_DISARM_FORCE or 0 (none) */
     uint8_t att_ready;      /* estimator calibrated */
     uint8_t throttle_low;   /* throttle stick < 5 % */
     uint8_t yaw_right;      /* yaw stick > +90 % */
     uint8_t yaw_left;       /* yaw stick < -90 % */
     uint8_t landed;         /* | |a| - g | < 0.02 g and |w| < 0.1 rad/s (squared norms) */
-    uint8_t link_lost;      /* sensor link timed out (HIL: no HIL_SENSOR for fs_rc_timeout_s) */
+    uint8_t sensor_lost;    /* no valid sensor sample for fs_rc_timeout_s (silent or invalid) */
 } trt_fsm_in_t;
 
 void trt_fsm_init(trt_fsm_t *m, const trt_cfg_t *cfg);
+/* TRT_ARM_* bits that would refuse an arming now (0: it would arm). rc_age is the one of the
+ * last update. The DISARMED state uses it, and so do the PREARM_CHECK bit of SYS_STATUS and
+ * the reason of a refused arm command. */
+uint8_t trt_fsm_arm_blockers(const trt_fsm_t *m, const trt_fsm_in_t *in);
 /* Advance one loop; returns the state. *thrust_q24: the pilot thrust scale (Q24) in, the
  * thrust scale to use out (the failsafe ramp in FAILSAFE; the caller levels the setpoint). */
 uint8_t trt_fsm_update(trt_fsm_t *m, const trt_fsm_in_t *in, int32_t *thrust_q24);
@@ -251,8 +284,8 @@ typedef struct {
     uint8_t imu_new;   /* a new IMU sample is present (estimator runs) */
     uint8_t rc_new;    /* a new valid RC frame in rc_us[] */
     uint16_t rc_us[6]; /* pulse widths (us): roll, pitch, throttle, yaw, aux1, aux2 */
-    int8_t arm_cmd;    /* +1 / -1 / 0 */
-    uint8_t link_lost; /* sensor link timed out (HIL frames missing): ARMED -> FAILSAFE */
+    int8_t arm_cmd;    /* TRT_ARM, TRT_DISARM, TRT_DISARM_FORCE or 0 */
+    uint8_t sensor_lost; /* no valid sensor sample for fs_rc_timeout_s: ARMED -> FAILSAFE */
 } trt_fc_in_t;
 
 typedef struct {
@@ -287,12 +320,22 @@ typedef struct {
 } trt_fc_t;
 
 void trt_fc_init(trt_fc_t *fc, const trt_cfg_t *cfg); /* cfg NULL: defaults */
-void trt_fc_estimate(trt_fc_t *fc, const trt_fc_in_t *in);
+/* returns 0 if the sample was used, -1 if it was rejected (NaN/inf/out of range: the filter
+ * and everything after it keep their state), 1 if there was none (in->imu_new == 0) */
+int trt_fc_estimate(trt_fc_t *fc, const trt_fc_in_t *in);
 void trt_fc_control(trt_fc_t *fc, const trt_fc_in_t *in, trt_fc_out_t *out);
 void trt_fc_step(trt_fc_t *fc, const trt_fc_in_t *in, trt_fc_out_t *out); /* + out_float */
-/* state machine only (no estimator, no law, outputs kept): the loop calls this while the
- * sensor link is lost, so the failsafe and the RC timeout advance in wall loops */
+/* state machine only (no estimator, no law): the loop calls this when it has no valid sensor
+ * sample, so the failsafe and the RC timeout go on. The outputs are kept, except in FAILSAFE
+ * with the sensors lost: there is no attitude to control, so the outputs go open loop to the
+ * linearisation point u0 with the failsafe thrust scale (level tilts, slow descent) */
 void trt_fc_tick(trt_fc_t *fc, const trt_fc_in_t *in, trt_fc_out_t *out);
+/* trt_fsm_arm_blockers() for the current state of fc */
+uint8_t trt_fc_arm_blockers(const trt_fc_t *fc, uint8_t sensor_lost);
+/* ATTITUDE as MAVLink defines it (docs/CONVENTIONS.md, "MAVLink frames"): att[0..2] roll,
+ * pitch, yaw (rad) of R_ned_frd = Rz(yaw) Ry(pitch) Rx(roll), att[3..5] the FRD body rates
+ * (p, -q, -r) (rad/s) */
+void trt_fc_attitude_mavlink(const trt_fc_t *fc, float att[6]);
 float trt_fc_yaw(trt_fc_t *fc); /* psi of the current attitude, computed on demand */
 void trt_fc_out_float(trt_fc_out_t *out); /* fixed build: u[] from uq[] (HIL/telemetry only) */
 uint32_t trt_fc_sizeof(void);

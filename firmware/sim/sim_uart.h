@@ -11,6 +11,7 @@
 #ifndef TRT_SIM_UART_H
 #define TRT_SIM_UART_H
 
+#include <stdarg.h>
 #include <stdio.h>
 #include <string.h>
 
@@ -109,12 +110,23 @@ static inline void sim_no_level_poll(avr_t *avr)
         avr_extint_set_strict_lvl_trig(avr, i, 0);
 }
 
+/* simavr's own messages (its default logger prints the ELF loader's "Loaded ..." lines on
+ * stdout, where trt_simavr also puts UART0 by default): warnings and errors to stderr, the
+ * rest dropped */
+static void sim_logger(avr_t *avr, const int level, const char *format, va_list ap)
+{
+    (void)avr;
+    if (level <= LOG_WARNING)
+        vfprintf(stderr, format, ap);
+}
+
 /* Read `elf`, make the `mcu` core at `freq` Hz and load the firmware; NULL (and a message on
  * stderr, prefixed with `who`) if the file or the core is unknown. */
 static avr_t *sim_load(const char *who, const char *elf, const char *mcu, unsigned long freq)
 {
     elf_firmware_t fw;
     avr_t *avr;
+    avr_global_logger_set(sim_logger);
     memset(&fw, 0, sizeof fw);
     if (elf_read_firmware(elf, &fw)) {
         fprintf(stderr, "%s: cannot read %s\n", who, elf);

@@ -76,7 +76,7 @@ class FcIn(C.Structure):
 
     _fields_ = [('gyro', C.c_float * 3), ('acc', C.c_float * 3), ('imu_new', C.c_uint8),
                 ('rc_new', C.c_uint8), ('rc_us', C.c_uint16 * 6), ('arm_cmd', C.c_int8),
-                ('link_lost', C.c_uint8)]
+                ('sensor_lost', C.c_uint8)]
 
 
 class FcOut(C.Structure):
@@ -128,6 +128,9 @@ class Core:
             'trt_param_get': (C.c_float, [C.c_void_p, C.c_uint16]),
             'trt_param_set': (C.c_int, [C.c_void_p, C.c_uint16, C.c_float]),
             'trt_fc_cfg_changed': (None, [C.c_void_p]),
+            'trt_att_mavlink': (None, [P(Att), P(C.c_float)]),
+            'trt_fc_attitude_mavlink': (None, [C.c_void_p, P(C.c_float)]),
+            'trt_fc_arm_blockers': (C.c_uint8, [C.c_void_p, C.c_uint8]),
         }
         for fn, (res, args) in sig.items():
             f = getattr(lib, fn)
@@ -152,17 +155,18 @@ class Core:
         self.lib.trt_outq_init(buf, C.byref(cfg if cfg is not None else self.cfg()))
         return buf
 
-    def fc_tick(self, fc, rc=None, arm=0, link_lost=1):
+    def fc_tick(self, fc, rc=None, arm=0, sensor_lost=1):
         """State machine only (trt_fc_tick); returns the FcOut with the state.
 
-        This is what main.c runs per loop while HIL frames are missing.
+        This is what main.c runs in a loop without a valid sensor sample (``sensor_lost``: none
+        for the timeout).
         """
         i = FcIn()
         if rc is not None:
             i.rc_us[:] = [int(round(v)) for v in rc]
             i.rc_new = 1
         i.arm_cmd = arm
-        i.link_lost = link_lost
+        i.sensor_lost = sensor_lost
         o = FcOut()
         self.lib.trt_fc_tick(fc, C.byref(i), C.byref(o))
         return o
@@ -229,8 +233,10 @@ class Sim:
         if max_s:
             cmd += ['--max-s', str(max_s)]
         cmd.append(elf)
+        # the UARTs are on the pipes: stdout carries nothing of the firmware's (simavr's own
+        # messages go to stderr), so it is not inherited by a caller whose stdout is its output
         self.proc = subprocess.Popen(cmd, pass_fds=(in0r, out0w, in1r, out1w),
-                                     stderr=subprocess.PIPE)
+                                     stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
         for fd in (in0r, out0w, in1r, out1w):
             os.close(fd)
         self.wfd = {0: in0w, 1: in1w}
@@ -316,13 +322,28 @@ class Sim:
         self.send(self.m.MAVLink_command_long_message(1, 1, cmd, 0, p1, 0, 0, 0, 0, 0, 0), chan)
 
 
-def build(targets=('all', 'host', 'sim')):
-    """Run make -C firmware for `targets` (quiet); raises CalledProcessError with the log."""
-    proc = subprocess.run(['make', '-s', '-C', FW_DIR] + list(targets), capture_output=True,
-                          text=True)
+def build(targets=('all', 'host', 'sim'), options=()):
+    """Run make -C firmware for `targets` (quiet); raises CalledProcessError with the log.
+
+    `options`: make variables such as ``('TEST_HOOKS=1', 'B=build/hooks')``.
+    """
+    proc = subprocess.run(['make', '-s', '-C', FW_DIR, *options, *targets],
+                          capture_output=True, text=True)
     if proc.returncode != 0:
         raise subprocess.CalledProcessError(proc.returncode, proc.args, proc.stdout, proc.stderr)
     return proc.stdout
+
+
+HOOKS_BUILD = os.path.join(BUILD, 'hooks')
+
+
+def build_hooked():
+    """The test image: ``TEST_HOOKS=1`` (the MAV_CMD_USER_1 stall hook) in build/hooks.
+
+    The default build has no test hook; tests that need one load this ELF.
+    """
+    build(['all'], ('TEST_HOOKS=1', 'B=' + os.path.relpath(HOOKS_BUILD, FW_DIR)))
+    return os.path.join(HOOKS_BUILD, 'trt_fc.elf')
 
 
 def measure_cycles(elf=ELF, steps=300, timeout=60.0):

@@ -43,7 +43,7 @@ def sim(built):
 def test_boots_heartbeat_and_loop_timing(sim):
     hb = sim.wait_type('HEARTBEAT', chan=0)
     assert hb.type == sim.m.MAV_TYPE_TRICOPTER
-    assert hb.custom_mode & 0xFF == 0  # disarmed
+    assert hb.custom_mode == 0  # STABILIZE (the pilot's mode), not in failsafe
     assert not hb.base_mode & sim.m.MAV_MODE_FLAG_SAFETY_ARMED
     names = {}
     want = {'LOOP_CYC', 'CTRL_CYC', 'EST_CYC', 'OVERRUN', 'LINK_CYC', 'TX_CYC'}
@@ -52,12 +52,19 @@ def test_boots_heartbeat_and_loop_timing(sim):
         names[m.name] = m.value
     assert set(names) == want
     assert 0 < names['LOOP_CYC'] < 53333
-    att = [m for m in sim.log[0] if m.get_type() == 'ATTITUDE']
+    # ATTITUDE: 150 Hz by default (simavr's UART0 runs at about half its baud rate and thins
+    # a full stream); MAV_CMD_SET_MESSAGE_INTERVAL sets it (50 Hz here, simulated time)
+    sim.send(sim.m.MAVLink_command_long_message(
+        1, 1, sim.m.MAV_CMD_SET_MESSAGE_INTERVAL, 0, 30, 20000, 0, 0, 0, 0, 0), 0)
+    ack = sim.wait_type('COMMAND_ACK', chan=0, cond=lambda m: m.command == 511)
+    assert ack.result == sim.m.MAV_RESULT_ACCEPTED
+    start = len(sim.log[0])
+    att = []
     while len(att) < 40:
         sim.pump()
-        att = [m for m in sim.log[0] if m.get_type() == 'ATTITUDE']
-    dt = np.diff([m.time_boot_ms for m in att[-30:]])
-    assert 1000.0 / dt.mean() == pytest.approx(150.0, rel=0.05)  # simulated time, 150 Hz
+        att = [m for m in sim.log[0][start:] if m.get_type() == 'ATTITUDE']
+    dt = np.diff([m.time_boot_ms for m in att[5:]])
+    assert 1000.0 / dt.mean() == pytest.approx(50.0, rel=0.05)
 
 
 def hil_replay(sim, core, steps, n_cal):
@@ -152,8 +159,9 @@ def test_hil_frame_timeout_failsafe_and_resend_cached(sim, built):
     (a) a resent HIL_SENSOR (time_usec already answered) gets the cached
     HIL_ACTUATOR_CONTROLS and does not step the controller twice (the host core, stepped once
     per sample, still matches afterwards); (b) no HIL_SENSOR for 0.5 s of loops while armed,
-    RC still arriving -> FAILSAFE, reported in HEARTBEAT (state 2, custom_mode bit 17 = HIL
-    frames lost), STATUSTEXT and the next HIL answer.
+    RC still arriving -> FAILSAFE, reported in HEARTBEAT (custom_mode 9, LAND), SYS_STATUS
+    (gyro and accelerometer unhealthy, errors_count2 = failsafe cause 2, sensors lost),
+    STATUSTEXT and the next HIL answer.
     """
     core = trt_fw.Core(fixed=built.get('LQR') == 'fixed')
     cfg = core.cfg()
@@ -188,43 +196,169 @@ def test_hil_frame_timeout_failsafe_and_resend_cached(sim, built):
         o = core.fc_step(fc, g, a, rc=rc)
         np.testing.assert_allclose(list(msg.controls[:6]), list(o.u), atol=5e-3)
         assert int(msg.controls[6]) == 1
-    # (b) HIL frames stop, RC keeps coming (every 20 ms wall): HIL-frame timeout -> FAILSAFE
+    # (b) HIL frames stop, RC keeps coming (every 20 ms wall): sensor timeout -> FAILSAFE
     hb = None
     end = time.monotonic() + 20.0
     while time.monotonic() < end:
         sim.rc_override(HOVER)
         for chan, m in sim.pump(0.02):
-            if chan == 0 and m.get_type() == 'HEARTBEAT' and m.custom_mode & 0xFF == 2:
+            if chan == 0 and m.get_type() == 'HEARTBEAT' and m.custom_mode == MODE_LAND:
                 hb = m
         if hb is not None:
             break
     assert hb is not None, 'no FAILSAFE heartbeat after the HIL frames stopped'
-    assert (hb.custom_mode >> 16) & 2  # cause: HIL frames lost
-    texts = [m.text for m in sim.log[0] if m.get_type() == 'STATUSTEXT']
-    if not any(t.startswith('FAILSAFE: HIL frames lost') for t in texts):
-        sim.wait_type('STATUSTEXT', chan=0,
-                      cond=lambda m: m.text.startswith('FAILSAFE: HIL frames lost'))
+    assert hb.base_mode & sim.m.MAV_MODE_FLAG_SAFETY_ARMED
+    assert hb.system_status == sim.m.MAV_STATE_CRITICAL
+    st = sim.wait_type('SYS_STATUS', chan=0)
+    assert st.errors_count2 & FS_SENSORS_LOST
+    assert not st.onboard_control_sensors_health & IMU_BITS
+    assert st.onboard_control_sensors_present & IMU_BITS == IMU_BITS
+    wait_text(sim, 'FAILSAFE: sensor data lost')
     msg = sim.hil_step(1000 + (len(steps) + 1) * 3333, *level)
     assert int(msg.controls[6]) == 2  # the next answer reports the failsafe
 
 
-def test_stalled_loop_trips_watchdog_and_reboots_disarmed(sim, built):
-    if built.get('TEST_HOOKS') != '1':
-        pytest.skip('ELF built with TEST_HOOKS=0 (no stall hook)')
-    core = trt_fw.Core(fixed=built.get('LQR') == 'fixed')
-    n_cal = int(core.cfg().gyro_cal_samples)
+MODE_LAND = 9            # HEARTBEAT custom_mode in FAILSAFE (ArduCopter's number for LAND)
+FS_SENSORS_LOST = 2      # SYS_STATUS errors_count2 bit (TRT_FS_SENSOR_LOST)
+IMU_BITS = 0x3           # MAV_SYS_STATUS_SENSOR_3D_GYRO | _3D_ACCEL
+NAN3 = [math.nan] * 3
+
+
+def wait_text(sim, prefix):
+    """The STATUSTEXT starting with ``prefix`` (already received, or the next one)."""
+    for m in sim.log[0]:
+        if m.get_type() == 'STATUSTEXT' and m.text.startswith(prefix):
+            return m
+    return sim.wait_type('STATUSTEXT', chan=0, cond=lambda m: m.text.startswith(prefix))
+
+
+def armed_twin(sim, core, cfg):
+    """Calibrate and arm the firmware and a host core on the same samples; (host fc, steps)."""
+    n_cal = int(cfg.gyro_cal_samples)
     sim.wait_type('HEARTBEAT', chan=0)
     level = ([0.0, 0.0, 0.0], [0.0, 0.0, 9.81])
-    steps = [(*level, LOW, 0) for _ in range(n_cal)] + [(*level, LOW, 1)]
-    _, _, states = hil_replay(sim, core, steps, n_cal)
-    assert states[-1][0] == 1
-    sim.wait_type('HEARTBEAT', chan=0, cond=lambda m: m.custom_mode & 0xFF == 1)
-    sim.command(sim.m.MAV_CMD_USER_1, 1.0)
-    boot = sim.wait_type('STATUSTEXT', chan=0, cond=lambda m: m.text.startswith('TRT boot'))
-    assert 'WATCHDOG' in boot.text
-    hb = sim.wait_type('HEARTBEAT', chan=0)
-    assert hb.custom_mode & 0xFF == 0 and (hb.custom_mode >> 8) & 8  # disarmed, WDT reset
-    assert not hb.base_mode & sim.m.MAV_MODE_FLAG_SAFETY_ARMED
+    steps = [(*level, LOW if k % 6 == 0 else None, 0) for k in range(n_cal)]
+    steps.append((*level, LOW, 1))
+    for k in range(30):
+        steps.append((*motion(k), HOVER if k % 6 == 0 else None, 0))
+    fw, host, states = hil_replay(sim, core, steps, n_cal)
+    assert states[-1] == (1, 1)
+    fc = core.new_fc()
+    for gyro, acc, rc, arm in steps:
+        core.fc_step(fc, gyro, acc, rc=rc, arm=arm)
+    return fc, len(steps)
+
+
+def test_invalid_hil_samples_are_rejected_and_a_nan_stream_fails_safe(sim, built):
+    """Issue 21: NaN, out-of-range, future- and past-stamped HIL_SENSORs are rejected and
+    counted; they move neither the filter nor the sensor clock (afterwards the firmware still
+    matches, bit for bit, a host core that never saw them); a stream of only NaN samples puts
+    the board in FAILSAFE within the 0.5 s timeout (LAND, SYS_STATUS, STATUSTEXT), and it
+    comes back ARMED only after 1 s of valid samples and RC."""
+    core = trt_fw.Core(fixed=built.get('LQR') == 'fixed')
+    cfg = core.cfg()
+    timeout = int(cfg.fs_rc_timeout_s * cfg.loop_hz)
+    fc, k = armed_twin(sim, core, cfg)
+
+    def t_us(i):
+        return 1000 + i * 3333
+
+    def valid(n):
+        nonlocal k
+        for _ in range(n):
+            g, a = motion(k)
+            rc = HOVER if k % 6 == 0 else None
+            if rc is not None:
+                sim.rc_override(rc)
+            msg = sim.hil_step(t_us(k), g, a)
+            o = core.fc_step(fc, g, a, rc=rc)
+            k += 1
+        return msg, o
+
+    msg, o = valid(5)
+    held = list(msg.controls[:6])
+    # (a) a few rejected samples, each answered with the outputs in effect; the host twin
+    # gets only the state machine tick the firmware runs for a sample it does not use
+    bad = [(NAN3, [0.0, 0.0, 9.81]), ([0.0, 0.0, 0.0], [0.0, math.inf, 9.81]),
+           ([40.0, 0.0, 0.0], [0.0, 0.0, 9.81]), ([0.0, 0.0, 0.0], [0.0, 0.0, 100.0])]
+    for g, a in bad:
+        ans = sim.hil_step(t_us(k), g, a)
+        assert list(ans.controls[:6]) == held and int(ans.controls[6]) == 1
+        core.fc_tick(fc, sensor_lost=0)
+        k += 1
+    future = sim.hil_step(t_us(k) + 10_000_000, *motion(k))  # 10 s ahead: rejected
+    assert list(future.controls[:6]) == held
+    core.fc_tick(fc, sensor_lost=0)
+    past = sim.hil_step(t_us(k - 8), *motion(k))  # older than the last used one: rejected
+    assert list(past.controls[:6]) == held
+    core.fc_tick(fc, sensor_lost=0)
+    for _ in range(30):  # the filter and the clock did not move: bit for bit again
+        msg, o = valid(1)
+        assert int(msg.controls[6]) == 1
+        if built.get('LQR') == 'fixed':
+            assert list(msg.controls[:6]) == list(o.u)
+        else:
+            np.testing.assert_allclose(list(msg.controls[:6]), list(o.u), atol=5e-3)
+    # (b) only NaN samples, RC still coming: FAILSAFE within the timeout (loops >= samples)
+    states = []
+    for i in range(timeout + 5):
+        if i % 6 == 0:
+            sim.rc_override(HOVER)
+        ans = sim.hil_step(t_us(k), NAN3, NAN3)
+        states.append(int(ans.controls[6]))
+        k += 1
+    assert 2 in states, states
+    first = states.index(2)
+    assert set(states[:first]) == {1} and set(states[first:]) == {2}
+    assert first <= timeout
+    wait_text(sim, 'FAILSAFE: sensor data invalid')
+    hb = sim.wait_type('HEARTBEAT', chan=0, cond=lambda m: m.custom_mode == MODE_LAND)
+    assert hb.base_mode & sim.m.MAV_MODE_FLAG_SAFETY_ARMED
+    st = sim.wait_type('SYS_STATUS', chan=0)
+    assert st.errors_count2 & FS_SENSORS_LOST and not st.onboard_control_sensors_health & 3
+    assert st.errors_count3 == 4 + len(states) and st.errors_count4 == 2  # by value, by time
+    # the outputs without sensors: u0 with the failsafe thrust, level tilts (open loop)
+    np.testing.assert_allclose(list(ans.controls[3:6]), list(cfg.u0[3:]), atol=1e-3)
+    # (c) valid samples and RC again: ARMED after 2 x timeout of them, not before
+    states = []
+    for _ in range(2 * timeout + 30):
+        g, a = motion(k)
+        if k % 6 == 0:
+            sim.rc_override(HOVER)
+        states.append(int(sim.hil_step(t_us(k), g, a).controls[6]))
+        k += 1
+    assert states[0] == 2 and states[-1] == 1, states
+    assert states.index(1) >= 2 * timeout - 1
+    wait_text(sim, 'FAILSAFE cleared')
+
+
+def test_stalled_loop_trips_watchdog_and_reboots_disarmed(built):
+    """The test image (TEST_HOOKS=1, its own build directory): MAV_CMD_USER_1 stalls the loop,
+    the watchdog reboots the MCU, which comes back disarmed and says why. The default image
+    has no such hook: the same command is UNSUPPORTED there."""
+    with trt_fw.Sim() as sim:
+        sim.wait_type('HEARTBEAT', chan=0)
+        sim.command(sim.m.MAV_CMD_USER_1, 1.0, chan=0)
+        ack = sim.wait_type('COMMAND_ACK', chan=0, cond=lambda m: m.command == 31010)
+        assert ack.result == sim.m.MAV_RESULT_UNSUPPORTED
+    elf = trt_fw.build_hooked()
+    core = trt_fw.Core(fixed=built.get('LQR') == 'fixed')
+    n_cal = int(core.cfg().gyro_cal_samples)
+    with trt_fw.Sim(elf) as sim:
+        sim.wait_type('HEARTBEAT', chan=0)
+        level = ([0.0, 0.0, 0.0], [0.0, 0.0, 9.81])
+        steps = [(*level, LOW, 0) for _ in range(n_cal)] + [(*level, LOW, 1)]
+        _, _, states = hil_replay(sim, core, steps, n_cal)
+        assert states[-1][0] == 1
+        sim.wait_type('HEARTBEAT', chan=0,
+                      cond=lambda m: m.base_mode & sim.m.MAV_MODE_FLAG_SAFETY_ARMED)
+        sim.command(sim.m.MAV_CMD_USER_1, 1.0)
+        boot = sim.wait_type('STATUSTEXT', chan=0, cond=lambda m: m.text.startswith('TRT boot'))
+        assert 'WATCHDOG' in boot.text
+        hb = sim.wait_type('HEARTBEAT', chan=0)
+        assert not hb.base_mode & sim.m.MAV_MODE_FLAG_SAFETY_ARMED
+        st = sim.wait_type('SYS_STATUS', chan=0)
+        assert st.errors_count1 & 8  # reset cause: watchdog
 
 
 def test_param_protocol_range_checked(sim):
@@ -296,7 +430,7 @@ def test_firmware_cycles_command_reports_a_loop_inside_the_budget(built):
     res = subprocess.run(['trt', 'firmware', 'cycles', '--json'], capture_output=True,
                          text=True, timeout=300)
     assert res.returncode == 0, res.stderr[-2000:]
-    r = json.loads(res.stdout.strip().splitlines()[-1])
+    r = json.loads(res.stdout)  # one JSON object and nothing else (simavr's lines: stderr)
     assert r['budget_cycles'] == 53333
     for key in ('loop_cycles', 'control_cycles', 'estimator_cycles'):
         assert 0 < r[key] < r['budget_cycles'], r

@@ -9,9 +9,14 @@
  *   32-bit (Timer1 plus its overflow count), so a stage longer than 65,536 cycles is reported
  *   as it is and not modulo 2^16.
  * HIL mode (lock-step): the estimator and control run once per received HIL_SENSOR and answer
- * with HIL_ACTUATOR_CONTROLS; the real ESC/servo outputs stay at idle/centre. No new HIL_SENSOR
- * for fs_rc_timeout_s (150 loops) -> trt_fc_tick() every loop with link_lost (FAILSAFE). A
- * resent HIL_SENSOR (time_usec already answered) gets the cached answer (link.c), no step.
+ * with HIL_ACTUATOR_CONTROLS; the real ESC/servo outputs stay at idle/centre. A resent
+ * HIL_SENSOR (time_usec already answered) gets the cached answer (link.c), no step.
+ * Sensor samples (HIL_SENSOR or the MPU6050) are used only if valid and fresh (link.c, the
+ * freshness and validity rule; trt_att_update for the values). A rejected sample moves neither
+ * the filter nor the sensor clock: no estimator and control step, the state machine alone
+ * (trt_fc_tick), and in HIL the answer carries the outputs in effect. No valid sample for
+ * fs_rc_timeout_s (150 loops) -> sensor_lost: trt_fc_tick() every loop (FAILSAFE; open-loop
+ * level descent, the state machine's RC timeout and failsafe timeout go on in wall loops).
  */
 #include <avr/interrupt.h>
 
@@ -46,7 +51,7 @@ int main(void)
 {
     uint8_t imu_ok, i, pending = 0;
     uint16_t ppm[8];
-    uint32_t t0, ts, t1, c, loop = 0;
+    uint32_t t0, ts, t1, c;
 
     hal_timer_init();
     hal_uart_init(0, 115200);
@@ -58,6 +63,7 @@ int main(void)
     link_init(&lk, hal_reset_cause());
     i = store_load(&fc);
     imu_ok = imu_init() == 0;
+    lk.imu_ok = imu_ok;
     link_statustext(0, MAV_SEVERITY_INFO,
                     (lk.reset_cause & HAL_RESET_WATCHDOG) ? "TRT boot: WATCHDOG reset, disarmed"
                                                           : "TRT boot: disarmed");
@@ -68,7 +74,7 @@ int main(void)
 
     t0 = hal_cycles32();
     for (;;) {
-        uint8_t step;
+        uint8_t sample = 0, fresh = 0, used = 0, ran = 0;
         ts = hal_cycles32();
         if (!lk.stall)
             hal_wdt_kick();
@@ -98,47 +104,49 @@ int main(void)
             lk.arm_cmd = 0;
         }
 
-        in.imu_new = 0;
+        /* this loop's sensor sample: the HIL_SENSOR received (HIL mode) or the MPU6050 */
         if (lk.hil) {
-            step = lk.hil_new;
-            if (step) {
+            if (lk.hil_new) {
                 for (i = 0; i < 3; i++) {
                     in.gyro[i] = lk.hil_gyro[i];
                     in.acc[i] = lk.hil_acc[i];
                 }
-                in.imu_new = 1;
                 lk.hil_new = 0;
-                lk.hil_age = 0;
-                in.link_lost = 0;
-            } else if (lk.hil_age < 0xFFFF) {
-                lk.hil_age++;
+                sample = 1;
+                fresh = lk.hil_fresh; /* the time rule, checked at reception */
             }
-            /* HIL-frame timeout in loops (the loop keeps its timer while the lock-step peer is
-             * silent): no new HIL_SENSOR for fs_rc_timeout_s -> the state machine runs every
-             * loop with link_lost (ARMED -> FAILSAFE, and the RC timeout keeps counting) */
-            if (!step && lk.hil_age >= fc.fsm.timeout_ticks) {
-                in.link_lost = 1;
-                trt_fc_tick(&fc, &in, &out);
-                in.rc_new = 0;
-                in.arm_cmd = 0;
-            }
-        } else {
-            step = 1;
-            if (imu_ok && imu_read(in.gyro, in.acc) == 0)
-                in.imu_new = 1;
+        } else if (imu_ok && imu_read(in.gyro, in.acc) == 0) {
+            sample = fresh = 1;
         }
-
-        if (step) {
+        in.imu_new = fresh;
+        if (fresh) {
             t1 = hal_cycles32();
-            trt_fc_estimate(&fc, &in);
+            used = trt_fc_estimate(&fc, &in) == 0; /* the values rule (trt_att_update) */
             c = hal_cycles32() - t1;
             if (c > lk.est_cyc)
                 lk.est_cyc = c;
+        }
+        if (sample && !fresh && lk.rej_time < 0xFFFF)
+            lk.rej_time++;
+        link_sensor_loop(&lk, used, sample && !used);
+        in.sensor_lost = link_sensor_lost(&lk, &fc);
+
+        if (used) {
             t1 = hal_cycles32();
             trt_fc_control(&fc, &in, &out);
             c = hal_cycles32() - t1;
             if (c > lk.ctrl_cyc)
                 lk.ctrl_cyc = c;
+            ran = 1;
+        } else if (sample || in.sensor_lost || !lk.hil) {
+            /* no valid sample: the state machine alone (HIL: once per sample, lock-step, and
+             * every loop once the sensors are lost; the MPU6050 path every loop) */
+            trt_fc_tick(&fc, &in, &out);
+            ran = 1;
+        }
+        if (ran) {
+            if (in.arm_cmd)
+                link_arm_ack(&lk, &fc); /* COMMAND_ACK with the state machine's answer */
             in.rc_new = 0;
             in.arm_cmd = 0;
             pending = 1;
@@ -146,8 +154,8 @@ int main(void)
         t1 = hal_cycles32();
         /* telemetry first, the HIL reply last: the UDRE interrupts of its 93 bytes at 1 Mbaud
          * (one per 160 cycles) then fall mostly into the idle time, not into the loop */
-        link_telemetry(&lk, &fc, &out, loop);
-        if (step && lk.hil) {
+        link_telemetry(&lk, &fc, &out);
+        if (sample && lk.hil) {
             trt_fc_out_float(&out); /* N, rad for HIL_ACTUATOR_CONTROLS */
             link_send_hil(&lk, &out);
         }
@@ -155,7 +163,6 @@ int main(void)
         if (c > lk.tx_cyc)
             lk.tx_cyc = c;
         store_step(&fc);
-        loop++;
 
 #ifdef TRT_TEST_HOOKS
         while (lk.stall) {
@@ -166,6 +173,8 @@ int main(void)
         c = t1 - ts;
         if (c > lk.loop_cyc)
             lk.loop_cyc = c;
+        if (c > lk.load_cyc)
+            lk.load_cyc = c;
         /* 32-bit elapsed time: an overrun longer than the 16-bit timer period is still seen */
         if (t1 - t0 >= PERIOD || hal_loop_wait((uint16_t)t0, PERIOD)) {
             lk.overruns++;

@@ -133,15 +133,15 @@ static float q13f(int16_t v)
 }
 #endif
 
-void trt_fc_estimate(trt_fc_t *fc, const trt_fc_in_t *in)
+int trt_fc_estimate(trt_fc_t *fc, const trt_fc_in_t *in)
 {
     int i;
     if (!in->imu_new)
-        return;
+        return 1;
     if (trt_att_update(&fc->att, in->gyro, in->acc) != 0)
-        return; /* dropped sample: keep the last attitude */
+        return -1; /* rejected sample: the filter keeps its state, the caller no step */
     if (!fc->att.ready)
-        return;
+        return 0;
     /* phi, theta only: the law does not use psi (yaw is rate-commanded through e_psi), so
      * psi is computed on demand for telemetry (trt_fc_yaw) */
 #ifdef TRT_LQR_FIXED
@@ -161,6 +161,7 @@ void trt_fc_estimate(trt_fc_t *fc, const trt_fc_in_t *in)
         fc->xq[i + 3] = qsat(fc->pqr[i], 11);
 #endif
     }
+    return 0;
 }
 
 /* psi (telemetry only) in integers: q in Q15 (qsat), wz - xy and 1/2 - (y^2 + z^2) exact in
@@ -176,6 +177,18 @@ static int16_t q30_q15(int32_t v)
 }
 #endif
 
+static float q29f(int32_t v)
+{
+    union {
+        float f;
+        uint32_t u;
+    } b;
+    b.f = (float)v; /* v 2^-29: int -> float, then 29 off the exponent (exact) */
+    if (b.u & 0x7F800000UL)
+        b.u -= 29UL << 23;
+    return b.f;
+}
+
 float trt_att_yaw_q(const trt_att_t *f)
 {
 #ifdef TRT_LQR_FIXED
@@ -188,14 +201,34 @@ float trt_att_yaw_q(const trt_att_t *f)
 #endif
     int32_t num = trt_mac16(trt_mac16(0, w, z), (int16_t)-x, y);
     int32_t den = (1L << 29) - trt_mac16(trt_mac16(0, y, y), z, z);
-    union {
-        float f;
-        uint32_t u;
-    } b;
-    b.f = (float)trt_atan2_q29(num, den); /* Q29 -> rad: 29 off the exponent (exact) */
-    if (b.u & 0x7F800000UL)
-        b.u -= 29UL << 23;
-    return b.f;
+    return q29f(trt_atan2_q29(num, den));
+}
+
+/* ---- MAVLink attitude (ATTITUDE telemetry: FRD body, NED world, ZYX Euler) ----------------------
+ * With R = M C F (trt_core.h) the angles need the third row of C (the world 'up' seen in the
+ * body, the same products as the tilt angles, with the signs of the w terms flipped) and the
+ * first column of C (the body x axis in the world) for the heading. */
+void trt_att_mavlink(const trt_att_t *f, float rpy[3])
+{
+#ifdef TRT_LQR_FIXED
+    /* the filter's Q28 products: up = (2 (xz - wy), 2 (yz + wx), 1 - 2 (x^2 + y^2)) */
+    int32_t s = f->pq[0] - f->pq[1]; /* xz - wy, |.| <= 1/2: 2 (xz - wy) in Q30 = s * 8 */
+    int32_t half = 1L << 27;
+    int16_t w = q30_q15(f->qi[0]), x = q30_q15(f->qi[1]);
+    int16_t y = q30_q15(f->qi[2]), z = q30_q15(f->qi[3]);
+    s = s > half ? (1L << 30) : (s < -half ? -(1L << 30) : s * 8);
+    rpy[0] = q29f(trt_atan2_q29(f->pq[2] + f->pq[3], half - f->pq[4]));
+    rpy[1] = q29f(trt_asin_q29(s));
+    /* heading: atan2(1/2 - (y^2 + z^2), xy + wz), both in Q30 from q in Q15 */
+    rpy[2] = q29f(trt_atan2_q29((1L << 29) - trt_mac16(trt_mac16(0, y, y), z, z),
+                                trt_mac16(trt_mac16(0, x, y), w, z)));
+#else
+    float w = f->q[0], x = f->q[1], y = f->q[2], z = f->q[3];
+    float s = 2.0f * (f->pxz - f->pwy);
+    rpy[0] = trt_atan2_fast(f->pyz + f->pwx, 0.5f - f->pxy2);
+    rpy[1] = trt_asin_fast(s > 1.0f ? 1.0f : (s < -1.0f ? -1.0f : s));
+    rpy[2] = trt_atan2_fast(0.5f - (y * y + z * z), x * y + w * z);
+#endif
 }
 
 float trt_fc_yaw(trt_fc_t *fc)
@@ -247,9 +280,9 @@ static inline __attribute__((always_inline)) int32_t fsm_step(trt_fc_t *fc, cons
     fi.throttle_low = fc->rc_us[2] < 1050; /* throttle < 5 % */
     fi.yaw_right = fc->rc_us[3] > 1950;    /* yaw > +90 % */
     fi.yaw_left = fc->rc_us[3] < 1050;     /* yaw < -90 % */
-    /* no landed detection on a stale sample (sensor link lost): only fs_max_s disarms then */
-    fi.landed = fc->fsm.state == TRT_FAILSAFE && !in->link_lost ? landed(fc) : 0;
-    fi.link_lost = in->link_lost;
+    /* no landed detection on a stale sample (sensors lost): only fs_max_s disarms then */
+    fi.landed = fc->fsm.state == TRT_FAILSAFE && !in->sensor_lost ? landed(fc) : 0;
+    fi.sensor_lost = in->sensor_lost;
     thrust = fc->thrust_q24;
     out->state = trt_fsm_update(&fc->fsm, &fi, &thrust);
     return thrust;
@@ -269,12 +302,59 @@ static void outputs_off(trt_fc_t *fc, trt_fc_out_t *out)
     }
 }
 
+/* FAILSAFE without sensors: u = u0 with the thrust scale on F (level tilts, slow descent) */
+static void outputs_open_loop(trt_fc_t *fc, int32_t thrust_q24, trt_fc_out_t *out)
+{
+    int i;
+#ifdef TRT_LQR_FIXED
+    int16_t t = (int16_t)((thrust_q24 + 512) >> 10); /* Q14 */
+    for (i = 0; i < 3; i++) {
+        int32_t f = (int32_t)(((int64_t)fc->lqr.u0q[i] * t) >> 14);
+        out->uq[i] = f < 0 ? 0 : (f > fc->lqr.fmax_q ? fc->lqr.fmax_q : f);
+        out->uq[i + 3] = fc->lqr.u0q[i + 3];
+    }
+    trt_outputs_q(&fc->outq, out->uq, out->esc, out->servo);
+#else
+    float t = (float)thrust_q24 * (1.0f / 16777216.0f);
+    for (i = 0; i < 3; i++) {
+        float f = fc->cfg.u0[i] * t;
+        out->u[i] = f < 0.0f ? 0.0f : (f > fc->cfg.thrust_max ? fc->cfg.thrust_max : f);
+        out->u[i + 3] = fc->cfg.u0[i + 3];
+        out->esc[i] = trt_pe_counts(&fc->cfg, out->u[i]);
+        out->servo[i] = trt_servo_counts(&fc->cfg, i, out->u[i + 3]);
+    }
+#endif
+}
+
 void trt_fc_tick(trt_fc_t *fc, const trt_fc_in_t *in, trt_fc_out_t *out)
 {
-    (void)fsm_step(fc, in, out);
+    int32_t thrust = fsm_step(fc, in, out);
     if (out->state == TRT_DISARMED)
         outputs_off(fc, out);
+    else if (out->state == TRT_FAILSAFE && in->sensor_lost)
+        outputs_open_loop(fc, thrust, out);
     fc->prev_state = out->state;
+}
+
+uint8_t trt_fc_arm_blockers(const trt_fc_t *fc, uint8_t sensor_lost)
+{
+    trt_fsm_in_t fi;
+    fi.rc_new = 0;
+    fi.arm_cmd = 0;
+    fi.att_ready = fc->att.ready;
+    fi.throttle_low = fc->rc_us[2] < 1050;
+    fi.yaw_right = fi.yaw_left = 0;
+    fi.landed = 0;
+    fi.sensor_lost = sensor_lost;
+    return trt_fsm_arm_blockers(&fc->fsm, &fi);
+}
+
+void trt_fc_attitude_mavlink(const trt_fc_t *fc, float att[6])
+{
+    trt_att_mavlink(&fc->att, att);
+    att[3] = fc->pqr[0]; /* FLU -> FRD body rates */
+    att[4] = -fc->pqr[1];
+    att[5] = -fc->pqr[2];
 }
 
 void trt_fc_control(trt_fc_t *fc, const trt_fc_in_t *in, trt_fc_out_t *out)

@@ -1,17 +1,23 @@
 /*
  * fsm.c - arming and failsafe state machine (documented in firmware/README.md).
  *
- *   DISARMED --(arm command or stick gesture, RC fresh, estimator ready, throttle low)--> ARMED
- *   ARMED --(disarm command or gesture)--> DISARMED
- *   ARMED --(no valid RC frame for fs_rc_timeout_s, or the sensor link lost)--> FAILSAFE
- *             (link_lost: the caller's HIL-frame timeout, also fs_rc_timeout_s, counted in
- *             loops by main.c; fs_cause says which, TRT_EV_LINK_LOST marks the event)
+ *   DISARMED --(arm command or stick gesture, RC fresh, estimator ready, throttle low,
+ *               sensor samples valid and fresh: trt_fsm_arm_blockers() == 0)--> ARMED
+ *             (refused: TRT_EV_ARM_REFUSED, refuse = the blocking TRT_ARM_* bits)
+ *   ARMED --(disarm command with the throttle low or forced, or the stick gesture)--> DISARMED
+ *             (a disarm command with the throttle up counts as in flight: refused,
+ *             TRT_EV_DISARM_REFUSED, unless forced, MAVLink's param2 = 21196)
+ *   ARMED --(no valid RC frame for fs_rc_timeout_s, or the sensors lost)--> FAILSAFE
+ *             (sensor_lost: no valid sensor sample for fs_rc_timeout_s, counted in loops by
+ *             main.c; fs_cause says which, TRT_EV_SENSOR_LOST marks the event)
  *   FAILSAFE: setpoint level (roll = pitch = 0, yaw rate 0, no tilt feed-forward),
  *             thrust scale ramps linearly over fs_ramp_s from the last pilot value to
  *             min(last pilot thrust scale, fs_thrust_scale) -> slow descent
  *   FAILSAFE --(landed for fs_landed_s, after at least fs_landed_s in failsafe)--> DISARMED
  *   FAILSAFE --(fs_max_s elapsed)--> DISARMED
- *   FAILSAFE --(valid RC frames and the link again for 2 x fs_rc_timeout_s)--> ARMED
+ *   FAILSAFE --(forced disarm command)--> DISARMED (an unforced one is refused: in flight)
+ *   FAILSAFE --(valid RC frames and sensor samples again for 2 x fs_rc_timeout_s)--> ARMED
+ *   cmd_result: the answer to an arm_cmd (TRT_CMD_*), for the COMMAND_ACK
  *   landed: | |a| - g | < 0.02 g and |w| < 0.1 rad/s (ground reaction cancels the thrust deficit),
  *           evaluated by the caller on squared norms (fc.c), no sqrt
  * Thrust scales are Q24 integers; every duration is a loop count computed at init.
@@ -50,9 +56,27 @@ void trt_fsm_init(trt_fsm_t *m, const trt_cfg_t *cfg)
     m->fs_step = 0;
     m->last_thrust = 0;
     m->fs_cause = 0;
+    m->cmd_result = TRT_CMD_NONE;
+    m->refuse = 0;
 }
 
-static void to_state(trt_fsm_t *m, uint8_t s, uint8_t ev)
+uint8_t trt_fsm_arm_blockers(const trt_fsm_t *m, const trt_fsm_in_t *in)
+{
+    uint8_t b = 0;
+    if (!(m->rc_seen && m->rc_age <= m->timeout_ticks))
+        b |= TRT_ARM_NO_RC;
+    if (!in->att_ready)
+        b |= TRT_ARM_NOT_CALIBRATED;
+    if (!in->throttle_low)
+        b |= TRT_ARM_THROTTLE;
+    if (in->sensor_lost)
+        b |= TRT_ARM_NO_SENSORS;
+    if (m->state == TRT_FAILSAFE)
+        b |= TRT_ARM_FAILSAFE;
+    return b;
+}
+
+static void to_state(trt_fsm_t *m, uint8_t s, uint16_t ev)
 {
     m->state = s;
     m->events |= ev;
@@ -88,25 +112,43 @@ uint8_t trt_fsm_update(trt_fsm_t *m, const trt_fsm_in_t *in, int32_t *thrust)
     switch (m->state) {
     case TRT_DISARMED:
         if (in->arm_cmd > 0 || m->stick_ticks >= m->sec_ticks) {
-            if (rc_ok && in->att_ready && in->throttle_low && !in->link_lost)
+            uint8_t b = trt_fsm_arm_blockers(m, in);
+            if (!b) {
                 to_state(m, TRT_ARMED, TRT_EV_ARMED);
-            else {
+                if (in->arm_cmd)
+                    m->cmd_result = TRT_CMD_ACCEPTED;
+            } else {
                 m->events |= TRT_EV_ARM_REFUSED;
+                m->refuse = b;
                 m->stick_ticks = 0;
+                if (in->arm_cmd)
+                    m->cmd_result = TRT_CMD_REJECTED;
             }
+        } else if (in->arm_cmd) {
+            m->cmd_result = TRT_CMD_ACCEPTED; /* disarm while disarmed: nothing to do */
         }
         break;
     case TRT_ARMED:
-        if (in->arm_cmd < 0 || m->stick_ticks >= m->sec_ticks) {
+        if (in->arm_cmd) {
+            /* a disarm command with the throttle up is a disarm in flight: only forced */
+            if (in->arm_cmd < 0 && !in->throttle_low && in->arm_cmd != TRT_DISARM_FORCE) {
+                m->events |= TRT_EV_DISARM_REFUSED;
+                m->cmd_result = TRT_CMD_DENIED;
+            } else {
+                m->cmd_result = TRT_CMD_ACCEPTED; /* (an arm command: already armed) */
+            }
+        }
+        if ((in->arm_cmd < 0 && m->cmd_result == TRT_CMD_ACCEPTED) ||
+            m->stick_ticks >= m->sec_ticks) {
             to_state(m, TRT_DISARMED, TRT_EV_DISARMED);
-        } else if (!rc_ok || in->link_lost) {
+        } else if (!rc_ok || in->sensor_lost) {
             m->fs_thrust = m->last_thrust;
             m->fs_target = m->last_thrust < m->fs_scale_q ? m->last_thrust : m->fs_scale_q;
             m->fs_step = (m->fs_thrust - m->fs_target) / m->ramp_ticks;
             to_state(m, TRT_FAILSAFE,
-                     (uint8_t)(TRT_EV_FAILSAFE | (in->link_lost ? TRT_EV_LINK_LOST : 0)));
+                     (uint16_t)(TRT_EV_FAILSAFE | (in->sensor_lost ? TRT_EV_SENSOR_LOST : 0)));
             m->fs_cause = (uint8_t)((rc_ok ? 0 : TRT_FS_RC_LOST) |
-                                    (in->link_lost ? TRT_FS_LINK_LOST : 0));
+                                    (in->sensor_lost ? TRT_FS_SENSOR_LOST : 0));
         } else {
             m->last_thrust = *thrust;
         }
@@ -125,12 +167,21 @@ uint8_t trt_fsm_update(trt_fsm_t *m, const trt_fsm_in_t *in, int32_t *thrust)
         }
         if (!rc_ok)
             m->fs_cause |= TRT_FS_RC_LOST;
-        if (in->link_lost)
-            m->fs_cause |= TRT_FS_LINK_LOST;
-        m->recover_ticks = rc_ok && !in->link_lost ? (uint16_t)(m->recover_ticks + 1) : 0;
-        if (in->arm_cmd < 0)
+        if (in->sensor_lost)
+            m->fs_cause |= TRT_FS_SENSOR_LOST;
+        m->recover_ticks = rc_ok && !in->sensor_lost ? (uint16_t)(m->recover_ticks + 1) : 0;
+        if (in->arm_cmd > 0) {
+            m->events |= TRT_EV_ARM_REFUSED;
+            m->refuse = trt_fsm_arm_blockers(m, in);
+            m->cmd_result = TRT_CMD_REJECTED;
+        } else if (in->arm_cmd == TRT_DISARM) {
+            m->events |= TRT_EV_DISARM_REFUSED; /* descending: a disarm would drop it */
+            m->cmd_result = TRT_CMD_DENIED;
+        }
+        if (in->arm_cmd == TRT_DISARM_FORCE) {
             to_state(m, TRT_DISARMED, TRT_EV_DISARMED);
-        else if (m->fs_ticks >= m->landed_ticks_need && m->landed_ticks >= m->landed_ticks_need)
+            m->cmd_result = TRT_CMD_ACCEPTED;
+        } else if (m->fs_ticks >= m->landed_ticks_need && m->landed_ticks >= m->landed_ticks_need)
             to_state(m, TRT_DISARMED, TRT_EV_LANDED | TRT_EV_DISARMED);
         else if (m->fs_ticks >= m->fs_max_ticks)
             to_state(m, TRT_DISARMED, TRT_EV_FS_TIMEOUT | TRT_EV_DISARMED);
