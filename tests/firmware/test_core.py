@@ -412,9 +412,12 @@ def test_arm_blockers_name_every_missing_condition(core):
 
 
 def test_disarm_in_flight_needs_the_force_value(core):
-    """MAV_CMD_COMPONENT_ARM_DISARM(0) with the throttle up is a disarm in flight: refused
-    unless forced (param2 = 21196, TRT_DISARM_FORCE); with the throttle low it disarms. In
-    FAILSAFE (descending, the pilot's throttle not in charge) only the forced one does."""
+    """A disarm command with the throttle up is a disarm in flight: refused unless forced.
+
+    MAV_CMD_COMPONENT_ARM_DISARM(0) with param2 = 21196 is TRT_DISARM_FORCE; with the throttle
+    low it disarms. In FAILSAFE (descending, the pilot's throttle not in charge) only the
+    forced one does.
+    """
     cfg = core.cfg()
     fc = core.new_fc()
     arm(core, fc, cfg)

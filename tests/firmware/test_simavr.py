@@ -250,11 +250,14 @@ def armed_twin(sim, core, cfg):
 
 
 def test_invalid_hil_samples_are_rejected_and_a_nan_stream_fails_safe(sim, built):
-    """Issue 21: NaN, out-of-range, future- and past-stamped HIL_SENSORs are rejected and
-    counted; they move neither the filter nor the sensor clock (afterwards the firmware still
-    matches, bit for bit, a host core that never saw them); a stream of only NaN samples puts
-    the board in FAILSAFE within the 0.5 s timeout (LAND, SYS_STATUS, STATUSTEXT), and it
-    comes back ARMED only after 1 s of valid samples and RC."""
+    """Issue 21: invalid HIL samples are rejected and counted; a NaN stream fails safe.
+
+    NaN, out-of-range, future- and past-stamped HIL_SENSORs are rejected and counted; they
+    move neither the filter nor the sensor clock (afterwards the firmware still matches, bit
+    for bit, a host core that never saw them); a stream of only NaN samples puts the board in
+    FAILSAFE within the 0.5 s timeout (LAND, SYS_STATUS, STATUSTEXT), and it comes back ARMED
+    only after 1 s of valid samples and RC.
+    """
     core = trt_fw.Core(fixed=built.get('LQR') == 'fixed')
     cfg = core.cfg()
     timeout = int(cfg.fs_rc_timeout_s * cfg.loop_hz)
@@ -333,9 +336,12 @@ def test_invalid_hil_samples_are_rejected_and_a_nan_stream_fails_safe(sim, built
 
 
 def test_stalled_loop_trips_watchdog_and_reboots_disarmed(built):
-    """The test image (TEST_HOOKS=1, its own build directory): MAV_CMD_USER_1 stalls the loop,
-    the watchdog reboots the MCU, which comes back disarmed and says why. The default image
-    has no such hook: the same command is UNSUPPORTED there."""
+    """The test image's stall hook trips the watchdog; the default image has no hook.
+
+    The test image (TEST_HOOKS=1, its own build directory): MAV_CMD_USER_1 stalls the loop, the
+    watchdog reboots the MCU, which comes back disarmed and says why. The default image has
+    no such hook: the same command is UNSUPPORTED there.
+    """
     with trt_fw.Sim() as sim:
         sim.wait_type('HEARTBEAT', chan=0)
         sim.command(sim.m.MAV_CMD_USER_1, 1.0, chan=0)

@@ -103,12 +103,13 @@ def test_fc_telemetry_becomes_topics_with_the_right_values():
         assert r.spin_until(lambda: all(r.got[t] for t in TOPICS if 'command' not in t))
         r.got['/trt/fc/actuator_output'].clear()  # armed comes from a HEARTBEAT seen before
         assert r.spin_until(lambda: r.got['/trt/fc/actuator_output'])
-        att = r.got['/trt/fc/attitude'][-1]
-        assert (att.euler.x, att.euler.y, att.euler.z) == pytest.approx(fc.attitude[:3])
+        att = r.got['/trt/fc/attitude'][-1]  # MAVLink's FRD/NED on the wire, thesis here
+        assert (att.euler.x, att.euler.y, att.euler.z) == pytest.approx(fc.attitude[:3],
+                                                                        abs=1e-6)
         assert att.angular_velocity.y == pytest.approx(-0.02)
-        q = quat_from_euler(*[codec.float32(a) for a in fc.attitude[:3]])
+        q = quat_from_euler(*fc.attitude[:3])
         assert (att.orientation.w, att.orientation.x, att.orientation.y,
-                att.orientation.z) == pytest.approx(tuple(q))
+                att.orientation.z) == pytest.approx(tuple(q), abs=1e-6)
         out = r.got['/trt/fc/actuator_output'][-1]
         assert list(out.thrust) == pytest.approx(fc.u[:3], abs=16 / 1500)
         assert list(out.tilt) == pytest.approx(fc.u[3:], abs=16 / 9167.32)
@@ -120,7 +121,8 @@ def test_fc_telemetry_becomes_topics_with_the_right_values():
         assert list(rc.normalized) == pytest.approx([0.2, -0.2, 0.3, 0, 0, 0, 0, 1])
         names = {json.loads(m.data)['name'] for m in r.got['/trt/fc/timing']}
         assert names >= {'LOOP_CYC', 'CTRL_CYC', 'EST_CYC', 'OVERRUN'}
-        st = json.loads(r.got['/trt/fc/status'][-1].data)
+        assert r.spin_until(lambda: 'reset_flags' in json.loads(r.got['/trt/fc/status'][-1].data))
+        st = json.loads(r.got['/trt/fc/status'][-1].data)  # after a SYS_STATUS
         assert st['armed'] and st['state'] == 'armed' and st['reset_flags'] == ['power']
         assert st['system_status_name'] == 'ACTIVE' and st['type'] == 15
         # /trt/link_stats is a 1 Hz wall timer: its first message may predate the FC's first

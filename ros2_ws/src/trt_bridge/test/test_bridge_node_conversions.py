@@ -53,15 +53,23 @@ def test_servo_output_round_trip_within_one_microsecond():
         assert abs(a - a_true) <= 16 / S.servo_counts_per_rad
 
 
-def test_attitude_message_uses_thesis_euler():
-    att = codec.Attitude(10, 0.1, -0.2, 0.3, 0.01, 0.02, 0.03)
+def test_attitude_message_turns_mavlink_into_thesis_euler():
+    """ATTITUDE is MAVLink's (FRD/NED ZYX); /trt/fc/attitude carries the thesis angles."""
+    phi, theta, psi = 0.1, -0.2, 0.3
+    att = cv.attitude_from_thesis(10, (phi, theta, psi), (0.01, 0.02, 0.03))
+    assert (att.rollspeed, att.pitchspeed, att.yawspeed) == (0.01, -0.02, -0.03)  # FRD rates
     msg = cv.attitude_msg(att, 5_000_000_000)
     q = (msg.orientation.w, msg.orientation.x, msg.orientation.y, msg.orientation.z)
-    assert euler_from_quat(q) == pytest.approx([0.1, -0.2, 0.3])
+    assert euler_from_quat(q) == pytest.approx([phi, theta, psi])
+    assert (msg.euler.x, msg.euler.y, msg.euler.z) == pytest.approx((phi, theta, psi))
     c = dcm_from_quat(q)
-    assert math.asin(c[0, 2]) == pytest.approx(-0.2)  # theta = asin C02 (CONVENTIONS.md)
-    assert (msg.angular_velocity.x, msg.angular_velocity.z) == (0.01, 0.03)
+    assert math.asin(c[0, 2]) == pytest.approx(theta)  # theta = asin C02 (CONVENTIONS.md)
+    assert (msg.angular_velocity.x, msg.angular_velocity.y, msg.angular_velocity.z) == \
+        pytest.approx((0.01, 0.02, 0.03))
     assert msg.header.stamp.sec == 5 and msg.header.frame_id == 'base_link'
+    # nose up (thesis theta < 0) is a positive MAVLink pitch; east (psi = 0) is yaw 90 deg
+    nose_up = cv.attitude_from_thesis(0, (0.0, -0.2, 0.0), (0.0, 0.0, 0.0))
+    assert (nose_up.roll, nose_up.pitch, nose_up.yaw) == pytest.approx((0.0, 0.2, math.pi / 2))
 
 
 def test_rc_channels_normalised_like_the_firmware():
@@ -141,12 +149,26 @@ def test_hil_answer_to_actuator_command():
 
 
 def test_status_decodes_heartbeat():
-    hb = codec.Heartbeat(15, 8, 0x80 | 0x20 | 0x10 | 0x01, 2 | (8 << 8), 5, 3)
+    hb = codec.Heartbeat(15, 0, 0x80 | 0x20 | 0x10 | 0x01, 9, 5, 3)
     d = cv.status_dict(hb)
-    assert d['armed'] and d['hil'] and d['state'] == 'failsafe'
-    assert d['reset_flags'] == ['watchdog'] and d['system_status_name'] == 'CRITICAL'
+    assert d['armed'] and d['hil'] and d['state'] == 'failsafe' and d['mode'] == 'LAND'
+    assert d['system_status_name'] == 'CRITICAL'
     assert d['mode_flags'] == ['SAFETY_ARMED', 'HIL_ENABLED', 'STABILIZE_ENABLED',
                                'CUSTOM_MODE_ENABLED']
+    assert cv.status_dict(codec.Heartbeat(15, 0, 0x81, 0, 4, 3))['state'] == 'armed'
+    assert cv.status_dict(codec.Heartbeat(15, 0, 0x01, 0, 3, 3))['mode'] == 'STABILIZE'
+    # SYS_STATUS: health, load, reset and failsafe causes, rejected samples
+    import struct
+
+    payload = struct.pack('<IIIHHhHHHHHHb', 0x10010003, 0x10010003, 0x10000001, 250, 0xFFFF,
+                          -1, 0, 3, 8, 2, 17, 4, -1)
+    ss = codec.decode_payload(1, payload)
+    d = cv.status_dict(hb, ss)
+    assert d['sensors_present'] == ['gyro', 'accel', 'rc_receiver', 'prearm_check']
+    assert d['sensors_healthy'] == ['gyro', 'prearm_check']
+    assert d['load'] == 0.25 and d['reset_flags'] == ['watchdog']
+    assert d['failsafe_cause'] == ['sensors_lost']
+    assert d['rejected_samples'] == {'value': 17, 'time': 4} and d['rx_errors'] == 3
 
 
 def test_statustext_and_timing():

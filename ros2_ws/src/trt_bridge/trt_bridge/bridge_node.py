@@ -7,9 +7,9 @@ waits for the FC (HIL lockstep) cannot stall the bridge.
 
 Published (all stamped with the node's clock at reception unless said otherwise):
 
-- ``/trt/fc/attitude`` (trt_msgs/Attitude) from ATTITUDE: thesis Euler angles (eq. 3.2), rates,
-  the quaternion of the same rotation; ``calibrated`` false while the FC's HEARTBEAT says
-  CALIBRATING.
+- ``/trt/fc/attitude`` (trt_msgs/Attitude) from ATTITUDE (MAVLink's FRD/NED, converted by
+  ``trt_bridge.frames``): thesis Euler angles (eq. 3.2), FLU rates, the quaternion of the same
+  rotation; ``calibrated`` false while the FC's HEARTBEAT says CALIBRATING.
 - ``/trt/fc/actuator_output`` (trt_msgs/ActuatorCommand) from SERVO_OUTPUT_RAW: thrusts [N] and
   tilts [rad] through the inverse of eq. 2.2 and 2.3 (``trt_bridge.conversions``); ``armed`` from
   the last HEARTBEAT.  ``/trt/fc/actuator_output_raw`` (std_msgs/UInt16MultiArray): the six
@@ -17,12 +17,23 @@ Published (all stamped with the node's clock at reception unless said otherwise)
 - ``/trt/fc/rc`` (trt_msgs/RcInput) from RC_CHANNELS.
 - ``/trt/fc/timing`` (std_msgs/String, JSON) one message per NAMED_VALUE_INT:
   ``{"time_boot_ms", "name", "value", "us"}`` (loop timing in CPU cycles).
-- ``/trt/fc/status`` (std_msgs/String, JSON) per FC HEARTBEAT: base_mode flags, state,
-  reset cause, system_status (``conversions.status_dict``), plus ``connected``, the latest
-  timing values, the last STATUSTEXT and the HIL counters.  STATUSTEXTs are also logged.
+- ``/trt/fc/status`` (std_msgs/String, JSON) per FC HEARTBEAT: base_mode flags, mode, state,
+  system_status and, from the last SYS_STATUS, the sensor health, load, reset and failsafe
+  causes (``conversions.status_dict``), plus ``link`` (which port it came on), ``connected``,
+  the latest timing values, the last STATUSTEXT and COMMAND_ACK and the HIL counters.
+  STATUSTEXTs are also logged.
 - ``/trt/link_stats`` (trt_msgs/LinkStats) at 1 Hz wall.
 - HIL (``hil: true``): ``/trt/actuator_command`` (trt_msgs/ActuatorCommand) from
   HIL_ACTUATOR_CONTROLS, stamped with the stamp of the ``/trt/imu`` sample it answers.
+
+Ports: ``port`` (the link parameters, RC and HIL go over), and optionally ``telemetry_port``, a
+second FC port that is only read (``trt hil``: the firmware's UART0 telemetry beside the UART1
+HIL link); frames of both are published.
+
+Observers (``trt_bridge.observer.BridgeObserver``, :meth:`BridgeNode.add_observer`): a program
+that runs the bridge (``trt hil``) sees every FC frame, every IMU sample before it becomes a
+HIL_SENSOR (and may withhold it: fault injection), every HIL_SENSOR sent and every answer,
+without touching the node's callbacks.
 
 Subscribed: ``/trt/rc`` (``forward: rc``) or ``/trt/setpoint`` (``forward: setpoint``), both sent
 as RC_CHANNELS_OVERRIDE, the only pilot input the firmware reads (a setpoint through the inverse
@@ -79,6 +90,8 @@ PARAM_SPECS = {
     'param_timeout_s': ('s', 'longest wait for the FC to echo a PARAM_SET', (0.01, 60.0)),
     'servo_sign': ('-', 'servo mounting signs s1..s3 of eq. 2.3 (firmware trt_config.h)', None),
     'vehicle_config': ('-', "trt_sim vehicle YAML for eq. 2.2/2.3; '' = the default", None),
+    'telemetry_port': ('-', "pyserial URL of a second FC port, read only; '' = none", None),
+    'telemetry_baud': ('baud', 'serial rate of telemetry_port', (50, 4000000)),
 }
 
 
@@ -106,10 +119,18 @@ class BridgeNode(Node):
         self.scaling = cv.scaling_from_params(load_params(v['vehicle_config'] or None),
                                               v['servo_sign'])
         self.param_timeout = float(v['param_timeout_s'])
-        self.link = Link(open_port or self._open_serial, LinkConfig(
+        link_config = LinkConfig(
             heartbeat_period_s=float(v['heartbeat_period_s']),
             heartbeat_timeout_s=float(v['heartbeat_timeout_s']),
-            param_timeout_s=self.param_timeout / PARAM_RETRIES, param_retries=PARAM_RETRIES))
+            param_timeout_s=self.param_timeout / PARAM_RETRIES, param_retries=PARAM_RETRIES)
+        self.link = Link(open_port or self._open_serial, link_config)
+        self.telemetry = None
+        if v['telemetry_port']:
+            self.telemetry = Link(lambda: self._open_serial('telemetry_port', 'telemetry_baud'),
+                                  link_config)
+        self._observers = []
+        self.fc_sys_status = None
+        self.last_command_ack = None
         self._lock = threading.RLock()
         self._mirror_thread = None      # thread id while the node updates fc.* itself
         self._listed_session = None     # link.reconnects value the param list was asked for
@@ -152,12 +173,16 @@ class BridgeNode(Node):
         self.create_timer(1.0, self._publish_stats, clock=wall)
         self.add_on_set_parameters_callback(self._on_set_parameters)
 
-    def _open_serial(self):
+    def _open_serial(self, port='port', baud='baud'):
         """The pyserial port of the ``port`` / ``baud`` parameters (non-blocking reads)."""
         import serial
 
-        return serial.serial_for_url(self.values['port'], baudrate=int(self.values['baud']),
+        return serial.serial_for_url(self.values[port], baudrate=int(self.values[baud]),
                                      timeout=0)
+
+    def add_observer(self, observer):
+        """Call ``observer``'s :class:`BridgeObserver` methods from now on."""
+        self._observers.append(observer)
 
     def _now_ns(self):
         return self.get_clock().now().nanoseconds
@@ -171,12 +196,19 @@ class BridgeNode(Node):
                 self._listed_session = self.link.reconnects
                 self.link.begin_param_list()
             own = (self.link.config.sysid, self.link.config.compid)
-            for fr in frames:
-                if (fr.sysid, fr.compid) != own:
-                    self._dispatch(fr.msg)
+            links = [('fc', frames)]
+            if self.telemetry is not None:
+                links.append(('telemetry', self.telemetry.poll()))
+            for name, got in links:
+                for fr in got:
+                    if (fr.sysid, fr.compid) == own:
+                        continue
+                    for obs in self._observers:
+                        obs.on_frame(name, fr)
+                    self._dispatch(fr.msg, name)
 
-    def _dispatch(self, msg):
-        """Publish (or mirror) one decoded FC message."""
+    def _dispatch(self, msg, link='fc'):
+        """Publish (or mirror) one decoded FC message that came on ``link``."""
         if isinstance(msg, codec.Attitude):
             calibrated = (self.fc_heartbeat is None
                           or self.fc_heartbeat.system_status != cv.MAV_STATE_CALIBRATING)
@@ -193,12 +225,16 @@ class BridgeNode(Node):
             self._pub_timing.publish(String(data=json.dumps(cv.timing_dict(msg))))
         elif isinstance(msg, codec.Heartbeat):
             self.fc_heartbeat = msg
-            self._publish_status(msg)
+            self._publish_status(msg, link)
         elif isinstance(msg, codec.ParamValue):
             self._mirror(msg)
         elif isinstance(msg, codec.HilActuatorControls):
             if self.hil:
                 self._on_hil_answer(msg)
+        elif isinstance(msg, codec.Unknown) and msg.name == 'SYS_STATUS':
+            self.fc_sys_status = msg
+        elif isinstance(msg, codec.Unknown) and msg.name == 'COMMAND_ACK' and msg.fields:
+            self.last_command_ack = {k: int(msg.fields[k]) for k in ('command', 'result')}
         else:
             text = cv.statustext(msg)
             if text is not None:
@@ -208,10 +244,11 @@ class BridgeNode(Node):
         hb = self.fc_heartbeat
         return hb is not None and bool(hb.base_mode & cv.MODE_FLAG_SAFETY_ARMED)
 
-    def _publish_status(self, hb):
-        status = cv.status_dict(hb)
-        status.update(connected=self.link.connected(), timing=dict(self.timing),
-                      statustext=self.last_statustext, fc_params=len(self.link.params),
+    def _publish_status(self, hb, link):
+        status = cv.status_dict(hb, self.fc_sys_status)
+        status.update(link=link, connected=self.link.connected(), timing=dict(self.timing),
+                      statustext=self.last_statustext, command_ack=self.last_command_ack,
+                      fc_params=len(self.link.params),
                       hil_sent=self.hil_sent, hil_answers=self.hil_answers,
                       hil_unmatched=self.hil_unmatched, hil_resends=self.hil_resends)
         self._pub_status.publish(String(data=json.dumps(status)))
@@ -297,7 +334,7 @@ class BridgeNode(Node):
         out = cv.rc_override_from_input(msg, self.link.config.target_system,
                                         self.link.config.target_component)
         if out is not None:
-            self._send(out)
+            self.send(out)
 
     def _on_setpoint(self, msg):
         with self._lock:
@@ -310,9 +347,10 @@ class BridgeNode(Node):
                 'setpoint not forwarded: FC receiver gains RC_GAIN_* not known yet (or a '
                 'non-finite setpoint)', throttle_duration_sec=2.0)
             return
-        self._send(out)
+        self.send(out)
 
-    def _send(self, msg):
+    def send(self, msg):
+        """Send one message to the FC on ``port``; True if it was written."""
         with self._lock:
             ok = self.link.send(msg)
         if ok:
@@ -328,6 +366,9 @@ class BridgeNode(Node):
 
     def _on_imu(self, msg):
         """One HIL_SENSOR per IMU sample; a repeated sample gets the cached answer again."""
+        for obs in self._observers:
+            if not obs.hil_sample(msg):
+                return  # withheld (an observer's fault injection)
         usec = cv.stamp_usec(msg.header.stamp)
         if usec in self._hil_stamps:
             if self._hil_last is not None and self._hil_last[0] == usec:
@@ -340,10 +381,14 @@ class BridgeNode(Node):
             self._hil_stamps.popitem(last=False)
         hs = cv.hil_sensor(msg, self._mag, self._baro, self._mag_new, self._baro_new)
         self._mag_new = self._baro_new = False
-        if self._send(hs):
+        if self.send(hs):
             self.hil_sent += 1
+            for obs in self._observers:
+                obs.on_hil_sent(usec)
 
     def _on_hil_answer(self, hac):
+        for obs in self._observers:
+            obs.on_hil_answer(hac)
         stamp = self._hil_stamps.get(hac.time_usec)
         if stamp is None:
             self.hil_unmatched += 1
@@ -354,9 +399,11 @@ class BridgeNode(Node):
         self._pub_cmd.publish(cmd)
 
     def destroy_node(self):
-        """Close the port, then destroy the node."""
+        """Close the ports, then destroy the node."""
         with self._lock:
             self.link.close()
+            if self.telemetry is not None:
+                self.telemetry.close()
         return super().destroy_node()
 
 

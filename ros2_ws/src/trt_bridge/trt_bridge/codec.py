@@ -6,9 +6,8 @@ pymavlink's ``common`` tables) and only then hands the verified payload to pymav
 per-message layout tables to unpack.  The decoder never raises on any input and never waits on
 bytes it can prove it does not need (see :class:`StreamDecoder` for the exact rules).
 
-Units follow MAVLink's ``common.xml`` unless a docstring says otherwise.  Attitude angles are
-carried as the firmware sends them: Euler angles of the thesis convention
-``C_b^n = Rx(phi) Ry(theta) Rz(psi)`` (eq. 3.2), not ROS's ZYX; this module does not convert.
+Units and frames follow MAVLink's ``common.xml`` (FRD body, NED world, ZYX Euler angles); this
+module does not convert: :mod:`trt_bridge.frames` turns them into the project's.
 """
 from __future__ import annotations
 
@@ -82,8 +81,8 @@ class Heartbeat:
     """HEARTBEAT (#0): liveness and mode of a MAVLink system, sent at 1 Hz by each side.
 
     ``type`` is MAV_TYPE (TRICOPTER = 15 for the FC, GCS = 6 for us), ``autopilot`` MAV_AUTOPILOT,
-    ``base_mode`` MAV_MODE_FLAG bits (armed = 128), ``custom_mode`` firmware-specific,
-    ``system_status`` MAV_STATE.
+    ``base_mode`` MAV_MODE_FLAG bits (armed = 128), ``custom_mode`` the flight mode (the FC:
+    ArduCopter's numbers, 0 STABILIZE, 9 LAND in its failsafe), ``system_status`` MAV_STATE.
     """
 
     MSG_ID: ClassVar[int] = _mav.MAVLINK_MSG_ID_HEARTBEAT
@@ -105,11 +104,11 @@ class Heartbeat:
 
 @dataclass(frozen=True)
 class Attitude:
-    """ATTITUDE (#30): the firmware's attitude estimate, 150 Hz.
+    """ATTITUDE (#30): the firmware's attitude estimate, 150 Hz, in MAVLink's frames.
 
-    ``roll``, ``pitch``, ``yaw`` [rad] are phi, theta, psi of the thesis convention
-    ``C = Rx(phi) Ry(theta) Rz(psi)`` (eq. 3.2), NOT MAVLink's usual ZYX; ``rollspeed``,
-    ``pitchspeed``, ``yawspeed`` [rad/s] are the body rates p, q, r. ``time_boot_ms`` [ms].
+    ``roll``, ``pitch``, ``yaw`` [rad]: ZYX Euler angles of the FRD body -> NED world rotation
+    (nose up, right wing down, clockwise positive); ``rollspeed``, ``pitchspeed``, ``yawspeed``
+    [rad/s]: FRD body rates. ``time_boot_ms`` [ms]. :mod:`trt_bridge.frames` converts.
     """
 
     MSG_ID: ClassVar[int] = _mav.MAVLINK_MSG_ID_ATTITUDE

@@ -3,12 +3,16 @@
 The MAVLink side is :mod:`trt_bridge.codec`'s dataclasses; the ROS side trt_msgs, sensor_msgs and
 std_msgs.  Frames and signs as docs/CONVENTIONS.md and firmware/README.md:
 
-- ATTITUDE carries the thesis Euler angles ``C_b^n = Rx(phi) Ry(theta) Rz(psi)`` (eq. 3.2) in
-  body FLU, not MAVLink's NED ZYX; they go to ``trt_msgs/Attitude`` unchanged, with the
+- ATTITUDE is MAVLink's: ZYX Euler angles of the FRD -> NED rotation and FRD body rates; they
+  go to ``trt_msgs/Attitude`` as the thesis Euler angles ``C_b^n = Rx(phi) Ry(theta) Rz(psi)``
+  (eq. 3.2, FLU body, ENU world) and FLU rates through :mod:`trt_bridge.frames`, with the
   quaternion of the same rotation (``trt_sim.rotations.quat_from_euler``).
 - HIL_SENSOR is MAVLink FRD: a body-FLU vector ``(x, y, z)`` of sensor_msgs is sent as
   ``(x, -y, -z)`` (the firmware converts back).  Magnetic field tesla -> gauss (x 1e4),
   pressure Pa -> hPa (x 0.01).
+- HEARTBEAT: ``custom_mode`` is the flight mode (ArduCopter's numbers: 0 STABILIZE, 9 LAND =
+  the failsafe), armed is base_mode's SAFETY_ARMED; SYS_STATUS carries the sensor health, the
+  loop load, the reset cause (errors_count1) and the failsafe cause (errors_count2).
 - SERVO_OUTPUT_RAW holds the pulse widths [us] of ESC 1..3 (channels 1..3) and servo 1..3
   (channels 4..6), ``us = 1000 + counts // 16`` (16,000 timer counts per ms; the firmware's
   ``1000 + counts / 16`` in integer arithmetic).  Counts come from the thrust
@@ -25,7 +29,8 @@ from dataclasses import dataclass
 
 from std_msgs.msg import UInt16MultiArray
 
-from trt_bridge import codec
+from trt_bridge import codec, frames
+from trt_bridge.frames import flu_to_frd
 from trt_msgs.msg import ActuatorCommand, Attitude, LinkStats, RcInput
 from trt_sim.conversions import (
     STICK_CHANNELS,
@@ -55,8 +60,15 @@ MODE_FLAG_HIL_ENABLED = 32
 MAV_STATE = ('UNINIT', 'BOOT', 'CALIBRATING', 'STANDBY', 'ACTIVE', 'CRITICAL', 'EMERGENCY',
              'POWEROFF', 'FLIGHT_TERMINATION')
 MAV_STATE_CALIBRATING = 2
-FC_STATES = {0: 'disarmed', 1: 'armed', 2: 'failsafe'}  # HEARTBEAT custom_mode bits 0-7
-RESET_CAUSES = ((1, 'power'), (2, 'external'), (4, 'brownout'), (8, 'watchdog'))  # bits 8-15
+FC_MODES = {0: 'STABILIZE', 9: 'LAND'}     # HEARTBEAT custom_mode (ArduCopter's numbers)
+FC_MODE_FAILSAFE = 9
+FC_STATE_CODES = {'disarmed': 0, 'armed': 1, 'failsafe': 2}  # HIL_ACTUATOR_CONTROLS controls[6]
+RESET_CAUSES = ((1, 'power'), (2, 'external'), (4, 'brownout'), (8, 'watchdog'))  # errors_count1
+FAILSAFE_CAUSES = ((1, 'rc_lost'), (2, 'sensors_lost'))                           # errors_count2
+SENSOR_BITS = ((0x1, 'gyro'), (0x2, 'accel'), (0x4, 'mag'), (0x8, 'baro'),
+               (0x400, 'rate_control'), (0x800, 'attitude_stabilization'),
+               (0x8000, 'motor_outputs'), (0x10000, 'rc_receiver'), (0x200000, 'ahrs'),
+               (0x10000000, 'prearm_check'))   # MAV_SYS_STATUS_SENSOR bits the FC reports
 SEVERITY = ('EMERGENCY', 'ALERT', 'CRITICAL', 'ERROR', 'WARNING', 'NOTICE', 'INFO', 'DEBUG')
 
 # ISA troposphere, for HIL_SENSOR.pressure_alt / temperature from a pressure alone.
@@ -187,12 +199,22 @@ def servo_output_to_u(msg, s):
 
 # ------------------------------------------------------------------ FC -> ROS
 def attitude_msg(att, t_ns, calibrated=True):
-    """``trt_msgs/Attitude`` from ATTITUDE (thesis Euler angles [rad], body rates [rad/s])."""
-    q = quat_from_euler(att.roll, att.pitch, att.yaw)
+    """``trt_msgs/Attitude`` (thesis Euler angles [rad], FLU rates [rad/s]) from ATTITUDE.
+
+    ATTITUDE is MAVLink's (ZYX angles of FRD -> NED, FRD rates): :mod:`trt_bridge.frames`.
+    """
+    euler = frames.attitude_from_mavlink(att.roll, att.pitch, att.yaw)
+    q = quat_from_euler(*euler)
+    rates = frames.rates_from_mavlink(att.rollspeed, att.pitchspeed, att.yawspeed)
     return Attitude(header=header(t_ns, BODY_FRAME), orientation=quaternion(q),
-                    euler=vector3((att.roll, att.pitch, att.yaw)),
-                    angular_velocity=vector3((att.rollspeed, att.pitchspeed, att.yawspeed)),
+                    euler=vector3(euler), angular_velocity=vector3(rates),
                     calibrated=bool(calibrated), dropped_samples=0)
+
+
+def attitude_from_thesis(t_ms, euler, rates):
+    """``codec.Attitude`` (MAVLink's frames) of thesis Euler angles and FLU rates (rad, rad/s)."""
+    return codec.Attitude(int(t_ms), *frames.attitude_to_mavlink(*euler),
+                          *frames.rates_to_mavlink(*rates))
 
 
 def actuator_command_msg(t_ns, thrust, tilt, armed):
@@ -250,26 +272,63 @@ def timing_dict(nvi):
             'us': int(nvi.value) / 16.0}
 
 
-def status_dict(hb):
-    """The FC HEARTBEAT decoded for ``/trt/fc/status`` (a JSON object).
+def fc_state(hb):
+    """``'disarmed'``, ``'armed'`` or ``'failsafe'`` of an FC HEARTBEAT (mode and armed flag)."""
+    if hb.custom_mode == FC_MODE_FAILSAFE:
+        return 'failsafe'
+    return 'armed' if hb.base_mode & MODE_FLAG_SAFETY_ARMED else 'disarmed'
 
-    ``base_mode`` bits by MAV_MODE_FLAG name, ``system_status`` by MAV_STATE name, and the TRT
-    ``custom_mode``: bits 0-7 the FC state (disarmed/armed/failsafe), bits 8-15 the reset
-    cause flags (firmware hal_wdt.h).
+
+def status_dict(hb, sys_status=None):
+    """The FC HEARTBEAT (and its last SYS_STATUS) decoded for ``/trt/fc/status`` (JSON).
+
+    ``base_mode`` bits by MAV_MODE_FLAG name, ``system_status`` by MAV_STATE name, the flight
+    mode (``custom_mode``) by name and the state (:func:`fc_state`); from SYS_STATUS (a
+    ``codec.Unknown`` with fields) the sensor bits by name, the load, the reset and failsafe
+    causes and the rejected-sample counters (:func:`sys_status_dict`).
     """
-    state = hb.custom_mode & 0xFF
-    cause = (hb.custom_mode >> 8) & 0xFF
     st = hb.system_status
-    return {
+    out = {
         'type': hb.type, 'autopilot': hb.autopilot, 'base_mode': hb.base_mode,
         'mode_flags': [name for bit, name in MODE_FLAGS if hb.base_mode & bit],
         'armed': bool(hb.base_mode & MODE_FLAG_SAFETY_ARMED),
         'hil': bool(hb.base_mode & MODE_FLAG_HIL_ENABLED),
-        'custom_mode': hb.custom_mode, 'state': FC_STATES.get(state, f'unknown({state})'),
-        'reset_cause': cause, 'reset_flags': [name for bit, name in RESET_CAUSES if cause & bit],
-        'system_status': st,
+        'custom_mode': hb.custom_mode,
+        'mode': FC_MODES.get(hb.custom_mode, f'unknown({hb.custom_mode})'),
+        'state': fc_state(hb), 'system_status': st,
         'system_status_name': MAV_STATE[st] if 0 <= st < len(MAV_STATE) else f'unknown({st})',
         'mavlink_version': hb.mavlink_version,
+    }
+    if sys_status is not None:
+        out.update(sys_status_dict(sys_status))
+    return out
+
+
+def _bits(value, table):
+    return [name for bit, name in table if value & bit]
+
+
+def sys_status_dict(msg):
+    """SYS_STATUS (``codec.Unknown`` with fields) as a dict; {} for anything else.
+
+    ``sensors_present``, ``sensors_enabled``, ``sensors_healthy`` (names of
+    :data:`SENSOR_BITS`), ``load`` [0..1] (the loop's largest busy time per 300 Hz period),
+    ``reset_cause`` / ``reset_flags`` (errors_count1), ``failsafe_cause`` (errors_count2),
+    ``rejected_samples`` {value, time} (errors_count3, errors_count4), ``rx_errors``
+    (errors_comm: frames the FC's parser rejected).
+    """
+    if not isinstance(msg, codec.Unknown) or msg.name != 'SYS_STATUS' or not msg.fields:
+        return {}
+    f = msg.fields
+    return {
+        'sensors_present': _bits(f['onboard_control_sensors_present'], SENSOR_BITS),
+        'sensors_enabled': _bits(f['onboard_control_sensors_enabled'], SENSOR_BITS),
+        'sensors_healthy': _bits(f['onboard_control_sensors_health'], SENSOR_BITS),
+        'load': f['load'] / 1000.0, 'reset_cause': f['errors_count1'],
+        'reset_flags': _bits(f['errors_count1'], RESET_CAUSES),
+        'failsafe_cause': _bits(f['errors_count2'], FAILSAFE_CAUSES),
+        'rejected_samples': {'value': f['errors_count3'], 'time': f['errors_count4']},
+        'rx_errors': f['errors_comm'],
     }
 
 
@@ -365,11 +424,6 @@ def rc_override_from_setpoint(sp, gains, tilt_limit, target_system=codec.FC_SYSI
             chans.append(int(round(1500 + 500 * min(max(x, -1.0), 1.0))))
     chans.append(2000 if sp.altitude_hold else 1000)
     return _override(chans, target_system, target_component)
-
-
-def flu_to_frd(v):
-    """Body FLU (REP 103) vector -> MAVLink body FRD: ``(x, -y, -z)``."""
-    return (float(v[0]), -float(v[1]), -float(v[2]))
 
 
 def isa_altitude(p_pa):

@@ -2,13 +2,15 @@
 
 :class:`FakeFC` mirrors firmware/src/app/link.c at the message level: sysid 1, compid 1; a
 ``loop_hz`` (300 Hz) loop whose slot schedule sends HEARTBEAT at 1 Hz (type TRICOPTER,
-custom_mode = state | reset cause << 8), ATTITUDE at 150 Hz, SERVO_OUTPUT_RAW and RC_CHANNELS at
-10 Hz, NAMED_VALUE_INT ``LOOP_CYC``/``CTRL_CYC``/``EST_CYC``/``OVERRUN`` at 2 Hz and one
-PARAM_VALUE per loop while a list is requested.  It answers PARAM_REQUEST_LIST/READ and
-PARAM_SET (NaN, inf and out-of-range values are refused: STATUSTEXT, and the PARAM_VALUE echo
-carries the old value), takes RC_CHANNELS_OVERRIDE (channels 1..4 in 800..2200 us) into the
-RC_CHANNELS it reports, and answers each HIL_SENSOR (FRD, converted to FLU) with a
-HIL_ACTUATOR_CONTROLS echoing ``time_usec`` and ``u = hil_law(acc, gyro)``.
+custom_mode = the flight mode, 0 STABILIZE), SYS_STATUS at 1 Hz (errors_count1 = reset cause),
+ATTITUDE at 150 Hz (MAVLink's frames, from :attr:`FakeFC.attitude` in the thesis's),
+SERVO_OUTPUT_RAW and RC_CHANNELS at 10 Hz, NAMED_VALUE_INT ``LOOP_CYC``/``CTRL_CYC``/
+``EST_CYC``/``OVERRUN`` at 2 Hz and one PARAM_VALUE per loop while a list is requested.  It
+answers PARAM_REQUEST_LIST/READ and PARAM_SET (NaN, inf and out-of-range values are refused:
+STATUSTEXT, and the PARAM_VALUE echo carries the old value), takes RC_CHANNELS_OVERRIDE
+(channels 1..4 in 800..2200 us) into the RC_CHANNELS it reports, and answers each HIL_SENSOR
+(FRD, converted to FLU) with a HIL_ACTUATOR_CONTROLS echoing ``time_usec`` and
+``u = hil_law(acc, gyro)``.
 
 It is transport-free: :meth:`FakeFC.receive` takes bytes, :meth:`FakeFC.tick` returns the bytes
 due at a time [s].  :class:`FdRunner` drives one on a file descriptor (a pty master, see
@@ -32,6 +34,7 @@ from trt_bridge import conversions as cv
 G = 9.80665
 HOVER_THRUST = 1.22 * G / 3.0  # [N] per motor (thesis mass, eq. 3.5)
 STATUSTEXT_ID = 253
+SYS_STATUS_ID = 1
 MAV_SEVERITY_WARNING = 4
 
 
@@ -63,7 +66,8 @@ def trivial_law(acc: Sequence[float], gyro: Sequence[float]) -> tuple[float, ...
 class FakeFC:
     """Message-level model of the TRT firmware's link (see the module docstring).
 
-    State a test may set: ``attitude`` (phi, theta, psi [rad], p, q, r [rad/s]), ``u`` (the
+    State a test may set: ``attitude`` (thesis phi, theta, psi [rad], FLU p, q, r [rad/s]),
+    ``u`` (the
     outputs SERVO_OUTPUT_RAW reports, N and rad), ``rc_us`` (8 pulses [us]), ``armed``,
     ``timing`` (NAMED_VALUE_INT name -> value).  Observable: ``params``, ``received`` (message
     class name -> count), ``last`` (class name -> last message), ``hil``, ``hil_sensors``.
@@ -130,7 +134,14 @@ class FakeFC:
             mode |= cv.MODE_FLAG_HIL_ENABLED
         status = 4 if self.armed else 3  # ACTIVE / STANDBY
         self._send(codec.Heartbeat(codec.MAV_TYPE_TRICOPTER, codec.MAV_AUTOPILOT_GENERIC, mode,
-                                   self._state() | (self.reset_cause << 8), status, 3))
+                                   0, status, 3))
+
+    def _sys_status(self) -> None:
+        """SYS_STATUS: gyro, accelerometer, RC present and healthy; the reset cause."""
+        bits = 0x1 | 0x2 | 0x10000
+        payload = struct.pack('<IIIHHhHHHHHHb', bits, bits, bits, 0, 0xFFFF, -1, 0, 0,
+                              self.reset_cause, 0, 0, 0, -1)
+        self._send(codec.Unknown(SYS_STATUS_ID, payload))
 
     def _telemetry(self, loop: int) -> None:
         """One firmware loop's share of telemetry (link.c ``link_telemetry``)."""
@@ -138,8 +149,10 @@ class FakeFC:
         ms = loop * 1000 // self.loop_hz
         if slot == 0:
             self._heartbeat()
+        if slot == 25:
+            self._sys_status()
         if loop % 2 == 0:
-            self._send(codec.Attitude(ms, *self.attitude))
+            self._send(cv.attitude_from_thesis(ms, self.attitude[:3], self.attitude[3:]))
         if slot % 30 == 5:
             self._send(cv.u_to_servo_output(self.u, self.scaling, ms * 1000))
         if slot % 30 == 15:

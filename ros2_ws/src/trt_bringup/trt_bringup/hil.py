@@ -11,8 +11,11 @@ Python estimator/controller/mapper replaced by the firmware:
   at 16 MHz, paced by the plant (the MCU may run at most 2.5 control periods past the time of
   the last HIL_SENSOR, or finish answering it; real time after 0.25 s of wall time without
   one), and exposes UART1 as a pty (a stable symlink in a temporary directory
-  points to it) and UART0 telemetry as a second pty, read here by :class:`TelemetryTap`
-  (loop cycle counts, STATUSTEXT, HEARTBEAT state).
+  points to it) and UART0 telemetry as a second pty, the bridge's ``telemetry_port``: the
+  firmware's own view of the flight (ATTITUDE, SERVO_OUTPUT_RAW, RC_CHANNELS, the loop timing,
+  HEARTBEAT, SYS_STATUS) goes to ``/trt/fc/*`` and into the bag; :class:`TelemetryTap`, an
+  observer of the bridge, keeps the facts of the summary (loop cycle counts, STATUSTEXT,
+  state changes).
 * Lockstep: the plant advances a period only when the firmware's answer for it arrives, so the
   run does not depend on simavr's speed (only the wall time does).
 * Pre-flight (before the plant starts): the bridge connects, downloads the FC's parameters and
@@ -37,8 +40,9 @@ import signal
 import struct
 import subprocess
 import tempfile
-import threading
 import time
+
+from trt_bridge.observer import BridgeObserver
 
 HIL_BAUD = 1_000_000
 HIL_HOLD_S = 1.5          # [s] plant hold: calibration (0.33 s) + arming + throttle-up
@@ -50,7 +54,7 @@ LOOP_HZ = 300.0
 LINK_BYTES_PER_PERIOD = HIL_BAUD / 10.0 / LOOP_HZ   # 333 B each way (8N1: 10 bits a byte)
 MAV_CMD_COMPONENT_ARM_DISARM = 400
 MSG_COMMAND_LONG = 76
-STATE_NAMES = {0: 'disarmed', 1: 'armed', 2: 'failsafe'}
+STATE_NAMES = {0: 'disarmed', 1: 'armed', 2: 'failsafe'}  # HIL_ACTUATOR_CONTROLS controls[6]
 
 
 def firmware_dir():
@@ -174,64 +178,44 @@ def overruns_at(series):
     return out
 
 
-class TelemetryTap(threading.Thread):
-    """Reads UART0 telemetry (115200 baud pty) in a thread: cycle counts, STATUSTEXT, state."""
+class TelemetryTap(BridgeObserver):
+    """The firmware's UART0 telemetry as the bridge reads it: cycle counts, STATUSTEXT, state."""
 
-    def __init__(self, path):
-        super().__init__(daemon=True, name='trt-hil-telemetry')
-        self.path = str(path)
+    def __init__(self):
         self.cycles = {}            # name -> max value seen
         self.cycles_last = {}
         self.series = []            # (time_boot_ms, name, value): every report, in order
         self.statustexts = []
-        self.states = []            # (time_boot_ms, state) on change
+        self.states = []            # (time_boot_ms, state name) on change, from HEARTBEAT
         self.frames = 0
-        self._halt = threading.Event()
+        self._t_ms = 0
 
-    def run(self):
-        """Decode frames until :meth:`close`."""
-        import serial
-
+    def on_frame(self, link, frame):
+        """Keep what the summary reports from a telemetry frame."""
         from trt_bridge import codec
         from trt_bridge import conversions as cv
 
-        try:
-            port = serial.serial_for_url(self.path, baudrate=115200, timeout=0.05)
-        except (OSError, ValueError):
+        if link != 'telemetry':
             return
-        dec = codec.StreamDecoder()
-        t_ms = 0
-        with port:
-            while not self._halt.is_set():
-                try:
-                    data = port.read(4096)
-                except (OSError, ValueError):
-                    break
-                for fr in dec.feed(data) if data else ():
-                    self.frames += 1
-                    m = fr.msg
-                    if isinstance(m, codec.NamedValueInt):
-                        t_ms = m.time_boot_ms
-                        self.cycles_last[m.name] = int(m.value)
-                        self.cycles[m.name] = max(self.cycles.get(m.name, 0), int(m.value))
-                        self.series.append((t_ms, m.name, int(m.value)))
-                    elif isinstance(m, codec.Heartbeat):
-                        st = int(m.custom_mode) & 0xFF
-                        if not self.states or self.states[-1][1] != st:
-                            self.states.append((t_ms, st))
-                    else:
-                        st = cv.statustext(m)
-                        if st is not None:
-                            self.statustexts.append(st[1])
-
-    def close(self):
-        """Stop the thread."""
-        self._halt.set()
-        self.join(timeout=2.0)
+        self.frames += 1
+        m = frame.msg
+        if isinstance(m, codec.NamedValueInt):
+            self._t_ms = m.time_boot_ms
+            self.cycles_last[m.name] = int(m.value)
+            self.cycles[m.name] = max(self.cycles.get(m.name, 0), int(m.value))
+            self.series.append((self._t_ms, m.name, int(m.value)))
+        elif isinstance(m, codec.Heartbeat):
+            st = cv.fc_state(m)
+            if not self.states or self.states[-1][1] != st:
+                self.states.append((self._t_ms, st))
+        else:
+            st = cv.statustext(m)
+            if st is not None:
+                self.statustexts.append(st[1])
 
 
-class HilMonitor:
-    """Instruments the bridge: round trips, firmware states per answer, faults (no rclpy)."""
+class HilMonitor(BridgeObserver):
+    """Watches the bridge: round trips, firmware states per answer, faults (no rclpy)."""
 
     def __init__(self, bridge):
         self.bridge = bridge
@@ -242,34 +226,31 @@ class HilMonitor:
         self.block_until = 0.0
         self.blocked = 0
         self.bytes_at_first = None  # (rx, tx, answers) at the first armed answer
-        on_imu, on_answer = bridge._on_imu, bridge._on_hil_answer
+        bridge.add_observer(self)
 
-        def imu(msg):
-            if time.monotonic() < self.block_until:
-                self.blocked += 1
-                return                  # the bridge "stops": no HIL_SENSOR for the firmware
-            from trt_bridge.conversions import stamp_usec
+    def hil_sample(self, msg):
+        """Withhold the samples of a "no HIL frames" fault (the bridge "stops")."""
+        if time.monotonic() < self.block_until:
+            self.blocked += 1
+            return False
+        return True
 
-            self.sent.setdefault(stamp_usec(msg.header.stamp), time.perf_counter())
-            on_imu(msg)
+    def on_hil_sent(self, time_usec):
+        """Start a round trip at the first write of a sample."""
+        self.sent.setdefault(time_usec, time.perf_counter())
 
-        def answer(hac):
-            t0 = self.sent.pop(hac.time_usec, None)
-            if t0 is not None:
-                self.rtt.append(time.perf_counter() - t0)
-            self.answers += 1
-            st = int(round(hac.controls[6])) if len(hac.controls) > 6 else -1
-            if not self.states or self.states[-1][1] != st:
-                self.states.append((hac.time_usec * 1e-6, st))
-            if self.bytes_at_first is None and st == 1:
-                self.bytes_at_first = (bridge.link.rx_bytes, bridge.link.tx_bytes, self.answers)
-            on_answer(hac)
-
-        bridge._on_imu = imu
-        bridge._on_hil_answer = answer
-        for sub in bridge.subscriptions:          # the subscription holds the bound method
-            if sub.topic_name == '/trt/imu':
-                sub.callback = imu
+    def on_hil_answer(self, hac):
+        """End its round trip; note the firmware's state (``controls[6]``) on change."""
+        t0 = self.sent.pop(hac.time_usec, None)
+        if t0 is not None:
+            self.rtt.append(time.perf_counter() - t0)
+        self.answers += 1
+        st = int(round(hac.controls[6])) if len(hac.controls) > 6 else -1
+        if not self.states or self.states[-1][1] != st:
+            self.states.append((hac.time_usec * 1e-6, st))
+        if self.bytes_at_first is None and st == 1:
+            link = self.bridge.link
+            self.bytes_at_first = (link.rx_bytes, link.tx_bytes, self.answers)
 
     def stop_hil_for(self, wall_s):
         """Drop every IMU sample for ``wall_s`` [s] of wall time (no HIL frames reach the FC)."""
@@ -312,12 +293,14 @@ def hil_params_hook(params, ideal_sensors=False):
     params['pilot']['output'] = 'setpoint'
 
 
-def make_stack(harness, state, faults=None, connect_timeout_s=30.0):
+def make_stack(harness, state, faults=None, connect_timeout_s=30.0, tap=None):
     """The ``stack(ctx, params)`` for ``fly``: bridge (HIL) + transmitter, after pre-flight.
 
     ``state`` (dict) receives ``bridge``, ``monitor``, ``transmitter``. ``faults``: optional dict
     with ``unplug_at_s`` (pull the UART1 pty at that sim time), ``hil_gap`` ``(t_s, wall_s)``
     (no HIL frames for wall_s), ``rc_drop`` ``(t0, t1)`` (no RC frames in that sim window).
+    ``tap``: a :class:`TelemetryTap`; the bridge then also reads the harness's UART0 pty
+    (``telemetry_port``) and the tap watches it.
     """
     faults = dict(faults or {})
 
@@ -329,10 +312,15 @@ def make_stack(harness, state, faults=None, connect_timeout_s=30.0):
         from trt_bridge.bridge_node import BridgeNode
         from trt_bridge.hil_node import HilTransmitterNode
 
-        bridge = BridgeNode(context=ctx, parameter_overrides=[
+        overrides = [
             Parameter('port', value=str(harness.link)), Parameter('baud', value=HIL_BAUD),
             Parameter('hil', value=True), Parameter('forward', value='rc'),
-            Parameter('use_sim_time', value=True)])
+            Parameter('use_sim_time', value=True)]
+        if tap is not None:
+            overrides.append(Parameter('telemetry_port', value=str(harness.tel_link)))
+        bridge = BridgeNode(context=ctx, parameter_overrides=overrides)
+        if tap is not None:
+            bridge.add_observer(tap)
         ex = SingleThreadedExecutor(context=ctx)
         ex.add_node(bridge)
         deadline = time.monotonic() + connect_timeout_s
@@ -361,7 +349,7 @@ def make_stack(harness, state, faults=None, connect_timeout_s=30.0):
             events.append((float(t_gap), lambda: monitor.stop_hil_for(wall)))
         tx = HilTransmitterNode(
             gains, bridge.scaling.tilt_limit,
-            arm=lambda: bridge._send(arm_command_frame(True)),
+            arm=lambda: bridge.send(arm_command_frame(True)),
             arm_at_s=HIL_ARM_AT_S, throttle_up_s=HIL_THROTTLE_UP_S, events=events,
             rc_drop=faults.get('rc_drop'), context=ctx)
         state.update(bridge=bridge, monitor=monitor, transmitter=tx, gains=gains)
@@ -392,24 +380,17 @@ def hil(scenario, out_dir=None, seed=0, ideal_sensors=False, duration=None, prog
     state = {}
     t_start = time.monotonic()
     harness = Harness(elf, exe, telemetry=telemetry)
-    tap = None
+    tap = TelemetryTap() if telemetry and harness.ptys.get('telemetry') else None
     try:
-        if telemetry and harness.ptys.get('telemetry'):
-            tap = TelemetryTap(harness.ptys['telemetry'])
-            tap.start()
         summary = fly_mod.fly(
             scenario, out_dir=out_dir, seed=seed, ideal_sensors=ideal_sensors,
             effects=effects, progress=progress, duration=duration,
-            stack=make_stack(harness, state, faults),
+            stack=make_stack(harness, state, faults, tap=tap),
             params_hook=lambda p: hil_params_hook(p, ideal_sensors))
         facts = state['monitor'].facts() if 'monitor' in state else {}
         tx = state.get('transmitter')
     finally:
-        try:
-            if tap is not None:
-                tap.close()
-        finally:
-            exit_line = harness.stop()
+        exit_line = harness.stop()
     facts.update({
         'elf': str(elf), 'harness': str(exe), 'pty': harness.pty,
         'harness_exit': [ln for ln in exit_line.splitlines() if ln.startswith('trt_hil:')],
@@ -427,7 +408,7 @@ def hil(scenario, out_dir=None, seed=0, ideal_sensors=False, duration=None, prog
                                     'over_budget': over_budget(tap.series, int(16e6 / LOOP_HZ)),
                                     'overruns_at': overruns_at(tap.series)}
         facts['telemetry'] = {'frames': tap.frames, 'statustexts': tap.statustexts[-50:],
-                              'states': [[t, STATE_NAMES.get(s, str(s))] for t, s in tap.states]}
+                              'states': [[t, s] for t, s in tap.states]}
     summary['hil'] = facts
     out = pathlib.Path(summary['out_dir'])
     import json

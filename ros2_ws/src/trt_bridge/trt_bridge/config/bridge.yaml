@@ -17,3 +17,6 @@ bridge:
     servo_sign: [-1.0, 1.0, -1.0]  # -, servo mounting signs s1..s3 of eq. 2.3 (firmware
                                 #   include/trt_config.h: servos 1 and 3 mirror-mounted)
     vehicle_config: ''          # trt_sim vehicle YAML for eq. 2.2 / 2.3; '' = trt_sim's default
+    telemetry_port: ''          # pyserial URL of a second FC port read for telemetry (HIL: the
+                                #   UART0 pty beside UART1); '' = none
+    telemetry_baud: 115200      # baud of telemetry_port
