@@ -24,6 +24,8 @@ HOVER_S = 20.0
 UNPLUG_AT = 20.5
 GAP_AT, GAP_WALL = 21.5, 1.0
 RC_DROP = (22.5, 24.0)
+FC_TOPICS = ['/trt/fc/actuator_output', '/trt/fc/actuator_output_raw', '/trt/fc/attitude',
+             '/trt/fc/rc', '/trt/fc/status', '/trt/fc/timing']
 
 
 @pytest.fixture(scope='module')
@@ -85,10 +87,22 @@ def test_hil_hover_holds_attitude(hover_run):
         assert (out / f).exists(), f
     assert summary['sim_time_s'] == pytest.approx(RC_DROP[1], abs=0.01)
     assert not os.path.exists(summary['hil']['pty'] + '-no') and summary['hil']['harness_exit']
-    # the bag holds all of it, the bridge's own topics (outside the recorder's list) too
+    # the bag holds all of it, the bridge's own topics (outside the recorder's list) too: the
+    # firmware's view of the flight from its UART0 telemetry (the bridge's telemetry_port)
     assert summary['complete'], summary['warnings']
     run = summary['run']
-    assert run['published']['/trt/fc/status'] == run['recorded']['/trt/fc/status'] > 0
+    fc_topics = sorted(t for t in run['published'] if t.startswith('/trt/fc/'))
+    assert fc_topics == FC_TOPICS, fc_topics
+    for t in FC_TOPICS:
+        assert run['published'][t] == run['recorded'][t] > 0, (t, run['published'][t],
+                                                               run['recorded'][t])
+    # the firmware's ATTITUDE (MAVLink FRD/NED, back in thesis angles) follows the truth
+    from trt_bringup import bagio
+
+    att = bagio.read_bag(out / 'bag', topics=['/trt/fc/attitude'])['/trt/fc/attitude']
+    m = att.t <= HOVER_S
+    assert m.sum() > 100
+    assert np.degrees(np.abs(att['euler.x'][m]).max()) < 3.0
 
 
 def test_pty_unplugged_bridge_reconnects(hover_run):
