@@ -780,7 +780,7 @@ static void sys_status(uint8_t chan, link_t *l, const trt_fc_t *fc)
 
 static void autopilot_version(uint8_t chan)
 {
-    static const uint8_t HASH[8] = TRT_GIT_HASH_BYTES;
+    const uint64_t hash = TRT_GIT_HASH64; /* the commit's first 16 hex digits */
     mavlink_autopilot_version_t v;
     memset(&v, 0, sizeof v);
     v.capabilities = MAV_PROTOCOL_CAPABILITY_MAVLINK2 | MAV_PROTOCOL_CAPABILITY_PARAM_FLOAT |
@@ -788,7 +788,7 @@ static void autopilot_version(uint8_t chan)
     v.flight_sw_version = ((uint32_t)TRT_FW_VERSION_MAJOR << 24) |
                           ((uint32_t)TRT_FW_VERSION_MINOR << 16) |
                           ((uint32_t)TRT_FW_VERSION_PATCH << 8) | TRT_FW_VERSION_TYPE;
-    memcpy(v.flight_custom_version, HASH, sizeof HASH);
+    memcpy(v.flight_custom_version, &hash, sizeof hash); /* little-endian, as PX4 */
     SEND(chan, AUTOPILOT_VERSION, &v);
 }
 
