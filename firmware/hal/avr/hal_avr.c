@@ -96,14 +96,30 @@ uint16_t hal_cycles(void)
 
 uint32_t hal_cycles32(void)
 {
-    /* call with interrupts enabled (main loop): the overflow ISR runs at the next instruction
-     * boundary after TCNT1 wraps, so a wrap between the reads changes t1_ovf -> read again */
+    /* TCNT1 and the overflow count read together with interrupts off: an overflow that has
+     * happened but whose ISR has not run yet (its TOV1 flag still set) is counted here. And
+     * the count never goes back: simavr (1.6) can drop a Timer1 overflow when OCR1A is written
+     * just before the wrap (hal_loop_wait at the end of a loop), which made the next loop start
+     * 65,536 cycles "before" the previous one ended and counted a false overrun. The loop reads
+     * the counter at least once per period (< 65,536 cycles), so a value below the last one is
+     * such a lost overflow; on the MCU this never fires. */
+    static uint32_t last;
+    uint8_t sreg = SREG;
     uint16_t hi, lo;
-    do {
-        hi = t1_ovf;
-        lo = TCNT1;
-    } while (hi != t1_ovf);
-    return ((uint32_t)hi << 16) | lo;
+    uint32_t v;
+    cli();
+    hi = t1_ovf;
+    lo = TCNT1;
+    if ((TIFR1 & _BV(TOV1)) && lo < 0x8000)
+        hi++;
+    v = ((uint32_t)hi << 16) | lo;
+    if (v < last) {
+        t1_ovf++; /* the lost overflow */
+        v += 65536UL;
+    }
+    last = v;
+    SREG = sreg;
+    return v;
 }
 
 uint8_t hal_loop_wait(uint16_t start, uint16_t period)
