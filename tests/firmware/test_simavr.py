@@ -164,19 +164,8 @@ def test_hil_frame_timeout_failsafe_and_resend_cached(sim, built):
     STATUSTEXT and the next HIL answer.
     """
     core = trt_fw.Core(fixed=built.get('LQR') == 'fixed')
-    cfg = core.cfg()
-    n_cal = int(cfg.gyro_cal_samples)
-    sim.wait_type('HEARTBEAT', chan=0)
+    fc, steps, fw = armed_twin(sim, core, core.cfg(), moving=60)
     level = ([0.0, 0.0, 0.0], [0.0, 0.0, 9.81])
-    steps = [(*level, LOW if k % 6 == 0 else None, 0) for k in range(n_cal)]
-    steps.append((*level, LOW, 1))
-    for k in range(60):
-        steps.append((*motion(k), HOVER if k % 6 == 0 else None, 0))
-    fw, host, states = hil_replay(sim, core, steps, n_cal)
-    assert states[-1] == (1, 1)
-    fc = core.new_fc()  # the host twin, replayed to the same point
-    for gyro, acc, rc, arm in steps:
-        core.fc_step(fc, gyro, acc, rc=rc, arm=arm)
     t_last = 1000 + (len(steps) - 1) * 3333
     # (a) the same sample three times: the same answer, no extra controller steps
     again = [sim.hil_step(t_last, *motion(59)) for _ in range(3)]
@@ -232,21 +221,25 @@ def wait_text(sim, prefix):
     return sim.wait_type('STATUSTEXT', chan=0, cond=lambda m: m.text.startswith(prefix))
 
 
-def armed_twin(sim, core, cfg):
-    """Calibrate and arm the firmware and a host core on the same samples; (host fc, steps)."""
+def armed_twin(sim, core, cfg, moving=30):
+    """Calibrate and arm the firmware and a host core on the same samples, then move them.
+
+    ``moving`` steps of motion after the arming; returns (host fc, the steps, the firmware's
+    outputs).
+    """
     n_cal = int(cfg.gyro_cal_samples)
     sim.wait_type('HEARTBEAT', chan=0)
     level = ([0.0, 0.0, 0.0], [0.0, 0.0, 9.81])
     steps = [(*level, LOW if k % 6 == 0 else None, 0) for k in range(n_cal)]
     steps.append((*level, LOW, 1))
-    for k in range(30):
+    for k in range(moving):
         steps.append((*motion(k), HOVER if k % 6 == 0 else None, 0))
     fw, host, states = hil_replay(sim, core, steps, n_cal)
     assert states[-1] == (1, 1)
-    fc = core.new_fc()
+    fc = core.new_fc()  # the host twin, replayed to the same point
     for gyro, acc, rc, arm in steps:
         core.fc_step(fc, gyro, acc, rc=rc, arm=arm)
-    return fc, len(steps)
+    return fc, steps, fw
 
 
 def test_invalid_hil_samples_are_rejected_and_a_nan_stream_fails_safe(sim, built):
@@ -261,7 +254,8 @@ def test_invalid_hil_samples_are_rejected_and_a_nan_stream_fails_safe(sim, built
     core = trt_fw.Core(fixed=built.get('LQR') == 'fixed')
     cfg = core.cfg()
     timeout = int(cfg.fs_rc_timeout_s * cfg.loop_hz)
-    fc, k = armed_twin(sim, core, cfg)
+    fc, steps, _ = armed_twin(sim, core, cfg)
+    k = len(steps)
 
     def t_us(i):
         return 1000 + i * 3333

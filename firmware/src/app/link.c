@@ -843,9 +843,26 @@ static void arm_refused_text(uint8_t why)
     link_statustext(0, MAV_SEVERITY_WARNING, t);
 }
 
+/* the events with a fixed text, in priority order after ARMED / ARM_REFUSED / FAILSAFE */
+static const struct {
+    uint16_t bit;
+    uint8_t severity;
+    const char *text;
+} EVENT_TEXT[] = {
+    {TRT_EV_DISARM_REFUSED, MAV_SEVERITY_WARNING, "DISARM refused: in flight (force: 21196)"},
+    {TRT_EV_RECOVERED, MAV_SEVERITY_NOTICE, "FAILSAFE cleared: RC and sensors back"},
+    {TRT_EV_LANDED, MAV_SEVERITY_NOTICE, "FAILSAFE: landed"},
+    {TRT_EV_FS_TIMEOUT, MAV_SEVERITY_NOTICE, "FAILSAFE: timeout"},
+    {TRT_EV_DISARMED, MAV_SEVERITY_INFO, "DISARMED"},
+    {LINK_EV_PARAM_RANGE, MAV_SEVERITY_WARNING, "PARAM_SET refused (NaN/range)"},
+    {LINK_EV_PARAM_NAME, MAV_SEVERITY_WARNING, "PARAM_SET refused: no such name"},
+    {LINK_EV_ARM_PARAM, MAV_SEVERITY_WARNING, "ARM_DISARM refused: param1 must be 0 or 1"},
+};
+
 /* one STATUSTEXT for the highest-priority pending event; returns the bits it reported */
 static uint16_t event_text(const link_t *l, const trt_fc_t *fc, uint16_t ev)
 {
+    uint8_t i;
     if (ev & TRT_EV_ARMED) {
         link_statustext(0, MAV_SEVERITY_INFO, "ARMED");
         return TRT_EV_ARMED;
@@ -853,10 +870,6 @@ static uint16_t event_text(const link_t *l, const trt_fc_t *fc, uint16_t ev)
     if (ev & TRT_EV_ARM_REFUSED) {
         arm_refused_text(fc->fsm.refuse);
         return TRT_EV_ARM_REFUSED;
-    }
-    if (ev & TRT_EV_DISARM_REFUSED) {
-        link_statustext(0, MAV_SEVERITY_WARNING, "DISARM refused: in flight (force: 21196)");
-        return TRT_EV_DISARM_REFUSED;
     }
     if (ev & TRT_EV_FAILSAFE) {
         if (!(ev & TRT_EV_SENSOR_LOST))
@@ -867,33 +880,11 @@ static uint16_t event_text(const link_t *l, const trt_fc_t *fc, uint16_t ev)
             link_statustext(0, MAV_SEVERITY_CRITICAL, "FAILSAFE: sensor data lost, descend");
         return TRT_EV_FAILSAFE | TRT_EV_SENSOR_LOST;
     }
-    if (ev & TRT_EV_RECOVERED) {
-        link_statustext(0, MAV_SEVERITY_NOTICE, "FAILSAFE cleared: RC and sensors back");
-        return TRT_EV_RECOVERED;
-    }
-    if (ev & TRT_EV_LANDED) {
-        link_statustext(0, MAV_SEVERITY_NOTICE, "FAILSAFE: landed");
-        return TRT_EV_LANDED;
-    }
-    if (ev & TRT_EV_FS_TIMEOUT) {
-        link_statustext(0, MAV_SEVERITY_NOTICE, "FAILSAFE: timeout");
-        return TRT_EV_FS_TIMEOUT;
-    }
-    if (ev & TRT_EV_DISARMED) {
-        link_statustext(0, MAV_SEVERITY_INFO, "DISARMED");
-        return TRT_EV_DISARMED;
-    }
-    if (ev & LINK_EV_PARAM_RANGE) {
-        link_statustext(0, MAV_SEVERITY_WARNING, "PARAM_SET refused (NaN/range)");
-        return LINK_EV_PARAM_RANGE;
-    }
-    if (ev & LINK_EV_PARAM_NAME) {
-        link_statustext(0, MAV_SEVERITY_WARNING, "PARAM_SET refused: no such name");
-        return LINK_EV_PARAM_NAME;
-    }
-    if (ev & LINK_EV_ARM_PARAM) {
-        link_statustext(0, MAV_SEVERITY_WARNING, "ARM_DISARM refused: param1 must be 0 or 1");
-        return LINK_EV_ARM_PARAM;
+    for (i = 0; i < sizeof EVENT_TEXT / sizeof EVENT_TEXT[0]; i++) {
+        if (ev & EVENT_TEXT[i].bit) {
+            link_statustext(0, EVENT_TEXT[i].severity, EVENT_TEXT[i].text);
+            return EVENT_TEXT[i].bit;
+        }
     }
     return (uint16_t)~0u; /* a stray bit: clear all that is left */
 }
