@@ -76,8 +76,9 @@ def _check_columns(bag, monkeypatch):
         s = slow[topic]
         assert f.fields.keys() == s.fields.keys(), topic
         assert np.array_equal(f.t, s.t) and np.array_equal(f.log_t, s.log_t), topic
-        for key, v in s.fields.items():
-            assert f[key].dtype == v.dtype and np.array_equal(f[key], v), (topic, key)
+        for key, v in s.fields.items():               # (an invalid estimate is NaN)
+            assert f[key].dtype == v.dtype and np.array_equal(
+                f[key], v, equal_nan=v.dtype.kind in 'fc'), (topic, key)
 
 
 def test_realtime_flight_answers_every_sample_and_loses_nothing(domain, tmp_path):
@@ -152,7 +153,7 @@ def test_the_graph_waits_until_every_subscription_is_matched(domain):
     from std_msgs.msg import Empty
 
     from trt_bringup.fly import wait_for_graph
-    from trt_sim.node_params import make_executor
+    from trt_common.node_params import make_executor
 
     ctx = rclpy.Context()
     rclpy.init(context=ctx, domain_id=int(domain['ROS_DOMAIN_ID']))
@@ -184,7 +185,7 @@ def test_realtime_plant_sends_first_what_the_controller_reads(ideal):
     command would reach the plant one period late.
     """
     from trt_bringup.fly import run_parameters
-    from trt_sim.node_params import load_defaults
+    from trt_common.node_params import load_defaults
     from trt_sim.plant_node import CONFIG_DIR
     params = run_parameters(scenario.load('hover'), ideal_sensors=ideal, realtime=True)
     first = params['plant'].get(
@@ -368,7 +369,7 @@ def test_shared_time_source_is_one_raw_clock_subscription():
     from rosgraph_msgs.msg import Clock
 
     from trt_bringup.fly import _share_time_source
-    from trt_sim.node_params import GRAPH_QOS
+    from trt_common.node_params import GRAPH_QOS
 
     with ros_context() as ctx:
         sim = [Parameter('use_sim_time', value=True)]

@@ -9,7 +9,9 @@ Published (all stamped with the node's clock at reception unless said otherwise)
 
 - ``/trt/fc/attitude`` (trt_msgs/Attitude) from ATTITUDE (MAVLink's FRD/NED, converted by
   ``trt_bridge.frames``): thesis Euler angles (eq. 3.2), FLU rates, the quaternion of the same
-  rotation; ``calibrated`` false while the FC's HEARTBEAT says CALIBRATING.
+  rotation; ``calibrated`` false while the FC's HEARTBEAT says CALIBRATING, ``valid`` false
+  (and the values NaN) while its last SYS_STATUS says the AHRS is not healthy (not calibrated
+  or no valid sensor samples), ``dropped_samples`` the samples it rejected.
 - ``/trt/fc/actuator_output`` (trt_msgs/ActuatorCommand) from SERVO_OUTPUT_RAW: thrusts [N] and
   tilts [rad] through the inverse of eq. 2.2 and 2.3 (``trt_bridge.conversions``); ``armed`` from
   the last HEARTBEAT.  ``/trt/fc/actuator_output_raw`` (std_msgs/UInt16MultiArray): the six
@@ -67,8 +69,8 @@ from std_msgs.msg import String, UInt16MultiArray
 from trt_bridge import codec
 from trt_bridge import conversions as cv
 from trt_bridge.link import Link, LinkConfig
+from trt_common.node_params import GRAPH_QOS, declare_all, load_defaults, run_node
 from trt_msgs.msg import ActuatorCommand, Attitude, LinkStats, RcInput, Setpoint
-from trt_sim.node_params import GRAPH_QOS, declare_all, load_defaults, run_node
 from trt_sim.params import load_params
 
 CONFIG_DIR = pathlib.Path(__file__).resolve().parent / 'config'
@@ -212,7 +214,11 @@ class BridgeNode(Node):
         if isinstance(msg, codec.Attitude):
             calibrated = (self.fc_heartbeat is None
                           or self.fc_heartbeat.system_status != cv.MAV_STATE_CALIBRATING)
-            self._pub_att.publish(cv.attitude_msg(msg, self._now_ns(), calibrated))
+            health = cv.sys_status_dict(self.fc_sys_status)
+            valid = not health or 'ahrs' in health['sensors_healthy']
+            dropped = sum(health.get('rejected_samples', {}).values())
+            self._pub_att.publish(cv.attitude_msg(msg, self._now_ns(), calibrated, valid,
+                                                  dropped))
         elif isinstance(msg, codec.ServoOutputRaw):
             self._pub_out.publish(cv.actuator_output_msg(msg, self.scaling, self._now_ns(),
                                                          self._fc_armed()))

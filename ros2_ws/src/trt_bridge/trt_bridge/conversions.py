@@ -31,14 +31,14 @@ from std_msgs.msg import UInt16MultiArray
 
 from trt_bridge import codec, frames
 from trt_bridge.frames import flu_to_frd
-from trt_msgs.msg import ActuatorCommand, Attitude, LinkStats, RcInput
-from trt_sim.conversions import (
+from trt_common.messages import (
     STICK_CHANNELS,
     header,
     quaternion,
     rc_pulses_from_normalized,
     vector3,
 )
+from trt_msgs.msg import ActuatorCommand, Attitude, LinkStats, RcInput
 from trt_sim.rotations import quat_from_euler
 
 BODY_FRAME = 'base_link'
@@ -198,17 +198,27 @@ def servo_output_to_u(msg, s):
 
 
 # ------------------------------------------------------------------ FC -> ROS
-def attitude_msg(att, t_ns, calibrated=True):
+def attitude_msg(att, t_ns, calibrated=True, valid=True, dropped=0):
     """``trt_msgs/Attitude`` (thesis Euler angles [rad], FLU rates [rad/s]) from ATTITUDE.
 
     ATTITUDE is MAVLink's (ZYX angles of FRD -> NED, FRD rates): :mod:`trt_bridge.frames`.
+    ``valid``: the FC has a current estimate (its SYS_STATUS says the AHRS is healthy); not
+    valid (or not finite) gives the message's NaN values. ``dropped``: the samples the FC
+    rejected (SYS_STATUS errors_count3 + errors_count4).
     """
-    euler = frames.attitude_from_mavlink(att.roll, att.pitch, att.yaw)
-    q = quat_from_euler(*euler)
-    rates = frames.rates_from_mavlink(att.rollspeed, att.pitchspeed, att.yawspeed)
+    values = (att.roll, att.pitch, att.yaw, att.rollspeed, att.pitchspeed, att.yawspeed)
+    valid = bool(valid and calibrated and all(math.isfinite(v) for v in values))
+    if valid:
+        euler = frames.attitude_from_mavlink(att.roll, att.pitch, att.yaw)
+        q = quat_from_euler(*euler)
+        rates = frames.rates_from_mavlink(att.rollspeed, att.pitchspeed, att.yawspeed)
+    else:
+        euler = rates = (math.nan,) * 3
+        q = (math.nan,) * 4
     return Attitude(header=header(t_ns, BODY_FRAME), orientation=quaternion(q),
                     euler=vector3(euler), angular_velocity=vector3(rates),
-                    calibrated=bool(calibrated), dropped_samples=0)
+                    calibrated=bool(calibrated), valid=valid,
+                    dropped_samples=int(dropped) % 2**32)
 
 
 def attitude_from_thesis(t_ms, euler, rates):
