@@ -348,6 +348,26 @@ void trt_fc_cfg_changed(trt_fc_t *fc);
 #define TRT_CFG_ATT 4u
 void trt_fc_cfg_update(trt_fc_t *fc, uint8_t what);
 
+/* ---- the freshness rule of sensor samples (issue 21; trt_common.freshness for the nodes) ------
+ * A HIL sample stamped t_us is used only if it is newer than the last used one and at most
+ * one period and a half past the board's own clock since then (that sample's time plus one
+ * period per loop); its values are checked by trt_att_update. trt_fresh_loop, once per loop,
+ * advances the clock (and the age, loops since the last used sample: the sensor timeout). A
+ * rejected sample changes nothing here. */
+typedef struct {
+    uint64_t used_us;   /* stamp of the last used sample (valid once have is set) */
+    uint32_t allow_us;  /* how far past used_us a stamp may be now */
+    uint32_t period_us; /* one loop period (rounded up) */
+    uint16_t age;       /* loops since the last used sample (saturating; 0xFFFF: none yet) */
+    uint8_t have;
+} trt_fresh_t;
+enum { TRT_SAMPLE_USE = 0, TRT_SAMPLE_OLD = 1, TRT_SAMPLE_FUTURE = 2 };
+void trt_fresh_init(trt_fresh_t *f, float loop_hz);
+uint8_t trt_fresh_check(const trt_fresh_t *f, uint64_t t_us); /* TRT_SAMPLE_* */
+/* end of a loop: used = a sample stamped t_us went into the estimator (stamped: it has a
+ * stamp, i.e. HIL; the MPU6050's samples are read in the loop and have none) */
+void trt_fresh_loop(trt_fresh_t *f, uint8_t used, uint8_t stamped, uint64_t t_us);
+
 /* ---- parameters (PARAM protocol): K entries, receiver gains, accelerometer gain ------------- */
 #define TRT_PARAM_NAME_LEN 16
 uint16_t trt_param_count(void);

@@ -87,6 +87,13 @@ class FcOut(C.Structure):
                 ('sat', C.c_uint8), ('uq', C.c_int32 * 6)]
 
 
+class Fresh(C.Structure):
+    """trt_fresh_t (the freshness rule of sensor samples)."""
+
+    _fields_ = [('used_us', C.c_uint64), ('allow_us', C.c_uint32), ('period_us', C.c_uint32),
+                ('age', C.c_uint16), ('have', C.c_uint8)]
+
+
 class Core:
     """ctypes view of the host-built core library."""
 
@@ -131,6 +138,9 @@ class Core:
             'trt_att_mavlink': (None, [P(Att), P(C.c_float)]),
             'trt_fc_attitude_mavlink': (None, [C.c_void_p, P(C.c_float)]),
             'trt_fc_arm_blockers': (C.c_uint8, [C.c_void_p, C.c_uint8]),
+            'trt_fresh_init': (None, [P(Fresh), C.c_float]),
+            'trt_fresh_check': (C.c_uint8, [P(Fresh), C.c_uint64]),
+            'trt_fresh_loop': (None, [P(Fresh), C.c_uint8, C.c_uint8, C.c_uint64]),
         }
         for fn, (res, args) in sig.items():
             f = getattr(lib, fn)

@@ -390,6 +390,44 @@ def test_sensors_lost_enter_failsafe_open_loop_and_recover(core):
     assert core.fc_tick(fc3, rc=LOW_RC, arm=1, sensor_lost=1).state == 0
 
 
+SAMPLE_USE, SAMPLE_OLD, SAMPLE_FUTURE = 0, 1, 2
+
+
+def test_freshness_rule_newer_and_not_beyond_the_clock_plus_a_period_and_a_half(core):
+    """trt_fresh_*: the sample rule of the firmware (trt_common.freshness's, in C).
+
+    Used only if newer than the last used sample and at most 1.5 periods past the board's
+    clock (the last used stamp plus one period per loop since); rejected samples move nothing;
+    the age counts loops since the last used sample (the sensor timeout).
+    """
+    f = trt_fw.Fresh()
+    lib = core.lib
+    lib.trt_fresh_init(f, 300.0)
+    T = f.period_us
+    assert T == 3334 and f.age == 0xFFFF
+    assert lib.trt_fresh_check(f, 123456789) == SAMPLE_USE  # the first sample: any stamp
+    lib.trt_fresh_loop(f, 1, 1, 1_000_000)
+    assert (f.used_us, f.age) == (1_000_000, 0)
+    # the next loop: up to 1 + 1.5 periods ahead; the same or an older stamp is not newer
+    assert lib.trt_fresh_check(f, 1_000_000 + int(2.5 * T)) == SAMPLE_USE
+    assert lib.trt_fresh_check(f, 1_000_000 + int(2.5 * T) + 1) == SAMPLE_FUTURE
+    assert lib.trt_fresh_check(f, 1_000_000) == SAMPLE_OLD
+    assert lib.trt_fresh_check(f, 999_999) == SAMPLE_OLD
+    # loops without a used sample (silent, or rejected ones): the clock goes on, the last
+    # used stamp stays, the age grows
+    for k in range(1, 151):
+        lib.trt_fresh_loop(f, 0, 1, 50_000_000)  # a rejected sample's stamp is not taken
+        assert f.age == k and f.used_us == 1_000_000
+    assert lib.trt_fresh_check(f, 1_000_000 + int(152.5 * T)) == SAMPLE_USE  # 151 loops on
+    assert lib.trt_fresh_check(f, 1_000_000 + int(152.5 * T) + 1) == SAMPLE_FUTURE
+    assert lib.trt_fresh_check(f, 50_000_000) == SAMPLE_FUTURE  # still the future
+    # an unstamped source (the MPU6050, read in the loop): its age only
+    g = trt_fw.Fresh()
+    lib.trt_fresh_init(g, 300.0)
+    lib.trt_fresh_loop(g, 1, 0, 0)
+    assert g.age == 0 and not g.have
+
+
 ARM_NO_RC, ARM_NOT_CALIBRATED, ARM_THROTTLE, ARM_NO_SENSORS, ARM_FAILSAFE = 1, 2, 4, 8, 16
 DISARM, DISARM_FORCE = -1, -2
 

@@ -22,7 +22,6 @@
 #define MODE_STABILIZE 0 /* the pilot's mode: sticks -> roll, pitch, yaw rate, thrust */
 #define MODE_LAND 9      /* FAILSAFE: level, open-loop descent, disarm when landed */
 #define LOOP_HZ ((uint16_t)TRT_LOOP_HZ)
-#define PERIOD_US ((uint32_t)((1000000.0f + TRT_LOOP_HZ - 1.0f) / TRT_LOOP_HZ)) /* rounded up */
 #define LOOP_BUDGET ((uint32_t)(F_CPU / (uint32_t)TRT_LOOP_HZ))
 /* the link's own STATUSTEXT events, in link_t.ev_pending above the state machine's TRT_EV_*
  * bits: sent later by link_telemetry, so that an answer never loses its room in the TX ring
@@ -195,7 +194,7 @@ void link_init(link_t *l, uint8_t reset_cause)
     l->param_next = -1;
     l->reset_cause = reset_cause;
     l->timing_k = 6;
-    l->sens_age = 0xFFFF; /* no sample yet */
+    trt_fresh_init(&l->fresh, TRT_LOOP_HZ);
     for (i = 0; i < LINK_NSTREAMS; i++) {
         l->period[i] = STREAM_DEFAULT[i];
         l->count[i] = STREAM_FIRST[i];
@@ -213,45 +212,22 @@ static int8_t stream_of(uint32_t id)
 
 /* ---- sensor samples: the freshness and validity rule --------------------------------------
  * A sample is used only if its values are finite and in range (trt_att_update) and, for a
- * HIL_SENSOR, its time_usec is newer than the last used sample's and at most one period past
- * the firmware's own clock since then (sens_allow_us: one period per loop, plus one). Anything
- * else is rejected and counted; it moves neither the filter nor sens_used_us / sens_age, so a
- * stream that is silent or delivers only rejected samples for fs_rc_timeout_s puts the board
- * in FAILSAFE (link_sensor_lost). */
-static uint8_t hil_time_fresh(const link_t *l, uint64_t t)
-{
-    uint64_t dt;
-    if (!l->sens_have)
-        return 1;
-    if (t <= l->sens_used_us)
-        return 0; /* not newer (equal is a resend, handled before) */
-    dt = t - l->sens_used_us;
-    return dt <= l->sens_allow_us;
-}
-
+ * HIL_SENSOR, its time_usec passes trt_fresh_check (newer than the last used sample's, at most
+ * a period and a half past the board's own clock). Anything else is rejected and counted; it
+ * moves neither the filter nor the rule's clock or age, so a stream that is silent or delivers
+ * only rejected samples for fs_rc_timeout_s puts the board in FAILSAFE (link_sensor_lost). */
 void link_sensor_loop(link_t *l, uint8_t used, uint8_t rejected)
 {
-    if (used) {
-        l->sens_age = 0;
+    if (used)
         l->rej_since = 0;
-        l->sens_allow_us = 2 * PERIOD_US; /* the next loop's clock plus one period */
-        if (l->hil) {
-            l->sens_used_us = l->hil_time_us;
-            l->sens_have = 1;
-        }
-        return;
-    }
-    if (rejected && l->rej_since < 0xFFFF)
+    else if (rejected && l->rej_since < 0xFFFF)
         l->rej_since++;
-    if (l->sens_age < 0xFFFF)
-        l->sens_age++;
-    if (l->sens_allow_us < 0xFFFFFFFFUL - PERIOD_US)
-        l->sens_allow_us += PERIOD_US;
+    trt_fresh_loop(&l->fresh, used, l->hil, l->hil_time_us);
 }
 
 uint8_t link_sensor_lost(const link_t *l, const trt_fc_t *fc)
 {
-    return l->sens_age >= fc->fsm.timeout_ticks;
+    return l->fresh.age >= fc->fsm.timeout_ticks;
 }
 
 /* ---- answers ------------------------------------------------------------------------------- */
@@ -490,7 +466,7 @@ static void handle(link_t *l, trt_fc_t *fc, uint8_t chan, const mavlink_message_
         }
         l->hil_chan = chan;
         l->hil_time_us = s.time_usec;
-        l->hil_fresh = hil_time_fresh(l, s.time_usec);
+        l->hil_fresh = trt_fresh_check(&l->fresh, s.time_usec) == TRT_SAMPLE_USE;
         l->hil_answered = 0;
         /* MAVLink FRD -> body FLU: (x, -y, -z) */
         l->hil_acc[0] = s.xacc;

@@ -29,10 +29,7 @@ typedef struct {
     uint16_t hil_dups;     /* resent HIL_SENSOR frames (answered from the cache) */
     mavlink_hil_actuator_controls_t hil_reply; /* last HIL_ACTUATOR_CONTROLS sent */
     /* sensor freshness (link_sensor_loop): every sample source, HIL or the MPU6050 */
-    uint64_t sens_used_us; /* time_usec of the last HIL sample used */
-    uint8_t sens_have;     /* a HIL sample has been used (sens_used_us is valid) */
-    uint32_t sens_allow_us; /* how far past sens_used_us a sample may be (one period a loop) */
-    uint16_t sens_age;     /* loops since the last used sample (saturating) */
+    trt_fresh_t fresh;     /* the rule's state: last used stamp, clock, age */
     uint16_t rej_time;     /* HIL samples rejected by time (not newer / in the future) */
     uint16_t rej_since;    /* samples rejected since the last used one (the failsafe text) */
     uint8_t rc_new;

@@ -137,8 +137,8 @@ class FakeFC:
                                    0, status, 3))
 
     def _sys_status(self) -> None:
-        """SYS_STATUS: gyro, accelerometer, RC present and healthy; the reset cause."""
-        bits = 0x1 | 0x2 | 0x10000
+        """SYS_STATUS: gyro, accelerometer, RC, AHRS present and healthy; the reset cause."""
+        bits = 0x1 | 0x2 | 0x10000 | 0x200000
         payload = struct.pack('<IIIHHhHHHHHHb', bits, bits, bits, 0, 0xFFFF, -1, 0, 0,
                               self.reset_cause, 0, 0, 0, -1)
         self._send(codec.Unknown(SYS_STATUS_ID, payload))
