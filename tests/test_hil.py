@@ -93,14 +93,19 @@ def test_hil_hover_holds_attitude(hover_run):
     run = summary['run']
     fc_topics = sorted(t for t in run['published'] if t.startswith('/trt/fc/'))
     assert fc_topics == FC_TOPICS, fc_topics
-    for t in FC_TOPICS:
-        assert run['published'][t] == run['recorded'][t] > 0, (t, run['published'][t],
-                                                               run['recorded'][t])
+    repeats = run.get('repeats_not_recorded') or {}
+    for t in FC_TOPICS:  # (a message byte for byte its topic's previous one is written once)
+        heard = run['recorded'][t] + repeats.get(t, 0)
+        assert run['published'][t] == heard and run['recorded'][t] > 0, (
+            t, run['published'][t], run['recorded'][t], repeats.get(t, 0))
     # the firmware's ATTITUDE (MAVLink FRD/NED, back in thesis angles) follows the truth
     from trt_bringup import bagio
 
     att = bagio.read_bag(out / 'bag', topics=['/trt/fc/attitude'])['/trt/fc/attitude']
-    m = att.t <= HOVER_S
+    valid = np.asarray(att['valid'], bool)
+    assert not valid[0] and valid[-1]  # no estimate before the calibration (values NaN)
+    assert np.isnan(att['euler.x'][~valid]).all()
+    m = (att.t <= HOVER_S) & valid
     assert m.sum() > 100
     assert np.degrees(np.abs(att['euler.x'][m]).max()) < 3.0
 
