@@ -24,7 +24,9 @@ Published (all stamped with the node's clock at reception unless said otherwise)
   causes (``conversions.status_dict``), plus ``link`` (which port it came on), ``connected``,
   the latest timing values, the last STATUSTEXT and COMMAND_ACK and the HIL counters.
   STATUSTEXTs are also logged.
-- ``/trt/link_stats`` (trt_msgs/LinkStats) at 1 Hz wall.
+- ``/trt/link_stats`` (trt_msgs/LinkStats) at 1 Hz wall, and once at the first poll on a
+  running clock (with ``use_sim_time``: the first ``/clock``), so that a bag has it from its
+  start.
 - HIL (``hil: true``): ``/trt/actuator_command`` (trt_msgs/ActuatorCommand) from
   HIL_ACTUATOR_CONTROLS, stamped with the stamp of the ``/trt/imu`` sample it answers.
 
@@ -131,6 +133,7 @@ class BridgeNode(Node):
             self.telemetry = Link(lambda: self._open_serial('telemetry_port', 'telemetry_baud'),
                                   link_config)
         self._observers = []
+        self._stats_sent = False
         self.fc_sys_status = None
         self.last_command_ack = None
         self._lock = threading.RLock()
@@ -208,6 +211,8 @@ class BridgeNode(Node):
                     for obs in self._observers:
                         obs.on_frame(name, fr)
                     self._dispatch(fr.msg, name)
+        if not self._stats_sent and self._now_ns() > 0:
+            self._publish_stats()  # the first one at the start of the clock
 
     def _dispatch(self, msg, link='fc'):
         """Publish (or mirror) one decoded FC message that came on ``link``."""
@@ -271,6 +276,7 @@ class BridgeNode(Node):
 
     def _publish_stats(self):
         """Timer (1 Hz wall): ``/trt/link_stats``."""
+        self._stats_sent = True
         with self._lock:
             st = self.link.stats()
         self._pub_stats.publish(cv.link_stats_msg(st, self._now_ns()))
