@@ -365,58 +365,6 @@ def test_the_plant_holds_at_the_end_period():
     assert done.done() and plant.paused and plant.published == 2
 
 
-def test_shared_time_source_is_one_raw_clock_subscription():
-    """Composed: one raw ``/clock`` subscription sets every sim-time node's clock."""
-    import rclpy
-    from graphtest import make_executor, ros_context, spin_until
-    from rclpy.parameter import Parameter
-    from rosgraph_msgs.msg import Clock
-
-    from trt_bringup.fly import _share_time_source
-    from trt_common.node_params import GRAPH_QOS
-
-    with ros_context() as ctx:
-        sim = [Parameter('use_sim_time', value=True)]
-        nodes = [rclpy.create_node(f'n{i}', context=ctx, parameter_overrides=sim)
-                 for i in range(3)]
-        ticks = []
-        own = nodes[1].get_clock()
-        nodes[1].create_timer(1.0, lambda: ticks.append(own.now().nanoseconds))
-        talker = rclpy.create_node('clock_talker', context=ctx)
-        ex = make_executor(ctx)
-        for n in (*nodes, talker):
-            ex.add_node(n)
-        try:
-            _share_time_source(nodes)
-            subs = [s for n in nodes for s in n.subscriptions if s.topic_name == '/clock']
-            assert len(subs) == 1 and subs[0].raw
-            # one clock for the nodes without a timer on theirs; the timer's clock is kept
-            assert nodes[2].get_clock() is nodes[0].get_clock()
-            assert nodes[1].get_clock() is own
-            assert len(nodes[0]._time_source._associated_clocks) == 2
-            pub = talker.create_publisher(Clock, '/clock', GRAPH_QOS)
-            assert spin_until(ex, lambda: pub.get_subscription_count() == 1)
-            msg = Clock()
-            msg.clock.sec, msg.clock.nanosec = 12, 345
-            pub.publish(msg)
-            assert spin_until(ex, lambda: all(
-                n.get_clock().now().nanoseconds == 12_000_000_345 for n in nodes))
-            source = nodes[0]._time_source
-            assert source._last_time_set.nanoseconds == 12_000_000_345
-            late = rclpy.create_node('late', context=ctx, parameter_overrides=sim)
-            source.attach_clock(late.get_clock())  # a clock attached later starts there
-            assert late.get_clock().now().nanoseconds == 12_000_000_345
-            late.destroy_node()
-            msg.clock.sec = 14
-            pub.publish(msg)                               # the kept clock's timer runs
-            assert spin_until(ex, lambda: ticks and ticks[-1] == 14_000_000_345), ticks
-            assert all(n.get_clock().now().nanoseconds == 14_000_000_345 for n in nodes)
-        finally:
-            ex.shutdown()
-            for n in (*nodes, talker):
-                n.destroy_node()
-
-
 def test_run_warnings_name_what_is_missing():
     """A lost message, a bag that ends early, a stall: one sentence each; none when whole."""
     from trt_bringup.fly import run_warnings

@@ -613,26 +613,6 @@ def test_an_empty_output_names_the_bag_as_ros2_bag_record_does(ctx, tmp_path, mo
         rec.destroy_node()
 
 
-def test_clock_ns_reads_plain_cdr_and_hands_the_rest_to_rclpy(monkeypatch):
-    """The recorder's /clock reader: both byte orders by struct, other encodings by rclpy."""
-    import struct
-
-    import rclpy.serialization
-    from builtin_interfaces.msg import Time
-    from rclpy.serialization import serialize_message
-
-    from trt_bringup.recorder_node import clock_ns
-
-    t = 2**31 * 10**9 - 1
-    le = serialize_message(Clock(clock=Time(sec=t // 10**9, nanosec=t % 10**9)))
-    be = b'\x00\x00\x00\x00' + struct.pack('>iI', t // 10**9, t % 10**9)
-    assert clock_ns(le) == clock_ns(be) == t
-    seen = []
-    monkeypatch.setattr(rclpy.serialization, 'deserialize_message',
-                        lambda raw, cls: seen.append(raw[:2]) or cls())
-    assert clock_ns(b'\x00\x07\x00\x00' + le[4:]) == 0 and seen == [b'\x00\x07']
-
-
 def test_state_publisher_publishes_the_recorders_odometry(ctx):
     """The live node's odometry is the bytes the recorder derives (same core, same rate)."""
     from nav_msgs.msg import Odometry

@@ -91,6 +91,7 @@ from trt_bringup.conversions import AttitudeReader, TruthReader, offered_qos
 from trt_bringup.msgdefs import make_typestore
 from trt_bringup.recorder import COMPRESSIONS, BagWriter
 from trt_common.cdr import time_ns_at
+from trt_common.messages import clock_to_ns
 from trt_common.node_params import START_LOG_S, StartGate, node_names, spin, warm_logging
 from trt_msgs.srv import Step
 
@@ -123,22 +124,6 @@ def message_class(msgtype):
         return getattr(importlib.import_module(f'{pkg}.{sub}'), name)
     except (ValueError, ImportError, AttributeError) as exc:
         raise ValueError(f'cannot import message type {msgtype!r}: {exc}') from None
-
-
-def clock_ns(data):
-    """Time [ns] in a serialised ``rosgraph_msgs/Clock`` (CDR: 4-byte header, sec, nanosec).
-
-    Plain CDR in one ``struct`` call (``trt_common.cdr.time_ns_at``); other encapsulations
-    through rclpy's deserialiser.
-    """
-    t_ns = time_ns_at(data, 4)
-    if t_ns is None:
-        from rclpy.serialization import deserialize_message
-        from rosgraph_msgs.msg import Clock
-
-        stamp = deserialize_message(bytes(data), Clock).clock
-        t_ns = stamp.sec * 1_000_000_000 + stamp.nanosec
-    return t_ns
 
 
 def parse_topics(entries):
@@ -531,7 +516,7 @@ class RecorderNode(Node):
         tick), as the node clock's own ``/clock`` subscription would see it; the first one,
         and the messages held before it, with its own time.
         """
-        t_ns = clock_ns(data) if self.get_clock().ros_time_is_active else None
+        t_ns = clock_to_ns(data) if self.get_clock().ros_time_is_active else None
         if self._sim_now is None and t_ns is not None:
             self._sim_now = t_ns
             held, self._held = self._held, []
