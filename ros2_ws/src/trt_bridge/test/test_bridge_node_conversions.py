@@ -7,6 +7,7 @@ from sensor_msgs.msg import FluidPressure, Imu, MagneticField
 
 from trt_bridge import codec
 from trt_bridge import conversions as cv
+from trt_common.constants import isa_altitude
 from trt_msgs.msg import RcInput, Setpoint
 from trt_sim.params import default_params
 from trt_sim.rotations import dcm_from_quat, euler_from_quat
@@ -135,7 +136,7 @@ def test_hil_sensor_frd_units_and_flags():
     assert h.fields_updated == codec.HIL_SENSOR_ACCEL | codec.HIL_SENSOR_GYRO | \
         codec.HIL_SENSOR_MAG
     assert cv.hil_sensor(imu).fields_updated == 0x3F
-    assert cv.isa_altitude(89874.6) == pytest.approx(1000.0, abs=0.5)  # ISA table, 1 km
+    assert isa_altitude(89874.6) == pytest.approx(1000.0, abs=0.5)  # ISA table, 1 km
 
 
 def test_hil_answer_to_actuator_command():

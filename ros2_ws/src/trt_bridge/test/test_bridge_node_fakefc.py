@@ -2,7 +2,7 @@
 import math
 
 from trt_bridge import codec
-from trt_bridge.fake_fc import HOVER_THRUST, FakeFC, trivial_law
+from trt_bridge.fake_fc import FakeFC, trivial_law
 
 
 def frames(data):
@@ -53,7 +53,10 @@ def test_hil_sensor_answered_with_time_echo_and_flu_law():
     assert hac.time_usec == 123456 and hac.mode & 32
     want = trivial_law((0.5, 0.25, 9.8), (0.1, 0.2, 0.3))
     assert all(abs(a - b) < 1e-6 for a, b in zip(hac.inputs, want))
-    assert abs(hac.inputs[0] - (HOVER_THRUST + 0.05)) < 1e-6
+    from trt_sim.params import default_params
+
+    v = default_params()
+    assert abs(hac.inputs[0] - (v.mass * v.g / 3.0 + 0.05)) < 1e-6       # m g / 3 per motor
 
 
 def test_rc_override_becomes_the_reported_rc_channels():

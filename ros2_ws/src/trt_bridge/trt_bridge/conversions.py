@@ -31,6 +31,7 @@ from std_msgs.msg import UInt16MultiArray
 
 from trt_bridge import codec, frames
 from trt_bridge.frames import flu_to_frd
+from trt_common.constants import ISA_LAPSE_K_M, ISA_T0_K, isa_altitude
 from trt_common.messages import (
     STICK_CHANNELS,
     header,
@@ -71,11 +72,6 @@ SENSOR_BITS = ((0x1, 'gyro'), (0x2, 'accel'), (0x4, 'mag'), (0x8, 'baro'),
                (0x10000000, 'prearm_check'))   # MAV_SYS_STATUS_SENSOR bits the FC reports
 SEVERITY = ('EMERGENCY', 'ALERT', 'CRITICAL', 'ERROR', 'WARNING', 'NOTICE', 'INFO', 'DEBUG')
 
-# ISA troposphere, for HIL_SENSOR.pressure_alt / temperature from a pressure alone.
-ISA_P0_PA = 101325.0
-ISA_T0_K = 288.15
-ISA_LAPSE_K_M = 0.0065
-ISA_EXP = 0.190263  # R L / (g M)
 
 
 # ------------------------------------------------------------------ eq. 2.2 / 2.3 scaling
@@ -434,11 +430,6 @@ def rc_override_from_setpoint(sp, gains, tilt_limit, target_system=codec.FC_SYSI
             chans.append(int(round(1500 + 500 * min(max(x, -1.0), 1.0))))
     chans.append(2000 if sp.altitude_hold else 1000)
     return _override(chans, target_system, target_component)
-
-
-def isa_altitude(p_pa):
-    """ISA pressure altitude [m] of a static pressure [Pa]."""
-    return ISA_T0_K / ISA_LAPSE_K_M * (1.0 - (p_pa / ISA_P0_PA) ** ISA_EXP)
 
 
 def stamp_usec(stamp):

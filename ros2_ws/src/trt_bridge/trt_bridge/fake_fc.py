@@ -31,8 +31,6 @@ from collections.abc import Callable, Sequence
 from trt_bridge import codec
 from trt_bridge import conversions as cv
 
-G = 9.80665
-HOVER_THRUST = 1.22 * G / 3.0  # [N] per motor (thesis mass, eq. 3.5)
 STATUSTEXT_ID = 253
 SYS_STATUS_ID = 1
 MAV_SEVERITY_WARNING = 4
@@ -56,11 +54,26 @@ def trivial_law(acc: Sequence[float], gyro: Sequence[float]) -> tuple[float, ...
     """The fake FC's HIL law: ``u`` [N, rad] from body-FLU specific force and rates.
 
     ``F1 = F0 + 0.1 ax``, ``F2 = F0 + 0.1 ay``, ``F3 = F0 + 0.1 (az - g)``,
-    ``a_i = 0.01 w_i``, with F0 the hover thrust per motor: every input axis shows in the output.
+    ``a_i = 0.01 w_i``, with F0 the hover thrust per motor (the vehicle's m g / 3, eq. 3.5):
+    every input axis shows in the output.
     """
-    f0 = HOVER_THRUST
-    return (f0 + 0.1 * acc[0], f0 + 0.1 * acc[1], f0 + 0.1 * (acc[2] - G),
+    f0, g = _hover()
+    return (f0 + 0.1 * acc[0], f0 + 0.1 * acc[1], f0 + 0.1 * (acc[2] - g),
             0.01 * gyro[0], 0.01 * gyro[1], 0.01 * gyro[2])
+
+
+def _hover():
+    """``(hover thrust per motor [N], g [m/s^2])`` of the default vehicle (trt_sim's config)."""
+    global _HOVER
+    if _HOVER is None:
+        from trt_sim.params import default_params as vehicle
+
+        v = vehicle()
+        _HOVER = (v.mass * v.g / 3.0, v.g)
+    return _HOVER
+
+
+_HOVER = None
 
 
 class FakeFC:

@@ -30,6 +30,7 @@ import time
 import yaml
 
 from trt_bringup import scenario as scenario_mod
+from trt_sim.params import EFFECTS
 
 CONFIG_DIR = pathlib.Path(__file__).resolve().parent / 'config'
 SIM_PARAMS = CONFIG_DIR / 'sim.yaml'
@@ -38,8 +39,6 @@ EXECUTABLES = {'plant': 'trt_sim/plant', 'estimator': 'trt_control/estimator',
                'controller': 'trt_control/controller',
                'setpoint_mapper': 'trt_control/setpoint_mapper',
                'pilot': 'trt_bringup/pilot', 'recorder': 'trt_bringup/recorder'}
-EFFECT_NAMES = ('motor_lag', 'servo_slew', 'servo_saturation', 'thrust_saturation', 'drag',
-                'rotor_drag', 'rotor_gyro', 'ground', 'wind')
 
 
 def load_sim_params(path=SIM_PARAMS):
@@ -56,11 +55,11 @@ def parse_effects(text):
     if text is None:
         return None
     names = [] if text.strip() in ('', 'none') else [n.strip() for n in text.split(',')]
-    unknown = sorted(set(names) - set(EFFECT_NAMES))
+    unknown = sorted(set(names) - set(EFFECTS))
     if unknown:
-        raise ValueError(f'--effects: unknown {unknown}; choose from {", ".join(EFFECT_NAMES)} '
+        raise ValueError(f'--effects: unknown {unknown}; choose from {", ".join(EFFECTS)} '
                          'or none')
-    return {e: e in names for e in EFFECT_NAMES}
+    return {e: e in names for e in EFFECTS}
 
 
 def run_parameters(scn, seed=0, ideal_sensors=False, realtime=False, effects=None,

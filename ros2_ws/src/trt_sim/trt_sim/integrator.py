@@ -27,6 +27,7 @@ import numpy as np
 from trt_common.jit import njit
 
 from .dynamics import f as f_reference
+from .params import EFFECTS
 
 # Indices into the packed parameter array P.
 I_M, I_G, I_KT = 0, 1, 2
@@ -38,8 +39,7 @@ I_RDRAG = 53
 N_P = 54
 # Indices into flags.
 FL_LAG, FL_SLEW, FL_SSAT, FL_TSAT, FL_DRAG, FL_RGYRO, FL_GROUND, FL_WIND, FL_RDRAG = range(9)
-EFFECT_ORDER = ('motor_lag', 'servo_slew', 'servo_saturation', 'thrust_saturation', 'drag',
-                'rotor_gyro', 'ground', 'wind', 'rotor_drag')
+
 
 
 def pack_params(params):
@@ -61,7 +61,7 @@ def pack_params(params):
     P[I_WIND:I_WIND + 3] = p.aero.wind_velocity
     P[I_GSTD], P[I_GTAU] = p.aero.gust_std, p.aero.gust_time_constant
     P[I_RDRAG] = p.aero.rotor_drag_coeff
-    flags = np.array([int(getattr(p.effects, n)) for n in EFFECT_ORDER], dtype=np.int64)
+    flags = np.array([int(getattr(p.effects, n)) for n in EFFECTS], dtype=np.int64)
     return P, flags
 
 

@@ -13,7 +13,7 @@ import copy
 import dataclasses
 import math
 import pathlib
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 
 import numpy as np
 import yaml
@@ -48,6 +48,10 @@ class EffectSwitches:
     ground: bool              # ground plane z >= ground.height: rests on it, never falls through
     wind: bool                # constant wind + seeded Gauss-Markov gusts (acts through drag)
     rotor_drag: bool          # rotor (induced / blade-flapping) drag, -c F_i (I - e_i e_i^T) v_i
+
+
+#: The effect names, in the order of :class:`EffectSwitches` (the one list of them).
+EFFECTS = tuple(f.name for f in fields(EffectSwitches))
 
 
 @dataclass(frozen=True, eq=False)

@@ -39,15 +39,13 @@ from trt_msgs.msg import ActuatorCommand, VehicleState
 from trt_msgs.srv import Step
 
 from . import conversions as cv
-from .params import load_params
+from .params import EFFECTS, load_params
 from .plant import PlantConfig, PlantCore
 from .plant_schedule import STREAMS, PlantSchedule
 
 CONFIG_DIR = pathlib.Path(__file__).resolve().parent / 'config'
 
 
-EFFECTS = ('motor_lag', 'servo_slew', 'servo_saturation', 'thrust_saturation', 'drag',
-           'rotor_drag', 'rotor_gyro', 'ground', 'wind')
 
 PARAM_SPECS = {
     'mode': ('-', 'lockstep: advance only when the command arrives; realtime: wall clock', None),

@@ -19,14 +19,11 @@ import math
 
 import numpy as np
 
+from trt_common.constants import isa_altitude, isa_exponent, isa_pressure
 from trt_common.jit import njit
 
 from .params import default_params
 from .rotations import rotate_to_body, rotate_to_body_k
-
-G0 = 9.80665            # m/s^2, standard gravity (ISA)
-M_AIR = 0.0289644       # kg/mol, molar mass of dry air
-R_GAS = 8.3144598       # J/(mol K)
 
 #: Bits of a plant period's ``due`` (``PlantCore.sample_period``): the streams with a sample at
 #: that period. :meth:`SensorSuite.sample_state` reads the first three; ground truth is the last.
@@ -220,12 +217,9 @@ def mag_kernel(q, coef, n, out):
 
 
 def pressure_from_altitude(h, baro_params=None):
-    """ISA pressure (Pa) at altitude ``h`` m above sea level (troposphere)."""
+    """ISA pressure (Pa) at altitude ``h`` m above sea level, with the barometer's sea level."""
     b = baro_params if baro_params is not None else default_params().sensors.baro
-    expo = G0 * M_AIR / (R_GAS * b.lapse_rate)
-    if not isinstance(h, float):      # arrays; a float stays a float (per-sample in Ms5611)
-        h = np.asarray(h, float)
-    return b.sea_level_pressure * (1.0 - b.lapse_rate * h / b.sea_level_temperature) ** expo
+    return isa_pressure(h, b.sea_level_pressure, b.sea_level_temperature, b.lapse_rate)
 
 
 def altitude_from_pressure(pressure, baro_params=None):
@@ -235,14 +229,7 @@ def altitude_from_pressure(pressure, baro_params=None):
     the mapper call it per barometer sample); arrays give arrays.
     """
     b = baro_params if baro_params is not None else default_params().sensors.baro
-    expo = G0 * M_AIR / (R_GAS * b.lapse_rate)
-    if isinstance(pressure, float):
-        if pressure < 0.0:
-            return math.nan                    # as numpy's power gives (Python's: complex)
-        ratio = (pressure / b.sea_level_pressure) ** (1.0 / expo)
-    else:
-        ratio = (np.asarray(pressure, float) / b.sea_level_pressure) ** (1.0 / expo)
-    return b.sea_level_temperature / b.lapse_rate * (1.0 - ratio)
+    return isa_altitude(pressure, b.sea_level_pressure, b.sea_level_temperature, b.lapse_rate)
 
 
 class Ms5611:
@@ -255,7 +242,7 @@ class Ms5611:
         self._normals = NormalStream(self.rng)
         c = self.cfg
         self._coef = np.array([c.ground_altitude, c.sea_level_pressure, c.lapse_rate,
-                               c.sea_level_temperature, G0 * M_AIR / (R_GAS * c.lapse_rate),
+                               c.sea_level_temperature, isa_exponent(c.lapse_rate),
                                c.noise_std, c.lsb])
         baro_kernel(0.0, self._coef, _NO_NOISE)          # load (or compile) the kernel now
 
