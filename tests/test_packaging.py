@@ -27,7 +27,8 @@ DOC = ROOT / 'docs' / 'PACKAGING.md'
 REQUIREMENTS = ROOT / 'requirements.txt'
 #: Tools in requirements.txt that nothing imports: distribution -> (file, text that uses it).
 TOOL_USES = {'ruff': ('tests/test_lint.py', "'-m', 'ruff'"),
-             'pytest-timeout': ('pytest.ini', 'timeout =')}
+             'pytest-timeout': ('pytest.ini', 'timeout ='),
+             'MAVProxy': ('tests/firmware/test_ground_station.py', "'mavproxy.py'")}
 #: Test files outside the packages (no package.xml; their imports need only requirements.txt).
 OTHER_TEST_DIRS = ('tests', 'benchmarks')
 PIP_COMMENT = re.compile(r'<!--\s*pip:\s*([A-Za-z0-9][A-Za-z0-9._-]*)')
