@@ -14,6 +14,7 @@
   <exec_depend>trt_common</exec_depend>
   <exec_depend>trt_msgs</exec_depend>
   <exec_depend>trt_sim</exec_depend>
+  <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-serial</exec_depend>
   <!-- pip: pymavlink (requirements.txt; no apt rosdep key: docs/PACKAGING.md) -->
 

@@ -23,7 +23,6 @@
   <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
-  <exec_depend>python3-serial</exec_depend>
   <exec_depend>python3-tqdm</exec_depend>
   <!-- pip: rosbags (requirements.txt; no apt rosdep key: docs/PACKAGING.md) -->
   <!-- pip: mcap (requirements.txt; no apt rosdep key: docs/PACKAGING.md) -->
