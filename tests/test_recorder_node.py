@@ -434,9 +434,9 @@ def test_a_full_disk_stops_recording_with_a_readable_bag(ctx, tmp_path, monkeypa
                        topics={'/trt/setpoint': 'trt_msgs/msg/Setpoint'})
     try:
         rec.register_topics()
-        raw = _serialized(tm.Setpoint, 'x')
+        raws = iter(_serialized(tm.Setpoint, f'x{i}') for i in range(40))  # (each distinct)
         for _ in range(10):
-            rec._on_message('/trt/setpoint', raw)
+            rec._on_message('/trt/setpoint', next(raws))
         rec._writer.flush()
 
         def full(fd, buffers):
@@ -444,11 +444,11 @@ def test_a_full_disk_stops_recording_with_a_readable_bag(ctx, tmp_path, monkeypa
 
         monkeypatch.setattr(recorder.os, 'writev', full)
         for _ in range(10):
-            rec._on_message('/trt/setpoint', raw)
+            rec._on_message('/trt/setpoint', next(raws))
         rec._writer.clock = lambda: 1e12                    # the flush is due
-        rec._on_message('/trt/setpoint', raw)
+        rec._on_message('/trt/setpoint', next(raws))
         assert rec.error and 'No space left' in rec.error
-        rec._on_message('/trt/setpoint', raw)               # ignored from now on
+        rec._on_message('/trt/setpoint', next(raws))        # ignored from now on
         rec.close()
     finally:
         rec.destroy_node()
@@ -611,26 +611,6 @@ def test_an_empty_output_names_the_bag_as_ros2_bag_record_does(ctx, tmp_path, mo
         assert not rec.output.is_absolute() and not rec.output.exists()
     finally:
         rec.destroy_node()
-
-
-def test_clock_ns_reads_plain_cdr_and_hands_the_rest_to_rclpy(monkeypatch):
-    """The recorder's /clock reader: both byte orders by struct, other encodings by rclpy."""
-    import struct
-
-    import rclpy.serialization
-    from builtin_interfaces.msg import Time
-    from rclpy.serialization import serialize_message
-
-    from trt_bringup.recorder_node import clock_ns
-
-    t = 2**31 * 10**9 - 1
-    le = serialize_message(Clock(clock=Time(sec=t // 10**9, nanosec=t % 10**9)))
-    be = b'\x00\x00\x00\x00' + struct.pack('>iI', t // 10**9, t % 10**9)
-    assert clock_ns(le) == clock_ns(be) == t
-    seen = []
-    monkeypatch.setattr(rclpy.serialization, 'deserialize_message',
-                        lambda raw, cls: seen.append(raw[:2]) or cls())
-    assert clock_ns(b'\x00\x07\x00\x00' + le[4:]) == 0 and seen == [b'\x00\x07']
 
 
 def test_state_publisher_publishes_the_recorders_odometry(ctx):

@@ -335,25 +335,33 @@ def test_failsafe_recovers_when_rc_returns(core):
     assert o.state == 1
 
 
-def test_link_lost_enters_failsafe_and_recovers(core):
-    """Issue 7: the sensor link (HIL frames) lost while armed -> FAILSAFE, like RC loss.
+def test_sensors_lost_enter_failsafe_open_loop_and_recover(core):
+    """No valid sensor sample (silent or only rejected samples) while armed -> FAILSAFE.
 
-    main.c calls trt_fc_tick() (state machine only) every loop once no HIL_SENSOR came for
-    fs_rc_timeout_s; the core reacts at once and also keeps counting the RC timeout there.
+    main.c calls trt_fc_tick() (state machine only) for a loop without a valid sample, and
+    with ``sensor_lost`` once none came for fs_rc_timeout_s; the core reacts at once and also
+    keeps counting the RC timeout there. With the sensors lost there is no attitude to
+    control: the outputs go to u0 with the failsafe thrust ramp (level tilts, slow descent).
     """
     cfg = core.cfg()
     timeout = int(cfg.fs_rc_timeout_s * cfg.loop_hz)
+    ramp = int(cfg.fs_ramp_s * cfg.loop_hz)
     fc = core.new_fc()
     arm(core, fc, cfg)
     for _ in range(30):
         o = core.fc_step(fc, *LEVEL, rc=HOVER_RC)
     assert o.state == 1
     u_before = list(o.u)
-    o = core.fc_tick(fc, rc=HOVER_RC, link_lost=1)  # RC fresh, HIL frames gone
+    o = core.fc_tick(fc, rc=HOVER_RC, sensor_lost=1)  # RC fresh, sensor samples gone
     assert o.state == 2
-    for _ in range(2 * timeout + 10):  # RC still arriving: no recovery while the link is lost
-        assert core.fc_tick(fc, rc=HOVER_RC, link_lost=1).state == 2
-    # frames back (not on the ground: 0.92 g), RC valid: ARMED again after 2 x timeout steps
+    assert list(o.u[3:]) == pytest.approx(list(cfg.u0[3:]), abs=1e-6)  # tilts at u0
+    for _ in range(2 * timeout + 10):  # RC still arriving: no recovery while sensors are lost
+        o = core.fc_tick(fc, rc=HOVER_RC, sensor_lost=1)
+        assert o.state == 2
+    assert ramp < 2 * timeout + 10
+    assert list(o.u[:3]) == pytest.approx([cfg.fs_thrust_scale * f for f in cfg.u0[:3]],
+                                          rel=1e-5)  # the descent thrust, open loop
+    # valid samples back (not on the ground: 0.92 g), RC valid: ARMED after 2 x timeout steps
     flying = ([0, 0, 0], [0, 0, 9.0])
     for k in range(2 * timeout - 1):
         o = core.fc_step(fc, *flying, rc=HOVER_RC)
@@ -361,23 +369,113 @@ def test_link_lost_enters_failsafe_and_recovers(core):
     o = core.fc_step(fc, *flying, rc=HOVER_RC)
     assert o.state == 1
     assert sum(o.u[:3]) == pytest.approx(sum(u_before[:3]), rel=0.05)
-    # the tick also advances the RC timeout in wall loops: no RC, no link -> failsafe
+    # the tick also advances the RC timeout in wall loops: no RC, no sensors -> failsafe
     # (and the failsafe timeout disarms eventually, outputs off)
     fc2 = core.new_fc()
     arm(core, fc2, cfg)
     o = core.fc_step(fc2, *LEVEL, rc=HOVER_RC)
     n = 0
     while o.state != 0:
-        o = core.fc_tick(fc2, link_lost=1)
+        o = core.fc_tick(fc2, sensor_lost=1)
         n += 1
         assert n <= cfg.fs_max_s * cfg.loop_hz + 2
     assert n == pytest.approx(cfg.fs_max_s * cfg.loop_hz, abs=2)
     assert list(o.esc) == [0, 0, 0] and list(o.servo) == [8000] * 3
-    # arming is refused while the link is lost
+    # arming is refused while the sensors are lost, and the blockers say so
     fc3 = core.new_fc()
     for _ in range(int(cfg.gyro_cal_samples)):
         core.fc_step(fc3, *LEVEL, rc=LOW_RC)
-    assert core.fc_tick(fc3, rc=LOW_RC, arm=1, link_lost=1).state == 0
+    assert core.lib.trt_fc_arm_blockers(fc3, 0) == 0
+    assert core.lib.trt_fc_arm_blockers(fc3, 1) == ARM_NO_SENSORS
+    assert core.fc_tick(fc3, rc=LOW_RC, arm=1, sensor_lost=1).state == 0
+
+
+SAMPLE_USE, SAMPLE_OLD, SAMPLE_FUTURE = 0, 1, 2
+
+
+def test_freshness_rule_newer_and_not_beyond_the_clock_plus_a_period_and_a_half(core):
+    """trt_fresh_*: the sample rule of the firmware (trt_common.freshness's, in C).
+
+    Used only if newer than the last used sample and at most 1.5 periods past the board's
+    clock (the last used stamp plus one period per loop since); rejected samples move nothing;
+    the age counts loops since the last used sample (the sensor timeout).
+    """
+    f = trt_fw.Fresh()
+    lib = core.lib
+    lib.trt_fresh_init(f, 300.0)
+    T = f.period_us
+    assert T == 3334 and f.age == 0xFFFF
+    assert lib.trt_fresh_check(f, 123456789) == SAMPLE_USE  # the first sample: any stamp
+    lib.trt_fresh_loop(f, 1, 1, 1_000_000)
+    assert (f.used_us, f.age) == (1_000_000, 0)
+    # the next loop: up to 1 + 1.5 periods ahead; the same or an older stamp is not newer
+    assert lib.trt_fresh_check(f, 1_000_000 + int(2.5 * T)) == SAMPLE_USE
+    assert lib.trt_fresh_check(f, 1_000_000 + int(2.5 * T) + 1) == SAMPLE_FUTURE
+    assert lib.trt_fresh_check(f, 1_000_000) == SAMPLE_OLD
+    assert lib.trt_fresh_check(f, 999_999) == SAMPLE_OLD
+    # loops without a used sample (silent, or rejected ones): the clock goes on, the last
+    # used stamp stays, the age grows
+    for k in range(1, 151):
+        lib.trt_fresh_loop(f, 0, 1, 50_000_000)  # a rejected sample's stamp is not taken
+        assert f.age == k and f.used_us == 1_000_000
+    assert lib.trt_fresh_check(f, 1_000_000 + int(152.5 * T)) == SAMPLE_USE  # 151 loops on
+    assert lib.trt_fresh_check(f, 1_000_000 + int(152.5 * T) + 1) == SAMPLE_FUTURE
+    assert lib.trt_fresh_check(f, 50_000_000) == SAMPLE_FUTURE  # still the future
+    # an unstamped source (the MPU6050, read in the loop): its age only
+    g = trt_fw.Fresh()
+    lib.trt_fresh_init(g, 300.0)
+    lib.trt_fresh_loop(g, 1, 0, 0)
+    assert g.age == 0 and not g.have
+
+
+ARM_NO_RC, ARM_NOT_CALIBRATED, ARM_THROTTLE, ARM_NO_SENSORS, ARM_FAILSAFE = 1, 2, 4, 8, 16
+DISARM, DISARM_FORCE = -1, -2
+
+
+def test_arm_blockers_name_every_missing_condition(core):
+    """trt_fc_arm_blockers: the bits the DISARMED state refuses on (and SYS_STATUS reports)."""
+    cfg = core.cfg()
+    fc = core.new_fc()
+    assert core.lib.trt_fc_arm_blockers(fc, 0) == ARM_NO_RC | ARM_NOT_CALIBRATED
+    core.fc_step(fc, *LEVEL, rc=HOVER_RC)
+    assert core.lib.trt_fc_arm_blockers(fc, 1) == ARM_NOT_CALIBRATED | ARM_THROTTLE \
+        | ARM_NO_SENSORS
+    for _ in range(int(cfg.gyro_cal_samples)):
+        core.fc_step(fc, *LEVEL, rc=LOW_RC)
+    assert core.lib.trt_fc_arm_blockers(fc, 0) == 0
+    for _ in range(int(cfg.fs_rc_timeout_s * cfg.loop_hz) + 1):
+        core.fc_step(fc, *LEVEL)  # no RC frame
+    assert core.lib.trt_fc_arm_blockers(fc, 0) == ARM_NO_RC
+    assert core.fc_step(fc, *LEVEL, arm=1).state == 0  # refused without fresh RC
+
+
+def test_disarm_in_flight_needs_the_force_value(core):
+    """A disarm command with the throttle up is a disarm in flight: refused unless forced.
+
+    MAV_CMD_COMPONENT_ARM_DISARM(0) with param2 = 21196 is TRT_DISARM_FORCE; with the throttle
+    low it disarms. In FAILSAFE (descending, the pilot's throttle not in charge) only the
+    forced one does.
+    """
+    cfg = core.cfg()
+    fc = core.new_fc()
+    arm(core, fc, cfg)
+    for _ in range(10):
+        o = core.fc_step(fc, *LEVEL, rc=HOVER_RC)
+    assert core.fc_step(fc, *LEVEL, rc=HOVER_RC, arm=DISARM).state == 1  # refused
+    o = core.fc_step(fc, *LEVEL, rc=HOVER_RC)
+    assert o.state == 1 and sum(o.u[:3]) > 5.0  # still flying
+    assert core.fc_step(fc, *LEVEL, rc=HOVER_RC, arm=DISARM_FORCE).state == 0
+    fc = core.new_fc()
+    arm(core, fc, cfg)
+    assert core.fc_step(fc, *LEVEL, rc=LOW_RC, arm=DISARM).state == 0  # throttle low: landed
+    fc = core.new_fc()
+    arm(core, fc, cfg)
+    for _ in range(int(cfg.fs_rc_timeout_s * cfg.loop_hz) + 1):
+        o = core.fc_step(fc, *LEVEL)
+    assert o.state == 2
+    assert core.fc_step(fc, [0, 0, 0], [0, 0, 9.0], arm=DISARM).state == 2
+    assert core.fc_step(fc, [0, 0, 0], [0, 0, 9.0], arm=1).state == 2  # no arm from FAILSAFE
+    assert core.fc_step(fc, [0, 0, 0], [0, 0, 9.0], arm=DISARM_FORCE).state == 0
 
 
 def test_params_range_checked(core):
