@@ -18,6 +18,7 @@ import time
 
 import pytest
 
+from trt_bringup import checks as checks_mod
 from trt_bringup import cli
 from trt_bringup import fly as fly_mod
 
@@ -264,9 +265,13 @@ def test_sigkill_of_the_processes_parent_ends_every_node(ros_env, tmp_path):
 
 @pytest.mark.ros
 def test_a_node_killed_from_outside_is_a_warning_and_exit_1(ros_env, tmp_path):
-    """SIGKILL of the setpoint mapper mid-run: the run goes on, says so, and exits 1."""
+    """SIGKILL of the setpoint mapper mid-run: the run goes on, says so, and exits 1.
+
+    Killed once the bag holds the start of the flight (50 kB: well under a second of the
+    30 s flown), so the kill falls inside the run however fast the machine.
+    """
     out = tmp_path / 'run'
-    proc = subprocess.Popen([TRT, 'fly', 'hover', '--processes', '--duration', '8', '--out',
+    proc = subprocess.Popen([TRT, 'fly', 'hover', '--processes', '--duration', '30', '--out',
                              str(out), '--json'], stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True, env=ros_env)
     try:
@@ -282,11 +287,11 @@ def test_a_node_killed_from_outside_is_a_warning_and_exit_1(ros_env, tmp_path):
     assert not summary['complete']
     [died] = summary['run']['died']
     assert died['node'] == 'setpoint_mapper' and died['returncode'] == -signal.SIGKILL
-    assert 0.0 < died['t_sim_s'] < 8.0
+    assert 0.0 < died['t_sim_s'] < 30.0
     warning = f"setpoint_mapper died at t = {died['t_sim_s']:.3f} s (SIGKILL)"
     assert warning in summary['warnings'][0]
     assert f'trt fly: warning: {warning}' in stderr and 'Traceback' not in stderr
-    assert summary['sim_time_s'] == pytest.approx(8.0)             # the others flew on
+    assert summary['sim_time_s'] == pytest.approx(30.0)            # the others flew on
     assert (out / 'summary.json').is_file() and (out / 'trajectory.csv').is_file()
 
 
@@ -355,7 +360,11 @@ def _mapped(pid, name):
 
 @pytest.mark.ros
 def test_ctrl_c_while_a_node_starts_or_runs_is_quiet(ros_env):
-    """SIGINT during the node's imports: status 130; while it spins: status 0; no traceback."""
+    """SIGINT while a node imports: status 130; while it spins: status 0; never a traceback.
+
+    Spinning is when it answers a service request (before, a Ctrl-C is held until it has
+    started, and gives 130).
+    """
     import rclpy
 
     exe = shutil.which('setpoint_mapper')
@@ -371,14 +380,117 @@ def test_ctrl_c_while_a_node_starts_or_runs_is_quiet(ros_env):
     p.send_signal(signal.SIGINT)
     output, _ = p.communicate(timeout=60)
     assert p.returncode == 130 and 'Traceback' not in output, output
+    from graphtest import make_executor
+    from rcl_interfaces.srv import ListParameters
+
     ctx = rclpy.Context()
     rclpy.init(context=ctx, domain_id=int(ros_env['ROS_DOMAIN_ID']))
     try:
         probe = rclpy.create_node('probe', context=ctx)
+        ex = make_executor(ctx, probe)
+        client = probe.create_client(ListParameters, '/setpoint_mapper/list_parameters')
         p = start()
-        _wait(lambda: 'setpoint_mapper' in probe.get_node_names(), 120, 'the node to spin')
+        assert client.wait_for_service(timeout_sec=120)
+        answer = client.call_async(ListParameters.Request())    # answered once it spins
+        ex.spin_until_future_complete(answer, timeout_sec=120)
+        assert answer.done()
         p.send_signal(signal.SIGINT)
         output, _ = p.communicate(timeout=60)
     finally:
         rclpy.try_shutdown(context=ctx)
     assert p.returncode == 0 and 'Traceback' not in output, output
+
+
+# ------------------------------------------------------------------ honest summaries
+
+@pytest.fixture
+def domain(ros_env, monkeypatch):
+    """The in-process graph on the test's own DDS domain."""
+    monkeypatch.setenv('ROS_DOMAIN_ID', ros_env['ROS_DOMAIN_ID'])
+    return ros_env
+
+
+@pytest.mark.ros
+def test_the_start_up_failsafe_is_reported_as_such_and_a_clean_run_is_complete(domain,
+                                                                               tmp_path):
+    """Every flight starts in failsafe (calibration): said with its duration, not a warning."""
+    from trt_bringup.fly_cli import render_table
+
+    summary = fly_mod.fly('hover', out_dir=tmp_path / 'run', duration=2.0)
+    c = summary['metrics']['controller']
+    assert c['startup'] == {'duration_s': pytest.approx(0.33, abs=0.01), 'modes': ['failsafe'],
+                            'ended': True, 'stale_periods': c['startup']['stale_periods']}
+    assert c['failsafe_episodes'][0]['phase'] == 'start-up'
+    assert c['failsafe_episodes'][0]['end_s'] == pytest.approx(0.33, abs=0.01)
+    assert c['failsafe_s'] == pytest.approx(0.33, abs=0.01)      # the start counts in all
+    assert c['in_flight']['failsafe_s'] == 0.0 and c['failsafe_entries_t_s'] == []
+    assert summary['complete'] and summary['warnings'] == []
+    assert summary['checks'] == checks_mod.thresholds()
+    assert 'start-up 0.33 s in failsafe (until the first attitude)' in render_table(summary)
+
+
+@pytest.mark.ros
+def test_clipped_setpoints_are_said_before_the_flight_and_in_the_summary(domain, tmp_path):
+    """A 1000 m altitude step and a 1e308 deg roll: said at load time, in the summary, exit 1."""
+    bad = tmp_path / 'clipped.yaml'
+    bad.write_text('duration_s: 3\naltitude_hold: true\nsegments:\n'
+                   '  - {channel: altitude_m, shape: step, t0: 1, t1: 2, amplitude: 1000}\n'
+                   '  - {channel: roll_deg, shape: sine, t0: 1.5, t1: 2.5, amplitude: 1e308}\n')
+    out = tmp_path / 'run'
+    proc = subprocess.run([TRT, 'fly', str(bad), '--out', str(out)], capture_output=True,
+                          text=True, env=domain, timeout=300)
+    assert proc.returncode == 1, proc.stderr[-2000:]
+    err = proc.stderr
+    alt = ("setpoint clipped: altitude_m: the scenario asks for 1001 m at t = 1 s, beyond the "
+           "altitude knob's full scale (receiver.altitude_range_m 10 m in controller.yaml): "
+           'flown as 10 m')
+    assert err.index(f'trt fly: warning: {alt}') < err.index('sim s')    # before the flight
+    summary = json.loads((out / 'summary.json').read_text())
+    assert alt in summary['warnings'] and not summary['complete']
+    roll = [w for w in summary['warnings'] if w.startswith('setpoint clipped: roll_deg: ')]
+    assert len(roll) == 2 and all('e+30' in w and 'flown as ' in w for w in roll), roll
+    assert {w.split('flown as ')[1] for w in roll} == {'17.19 deg', '-17.19 deg'}
+    assert {(c['channel'], c['limit']) for c in summary['setpoint_clips']} >= {
+        ('altitude_m', 10.0)}
+
+
+@pytest.mark.ros
+def test_a_stale_input_episode_is_a_warning_with_its_reason(domain, tmp_path):
+    """NaN attitude for 0.5 s: failsafe in flight (reason attitude), warned, not complete."""
+    summary = fly_mod.fly('hover', out_dir=tmp_path / 'run', duration=3.0,
+                          faults=['attitude:nan@1.5-2.0'])
+    c = summary['metrics']['controller']
+    assert c['startup']['ended'] and c['in_flight']['failsafe_s'] > 0.4
+    assert c['in_flight']['failsafe_reasons_s'].keys() == {'attitude'}
+    assert [e['phase'] for e in c['failsafe_episodes']] == ['start-up', 'in flight']
+    [w] = [w for w in summary['warnings'] if w.startswith('failsafe in flight for ')]
+    assert '(attitude ' in w and 'entered at t = 1.5' in w and 'control periods' in w
+    assert not summary['complete']
+
+
+def test_a_check_can_be_tightened_or_loosened_and_a_bad_one_starts_nothing(
+        tmp_path, monkeypatch, capsys, nothing_starts):
+    monkeypatch.chdir(tmp_path)
+    _refused(capsys, ['hover', '--check', 'max_bank=3'], ['--check: unknown check max_bank'],
+             tmp_path)
+    _refused(capsys, ['hover', '--check', 'max_attitude_deg=-1'],
+             ['--check max_attitude_deg: expected a finite number >= 0 [deg], got -1.0'],
+             tmp_path)
+    _refused(capsys, ['hover', '--check', 'max_attitude_deg'], ['expected NAME=VALUE'],
+             tmp_path)
+
+
+@pytest.mark.ros
+def test_a_tightened_hover_check_fails_the_run(domain, tmp_path, capfd):
+    """The hover altitude check, tightened below what a 2 s hover drifts: warned, exit 1."""
+    argv = ['fly', 'hover', '--duration', '2', '--out', str(tmp_path / 'run'), '--json',
+            '--check', 'max_hover_altitude_change_m=0.000001']
+    status = cli.main(argv)
+    out, err = capfd.readouterr()
+    assert status == 1, err[-2000:]
+    summary = json.loads(out)
+    [w] = summary['warnings']
+    assert w.startswith('the hover changed altitude by up to ') and \
+        '(max_hover_altitude_change_m)' in w
+    assert summary['checks']['max_hover_altitude_change_m'] == 1e-6
+    assert f'trt fly: warning: {w}' in err

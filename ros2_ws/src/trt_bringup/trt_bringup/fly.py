@@ -228,7 +228,7 @@ def python_stack(ctx, params):
 
 def fly(scenario, out_dir=None, seed=0, ideal_sensors=False, realtime=False, processes=False,
         effects=None, progress=False, kill=None, duration=None, stack=python_stack,
-        params_hook=None, dds=False, faults=()):
+        params_hook=None, dds=False, faults=(), checks=None, notify=None):
     """Fly ``scenario`` (a built-in name, YAML path or Scenario) and write the run's outputs.
 
     ``kill``: optional ``(node_name, t_sim_s)`` (``processes`` only): SIGKILL that node's process
@@ -241,10 +241,15 @@ def fly(scenario, out_dir=None, seed=0, ideal_sensors=False, realtime=False, pro
     text) injected into the composed graph (:mod:`trt_bringup.faults`).
     Returns the summary dict (also written to ``out_dir/summary.json``).
 
+    ``checks``: ``{name: value}`` overriding thresholds of :mod:`trt_bringup.checks` (the
+    summary's warnings); ``notify``: ``f(text)`` for what is said before the flight (setpoints
+    the RC link clips; default: a ``trt fly: warning:`` line on stderr).
+
     Everything is checked before anything starts or is written (``ValueError``, one line):
-    the scenario, the numbers (:func:`check_options`) and the output directory
-    (:func:`prepare_out_dir`). A run that cannot be carried out raises :class:`RunFailed`: a
-    node process that does not start, or a write that fails (a full disk).
+    the scenario, the numbers (:func:`check_options`), the checks' thresholds and the output
+    directory (:func:`prepare_out_dir`). A run that cannot be carried out raises
+    :class:`RunFailed`: a node process that does not start, or a write that fails (a full
+    disk).
     """
     scn = scenario if isinstance(scenario, scenario_mod.Scenario) else scenario_mod.load(
         scenario)
@@ -255,6 +260,12 @@ def fly(scenario, out_dir=None, seed=0, ideal_sensors=False, realtime=False, pro
     faults = tuple(f if isinstance(f, Fault) else parse_fault(f) for f in faults)
     if faults and processes:
         raise ValueError('--fault is for the composed graph (with --processes, --kill a node)')
+    from trt_bringup import checks as checks_mod
+
+    limits = checks_mod.thresholds(checks)
+    clips = _setpoint_clips(scn)
+    for clip in clips:                  # said now, and again in the summary
+        (notify or _notify)(f"setpoint clipped: {clip['message']}")
     out = prepare_out_dir(out_dir if out_dir is not None else default_out_dir(scn.name))
     params = run_parameters(scn, seed, ideal_sensors, realtime, effects, out)
     if params_hook is not None:
@@ -276,11 +287,31 @@ def fly(scenario, out_dir=None, seed=0, ideal_sensors=False, realtime=False, pro
     try:
         return _finish(scn, out, run, wall, dict(seed=seed, ideal_sensors=ideal_sensors,
                                                  realtime=realtime, processes=processes,
-                                                 dds=dds, effects=params['plant']))
+                                                 dds=dds, effects=params['plant']),
+                       limits, clips)
     except OSError as exc:
         rec_error = (run.get('recorder_error') or {}).get('error')
         raise RunFailed(_write_failure(exc, out, during="the run's outputs") + (
             f'; before that the recorder stopped: {rec_error}' if rec_error else '')) from None
+
+
+def _notify(text):
+    print(f'trt fly: warning: {text}', file=sys.stderr)
+
+
+def _setpoint_clips(scn, pilot=None):
+    """:func:`trt_bringup.checks.setpoint_clips` for the pilot of ``sim.yaml`` (``pilot``).
+
+    Only a pilot flying by RC (``output: rc``) is clipped by the link; a setpoint pilot
+    publishes the scenario's values as they are (the controller's own limits apply).
+    """
+    from trt_bringup.checks import setpoint_clips
+    from trt_control.setpoint import mapper_config_from
+
+    pilot = load_sim_params()['pilot'] if pilot is None else pilot
+    if pilot.get('output', 'rc') != 'rc':
+        return []
+    return setpoint_clips(scn, mapper_config_from(), float(pilot.get('rate_hz', 50.0)))
 
 
 class RunFailed(RuntimeError):
@@ -774,13 +805,21 @@ def _wait_graph(ex, node, step, procs, logs, names, timeout_s=60.0):
     raise RuntimeError(f'nodes not discovered: {sorted(names - set(node.get_node_names()))}')
 
 
-def _finish(scn, out, run, wall, options):
-    """Write CSV, plots and summary.json from the bag; return the summary."""
+def _finish(scn, out, run, wall, options, limits=None, clips=()):
+    """Write CSV, plots and summary.json from the bag; return the summary.
+
+    Its warnings: the run's (:func:`run_warnings`), the setpoints the RC link clipped and the
+    flight's failed checks (:func:`trt_bringup.checks.flight_warnings` with ``limits``).
+    """
+    from trt_bringup import checks as checks_mod
     from trt_bringup.plot_cli import make_outputs
 
+    limits = checks_mod.thresholds() if limits is None else limits
     outputs = make_outputs(out / 'bag', out, scenario=scn, title=f'trt fly {scn.name}')
     sim = run['sim_time_s']
-    warnings = run_warnings(scn, run, outputs)
+    warnings = (run_warnings(scn, run, outputs)
+                + [f"setpoint clipped: {c['message']}" for c in clips]
+                + checks_mod.flight_warnings(outputs['metrics'], scn, limits))
     summary = {
         'scenario': scn.name,
         'out_dir': str(out),
@@ -795,6 +834,8 @@ def _finish(scn, out, run, wall, options):
         'bag_topics': outputs['topics'],
         'files': outputs['files'],
         'metrics': outputs['metrics'],
+        'setpoint_clips': [{k: v for k, v in c.items() if k != 'message'} for c in clips],
+        'checks': limits,
         'complete': not warnings,
         'warnings': warnings,
     }

@@ -3,6 +3,7 @@
 import pathlib
 
 from trt_bringup import fly as fly_mod
+from trt_bringup.checks import parse_check
 from trt_bringup.cli import CommandFailed, Report
 
 
@@ -28,7 +29,7 @@ def _fly(args):
             realtime=args.realtime, processes=args.processes,
             effects=fly_mod.parse_effects(args.effects), progress=not args.json,
             kill=_parse_kill(args.kill), duration=args.duration, dds=args.dds,
-            faults=args.fault)
+            faults=args.fault, checks=dict(parse_check(c) for c in args.check))
     except RuntimeError as exc:   # a node process did not start, a write failed (fly.RunFailed)
         raise CommandFailed(exc) from None
     return report(summary, render_table(summary))
@@ -60,14 +61,30 @@ def render_table(summary):
             rows.append((key, v))
     c = m.get('controller')
     if c:
-        entries = c['failsafe_entries_t_s']
-        rows.append(('controller', f"{c['final_mode']} at the end" + (
-            '; failsafe in flight from t = ' + ', '.join(f'{t:.3f}' for t in entries)
-            + f" s ({c['failsafe_s']:.2f} s in failsafe in all)" if entries else '')))
-    if summary.get('warnings'):
-        rows.append(('complete', 'no: ' + '; '.join(summary['warnings'])))
+        rows.append(('controller', _controller_text(c)))
+    n = len(summary.get('warnings') or ())
+    if n:
+        rows.append(('complete', f"no: {n} warning{'s' if n > 1 else ''} (on stderr and in "
+                                 'summary.json)'))
     width = max(len(k) for k, _ in rows)
     return '\n'.join(f'{k:<{width}}  {v}' for k, v in rows)
+
+
+def _controller_text(c):
+    """The controller's line: its final mode, the start-up phase, failsafes in flight."""
+    text = f"{c['final_mode']} at the end"
+    startup = c.get('startup')
+    if startup and startup.get('ended'):
+        text += (f"; start-up {startup['duration_s']:.2f} s in {', '.join(startup['modes'])} "
+                 '(until the first attitude)')
+    elif startup:
+        text += f"; never active ({startup['duration_s']:.2f} s in {', '.join(startup['modes'])})"
+    entries = c['failsafe_entries_t_s']
+    if entries:
+        flight = (c.get('in_flight') or {}).get('failsafe_s', c['failsafe_s'])
+        text += ('; failsafe in flight from t = ' + ', '.join(f'{t:.3f}' for t in entries[:5])
+                 + f' s ({flight:.2f} s in failsafe in flight)')
+    return text
 
 
 def add_scenario_args(p):
@@ -103,6 +120,10 @@ def register(subparsers):
                         'listens)')
     p.add_argument('--kill', default=None, metavar='NODE@T',
                    help='fault injection (--processes): SIGKILL NODE at sim time T s')
+    p.add_argument('--check', action='append', default=[], metavar='NAME=VALUE',
+                   help='override a summary check threshold (repeatable), e.g. '
+                        'max_attitude_deg=45; the names and defaults are in '
+                        'trt_bringup/config/checks.yaml')
     p.add_argument('--fault', action='append', default=[], metavar='TOPIC:KIND@T0-T1',
                    help='fault injection (composed graph): KIND nan, huge, future, past or '
                         'silent on TOPIC (imu, attitude, setpoint, rc, actuator_command, baro, '

@@ -756,6 +756,60 @@ def controller_metrics(t, mode, max_changes=20, stale_inputs=None, failsafe_reas
     return acc.result()
 
 
+class RcLossMetrics:
+    """The setpoint mapper's RC loss (``/trt/setpoint`` ``rc_lost``), streamed.
+
+    RC counts as lost until the first valid frame (the start, as for the controller); after
+    that first frame, each stretch of ``rc_lost`` is an episode in flight: the mapper flew its
+    RC-loss action (level, slow descent) instead of the pilot's sticks.
+    """
+
+    def __init__(self, max_episodes=20):
+        self.max_episodes = max_episodes
+        self._times = _Durations()
+        self._found = None            # time [s] of the first frame not lost
+        self._first = None
+        self._last = None             # rc_lost of the last sample
+        self._startup_s = self._flight_s = 0.0
+        self._episodes = []
+        self._count = 0
+
+    def add(self, t, rc_lost):
+        """Take a chunk: times [s] and ``rc_lost`` flags."""
+        t = np.asarray(t, dtype=float)
+        if not len(t):
+            return
+        lost = np.asarray(rc_lost, dtype=bool)
+        self._first = float(t[0]) if self._first is None else self._first
+        if self._found is None and (~lost).any():
+            self._found = float(t[np.argmax(~lost)])
+        prev = np.concatenate([[self._last], lost]) if self._last is not None else lost
+        tt = np.concatenate([[0.0], t]) if self._last is not None else t
+        for i in np.flatnonzero(prev[1:] & ~prev[:-1]) + 1:   # not lost -> lost
+            self._count += 1
+            if len(self._episodes) < self.max_episodes:
+                self._episodes.append(float(tt[i]))
+        self._last = bool(lost[-1])
+        self._add(*self._times.add(t, t, lost))
+
+    def _add(self, dt, cols):
+        if len(dt):
+            times, lost = cols
+            flight = (times >= self._found) if self._found is not None else np.zeros(
+                len(times), bool)
+            self._flight_s += float(np.sum(dt[lost & flight]))
+            self._startup_s += float(np.sum(dt[lost & ~flight]))
+
+    def result(self):
+        """``{'startup_s', 'in_flight_s', 'episodes', 'episode_starts_t_s'}``; None: no data."""
+        if self._first is None:
+            return None
+        self._add(*self._times.finish())
+        return {'startup_s': self._startup_s, 'in_flight_s': self._flight_s,
+                'episodes': self._count, 'episode_starts_t_s': self._episodes,
+                'found': self._found is not None}
+
+
 class FlightMetrics:
     """All of a bag's metrics, from its chunks in bag order (what :func:`summarize` returns).
 
@@ -775,6 +829,7 @@ class FlightMetrics:
         self.attitude = AttitudeMetrics(windows)
         self.actuators = ActuatorMetrics(thrust_max, tilt_limit)
         self.controller = ControllerMetrics()
+        self.rc = RcLossMetrics()
         self._att_span = None
 
     def add_trajectory(self, rows):
@@ -783,6 +838,8 @@ class FlightMetrics:
 
     def add_setpoint(self, series):
         """A ``/trt/setpoint`` chunk (a :class:`bagio.Series`)."""
+        if len(series) and 'rc_lost' in series:
+            self.rc.add(series.t, series['rc_lost'])
         if (self.source == 'ground_truth' and len(series) and 'altitude' in series
                 and 'altitude_hold' in series):
             self.trajectory.add_setpoint(series.t, series['altitude'], series['altitude_hold'])
@@ -822,6 +879,9 @@ class FlightMetrics:
         controller = self.controller.result()
         if controller is not None:
             out['controller'] = controller
+        rc = self.rc.result()
+        if rc is not None:
+            out['rc'] = rc
         return out
 
 
@@ -833,7 +893,8 @@ def summarize(series, windows=(), scenario=None, thrust_max=THRUST_MAX_N,
     ``ground_truth``). Otherwise attitude from ``/trt/attitude`` and actuators from
     ``/trt/actuator_command`` (source ``estimate``); no position metrics. Altitude hold uses
     ``/trt/setpoint`` if recorded, else ``scenario``. ``windows`` default to the scenario's.
-    With ``/trt/controller_status``: ``controller`` (:func:`controller_metrics`).
+    With ``/trt/controller_status``: ``controller`` (:func:`controller_metrics`); with the
+    setpoint's ``rc_lost``: ``rc`` (:class:`RcLossMetrics`).
     """
     from trt_bringup.bagio import GROUND_TRUTH, trajectory
 
@@ -843,7 +904,7 @@ def summarize(series, windows=(), scenario=None, thrust_max=THRUST_MAX_N,
     acc = FlightMetrics('ground_truth' if gt is not None and len(gt) > 1 else 'estimate',
                         scenario, windows, 'stream' if has_sp else scenario, thrust_max,
                         tilt_limit)
-    if has_sp:
+    if sp is not None:
         acc.add_setpoint(sp)
     if acc.source == 'ground_truth':
         acc.add_trajectory(trajectory(gt))
