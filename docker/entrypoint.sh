@@ -4,7 +4,7 @@
 #
 # ROS_DOMAIN_ID is the caller's (`docker run -e ROS_DOMAIN_ID=N`). Without one (or an empty
 # one) it is left unset and ROS 2 uses its default domain, 0: scripts/env.sh's fallback for a
-# shell without one is derived from the shell's PID, which is the same in every container.
+# shell without one is derived from the checkout's path, which is the same in every container.
 set -e
 domain_given="${ROS_DOMAIN_ID:+yes}"
 # shellcheck source=scripts/env.sh

@@ -34,9 +34,17 @@ if [ ! -f /opt/ros/jazzy/setup.bash ]; then
     export ROS_PYTHON_VERSION=3
 fi
 
-# DDS stays on loopback; a per-shell domain unless the caller set one.
+# DDS stays on loopback. One ROS domain per checkout: derived from this checkout's path (the
+# same in every shell, so nodes started from two terminals of one checkout see each other;
+# another checkout gets its own), in 1..99 (the tests use 100..232, tests/domains.py). A
+# ROS_DOMAIN_ID you exported yourself wins; one this file set for another checkout does not.
 export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
-export ROS_DOMAIN_ID="${ROS_DOMAIN_ID:-$(( ($$ % 100) + 1 ))}"
+_trt_domain=$(( $(printf '%s' "$_TRT_ROOT" | cksum | cut -d' ' -f1) % 99 + 1 ))
+if [ -z "${ROS_DOMAIN_ID:-}" ] || [ "${ROS_DOMAIN_ID}" = "${TRT_CHECKOUT_DOMAIN_ID:-}" ]; then
+    export ROS_DOMAIN_ID="$_trt_domain"
+    export TRT_CHECKOUT_DOMAIN_ID="$_trt_domain"
+fi
+unset _trt_domain
 export RMW_IMPLEMENTATION="${RMW_IMPLEMENTATION:-rmw_fastrtps_cpp}"
 
 # The built workspace overlay (colcon's local_setup.sh adds its prefixes, PATH and PYTHONPATH).

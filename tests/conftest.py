@@ -5,7 +5,11 @@ import pytest
 
 # Nothing in the test suite may talk to another host.
 os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
-os.environ.setdefault('ROS_DOMAIN_ID', str(100 + os.getpid() % 100))
+# The tests' own domains (100..232): not a checkout's (scripts/env.sh gives it one of 1..99,
+# where the user's nodes may be running), nor 0.
+_domain = os.environ.get('ROS_DOMAIN_ID', '')
+if not (_domain.isdigit() and 100 <= int(_domain) <= 232):
+    os.environ['ROS_DOMAIN_ID'] = str(100 + os.getpid() % 100)
 
 from domains import next_domain  # noqa: E402  (reads the ROS_DOMAIN_ID set just above)
 
@@ -42,6 +46,6 @@ def load_bench(ros_env, monkeypatch):
 
 
 def pytest_terminal_summary(terminalreporter):
-    """Say how many DDS domains the run used: past 232 they repeat (see ``domains``)."""
+    """Say how many DDS domains the run used: past 133 they repeat (see ``domains``)."""
     if next_domain.issued:
-        terminalreporter.write_line(f'DDS domains used: {next_domain.issued} of 232')
+        terminalreporter.write_line(f'DDS domains used: {next_domain.issued} of 133')

@@ -1,16 +1,23 @@
 """The test suite's DDS domain allocator: one sequence for every kind of ROS test."""
 import graphtest
-from domains import FIRST, LAST, DomainAllocator, next_domain
+from domains import FIRST, LAST, DomainAllocator, base_domain, next_domain
 
 
-def test_a_cycle_of_domains_is_unique_in_range_and_never_the_default():
-    for base in (0, 99, 100, 199, 231, 232):
+def test_a_cycle_of_domains_is_unique_in_range_and_never_a_checkouts():
+    """Test domains are 100..232: never 0 (the default) nor a checkout's (1..99, env.sh)."""
+    for base in (0, 99, 100, 132, 133, 232):
         alloc = DomainAllocator(base)
         ids = [alloc() for _ in range(LAST - FIRST + 1)]
-        assert len(set(ids)) == len(ids) == 232
-        assert min(ids) == FIRST and max(ids) == LAST     # 0, the default domain, is never used
-        assert ids[0] == FIRST + (base + 1) % 232
-        assert alloc() == ids[0] and alloc.issued == 233  # then the cycle repeats
+        assert len(set(ids)) == len(ids) == 133
+        assert min(ids) == FIRST == 100 and max(ids) == LAST == 232
+        assert ids[0] == FIRST + (base + 1) % 133
+        assert alloc() == ids[0] and alloc.issued == 134  # then the cycle repeats
+
+
+def test_the_base_is_a_test_domain_or_comes_from_the_process():
+    assert base_domain({'ROS_DOMAIN_ID': '150'}, pid=7) == 50       # scripts/test's choice
+    for checkout in ({'ROS_DOMAIN_ID': '37'}, {}, {'ROS_DOMAIN_ID': 'x'}):
+        assert base_domain(checkout, pid=1234) == 34
 
 
 def test_child_processes_and_in_process_contexts_share_one_sequence(ros_env):
@@ -18,4 +25,4 @@ def test_child_processes_and_in_process_contexts_share_one_sequence(ros_env):
     mine = int(ros_env['ROS_DOMAIN_ID'])
     assert graphtest.next_domain is next_domain
     after = next_domain()
-    assert after == FIRST + (mine - FIRST + 1) % 232
+    assert after == FIRST + (mine - FIRST + 1) % 133

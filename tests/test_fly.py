@@ -433,10 +433,12 @@ def test_ctrl_c_leaves_a_readable_bag_and_says_where(domain, tmp_path):
                              str(out)], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                             text=True, env=domain,
                             preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
-    deadline = time.monotonic() + 120
-    while not list(out.glob('bag/*.mcap')) and time.monotonic() < deadline:
-        time.sleep(0.2)
-    time.sleep(2.0)                                    # some seconds of flight in the bag
+    # Some seconds of flight in the bag: 1 MB of it (about 0.4 MB per sim second, 300 IMU
+    # samples a second), whatever the machine's speed; the deadline only bounds a failure.
+    deadline = time.monotonic() + 300
+    while sum(p.stat().st_size for p in out.glob('bag/*.mcap')) < 1_000_000:
+        assert proc.poll() is None and time.monotonic() < deadline, 'no flight recorded'
+        time.sleep(0.1)
     proc.send_signal(signal.SIGINT)
     _, err = proc.communicate(timeout=120)
     assert proc.returncode == 130, err
