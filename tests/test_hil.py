@@ -87,9 +87,15 @@ def test_hil_hover_holds_attitude(hover_run):
         assert (out / f).exists(), f
     assert summary['sim_time_s'] == pytest.approx(RC_DROP[1], abs=0.01)
     assert not os.path.exists(summary['hil']['pty'] + '-no') and summary['hil']['harness_exit']
+    # the hover holds its height; the faults after it end in the firmware's slow descent,
+    # which the summary's hover check reports (trt_bringup.checks): its only warning
+    z = np.abs(tr['z'] - tr['z'][0])
+    assert z[m].max() < 1.0, z[m].max()
+    assert [w.split(' by up to ')[0] for w in summary['warnings']] == [
+        'the hover changed altitude'] and z[~m].max() > 1.0, summary['warnings']
+    assert not summary['complete']
     # the bag holds all of it, the bridge's own topics (outside the recorder's list) too: the
     # firmware's view of the flight from its UART0 telemetry (the bridge's telemetry_port)
-    assert summary['complete'], summary['warnings']
     run = summary['run']
     fc_topics = sorted(t for t in run['published'] if t.startswith('/trt/fc/'))
     assert fc_topics == FC_TOPICS, fc_topics
