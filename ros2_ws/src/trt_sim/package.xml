@@ -16,11 +16,11 @@
   <exec_depend>trt_msgs</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
-  <exec_depend>python3-yaml</exec_depend>
   <!-- pip: control (requirements.txt; no apt rosdep key: docs/PACKAGING.md) -->
 
   <test_depend>std_msgs</test_depend>
   <test_depend>python3-hypothesis</test_depend>
+  <test_depend>python3-yaml</test_depend>
   <test_depend>python3-pytest</test_depend>
   <!-- pip: ruff (requirements.txt; no apt rosdep key: docs/PACKAGING.md) -->
 
