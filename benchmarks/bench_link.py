@@ -18,7 +18,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / 'ros2_ws/src/trt_bridge'))
 
-from trt_bridge import codec  # noqa: E402
+from trt_bridge import codec, framing  # noqa: E402
 
 LOOP_HZ = 300.0
 
@@ -49,7 +49,7 @@ TRAFFIC = [
 
 def worst_case_len(msg) -> int:
     """Frame length [B] of ``msg`` as MAVLink 2 without payload truncation."""
-    return codec.HEADER_LEN_V2 + codec._LAYOUTS[msg.MSG_ID].size + codec.CRC_LEN
+    return framing.HEADER_LEN_V2 + msg.PAYLOAD_SIZE + framing.CRC_LEN
 
 
 def budget(baud: float) -> dict:
@@ -59,7 +59,7 @@ def budget(baud: float) -> dict:
     rows = []
     totals = {'down': [0.0, 0.0], 'up': [0.0, 0.0]}
     for direction, msg, hz, why in TRAFFIC:
-        typ = len(codec.encode(msg, 1, codec.FC_SYSID, codec.FC_COMPID))
+        typ = len(framing.encode(msg, 1, codec.FC_SYSID, codec.FC_COMPID))
         worst = worst_case_len(msg)
         per = hz / LOOP_HZ
         rows.append({'dir': direction, 'message': type(msg).__name__, 'rate_hz': hz,
@@ -88,7 +88,7 @@ def uplink_stream(seconds: float) -> tuple[bytes, int]:
         for msg, hz in up:
             every = max(1, round(LOOP_HZ / hz))
             if k % every == 0:
-                chunks.append(codec.encode(msg, seq, codec.FC_SYSID, codec.FC_COMPID))
+                chunks.append(framing.encode(msg, seq, codec.FC_SYSID, codec.FC_COMPID))
                 seq += 1
     return b''.join(chunks), len(chunks)
 
@@ -97,7 +97,7 @@ def decode_rate(data: bytes, n_frames: int, chunk: int, repeat: int = 3) -> floa
     """Best-of-``repeat`` decoded frames per second feeding ``chunk``-byte pieces."""
     best = 0.0
     for _ in range(repeat):
-        dec = codec.StreamDecoder()
+        dec = framing.StreamDecoder()
         t0 = time.perf_counter()
         got = 0
         for i in range(0, len(data), chunk):
@@ -113,7 +113,7 @@ def encode_rate(n: int = 20000) -> float:
     msg = TRAFFIC[0][1]
     t0 = time.perf_counter()
     for i in range(n):
-        codec.encode(msg, i)
+        framing.encode(msg, i)
     return n / (time.perf_counter() - t0)
 
 

@@ -1,12 +1,14 @@
 """Host-side helpers for the TRT firmware: ctypes bindings of the core and a simavr runner.
 
-Used by tests/firmware/ and by ``trt firmware`` (trt_bridge/firmware_cli.py). Only the standard
-library, numpy and pymavlink are needed.
+Used by tests/firmware/ and by ``trt firmware`` (trt_bridge/firmware_cli.py). The standard
+library and numpy; :class:`Sim` also the bridge's MAVLink codec (``trt_bridge.codec``, pure
+Python: pymavlink's tables).
 
 * :class:`Core` loads ``firmware/build/host/libtrt_core.so`` (or the ``_fixed`` variant) and
   exposes the C structs (``Cfg``, ``Att``, ``Lqr``, ``Sp``, ``FcIn``, ``FcOut``) and functions.
 * :class:`Sim` runs ``firmware/build/sim/trt_simavr`` on ``firmware/build/trt_fc.elf`` with
-  UART0 (telemetry) and UART1 (HIL) on pipes and speaks MAVLink 2 through pymavlink.
+  UART0 (telemetry) and UART1 (HIL) on pipes and speaks MAVLink 2 to it as the bridge does
+  (``trt_bridge.codec`` messages, ``trt_bridge.framing`` frames).
 """
 import ctypes as C
 import os
@@ -226,15 +228,18 @@ def rc_us_to_norm(us):
 
 
 class Sim:
-    """The firmware in simavr, UART0 (telemetry) and UART1 (HIL) on pipes."""
+    """The firmware in simavr, UART0 (telemetry) and UART1 (HIL) on pipes.
+
+    ``m``: pymavlink's dialect module (the MAV_* enums); ``log``: every message received, per
+    UART, in order (``trt_bridge.codec`` messages).
+    """
 
     def __init__(self, elf=ELF, max_s=None):
-        from pymavlink.dialects.v20 import common as mavlink2
-        self.m = mavlink2
-        self.mav = mavlink2.MAVLink(None, srcSystem=255, srcComponent=190)
-        self.rx = {0: mavlink2.MAVLink(None), 1: mavlink2.MAVLink(None)}
-        for p in self.rx.values():
-            p.robust_parsing = True
+        from trt_bridge import codec, framing
+        self.m = codec.mavlink
+        self.codec, self._framing = codec, framing
+        self._seq = 0
+        self.rx = {0: framing.StreamDecoder(), 1: framing.StreamDecoder()}
         in0r, in0w = os.pipe()
         out0r, out0w = os.pipe()
         in1r, in1w = os.pipe()
@@ -275,8 +280,9 @@ class Sim:
         self.close()
 
     def send(self, msg, chan=0):
-        """Encode and write one MAVLink message to UART `chan`."""
-        os.write(self.wfd[chan], msg.pack(self.mav))
+        """Encode and write one ``trt_bridge.codec`` message to UART `chan` (as the GCS)."""
+        os.write(self.wfd[chan], self._framing.encode(msg, self._seq))
+        self._seq = (self._seq + 1) & 0xFF
 
     def pump(self, timeout=0.05):
         """Read what the firmware sent; returns new messages as (chan, msg)."""
@@ -287,9 +293,9 @@ class Sim:
                 data = os.read(fd, 65536)
                 if not data:
                     continue
-                for msg in self.rx[chan].parse_buffer(data) or []:
-                    self.log[chan].append(msg)
-                    out.append((chan, msg))
+                for frame in self.rx[chan].feed(data):
+                    self.log[chan].append(frame.msg)
+                    out.append((chan, frame.msg))
         return out
 
     def wait_for(self, pred, timeout=20.0):
@@ -304,17 +310,23 @@ class Sim:
         raise TimeoutError('no matching message within %.1f s' % timeout)
 
     def wait_type(self, mtype, chan=None, timeout=20.0, cond=None):
-        """Wait for a message of type `mtype` (optionally on `chan` and matching `cond`)."""
-        return self.wait_for(lambda c, m: m.get_type() == mtype and (chan is None or c == chan)
+        """Wait for a message named `mtype` (``'HEARTBEAT'``; on `chan`, matching `cond`)."""
+        cls = self.codec.message_class(mtype)
+        return self.wait_for(lambda c, m: isinstance(m, cls) and (chan is None or c == chan)
                              and (cond is None or cond(m)), timeout)
+
+    def received(self, mtype, chan=0, start=0, stop=None):
+        """The messages named `mtype` in ``log[chan][start:stop]``."""
+        cls = self.codec.message_class(mtype)
+        return [m for m in self.log[chan][start:stop] if isinstance(m, cls)]
 
     # ---- HIL helpers ----
     def hil_sensor(self, t_us, gyro_flu, acc_flu, chan=1):
         """Send a HIL_SENSOR; gyro/acc in body FLU, converted to MAVLink FRD (x, -y, -z)."""
-        g, a = gyro_flu, acc_flu
-        self.send(self.m.MAVLink_hil_sensor_message(
-            int(t_us), a[0], -a[1], -a[2], g[0], -g[1], -g[2], 0, 0, 0, 1013.0, 0, 0, 20.0,
-            0x1FFF, 0), chan)
+        from trt_bridge.frames import flu_to_frd
+        self.send(self.codec.HilSensor(int(t_us), flu_to_frd(acc_flu), flu_to_frd(gyro_flu),
+                                       abs_pressure=1013.0, temperature=20.0,
+                                       fields_updated=0x1FFF), chan)
 
     def hil_step(self, t_us, gyro_flu, acc_flu, chan=1, timeout=20.0):
         """Send one HIL_SENSOR and wait for the HIL_ACTUATOR_CONTROLS that answers it."""
@@ -323,13 +335,12 @@ class Sim:
                               timeout, cond=lambda m: m.time_usec == int(t_us))
 
     def rc_override(self, us, chan=1):
-        """Send RC_CHANNELS_OVERRIDE with up to 8 pulse widths (us)."""
-        v = list(us) + [0] * (8 - len(us))
-        self.send(self.m.MAVLink_rc_channels_override_message(1, 1, *v[:8]), chan)
+        """Send RC_CHANNELS_OVERRIDE with up to 8 pulse widths (us); the others 0 (release)."""
+        self.send(self.codec.RcChannelsOverride(1, 1, tuple(int(v) for v in us[:8])), chan)
 
     def command(self, cmd, p1=0.0, chan=1):
-        """Send COMMAND_LONG."""
-        self.send(self.m.MAVLink_command_long_message(1, 1, cmd, 0, p1, 0, 0, 0, 0, 0, 0), chan)
+        """Send COMMAND_LONG ``cmd`` with ``param1 = p1`` to the FC (1/1)."""
+        self.send(self.codec.CommandLong(1, 1, cmd, param1=p1), chan)
 
 
 def build(targets=('all', 'host', 'sim'), options=()):
@@ -396,13 +407,12 @@ def measure_cycles(elf=ELF, steps=300, timeout=60.0):
             m = sim.wait_type('NAMED_VALUE_INT', chan=0, timeout=timeout)
             if m.name in vals:
                 got.add(m.name)
-        over = [int(m.value) for m in sim.log[0]
-                if m.get_type() == 'NAMED_VALUE_INT' and m.name == 'OVERRUN']
-        over_before = [int(m.value) for m in sim.log[0][:armed_from]
-                       if m.get_type() == 'NAMED_VALUE_INT' and m.name == 'OVERRUN']
-        for m in sim.log[0][armed_from:]:
-            if m.get_type() == 'NAMED_VALUE_INT' and m.name in vals:
-                vals[m.name] = max(vals[m.name], int(m.value))
+        over = [m.value for m in sim.received('NAMED_VALUE_INT') if m.name == 'OVERRUN']
+        over_before = [m.value for m in sim.received('NAMED_VALUE_INT', stop=armed_from)
+                       if m.name == 'OVERRUN']
+        for m in sim.received('NAMED_VALUE_INT', start=armed_from):
+            if m.name in vals:
+                vals[m.name] = max(vals[m.name], m.value)
     return {'loop_cycles': vals['LOOP_CYC'], 'control_cycles': vals['CTRL_CYC'],
             'estimator_cycles': vals['EST_CYC'], 'budget_cycles': F_CPU // 300,
             'link_rx_cycles': vals['LINK_CYC'], 'telemetry_tx_cycles': vals['TX_CYC'],

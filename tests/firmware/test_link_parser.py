@@ -5,7 +5,7 @@ queues (build/host/liblink.so, driven through firmware/sim/link_host.c). A strea
 PARAM_REQUEST_READ frames (each asks for its own parameter index, so every answer names the
 frame it answers) mixed with garbage, cut frames, signed frames, payloads longer than the
 message and unknown ids goes in, in random chunks; what comes out must answer exactly the
-requests that ``trt_bridge.codec.StreamDecoder`` (the reference, fuzzed on its own in
+requests that ``trt_bridge.framing.StreamDecoder`` (the reference, fuzzed on its own in
 ros2_ws/src/trt_bridge/test/test_fuzz.py) accepts, in order.
 
 The two regression cases are the shortest streams such a fuzz run found the parser losing on:
@@ -15,18 +15,19 @@ signature) and a payload longer than the message's (it was accepted).
 import ctypes
 import os
 import random
-import struct
 
 import pytest
 import trt_fw
 from pymavlink.dialects.v20 import common as mav
+from raw_frames import frame
 
-from trt_bridge import codec
+from trt_bridge import codec, framing
 
 LIB = os.path.join(trt_fw.BUILD, 'host', 'liblink.so')
 N_PARAMS = 59
 MSG_READ = mav.MAVLINK_MSG_ID_PARAM_REQUEST_READ
 MSG_SET = mav.MAVLINK_MSG_ID_PARAM_SET
+ParamError = codec.message_class('PARAM_ERROR')
 
 
 @pytest.fixture(scope='module')
@@ -60,27 +61,27 @@ def link():
 
         def answered(self):
             """Parameter indices of the PARAM_VALUE answers so far, in order."""
-            dec = codec.StreamDecoder()
+            dec = framing.StreamDecoder()
             frames = dec.feed(self.out) + dec.flush()
             return [f.msg.param_index for f in frames if isinstance(f.msg, codec.ParamValue)]
 
         def param_errors(self):
-            dec = codec.StreamDecoder()
-            return [f for f in dec.feed(self.out) + dec.flush() if f.msg_id == 345]
+            dec = framing.StreamDecoder()
+            return [f.msg for f in dec.feed(self.out) + dec.flush()
+                    if isinstance(f.msg, ParamError)]
 
     return Link
 
 
 def read_request(index, seq=0, signature=None, pad=0):
     """PARAM_REQUEST_READ(target 1/1, by ``index``) framed; ``pad`` zero bytes appended."""
-    payload = struct.pack('<hBB16s', index, 1, 1, b'')
-    payload = payload.rstrip(b'\0') or b'\0'
-    return codec.frame_raw(MSG_READ, payload + bytes(pad), seq, signature=signature)
+    payload = codec.pack_payload(codec.ParamRequestRead(1, 1, '', index))
+    return frame(MSG_READ, payload + bytes(pad), seq, signature=signature)
 
 
 def reference(stream):
     """Indices of the valid PARAM_REQUEST_READ frames ``StreamDecoder`` finds, in order."""
-    dec = codec.StreamDecoder()
+    dec = framing.StreamDecoder()
     frames = dec.feed(stream) + dec.flush()
     return [f.msg.param_index for f in frames if isinstance(f.msg, codec.ParamRequestRead)
             and f.msg.target_system == 1 and 0 <= f.msg.param_index < N_PARAMS]
@@ -110,15 +111,15 @@ def test_a_payload_longer_than_the_message_is_not_a_frame(link):
     With a good CRC it was accepted and acted on; now it is rejected, counted, and the frame
     after it is read.
     """
-    good = struct.pack('<fBB16sB', 0.2, 1, 1, b'RC_GAIN_ROLL', 9)
-    long_set = codec.frame_raw(MSG_SET, good + bytes(17))
+    good = codec.pack_payload(codec.ParamSet(1, 1, 'RC_GAIN_ROLL', 0.2, 9), truncate=False)
+    long_set = frame(MSG_SET, good + bytes(17))
     assert len(long_set) == 10 + 40 + 2
-    empty = codec.frame_raw(MSG_READ, b'')
+    empty = frame(MSG_READ, b'')
     stream = long_set + empty + read_request(54, 2)  # 54: RC_GAIN_ROLL
     assert reference(stream) == [54]
     lk = link()
     lk.feed(stream + bytes(40))
-    dec = codec.StreamDecoder()
+    dec = framing.StreamDecoder()
     values = [f.msg for f in dec.feed(lk.out) if isinstance(f.msg, codec.ParamValue)]
     assert [(v.param_id, v.param_index) for v in values] == [('RC_GAIN_ROLL', 54)]
     assert values[0].param_value == pytest.approx(0.3)  # the set was not taken
@@ -128,14 +129,14 @@ def test_a_payload_longer_than_the_message_is_not_a_frame(link):
 def test_unknown_parameter_gets_param_error(link):
     """PARAM_REQUEST_READ of a name or index the firmware does not have: PARAM_ERROR."""
     lk = link()
-    payload = struct.pack('<hBB16s', -1, 1, 1, b'NO_SUCH_PARAM')
-    lk.feed(codec.frame_raw(MSG_READ, payload) + read_request(200, 1) + bytes(20))
+    by_name = codec.ParamRequestRead(1, 1, 'NO_SUCH_PARAM', -1)
+    lk.feed(frame(MSG_READ, codec.pack_payload(by_name, truncate=False)) + read_request(200, 1)
+            + bytes(20))
     errs = lk.param_errors()
     assert len(errs) == 2 and lk.answered() == []
-    f = errs[0].msg.fields
-    assert f['error'] == mav.MAV_PARAM_ERROR_DOES_NOT_EXIST and f['target_system'] == 255
-    assert f['param_id'].rstrip(b'\0') == b'NO_SUCH_PARAM'
-    assert errs[1].msg.fields['param_index'] == 200
+    assert errs[0].error == mav.MAV_PARAM_ERROR_DOES_NOT_EXIST and errs[0].target_system == 255
+    assert errs[0].param_id == 'NO_SUCH_PARAM'
+    assert errs[1].param_index == 200
 
 
 def _noise(rng, n):
@@ -162,8 +163,8 @@ def fuzz_stream(rng):
             f[rng.randrange(len(f))] ^= 1 << rng.randrange(8)
             parts.append(bytes(f))
         elif kind < 0.44:  # an id the firmware does not take, then the frame
-            parts.append(codec.frame_raw(rng.choice([0, 33, 74, 147, 253, 4242]),
-                                         _noise(rng, rng.randrange(1, 60)), seq))
+            parts.append(frame(rng.choice([0, 33, 74, 147, 253, 4242]),
+                               _noise(rng, rng.randrange(1, 60)), seq))
             parts.append(read_request(index, seq))
         else:
             parts.append(read_request(index, seq))

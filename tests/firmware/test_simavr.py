@@ -1,8 +1,8 @@
 """The firmware ELF in simavr (atmega2560, 16 MHz): boot, telemetry, HIL, failsafe, watchdog.
 
 Runs firmware/build/sim/trt_simavr (libsimavr harness) with UART0 (telemetry, 115200) and UART1
-(HIL, 1 Mbaud) on pipes; MAVLink 2 decoded with pymavlink. Skipped (with the reason) only if
-simavr is not installed.
+(HIL, 1 Mbaud) on pipes; MAVLink 2 through the bridge's codec (trt_fw.Sim). Skipped (with the
+reason) only if simavr is not installed.
 """
 import contextlib
 import math
@@ -12,6 +12,8 @@ import time
 import numpy as np
 import pytest
 import trt_fw
+
+from trt_bridge import codec
 
 FW_CFG = os.path.join(trt_fw.BUILD, 'fw_config.txt')
 LOW = [1500, 1500, 1000, 1500, 1500, 1500]
@@ -54,15 +56,14 @@ def test_boots_heartbeat_and_loop_timing(sim):
     assert 0 < names['LOOP_CYC'] < 53333
     # ATTITUDE: 150 Hz by default (simavr's UART0 runs at about half its baud rate and thins
     # a full stream); MAV_CMD_SET_MESSAGE_INTERVAL sets it (50 Hz here, simulated time)
-    sim.send(sim.m.MAVLink_command_long_message(
-        1, 1, sim.m.MAV_CMD_SET_MESSAGE_INTERVAL, 0, 30, 20000, 0, 0, 0, 0, 0), 0)
+    sim.send(codec.CommandLong(1, 1, sim.m.MAV_CMD_SET_MESSAGE_INTERVAL, 0, 30, 20000), 0)
     ack = sim.wait_type('COMMAND_ACK', chan=0, cond=lambda m: m.command == 511)
     assert ack.result == sim.m.MAV_RESULT_ACCEPTED
     start = len(sim.log[0])
     att = []
     while len(att) < 40:
         sim.pump()
-        att = [m for m in sim.log[0][start:] if m.get_type() == 'ATTITUDE']
+        att = sim.received('ATTITUDE', start=start)
     dt = np.diff([m.time_boot_ms for m in att[5:]])
     assert 1000.0 / dt.mean() == pytest.approx(50.0, rel=0.05)
 
@@ -145,7 +146,7 @@ def test_rc_loss_failsafe_in_simavr(sim, built):
     assert fs[-1] == 0  # disarmed on the ground
     fs_rows = fw[first_fs:first_fs + 60]
     assert np.all(fs_rows[:, :3] > 0.5)  # still flying (descending), not cut
-    texts = [m.text for m in sim.log[0] if m.get_type() == 'STATUSTEXT']
+    texts = [m.text for m in sim.received('STATUSTEXT')]
     if not any('landed' in t for t in texts):
         texts.append(sim.wait_type('STATUSTEXT', chan=0, cond=lambda m: 'landed' in m.text).text)
     assert any(t.startswith('FAILSAFE: RC lost') for t in texts)
@@ -191,7 +192,7 @@ def test_hil_frame_timeout_failsafe_and_resend_cached(sim, built):
     while time.monotonic() < end:
         sim.rc_override(HOVER)
         for chan, m in sim.pump(0.02):
-            if chan == 0 and m.get_type() == 'HEARTBEAT' and m.custom_mode == MODE_LAND:
+            if chan == 0 and isinstance(m, codec.Heartbeat) and m.custom_mode == MODE_LAND:
                 hb = m
         if hb is not None:
             break
@@ -215,8 +216,8 @@ NAN3 = [math.nan] * 3
 
 def wait_text(sim, prefix):
     """The STATUSTEXT starting with ``prefix`` (already received, or the next one)."""
-    for m in sim.log[0]:
-        if m.get_type() == 'STATUSTEXT' and m.text.startswith(prefix):
+    for m in sim.received('STATUSTEXT'):
+        if m.text.startswith(prefix):
             return m
     return sim.wait_type('STATUSTEXT', chan=0, cond=lambda m: m.text.startswith(prefix))
 
@@ -362,24 +363,23 @@ def test_stalled_loop_trips_watchdog_and_reboots_disarmed(built):
 
 
 def test_param_protocol_range_checked(sim):
-    m = sim.m
     sim.wait_type('HEARTBEAT', chan=0)
-    sim.send(m.MAVLink_param_request_read_message(1, 1, b'RC_GAIN_ROLL', -1), 0)
+    sim.send(codec.ParamRequestRead(1, 1, 'RC_GAIN_ROLL', -1), 0)
     v = sim.wait_type('PARAM_VALUE', chan=0)
     assert v.param_id == 'RC_GAIN_ROLL' and v.param_value == pytest.approx(0.3)
     assert v.param_count == 59
-    sim.send(m.MAVLink_param_set_message(1, 1, b'RC_GAIN_ROLL', float('nan'), 9), 0)
+    sim.send(codec.ParamSet(1, 1, 'RC_GAIN_ROLL', float('nan'), 9), 0)
     v = sim.wait_type('PARAM_VALUE', chan=0)
     assert v.param_value == pytest.approx(0.3)  # refused, old value reported
-    sim.send(m.MAVLink_param_set_message(1, 1, b'RC_GAIN_ROLL', 7.0, 9), 0)
+    sim.send(codec.ParamSet(1, 1, 'RC_GAIN_ROLL', 7.0, 9), 0)
     v = sim.wait_type('PARAM_VALUE', chan=0)
     assert v.param_value == pytest.approx(0.3)
-    sim.send(m.MAVLink_param_set_message(1, 1, b'RC_GAIN_ROLL', 0.25, 9), 0)
+    sim.send(codec.ParamSet(1, 1, 'RC_GAIN_ROLL', 0.25, 9), 0)
     v = sim.wait_type('PARAM_VALUE', chan=0)
     assert v.param_value == pytest.approx(0.25)
     # The list, then the gaps re-read by index, as a ground station does (the protocol allows
     # a lost PARAM_VALUE: once, on a host loaded by other work, the list never completed).
-    sim.send(m.MAVLink_param_request_list_message(1, 1), 0)
+    sim.send(codec.ParamRequestList(1, 1), 0)
     seen = {}
     with contextlib.suppress(TimeoutError):
         while len(seen) < 59:
@@ -387,7 +387,7 @@ def test_param_protocol_range_checked(sim):
             seen[v.param_index] = v.param_id
     listed = len(seen)
     for i in sorted(set(range(59)) - set(seen)):
-        sim.send(m.MAVLink_param_request_read_message(1, 1, b'', i), 0)
+        sim.send(codec.ParamRequestRead(1, 1, '', i), 0)
         seen[i] = sim.wait_type('PARAM_VALUE', chan=0, cond=lambda v, i=i: v.param_index == i
                                 ).param_id
     assert listed >= 30, f'the list delivered only {listed} of 59'

@@ -5,7 +5,7 @@ import pytest
 from builtin_interfaces.msg import Time
 from sensor_msgs.msg import FluidPressure, Imu, MagneticField
 
-from trt_bridge import codec
+from trt_bridge import codec, framing
 from trt_bridge import conversions as cv
 from trt_msgs.msg import RcInput, Setpoint
 from trt_sim.params import default_params
@@ -158,11 +158,8 @@ def test_status_decodes_heartbeat():
     assert cv.status_dict(codec.Heartbeat(15, 0, 0x81, 0, 4, 3))['state'] == 'armed'
     assert cv.status_dict(codec.Heartbeat(15, 0, 0x01, 0, 3, 3))['mode'] == 'STABILIZE'
     # SYS_STATUS: health, load, reset and failsafe causes, rejected samples
-    import struct
-
-    payload = struct.pack('<IIIHHhHHHHHHb', 0x10010003, 0x10010003, 0x10000001, 250, 0xFFFF,
-                          -1, 0, 3, 8, 2, 17, 4, -1)
-    ss = codec.decode_payload(1, payload)
+    ss = codec.SysStatus(0x10010003, 0x10010003, 0x10000001, 250, 0xFFFF, -1, -1, 0, 3, 8, 2,
+                         17, 4)
     d = cv.status_dict(hb, ss)
     assert d['sensors_present'] == ['gyro', 'accel', 'rc_receiver', 'prearm_check']
     assert d['sensors_healthy'] == ['gyro', 'prearm_check']
@@ -172,9 +169,8 @@ def test_status_decodes_heartbeat():
 
 
 def test_statustext_and_timing():
-    import struct
-    raw = codec.encode(codec.Unknown(253, struct.pack('<B50s', 4, b'PARAM_SET refused')), 0, 1, 1)
-    fr = codec.StreamDecoder().feed(raw)[0]
+    raw = framing.encode(codec.Statustext(4, 'PARAM_SET refused'), 0, 1, 1)
+    fr = framing.StreamDecoder().feed(raw)[0]
     assert cv.statustext(fr.msg) == ('WARNING', 'PARAM_SET refused')
     assert cv.statustext(codec.Attitude()) is None
     d = cv.timing_dict(codec.NamedValueInt(500, 'LOOP_CYC', 32000))

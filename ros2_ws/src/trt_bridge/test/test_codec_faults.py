@@ -2,8 +2,9 @@
 import random
 
 import pytest
+from raw_frames import encode_v1, frame
 
-from trt_bridge import codec
+from trt_bridge import codec, framing
 
 ATT = codec.Attitude(1000, 0.125, -0.25, 0.5, 0.0625, 0.03125, -1.5)  # float32-exact
 HB = codec.Heartbeat(codec.MAV_TYPE_TRICOPTER, codec.MAV_AUTOPILOT_GENERIC, 0, 0, 3, 3)
@@ -12,11 +13,11 @@ HIL = codec.HilActuatorControls.from_inputs(7, [3.125, 3.25, 2.875, 0.0625, -0.1
 
 def fc(msg, seq):
     """A frame as the FC (sysid 1, compid 1) would send it."""
-    return codec.encode(msg, seq, codec.FC_SYSID, codec.FC_COMPID)
+    return framing.encode(msg, seq, codec.FC_SYSID, codec.FC_COMPID)
 
 
 def decode_all(data, chunk=None):
-    dec = codec.StreamDecoder()
+    dec = framing.StreamDecoder()
     frames = []
     if chunk is None:
         frames += dec.feed(data)
@@ -84,7 +85,7 @@ def test_truncated_frame_followed_by_a_frame(cut, chunk):
 
 
 def test_truncated_frame_at_end_of_stream_waits_and_flush_counts_it():
-    dec = codec.StreamDecoder()
+    dec = framing.StreamDecoder()
     assert dec.feed(fc(ATT, 0) + fc(HIL, 1)[:30]) != []
     assert dec.buffered == 30 and dec.stats.truncated == 0
     assert dec.flush() == []
@@ -94,7 +95,7 @@ def test_truncated_frame_at_end_of_stream_waits_and_flush_counts_it():
 def test_incomplete_candidate_does_not_hold_back_a_complete_frame_after_it():
     """A partial header announcing a long frame must not delay a short one that follows."""
     hdr = fc(HIL, 0)[:12]  # announces a ~90-byte frame
-    dec = codec.StreamDecoder()
+    dec = framing.StreamDecoder()
     frames = dec.feed(hdr + fc(HB, 1))  # nothing more will come
     assert [f.msg for f in frames] == [HB] and dec.stats.truncated == 1
 
@@ -120,8 +121,8 @@ def test_corrupted_frame_with_start_bytes_in_payload_counts_one_crc_error():
 
 
 def test_unknown_message_ids_are_counted_and_skipped_by_length():
-    unknown = codec.frame_raw(0x123456, b'\xfd\x01\x02\xfe\x03', 1, 1, 1)  # start bytes inside
-    unknown_v1 = codec.frame_raw(0xFF, bytes(20), 2, 1, 1, version=1)
+    unknown = frame(0x123456, b'\xfd\x01\x02\xfe\x03', 1, 1, 1)  # start bytes inside
+    unknown_v1 = frame(0xFF, bytes(20), 2, 1, 1, version=1)
     assert codec.crc_extra(0x123456) is None and codec.crc_extra(0xFF) is None
     data = fc(HB, 0) + unknown + unknown_v1 + fc(ATT, 3)
     for chunk in (None, 1):
@@ -163,13 +164,13 @@ def test_duplicated_start_bytes():
 def test_sequence_gaps_per_source_with_wrap():
     seqs_fc = [250, 251, 253, 255, 0, 1, 5]  # missing 252, 254, 2, 3, 4 -> 5
     data = b''.join(fc(HB, s) for s in seqs_fc)
-    data += b''.join(codec.encode(ATT, s, 2, 1) for s in (10, 11, 12))  # another system: no gap
+    data += b''.join(framing.encode(ATT, s, 2, 1) for s in (10, 11, 12))  # another system: no gap
     dec, frames = decode_all(data)
     assert len(frames) == 10 and dec.stats.sequence_gaps == 5
 
 
 def test_mavlink1_and_mavlink2_mixed():
-    data = fc(HB, 0) + codec.encode(ATT, 1, 1, 1, version=1) + fc(ATT, 2)
+    data = fc(HB, 0) + encode_v1(ATT, 1, 1, 1) + fc(ATT, 2)
     dec, frames = decode_all(data)
     assert [f.version for f in frames] == [2, 1, 2]
     assert dec.stats.frames_ok == 3 and dec.stats.frames_v1 == 1
@@ -179,15 +180,15 @@ def test_impossible_headers_are_garbage_not_waits():
     # unknown incompat flag 0x02; a known id (ATTITUDE) announcing 200 payload bytes (max 28)
     data = bytes([0xFD, 28, 0x02, 0, 0, 1, 1, 30, 0, 0]) + bytes([0xFD, 200, 0, 0, 0, 1, 1, 30,
                                                                  0, 0])
-    dec = codec.StreamDecoder()
+    dec = framing.StreamDecoder()
     assert dec.feed(data + fc(HB, 0))[0].msg == HB
     assert dec.stats.garbage_bytes == 20 and dec.stats.truncated == 0
 
 
 def test_decoder_never_raises_on_pathological_buffers():
-    dec = codec.StreamDecoder()
+    dec = framing.StreamDecoder()
     for data in (b'', b'\xfd', b'\xfe' * 1000, b'\xfd\xff' * 500, bytes(range(256)) * 20):
         dec.feed(data)
-        assert dec.buffered <= 2 * codec.MAX_FRAME_LEN
+        assert dec.buffered <= 2 * framing.MAX_FRAME_LEN
     dec.flush()
     assert dec.buffered == 0

@@ -11,10 +11,11 @@ can tell it from a real frame, so it is allowed and reported as a hypothesis eve
 """
 from hypothesis import event, given, settings
 from hypothesis import strategies as st
+from raw_frames import frame
 
-from trt_bridge import codec
+from trt_bridge import codec, framing
 
-KNOWN = sorted(codec._LAYOUTS)
+KNOWN = sorted(codec.mavlink.mavlink_map)
 KNOWN_V1 = [i for i in KNOWN if i < 256]
 UNKNOWN = [0xFF, 0x1234, 0x123456, 0xABCDEF]
 assert all(codec.crc_extra(i) is None for i in UNKNOWN)
@@ -28,7 +29,7 @@ def valid_frame(draw):
     """(bytes, msg_id) of a CRC-valid frame of a known id with a random payload."""
     version = draw(st.sampled_from([1, 2, 2, 2]))
     msg_id = draw(st.sampled_from(KNOWN_V1 if version == 1 else KNOWN))
-    size = codec._LAYOUTS[msg_id].size
+    size = codec.message_class(msg_id).PAYLOAD_SIZE
     plen = draw(st.integers(1, size))
     payload = draw(st.binary(min_size=plen, max_size=plen))
     sig = None
@@ -36,7 +37,7 @@ def valid_frame(draw):
         sig = draw(st.binary(min_size=13, max_size=13))
     seq, sysid, compid = draw(st.integers(0, 255)), draw(st.integers(0, 255)), draw(
         st.integers(0, 255))
-    return codec.frame_raw(msg_id, payload, seq, sysid, compid, version, signature=sig), msg_id
+    return frame(msg_id, payload, seq, sysid, compid, version, signature=sig), msg_id
 
 
 @st.composite
@@ -70,7 +71,7 @@ def stream(draw):
             msg_id = draw(st.sampled_from(UNKNOWN))
             version = 1 if msg_id < 256 else 2
             payload = draw(st.binary(max_size=60))
-            parts.append((codec.frame_raw(msg_id, payload, version=version), False))
+            parts.append((frame(msg_id, payload, version=version), False))
         else:
             parts.append((draw(st.sampled_from([b'\xfd', b'\xfe', b'\xfd\xfd', b'\xfe\xfd'])),
                           False))
@@ -84,12 +85,12 @@ def stream(draw):
 
 
 def run(data, cuts):
-    dec = codec.StreamDecoder()
+    dec = framing.StreamDecoder()
     frames = []
     edges = sorted({c % (len(data) + 1) for c in cuts} | {0, len(data)})
     for a, b in zip(edges, edges[1:]):
         frames += dec.feed(data[a:b])
-        assert dec.buffered <= 2 * codec.MAX_FRAME_LEN
+        assert dec.buffered <= 2 * framing.MAX_FRAME_LEN
     frames += dec.flush()
     return dec, frames
 
@@ -105,7 +106,7 @@ def check(dec, frames, intact):
     for off, raw in intact:
         f = by_offset.get(off)
         if f is not None and f.length == len(raw):
-            alone = codec.StreamDecoder()
+            alone = framing.StreamDecoder()
             (expect,) = alone.feed(raw) + alone.flush()
             # repr, not ==: a random payload may carry NaN floats
             assert repr(f.msg) == repr(expect.msg) and f.msg_id == expect.msg_id

@@ -5,7 +5,7 @@ import select
 
 import serial
 
-from trt_bridge import codec
+from trt_bridge import codec, framing
 from trt_bridge.link import Link, LinkConfig
 
 FC_HB = codec.Heartbeat(codec.MAV_TYPE_TRICOPTER, codec.MAV_AUTOPILOT_GENERIC, 0, 0, 3, 3)
@@ -37,7 +37,7 @@ class FakeFC:
         self.limits = limits
         self.answer = answer
         self.rx = bytearray()  # bytes the link will read
-        self.dec = codec.StreamDecoder()
+        self.dec = framing.StreamDecoder()
         self.seq = 0
         self.received = []
         self.closed = False
@@ -56,7 +56,7 @@ class FakeFC:
         self.closed = True
 
     def send(self, msg):
-        self.rx += codec.encode(msg, self.seq, codec.FC_SYSID, codec.FC_COMPID)
+        self.rx += framing.encode(msg, self.seq, codec.FC_SYSID, codec.FC_COMPID)
         self.seq += 1
 
     def _value(self, name):
@@ -124,7 +124,7 @@ def test_gcs_heartbeat_at_1_hz_over_loop_url_and_own_echo_ignored():
     st = link.stats()
     # loop:// echoes our heartbeats: decoded, but they are ours, so the FC is not "connected"
     assert st.frames_ok == 6 and not st.connected and st.last_heartbeat is None
-    assert st.tx_bytes == st.rx_bytes == 6 * len(codec.encode(codec.Heartbeat()))
+    assert st.tx_bytes == st.rx_bytes == 6 * len(framing.encode(codec.Heartbeat()))
 
 
 def test_rates_over_a_one_second_window():
@@ -133,7 +133,7 @@ def test_rates_over_a_one_second_window():
     sizes = []
     for k in range(300):  # 300 frames at 150 Hz over 2 s
         clock.t = 100.0 + k / 150.0
-        frame = codec.encode(codec.Attitude(k, 0.5), k, 1, 1)
+        frame = framing.encode(codec.Attitude(k, 0.5), k, 1, 1)
         sizes.append(len(frame))
         fc.rx += frame
         link.poll()
@@ -165,10 +165,10 @@ def test_fc_heartbeat_loss_drops_connected_after_timeout():
 def test_link_counts_decoder_faults():
     link, fc, clock = make_link()
     link.poll()
-    bad = bytearray(codec.encode(codec.Attitude(), 1, 1, 1))
+    bad = bytearray(framing.encode(codec.Attitude(), 1, 1, 1))
     bad[-1] ^= 1
-    fc.rx += b'\x00\x01\x02' + bytes(bad) + codec.frame_raw(0x123456, b'x', 2, 1, 1)
-    fc.rx += codec.encode(FC_HB, 5, 1, 1)
+    fc.rx += b'\x00\x01\x02' + bytes(bad) + framing.frame(0x123456, b'x', 2, 1, 1)
+    fc.rx += framing.encode(FC_HB, 5, 1, 1)
     frames = link.poll()
     assert [type(f.msg) for f in frames] == [codec.Unknown, codec.Heartbeat]
     st = link.stats()
@@ -232,7 +232,7 @@ def test_pty_closed_and_reopened_reconnects_with_backoff():
     try:
         link.poll()
         assert link.port_open
-        os.write(fac.masters[0], codec.encode(FC_HB, 0, 1, 1))
+        os.write(fac.masters[0], framing.encode(FC_HB, 0, 1, 1))
         assert [f.msg for f in read_until_frames(link, clock, 1)] == [FC_HB]
         # the port disappears: master closed, further opens fail
         os.close(fac.masters.pop(0))
@@ -258,7 +258,7 @@ def test_pty_closed_and_reopened_reconnects_with_backoff():
             if link.port_open:
                 break
         assert link.port_open and link.reconnects == 1 and link.stats().reconnects == 1
-        os.write(fac.masters[-1], codec.encode(FC_HB, 1, 1, 1))
+        os.write(fac.masters[-1], framing.encode(FC_HB, 1, 1, 1))
         assert [f.msg for f in read_until_frames(link, clock, 1)] == [FC_HB]
         assert link.connected()
         assert link.stats().sequence_gaps == 0

@@ -242,10 +242,10 @@ class BridgeNode(Node):
         elif isinstance(msg, codec.HilActuatorControls):
             if self.hil:
                 self._on_hil_answer(msg)
-        elif isinstance(msg, codec.Unknown) and msg.name == 'SYS_STATUS':
+        elif isinstance(msg, codec.SysStatus):
             self.fc_sys_status = msg
-        elif isinstance(msg, codec.Unknown) and msg.name == 'COMMAND_ACK' and msg.fields:
-            self.last_command_ack = {k: int(msg.fields[k]) for k in ('command', 'result')}
+        elif isinstance(msg, codec.CommandAck):
+            self.last_command_ack = {'command': msg.command, 'result': msg.result}
         else:
             text = cv.statustext(msg)
             if text is not None:

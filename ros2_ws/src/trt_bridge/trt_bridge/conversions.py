@@ -293,9 +293,9 @@ def status_dict(hb, sys_status=None):
     """The FC HEARTBEAT (and its last SYS_STATUS) decoded for ``/trt/fc/status`` (JSON).
 
     ``base_mode`` bits by MAV_MODE_FLAG name, ``system_status`` by MAV_STATE name, the flight
-    mode (``custom_mode``) by name and the state (:func:`fc_state`); from SYS_STATUS (a
-    ``codec.Unknown`` with fields) the sensor bits by name, the load, the reset and failsafe
-    causes and the rejected-sample counters (:func:`sys_status_dict`).
+    mode (``custom_mode``) by name and the state (:func:`fc_state`); from SYS_STATUS the sensor
+    bits by name, the load, the reset and failsafe causes and the rejected-sample counters
+    (:func:`sys_status_dict`).
     """
     st = hb.system_status
     out = {
@@ -319,7 +319,7 @@ def _bits(value, table):
 
 
 def sys_status_dict(msg):
-    """SYS_STATUS (``codec.Unknown`` with fields) as a dict; {} for anything else.
+    """SYS_STATUS (``codec.SysStatus``) as a dict; {} for anything else.
 
     ``sensors_present``, ``sensors_enabled``, ``sensors_healthy`` (names of
     :data:`SENSOR_BITS`), ``load`` [0..1] (the loop's largest busy time per 300 Hz period),
@@ -327,30 +327,26 @@ def sys_status_dict(msg):
     ``rejected_samples`` {value, time} (errors_count3, errors_count4), ``rx_errors``
     (errors_comm: frames the FC's parser rejected).
     """
-    if not isinstance(msg, codec.Unknown) or msg.name != 'SYS_STATUS' or not msg.fields:
+    if not isinstance(msg, codec.SysStatus):
         return {}
-    f = msg.fields
     return {
-        'sensors_present': _bits(f['onboard_control_sensors_present'], SENSOR_BITS),
-        'sensors_enabled': _bits(f['onboard_control_sensors_enabled'], SENSOR_BITS),
-        'sensors_healthy': _bits(f['onboard_control_sensors_health'], SENSOR_BITS),
-        'load': f['load'] / 1000.0, 'reset_cause': f['errors_count1'],
-        'reset_flags': _bits(f['errors_count1'], RESET_CAUSES),
-        'failsafe_cause': _bits(f['errors_count2'], FAILSAFE_CAUSES),
-        'rejected_samples': {'value': f['errors_count3'], 'time': f['errors_count4']},
-        'rx_errors': f['errors_comm'],
+        'sensors_present': _bits(msg.onboard_control_sensors_present, SENSOR_BITS),
+        'sensors_enabled': _bits(msg.onboard_control_sensors_enabled, SENSOR_BITS),
+        'sensors_healthy': _bits(msg.onboard_control_sensors_health, SENSOR_BITS),
+        'load': msg.load / 1000.0, 'reset_cause': msg.errors_count1,
+        'reset_flags': _bits(msg.errors_count1, RESET_CAUSES),
+        'failsafe_cause': _bits(msg.errors_count2, FAILSAFE_CAUSES),
+        'rejected_samples': {'value': msg.errors_count3, 'time': msg.errors_count4},
+        'rx_errors': msg.errors_comm,
     }
 
 
 def statustext(msg):
-    """``(severity name, text)`` of a STATUSTEXT frame (codec ``Unknown`` with fields) or None."""
-    if not isinstance(msg, codec.Unknown) or msg.name != 'STATUSTEXT' or not msg.fields:
+    """``(severity name, text)`` of a STATUSTEXT (``codec.Statustext``), else None."""
+    if not isinstance(msg, codec.Statustext):
         return None
-    sev = int(msg.fields.get('severity', 6))
-    text = msg.fields.get('text', b'')
-    if isinstance(text, bytes):
-        text = text.split(b'\x00', 1)[0].decode('latin-1')
-    return (SEVERITY[sev] if 0 <= sev < len(SEVERITY) else str(sev)), str(text)
+    sev = msg.severity
+    return (SEVERITY[sev] if 0 <= sev < len(SEVERITY) else str(sev)), msg.text
 
 
 def link_stats_msg(st, t_ns):

@@ -22,20 +22,18 @@ from __future__ import annotations
 import math
 import os
 import select
-import struct
 import threading
 import time
 import tty
 from collections.abc import Callable, Sequence
 
-from trt_bridge import codec
+from trt_bridge import codec, framing
 from trt_bridge import conversions as cv
 
 G = 9.80665
 HOVER_THRUST = 1.22 * G / 3.0  # [N] per motor (thesis mass, eq. 3.5)
-STATUSTEXT_ID = 253
-SYS_STATUS_ID = 1
 MAV_SEVERITY_WARNING = 4
+SYS_STATUS_SENSORS = 0x1 | 0x2 | 0x10000 | 0x200000  # gyro, accelerometer, RC, AHRS
 
 
 def default_params() -> list[tuple[str, float, float, float]]:
@@ -100,7 +98,7 @@ class FakeFC:
         self.hil_sensors: list[codec.HilSensor] = []
         self.param_sets: list[tuple[str, float, bool]] = []
         self.lock = threading.Lock()
-        self._decoder = codec.StreamDecoder()
+        self._decoder = framing.StreamDecoder()
         self._out: list[bytes] = []
         self._seq = 0
         self._t0: float | None = None
@@ -110,13 +108,12 @@ class FakeFC:
     # -- output ------------------------------------------------------------------------------
 
     def _send(self, msg: codec.Message) -> None:
-        self._out.append(codec.encode(msg, self._seq, self.sysid, self.compid))
+        self._out.append(framing.encode(msg, self._seq, self.sysid, self.compid))
         self._seq = (self._seq + 1) & 0xFF
 
     def statustext(self, severity: int, text: str) -> None:
-        """Queue a STATUSTEXT (#253) frame."""
-        payload = struct.pack('<B50s', severity, text.encode('latin-1')[:50])
-        self._send(codec.Unknown(STATUSTEXT_ID, payload))
+        """Queue a STATUSTEXT frame."""
+        self._send(codec.Statustext(severity, text))
 
     def _param_value(self, idx: int) -> None:
         name = self.names[idx]
@@ -138,10 +135,9 @@ class FakeFC:
 
     def _sys_status(self) -> None:
         """SYS_STATUS: gyro, accelerometer, RC, AHRS present and healthy; the reset cause."""
-        bits = 0x1 | 0x2 | 0x10000 | 0x200000
-        payload = struct.pack('<IIIHHhHHHHHHb', bits, bits, bits, 0, 0xFFFF, -1, 0, 0,
-                              self.reset_cause, 0, 0, 0, -1)
-        self._send(codec.Unknown(SYS_STATUS_ID, payload))
+        bits = SYS_STATUS_SENSORS
+        self._send(codec.SysStatus(bits, bits, bits, voltage_battery=0xFFFF, current_battery=-1,
+                                   battery_remaining=-1, errors_count1=self.reset_cause))
 
     def _telemetry(self, loop: int) -> None:
         """One firmware loop's share of telemetry (link.c ``link_telemetry``)."""

@@ -22,7 +22,7 @@ import time
 from dataclasses import dataclass, field
 from typing import Any, Callable, Protocol
 
-from trt_bridge import codec
+from trt_bridge import codec, framing
 
 
 class Transport(Protocol):
@@ -171,7 +171,7 @@ class Link:
         self._open_port = open_port
         self._clock = clock
         self._sleep = sleep
-        self.decoder = codec.StreamDecoder()
+        self.decoder = framing.StreamDecoder()
         self._port: Transport | None = None
         self._ever_open = False
         self._next_open = -math.inf
@@ -193,7 +193,7 @@ class Link:
         self.params: dict[str, float] = {}
         self._param_sets: dict[str, ParamSetRequest] = {}
         self._param_list: _ParamList | None = None
-        self._backlog: list[codec.Frame] = []
+        self._backlog: list[framing.Frame] = []
 
     # -- state -----------------------------------------------------------------------------
 
@@ -266,7 +266,7 @@ class Link:
 
     # -- I/O -------------------------------------------------------------------------------
 
-    def send(self, msg: codec.Message, now: float | None = None) -> bool:
+    def send(self, msg: codec.Message | codec.Unknown, now: float | None = None) -> bool:
         """Encode ``msg`` with our sysid/compid and the next sequence number and write it.
 
         Returns False (and schedules a reconnect) if the port is closed or the write fails.
@@ -274,7 +274,7 @@ class Link:
         now = self._clock() if now is None else now
         if self._port is None:
             return False
-        data = codec.encode(msg, self._tx_seq, self.config.sysid, self.config.compid)
+        data = framing.encode(msg, self._tx_seq, self.config.sysid, self.config.compid)
         try:
             self._port.write(data)
         except (OSError, ValueError):
@@ -286,7 +286,7 @@ class Link:
         self._tx.add(now, len(data))
         return True
 
-    def poll(self, now: float | None = None) -> list[codec.Frame]:
+    def poll(self, now: float | None = None) -> list[framing.Frame]:
         """Do one round of link work at ``now`` [s]; return the frames received since last call.
 
         Opens or reopens the port when due, reads what is waiting, decodes it, tracks FC
@@ -322,7 +322,7 @@ class Link:
         self._param_timers(now)
         return frames
 
-    def _handle(self, fr: codec.Frame, now: float) -> None:
+    def _handle(self, fr: framing.Frame, now: float) -> None:
         msg = fr.msg
         if fr.sysid == self.config.sysid and fr.compid == self.config.compid:
             return  # our own frames (an echoing port such as loop://)
@@ -416,7 +416,7 @@ class Link:
 
     # -- blocking helpers ------------------------------------------------------------------
 
-    def _keep(self, frames: list[codec.Frame]) -> None:
+    def _keep(self, frames: list[framing.Frame]) -> None:
         """Hold ``frames`` for the next :meth:`poll` (poll replaces the backlog list)."""
         self._backlog.extend(frames)
 

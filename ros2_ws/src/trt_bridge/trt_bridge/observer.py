@@ -13,7 +13,7 @@ class BridgeObserver:
     """
 
     def on_frame(self, link, frame):
-        """A ``codec.Frame`` from the FC on ``link`` (``'fc'`` or ``'telemetry'``)."""
+        """A ``framing.Frame`` from the FC on ``link`` (``'fc'`` or ``'telemetry'``)."""
 
     def hil_sample(self, msg):
         """A ``/trt/imu`` sample about to become a HIL_SENSOR; False withholds it."""

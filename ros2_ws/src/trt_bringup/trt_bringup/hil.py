@@ -37,7 +37,6 @@ link bytes per period against the 1 Mbaud link's 333 B per 300 Hz period.
 import os
 import pathlib
 import signal
-import struct
 import subprocess
 import tempfile
 import time
@@ -52,8 +51,6 @@ HIL_THRUST_GAIN = 1.25    # [-] RC_GAIN_THR: hover thrust scale 1 = 1800 us exac
 HIL_RESEND_S = 2.0        # [s] plant lockstep resend (well above the worst round trip)
 LOOP_HZ = 300.0
 LINK_BYTES_PER_PERIOD = HIL_BAUD / 10.0 / LOOP_HZ   # 333 B each way (8N1: 10 bits a byte)
-MAV_CMD_COMPONENT_ARM_DISARM = 400
-MSG_COMMAND_LONG = 76
 STATE_NAMES = {0: 'disarmed', 1: 'armed', 2: 'failsafe'}  # HIL_ACTUATOR_CONTROLS controls[6]
 
 
@@ -73,13 +70,13 @@ def build(fw_dir=None, targets=('all', 'hil')):
     return fw_dir / 'build' / 'trt_fc.elf', fw_dir / 'build' / 'sim' / 'trt_hil'
 
 
-def arm_command_frame(arm=True, target_system=1, target_component=1):
-    """COMMAND_LONG(MAV_CMD_COMPONENT_ARM_DISARM) as a ``codec.Unknown`` the link can send."""
+def arm_command(arm=True, target_system=1, target_component=1):
+    """COMMAND_LONG(MAV_CMD_COMPONENT_ARM_DISARM) to arm (or disarm) the FC."""
     from trt_bridge import codec
 
-    payload = struct.pack('<7fHBBB', 1.0 if arm else 0.0, 0, 0, 0, 0, 0, 0,
-                          MAV_CMD_COMPONENT_ARM_DISARM, target_system, target_component, 0)
-    return codec.Unknown(msg_id=MSG_COMMAND_LONG, payload=payload.rstrip(b'\0') or b'\0')
+    return codec.CommandLong(target_system, target_component,
+                             codec.mavlink.MAV_CMD_COMPONENT_ARM_DISARM,
+                             param1=1.0 if arm else 0.0)
 
 
 class Harness:
@@ -349,7 +346,7 @@ def make_stack(harness, state, faults=None, connect_timeout_s=30.0, tap=None):
             events.append((float(t_gap), lambda: monitor.stop_hil_for(wall)))
         tx = HilTransmitterNode(
             gains, bridge.scaling.tilt_limit,
-            arm=lambda: bridge.send(arm_command_frame(True)),
+            arm=lambda: bridge.send(arm_command(True)),
             arm_at_s=HIL_ARM_AT_S, throttle_up_s=HIL_THROTTLE_UP_S, events=events,
             rc_drop=faults.get('rc_drop'), context=ctx)
         state.update(bridge=bridge, monitor=monitor, transmitter=tx, gains=gains)
