@@ -7,7 +7,8 @@ from rclpy.serialization import serialize_message
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import FluidPressure, Imu, MagneticField
 
-from trt_bringup import bagio, cdr_columns, msgdefs
+from trt_bringup import msgdefs
+from trt_common import cdr_columns
 from trt_msgs.msg import (
     ActuatorCommand,
     Attitude,
@@ -38,9 +39,9 @@ def test_columns_of_rclpy_bytes_equal_rosbags(cls):
         cols = cdr_columns.decode(ts.fielddefs, name, raws)
         values = {}
         for r in raws:
-            bagio._flatten(ts.deserialize_cdr(r, name), '', values)
+            cdr_columns.flatten(ts.deserialize_cdr(r, name), '', values)
         assert cols.keys() == values.keys() and cols
         for key, v in values.items():
-            ref = bagio._stack(v)
+            ref = cdr_columns.stack(v)
             assert cols[key].dtype == ref.dtype and np.array_equal(cols[key], ref,
                                                                    equal_nan=True), key

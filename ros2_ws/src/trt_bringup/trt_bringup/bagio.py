@@ -2,7 +2,7 @@
 
 No rclpy: messages are decoded with the definitions embedded in the bag (so a bag with types
 this installation does not have still decodes), many at a time as numpy columns
-(:mod:`trt_bringup.cdr_columns`; a whole read took 7 to 9 times less than decoding one by one,
+(:mod:`trt_common.cdr_columns`; a whole read took 7 to 9 times less than decoding one by one,
 ``benchmarks/bench_bagio.py``), or one by one with the rosbags typestore where their layout
 changes from message to message. Every numeric field is
 flattened into a column named by its path (``position.x``, ``euler.z``, ``thrust`` as an N x 3
@@ -23,9 +23,9 @@ import pathlib
 
 import numpy as np
 
-from trt_bringup import cdr_columns
 from trt_bringup.bag_repair import needs_repair, repair
 from trt_bringup.msgdefs import make_typestore, register_msgdef
+from trt_common import cdr_columns
 
 CSV_HEADER = 't,x,y,z,roll,pitch,yaw,p,q,r,F1,F2,F3,a1,a2,a3'
 GROUND_TRUTH = '/trt/ground_truth'
@@ -52,39 +52,6 @@ class Series:
         return key in self.fields
 
 
-def _flatten(msg, prefix, out):
-    """Append the numeric leaves of a decoded message to ``out`` (path -> list of values)."""
-    for field in dataclasses.fields(msg):
-        name = field.name
-        if name.startswith('__') or name.isupper():
-            continue    # rosbags keeps the type name and constants (ROS 2 fields are lowercase)
-        value = getattr(msg, name)
-        key = f'{prefix}{name}'
-        if dataclasses.is_dataclass(value):
-            _flatten(value, key + '.', out)
-        elif isinstance(value, np.ndarray):
-            if value.dtype.kind in 'biuf':
-                out.setdefault(key, []).append(value)
-        elif isinstance(value, (bool, int, float, np.number, np.bool_)):
-            out.setdefault(key, []).append(value)
-
-
-def _stack(values):
-    """List of scalars or equal-shape arrays -> ndarray; None if the shapes differ.
-
-    Integers stack as int64, or as uint64 when some are beyond int64 (uint64 fields).
-    """
-    try:
-        if isinstance(values[0], np.ndarray):
-            return np.stack(values)
-        arr = np.asarray(values)
-        if arr.dtype.kind in 'fO' and all(type(v) is int for v in values):
-            arr = np.asarray(values, dtype=np.uint64)
-        return arr
-    except (ValueError, OverflowError):
-        return None
-
-
 def open_bag(path, auto_repair=True):
     """Check ``path`` is a bag directory (or ``.mcap``); repair it if its recorder was killed.
 
@@ -107,7 +74,7 @@ def read_bag(path, topics=None, auto_repair=True, columns=True):
     """Read a bag into ``{topic: Series}``; ``topics`` (names) limits what is decoded.
 
     Messages are decoded :data:`BATCH` at a time as numpy columns
-    (:mod:`trt_bringup.cdr_columns`), or one by one with rosbags where a batch's messages do
+    (:mod:`trt_common.cdr_columns`), or one by one with rosbags where a batch's messages do
     not share one layout (a string or sequence whose length changes); both give the same
     columns. ``columns=False``: every message one by one (for comparison). Message counts of
     all topics without decoding: :func:`bag_info`.
@@ -178,13 +145,14 @@ def _decode_batch(typestore, msgtypes, raws, logs, columns=True):
     if any(s is None for s in stamps):
         stamps = None
     return log_ns, (np.asarray(stamps, dtype=np.int64) if stamps is not None else None), {
-        key: _stack(v) if len(v) == len(raws) else None for key, v in values.items()}
+        key: cdr_columns.stack(v) if len(v) == len(raws) else None
+        for key, v in values.items()}
 
 
 def _flatten_raw(typestore, raw, msgtype, values):
-    """Decode one message with rosbags into ``values`` (:func:`_flatten`); its stamp [ns]."""
+    """Decode one message with rosbags into ``values`` (``cdr_columns.flatten``); stamp [ns]."""
     msg = typestore.deserialize_cdr(raw, msgtype)
-    _flatten(msg, '', values)
+    cdr_columns.flatten(msg, '', values)
     header = getattr(msg, 'header', None)
     if header is None or not hasattr(header, 'stamp'):
         return None

@@ -111,6 +111,49 @@ def test_big_endian_and_bad_input():
         codec.unpack(le[:20])
 
 
+@pytest.mark.parametrize('module,name', TYPES)
+def test_rclpy_classes_and_bag_definitions_are_one_layout(module, name):
+    """The engine's two type sources give the same items: the nodes and the bags agree.
+
+    An rclpy class (what the nodes' codecs use) and the rosbags definition of the same type
+    (what the bag reader's columns use: Jazzy's store, trt_msgs from its installed .msg).
+    """
+    import pathlib
+
+    from ament_index_python.packages import get_package_share_directory
+    from rosbags.typesys import Stores, get_types_from_msg, get_typestore
+
+    store = get_typestore(Stores.ROS2_JAZZY)
+    pkg = module.split('.')[0]
+    msgtype = f'{pkg}/msg/{name}'
+    if msgtype not in store.fielddefs:
+        text = (pathlib.Path(get_package_share_directory(pkg)) / 'msg' / f'{name}.msg')
+        store.register(get_types_from_msg(text.read_text(), msgtype))
+    items = cdr.class_items(_cls(module, name))
+    assert items == cdr.fielddefs_items(store.fielddefs, msgtype)
+    assert items == cdr.Codec(_cls(module, name)).items
+
+
+def test_place_lays_out_strings_sequences_and_repeated_elements():
+    """``place`` on a hand-made type: alignment after a header, length words, nested elements."""
+    P, S, Q, R = cdr.PRIMITIVE, cdr.STRING, cdr.SEQUENCE, cdr.REPEATED
+    point = (cdr.Item(('x',), P, 'd', 8), cdr.Item(('y',), P, 'd', 8))
+    items = [cdr.Item(('a',), P, 'B', 1), cdr.Item(('s',), S),
+             cdr.Item(('v',), Q, 'd', 8), cdr.Item(('pts',), R, count=-1, element=point),
+             cdr.Item(('two',), R, count=2, element=(cdr.Item(('n',), S),)),
+             cdr.Item(('z',), P, 'h', 2, 3, True)]
+    lengths = {4: 3, 12: 2, 32: 1, 56: 1, 64: 2}    # length word offset -> its length
+    spots, words, end = cdr.place(items, lengths.__getitem__)
+    # a at 0; s: word 4, 3 bytes from 8; v: word 12, 2 doubles from 16 (aligned); pts: word 32,
+    # one point from 36 (its x aligned to 40); two strings at 56 (words 56, 64); z from 70
+    assert words == [4, 12, 32, 56, 64] and end == 76
+    assert spots == [(None, 0, 1), (4, 8, 3), (12, 16, 2), (32, 36, 1), (None, 56, 2),
+                     (None, 70, 3)]
+    with pytest.raises(ValueError, match='too short'):
+        cdr.place(items, lengths.__getitem__, limit=end - 1)
+    assert cdr.place(items[:3], {4: 5, 16: 0}.__getitem__)[0][2] == (16, 20, 0)  # empty: no pad
+
+
 def test_slots_and_unsupported_types():
     from sensor_msgs.msg import Imu, JointState
     codec = cdr.Codec(Imu)
@@ -121,31 +164,8 @@ def test_slots_and_unsupported_types():
     assert not codec.has_field('velocity') and not codec.has_field('header.stamp.x')
     with pytest.raises(KeyError, match='Imu has no field'):
         codec.slot('velocity')
-    with pytest.raises(TypeError, match='JointState.name: sequence<string> is not supported'):
+    with pytest.raises(TypeError, match='JointState.name: .*sequences of strings .*not supported'):
         cdr.Codec(JointState)
-
-
-def test_readers_fall_back_to_rclpy_for_other_encodings(monkeypatch):
-    """A reader hands non-plain-CDR bytes to rclpy's deserialiser and gives the same arrays."""
-    import numpy as np
-
-    from trt_sim import conversions as cv
-
-    data = cv.PlantMessages().imu_msg(1_500_000_000, np.array([1.0, 2, 3]), np.array([4.0, 5, 6]))
-    seen = []
-
-    def fake_deserialize(raw, cls):          # stands in for an XCDR2-capable rclpy
-        seen.append(raw[:4])
-        return deserialize_message(b'\x00\x01' + raw[2:], cls)
-
-    import rclpy.serialization
-    monkeypatch.setattr(rclpy.serialization, 'deserialize_message', fake_deserialize)
-    other = b'\x00\x07' + data[2:]           # an encapsulation id the codec does not read
-    t, gyro, accel = cv.imu_to_arrays(other)
-    assert seen == [b'\x00\x07\x00\x00']
-    assert t == 1_500_000_000 and gyro.tolist() == [1, 2, 3] and accel.tolist() == [4, 5, 6]
-    with pytest.raises(ValueError, match='Imu'):
-        cv.imu_to_arrays(data[:30])
 
 
 def test_layout_cache_is_bounded():
@@ -183,8 +203,7 @@ def test_writer_refills_in_place_what_pack_gives_across_length_changes(module, n
     cls = _cls(module, name)
     codec = cdr.Codec(cls)
     rng = random.Random(name)
-    paths = ['.'.join(path) for path, _kind, _slot, _count in codec._fields
-             if path[:2] != ('header', 'stamp')]
+    paths = ['.'.join(it.path) for it in codec.items if it.path[:2] != ('header', 'stamp')]
     w = cdr.Writer(codec, cls(), paths)
     expected = codec.flatten(cls())
     stamp = codec.slot('header.stamp').start if codec.has_field('header.stamp') else None

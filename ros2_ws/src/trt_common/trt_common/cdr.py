@@ -23,30 +23,33 @@ sequence. ``codec.slot('angular_velocity')`` gives the ``slice`` of a field's sl
 Supported: primitives (no ``char``/``wchar``), strings, fixed arrays and sequences of
 primitives, nested messages; anything else raises ``TypeError`` at construction.
 
+One layout engine: a type is a list of :class:`Item` (its fields in wire order, nested
+messages flattened), from an rclpy class (:func:`class_items`) or from a rosbags typestore's
+definitions (:func:`fielddefs_items`, for bags of types this installation need not have), and
+:func:`place` lays one message of it out. The :class:`Codec`'s structs, the numba path's
+offsets (:meth:`Codec.byte_offsets`, :mod:`trt_common.cdr_jit`) and the bag reader's columns
+(:mod:`trt_common.cdr_columns`) all come from it.
+
 Pure Python (stdlib ``struct``/``importlib``): the message classes are only introspected.
 """
 
 import importlib
 import re
 import struct
+from typing import NamedTuple
 
 ENCAPSULATION_LE = b'\x00\x01\x00\x00'
 ENCAPSULATION_BE = b'\x00\x00\x00\x00'
 
-_PRIMITIVES = {  # ROS 2 IDL type -> (struct code, size [B])
-    'boolean': ('?', 1), 'octet': ('B', 1), 'byte': ('B', 1), 'uint8': ('B', 1),
-    'int8': ('b', 1), 'uint16': ('H', 2), 'int16': ('h', 2), 'uint32': ('I', 4),
-    'int32': ('i', 4), 'uint64': ('Q', 8), 'int64': ('q', 8), 'float': ('f', 4),
-    'double': ('d', 8),
+_PRIMITIVES = {  # type name (ROS 2 IDL as rclpy spells it, .msg as rosbags does) -> struct code
+    'boolean': '?', 'bool': '?', 'octet': 'B', 'byte': 'B', 'uint8': 'B', 'int8': 'b',
+    'uint16': 'H', 'int16': 'h', 'uint32': 'I', 'int32': 'i', 'uint64': 'Q', 'int64': 'q',
+    'float': 'f', 'float32': 'f', 'double': 'd', 'float64': 'd',
 }
 _ARRAY = re.compile(r'^(.+)\[(\d+)\]$')
 _SEQUENCE = re.compile(r'^sequence<([^,>]+)(?:,\s*\d+)?>$')
 _STRING = re.compile(r'^string(<=\d+)?$')
-
-# slot kinds
-_SCALAR, _STR, _SEQ = 0, 1, 2
 MAX_LAYOUTS = 256   # cached layouts per type (one per string/sequence length combination)
-
 
 _TIME = (struct.Struct('>iI'), struct.Struct('<iI'))     # builtin_interfaces/Time, BE / LE
 
@@ -68,6 +71,166 @@ class EncodingError(ValueError):
     """The bytes are not plain CDR (another encapsulation, e.g. XCDR2 from another RMW)."""
 
 
+# ---------------------------------------------------------------------- the layout engine
+
+#: Item kinds: primitives inline (one value or a fixed array), a string, a sequence of
+#: primitives, and a fixed array or sequence of strings or messages.
+PRIMITIVE, STRING, SEQUENCE, REPEATED = range(4)
+
+
+class Item(NamedTuple):
+    """One field of a message type as CDR lays it out (nested messages are their fields).
+
+    ``path``: the field names from the message down; ``code``, ``size``: struct code and
+    bytes of a primitive (of a sequence's element); ``count``: a PRIMITIVE's values (a fixed
+    array's length), a REPEATED's elements (-1: a sequence); ``array``: a PRIMITIVE is a fixed
+    array; ``element``: a REPEATED element's items.
+    """
+
+    path: tuple
+    kind: int
+    code: str = ''
+    size: int = 1
+    count: int = 1
+    array: bool = False
+    element: tuple = ()
+
+
+def _primitive(name, path, n=None, kind=PRIMITIVE):
+    """The item of a primitive (``n``: a fixed array's length) or a sequence of primitives."""
+    code = _PRIMITIVES[name]
+    return Item(path, kind, code, struct.calcsize(code), 1 if n is None else n, n is not None)
+
+
+# rosbags.typesys Nodetype values: BASE, NAME (nested message), ARRAY (fixed), SEQUENCE
+_NODE_BASE, _NODE_NAME, _NODE_ARRAY, _NODE_SEQUENCE = 1, 2, 3, 4
+
+
+def fielddefs_items(fielddefs, msgtype, prefix=()):
+    """The :class:`Item` list of ``msgtype`` in a rosbags typestore's ``fielddefs``.
+
+    Every ROS 2 field kind but ``char``, ``wchar`` and ``wstring``: ``TypeError`` for those and
+    for types ``fielddefs`` does not have.
+    """
+    try:
+        fields = fielddefs[msgtype][1]
+    except KeyError:
+        raise TypeError(f'unknown type {msgtype}') from None
+    items = []
+    for name, (kind, detail) in fields:
+        path = prefix + (name,)
+        if kind == _NODE_NAME:
+            items += fielddefs_items(fielddefs, detail, path)
+        elif kind == _NODE_BASE:
+            items.append(_base_item(detail[0], path))
+        elif kind in (_NODE_ARRAY, _NODE_SEQUENCE):
+            (sub_kind, sub), n = detail
+            count = n if kind == _NODE_ARRAY else -1
+            if sub_kind == _NODE_BASE and sub[0] in _PRIMITIVES:
+                items.append(_primitive(sub[0], path, n) if kind == _NODE_ARRAY
+                             else _primitive(sub[0], path, kind=SEQUENCE))
+            elif sub_kind == _NODE_BASE:
+                items.append(Item(path, REPEATED, count=count,
+                                  element=(_base_item(sub[0], path),)))
+            elif sub_kind == _NODE_NAME:
+                items.append(Item(path, REPEATED, count=count,
+                                  element=tuple(fielddefs_items(fielddefs, sub))))
+            else:
+                raise TypeError(f'{".".join(path)}: unsupported element type {sub}')
+        else:
+            raise TypeError(f'{".".join(path)}: unsupported field kind {kind}')
+    return items
+
+
+def _base_item(name, path):
+    if name == 'string':
+        return Item(path, STRING)
+    if name not in _PRIMITIVES:
+        raise TypeError(f'{".".join(path)}: unsupported type {name}')
+    return _primitive(name, path)
+
+
+def _node(ftype):
+    """An rclpy field type (``'double[3]'``, ``'sequence<string>'``) as a rosbags field node."""
+    array, sequence = _ARRAY.match(ftype), _SEQUENCE.match(ftype)
+    if array:
+        return _NODE_ARRAY, (_node(array.group(1)), int(array.group(2)))
+    if sequence:
+        return _NODE_SEQUENCE, (_node(sequence.group(1).strip()), 0)
+    if '/' in ftype:
+        return _NODE_NAME, ftype
+    return _NODE_BASE, ('string' if _STRING.match(ftype) else ftype, 0)
+
+
+class _ClassDefs(dict):
+    """rclpy message classes as a rosbags ``fielddefs`` (``pkg/Name`` -> fields), on demand."""
+
+    def __missing__(self, name):
+        value = self[name] = self.fields_of(_message_class(name))
+        return value
+
+    @staticmethod
+    def fields_of(msg_class):
+        return [], [(name, _node(ftype))
+                    for name, ftype in msg_class.get_fields_and_field_types().items()]
+
+
+def class_items(msg_class):
+    """The :class:`Item` list of an rclpy message class (read as :func:`fielddefs_items`)."""
+    return fielddefs_items(_ClassDefs({'': _ClassDefs.fields_of(msg_class)}), '')
+
+
+def place(items, length, limit=None):
+    """Where ``items`` lie in one message (byte offsets after the encapsulation header).
+
+    ``length(pos)``: the uint32 length word at offset ``pos`` (a string's bytes with its NUL,
+    a sequence's elements), read from the bytes or taken from known lengths. Returns
+    ``(spots, words, end)``: per item ``(word, offset, n)``, its length word's offset (None
+    without one), where its values start (a sequence's first element: where it would be if
+    empty; a string's bytes) and how many there are (a string's bytes); ``words``: the offsets
+    of every length word in order, nested ones too; ``end``: the message's size. ``ValueError``
+    once the layout runs past ``limit`` (bytes too short).
+
+    CDR (XCDR1): a primitive is aligned to its size from the end of the header; a string is a
+    uint32 length and its bytes; a sequence a uint32 count and its elements, aligned only when
+    there are some (as Fast CDR does); fixed arrays and nested messages inline.
+    """
+    words = []
+
+    def lay(items, pos, spots):
+        for it in items:
+            word, kind = None, it.kind
+            if kind == PRIMITIVE:
+                pos += -pos % it.size
+                off, n = pos, it.count
+                pos += it.size * n
+            else:
+                n = it.count
+                if kind != REPEATED or n < 0:
+                    pos += -pos % 4
+                    word = pos
+                    words.append(pos)
+                    n = length(pos)
+                    pos += 4
+                if kind == SEQUENCE and n:
+                    pos += -pos % it.size
+                off = pos
+                if kind == REPEATED:
+                    for _ in range(n):
+                        pos = lay(it.element, pos, None)
+                else:
+                    pos += n * (it.size if kind == SEQUENCE else 1)
+            if spots is not None:
+                spots.append((word, off, n))
+            if limit is not None and pos > limit:
+                raise ValueError('bytes too short for the layout')
+        return pos
+
+    spots = []
+    end = lay(items, 0, spots)
+    return spots, words, end
+
+
 def _message_class(type_name):
     """``pkg/Name`` -> the Python message class ``pkg.msg.Name``."""
     pkg, name = type_name.split('/')
@@ -80,63 +243,37 @@ class Codec:
     def __init__(self, msg_class):
         self.msg_class = msg_class
         self.type_name = getattr(msg_class, '__name__', str(msg_class))
-        self._items = []        # (kind, code, size, count) in field order; count: array size
+        try:
+            self.items = class_items(msg_class)
+        except TypeError as exc:
+            raise TypeError(f'{self.type_name}.{exc}') from None
         self._paths = {}        # dotted field path -> slice of slots
         self._multi = set()     # paths spanning several slots (fixed arrays, nested messages)
-        self._fields = []       # (attribute path tuple, kind, first slot, count) for flatten/build
-        self._walk(msg_class, (), 0)
-        self.n_slots = sum(c if k == _SCALAR else 1 for k, _c0, _s, c in self._items)
-        self._var_slots = []    # slot index of each string/sequence
+        self._starts = []       # first slot of each item
         self.slot_codes = []    # per slot: struct code, 's' (string) or 'seq:<code>'
-        for kind, code, _size, count in self._items:
-            if kind == _SCALAR:
-                self.slot_codes.extend([code] * count)
-            else:
-                self._var_slots.append(len(self.slot_codes))
-                self.slot_codes.append('s' if kind == _STR else f'seq:{code}')
+        for it in self.items:
+            slot = len(self.slot_codes)
+            if it.kind == REPEATED:
+                raise TypeError(f'{self.type_name}.{".".join(it.path)}: arrays and sequences of '
+                                'strings or messages are not supported by trt_common.cdr.Codec')
+            self._starts.append(slot)
+            self.slot_codes += ([it.code] * it.count if it.kind == PRIMITIVE else
+                                ['s' if it.kind == STRING else f'seq:{it.code}'])
+            for k in range(1, len(it.path) + 1):    # the field, and the messages it is in
+                dotted = '.'.join(it.path[:k])
+                start = self._paths[dotted].start if dotted in self._paths else slot
+                self._paths[dotted] = slice(start, len(self.slot_codes))
+                if k < len(it.path) or it.array:
+                    self._multi.add(dotted)
+        self.n_slots = len(self.slot_codes)
+        self._var_slots = [i for i, c in enumerate(self.slot_codes) if len(c) > 1 or c == 's']
         self._var_set = frozenset(self._var_slots)
         self._structs = {}      # (endian, shape) -> (struct.Struct, rebuild plan)
-        self._next_len = {}     # (endian, prefix shape) -> offset of the next length field
+        self._next_len = {}     # prefix shape -> offset of the next length field
         if not self._var_slots:
             self._compile('<', ())
 
     # ------------------------------------------------------------------ structure
-
-    def _walk(self, cls, prefix, slot):
-        for name, ftype in cls.get_fields_and_field_types().items():
-            path = prefix + (name,)
-            dotted = '.'.join(path)
-            start = slot
-            array = _ARRAY.match(ftype)
-            sequence = _SEQUENCE.match(ftype)
-            if ftype in _PRIMITIVES:
-                self._items.append((_SCALAR, *_PRIMITIVES[ftype], 1))
-                self._fields.append((path, 'scalar', slot, 1))
-                slot += 1
-            elif _STRING.match(ftype):
-                self._items.append((_STR, 's', 1, 1))
-                self._fields.append((path, 'string', slot, 1))
-                slot += 1
-            elif array and array.group(1) in _PRIMITIVES:
-                n = int(array.group(2))
-                self._items.append((_SCALAR, *_PRIMITIVES[array.group(1)], n))
-                self._fields.append((path, 'array', slot, n))
-                self._multi.add(dotted)
-                slot += n
-            elif sequence and sequence.group(1).strip() in _PRIMITIVES:
-                code, size = _PRIMITIVES[sequence.group(1).strip()]
-                self._items.append((_SEQ, code, size, 1))
-                self._fields.append((path, 'sequence', slot, 1))
-                slot += 1
-            elif '/' in ftype and not array and not sequence and '<' not in ftype:
-                slot = self._walk(_message_class(ftype), path, slot)
-                self._multi.add(dotted)
-            else:
-                raise TypeError(f'{self.type_name}.{dotted}: {ftype} is not supported by '
-                                'trt_common.cdr (primitives, strings, nested messages, arrays '
-                                'and sequences of primitives)')
-            self._paths[dotted] = slice(start, slot)
-        return slot
 
     def has_field(self, path):
         """True if the type has the field ``path`` (dotted, e.g. ``'header.stamp'``)."""
@@ -158,43 +295,34 @@ class Codec:
 
     def _compile(self, endian, shape):
         """Struct and rebuild plan for one shape (the lengths of the variable slots)."""
-        fmt = [endian]
-        plan = []               # (kind, raw index, count) per variable slot, in order
-        offset = 0
-        raw = 0                 # index in the struct's value tuple
         lengths = iter(shape)
+        spots = place(self.items, lambda _pos: next(lengths))[0]
+        fmt, plan = [endian], []    # plan: (kind, raw index, count) per variable slot
+        at = raw = 0                # byte offset, index in the struct's value tuple
 
-        def align(size):
-            nonlocal offset
-            pad = -offset % size
-            if pad:
-                fmt.append(f'{pad}x')
-                offset += pad
+        def pad(to):
+            nonlocal at
+            if to > at:
+                fmt.append(f'{to - at}x')
+            at = to
 
-        for kind, code, size, count in self._items:
-            if kind == _SCALAR:
-                align(size)
-                fmt.append(f'{count}{code}')
-                offset += size * count
-                raw += count
-                continue
-            n = next(lengths)
-            align(4)
-            fmt.append('I')
-            offset += 4
-            raw += 1
-            if kind == _STR:
+        for it, (word, off, n) in zip(self.items, spots):
+            if word is not None:
+                pad(word)
+                fmt.append('I')
+                at, raw = word + 4, raw + 1
+            if it.kind == STRING:
                 fmt.append(f'{n}s')       # n counts the NUL
-                offset += n
-                plan.append((_STR, raw, 1))
-                raw += 1
-            else:
-                if n:
-                    align(size)
-                    fmt.append(f'{n}{code}')
-                    offset += size * n
-                plan.append((_SEQ, raw, n))
-                raw += n
+                plan.append((STRING, raw, 1))
+                at, raw = at + n, raw + 1
+                continue
+            if n:
+                pad(off)
+                fmt.append(f'{n}{it.code}')
+                at = off + it.size * n
+            if it.kind == SEQUENCE:
+                plan.append((SEQUENCE, raw, n))
+            raw += n
         entry = (struct.Struct(''.join(fmt)), tuple(plan))
         if len(self._structs) >= MAX_LAYOUTS:     # a peer sending ever new lengths: no leak
             self._structs = {k: v for k, v in self._structs.items() if k[1] == ()}
@@ -202,29 +330,13 @@ class Codec:
         self._structs[(endian, shape)] = entry
         return entry
 
-    def _length_offset(self, endian, prefix):
+    def _length_offset(self, prefix):
         """Offset (after the header) of the length field of variable slot ``len(prefix)``."""
-        key = (endian, prefix)
-        off = self._next_len.get(key)
+        off = self._next_len.get(prefix)
         if off is None:
-            offset = 0
-            seen = 0
-            for kind, _code, size, count in self._items:
-                if kind == _SCALAR:
-                    offset += -offset % size + size * count
-                    continue
-                offset += -offset % 4
-                if seen == len(prefix):
-                    off = offset
-                    break
-                n = prefix[seen]
-                seen += 1
-                offset += 4
-                if kind == _STR:
-                    offset += n
-                elif n:
-                    offset += -offset % size + size * n
-            self._next_len[key] = off
+            lengths = iter(prefix)        # (the lengths after it do not move it)
+            off = self._next_len[prefix] = place(
+                self.items, lambda _pos: next(lengths, 0))[1][len(prefix)]
         return off
 
     def byte_offsets(self, values):
@@ -234,26 +346,16 @@ class Codec:
         gives its value's offset, a string slot its length field's, a sequence slot its first
         element's (where it would be if empty). What :mod:`trt_common.cdr_jit` writes and reads at.
         """
+        strings = [self.slot_codes[i] == 's' for i in self._var_slots]
+        lengths = iter(len(v.encode() if isinstance(v, str) else v) + is_str
+                       for v, is_str in zip((values[i] for i in self._var_slots), strings))
         offsets = []
-        offset = 0
-        var = iter(values[i] for i in self._var_slots)
-        for kind, _code, size, count in self._items:
-            if kind == _SCALAR:
-                offset += -offset % size
-                offsets.extend(4 + offset + size * j for j in range(count))
-                offset += size * count
-                continue
-            v = next(var)
-            offset += -offset % 4
-            if kind == _STR:
-                offsets.append(4 + offset)
-                offset += 4 + len(v.encode() if isinstance(v, str) else v) + 1
+        spots = place(self.items, lambda _pos: next(lengths))[0]
+        for it, (word, off, n) in zip(self.items, spots):
+            if it.kind == PRIMITIVE:
+                offsets.extend(4 + off + it.size * j for j in range(n))
             else:
-                offset += 4
-                if len(v):
-                    offset += -offset % size
-                offsets.append(4 + offset)
-                offset += size * len(v)
+                offsets.append(4 + (word if it.kind == STRING else off))
         return offsets
 
     # ------------------------------------------------------------------ encode / decode
@@ -311,7 +413,7 @@ class Codec:
         if self._var_slots:
             length = struct.Struct(endian + 'I')
             for _ in self._var_slots:
-                off = self._length_offset(endian, shape)
+                off = self._length_offset(shape)
                 shape += (length.unpack_from(data, 4 + off)[0],)
         entry = self._structs.get((endian, shape)) or self._compile(endian, shape)
         st, plan = entry
@@ -325,7 +427,7 @@ class Codec:
         last = 0
         for kind, i, n in plan:
             out.extend(raw[last:i - 1])          # scalars before the length field
-            if kind == _STR:
+            if kind == STRING:
                 out.append(raw[i][:-1].decode())
                 last = i + 1
             else:
@@ -339,13 +441,13 @@ class Codec:
     def flatten(self, msg):
         """Flat slot list of a message object (the reference for :meth:`pack`)."""
         out = []
-        for path, kind, _slot, _count in self._fields:
+        for it in self.items:
             v = msg
-            for name in path:
+            for name in it.path:
                 v = getattr(v, name)
-            if kind == 'array':
-                out.extend(v.tolist() if hasattr(v, 'tolist') else list(v))
-            elif kind == 'sequence':
+            if it.array:
+                out.extend(v.tolist() if hasattr(v, 'tolist') else v)
+            elif it.kind == SEQUENCE:
                 out.append(tuple(v.tolist() if hasattr(v, 'tolist') else v))
             else:
                 out.append(v)
@@ -354,17 +456,16 @@ class Codec:
     def build(self, values):
         """A message object from a flat slot list (the inverse of :meth:`flatten`)."""
         msg = self.msg_class()
-        for path, kind, slot, count in self._fields:
+        for it, slot in zip(self.items, self._starts):
             target = msg
-            for name in path[:-1]:
+            for name in it.path[:-1]:
                 target = getattr(target, name)
-            if kind == 'array':
-                v = list(values[slot:slot + count])
-            elif kind == 'sequence':
-                v = list(values[slot])
-            else:
-                v = values[slot]
-            setattr(target, path[-1], v)
+            v = values[slot]
+            if it.array:
+                v = list(values[slot:slot + it.count])
+            elif it.kind == SEQUENCE:
+                v = list(v)
+            setattr(target, it.path[-1], v)
         return msg
 
 
