@@ -43,7 +43,7 @@ def _check_outputs(out, summary):
 def test_bag_holds_every_message_published(domain, tmp_path, monkeypatch):
     """The recorder loses nothing: per-topic bag counts equal what the nodes published.
 
-    And the bag reads back as numpy columns (``trt_bringup.cdr_columns``) exactly as rosbags
+    And the bag reads back as numpy columns (``trt_common.cdr_columns``) exactly as rosbags
     decodes it message by message.
     """
     summary = fly('hover', out_dir=tmp_path / 'run', duration=2.0)
