@@ -29,7 +29,6 @@
   <!-- pip: bokeh (requirements.txt; no apt rosdep key: docs/PACKAGING.md) -->
   <!-- pip: backports.zstd (requirements.txt; no apt rosdep key: docs/PACKAGING.md) -->
 
-  <test_depend>python3-hypothesis</test_depend>
   <test_depend>python3-pytest</test_depend>
   <!-- pip: ruff (requirements.txt; no apt rosdep key: docs/PACKAGING.md) -->
 

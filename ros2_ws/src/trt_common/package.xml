@@ -18,7 +18,10 @@
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-numba</exec_depend>
 
+  <test_depend>sensor_msgs</test_depend>
+  <test_depend>python3-hypothesis</test_depend>
   <test_depend>python3-pytest</test_depend>
+  <!-- pip: rosbags (requirements.txt; no apt rosdep key: docs/PACKAGING.md) -->
   <!-- pip: ruff (requirements.txt; no apt rosdep key: docs/PACKAGING.md) -->
 
   <export>

@@ -19,7 +19,6 @@
   <exec_depend>python3-yaml</exec_depend>
   <!-- pip: control (requirements.txt; no apt rosdep key: docs/PACKAGING.md) -->
 
-  <test_depend>std_msgs</test_depend>
   <test_depend>python3-hypothesis</test_depend>
   <test_depend>python3-pytest</test_depend>
   <!-- pip: ruff (requirements.txt; no apt rosdep key: docs/PACKAGING.md) -->
