@@ -25,8 +25,8 @@ Published (all stamped with the node's clock at reception unless said otherwise)
   the latest timing values, the last STATUSTEXT and COMMAND_ACK and the HIL counters.
   STATUSTEXTs are also logged.
 - ``/trt/link_stats`` (trt_msgs/LinkStats) at 1 Hz wall, and once at the first poll on a
-  running clock (with ``use_sim_time``: the first ``/clock``), so that a bag has it from its
-  start.
+  running clock (with ``use_sim_time``: the first ``/clock``) or, in HIL, with the first IMU
+  sample, so that a bag has it from its start.
 - HIL (``hil: true``): ``/trt/actuator_command`` (trt_msgs/ActuatorCommand) from
   HIL_ACTUATOR_CONTROLS, stamped with the stamp of the ``/trt/imu`` sample it answers.
 
@@ -378,6 +378,8 @@ class BridgeNode(Node):
 
     def _on_imu(self, msg):
         """One HIL_SENSOR per IMU sample; a repeated sample gets the cached answer again."""
+        if not self._stats_sent:
+            self._publish_stats()  # the first one with the first sample (HIL: at sim time 0)
         for obs in self._observers:
             if not obs.hil_sample(msg):
                 return  # withheld (an observer's fault injection)
