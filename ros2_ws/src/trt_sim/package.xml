@@ -18,7 +18,6 @@
   <exec_depend>python3-scipy</exec_depend>
   <!-- pip: control (requirements.txt; no apt rosdep key: docs/PACKAGING.md) -->
 
-  <test_depend>std_msgs</test_depend>
   <test_depend>python3-hypothesis</test_depend>
   <test_depend>python3-yaml</test_depend>
   <test_depend>python3-pytest</test_depend>
