@@ -1,7 +1,10 @@
-"""Loader for ``config/controller.yaml``: controller, estimator, receiver and altitude constants.
+"""Loader for ``config/controller.yaml``: the constants of controller, estimators, hold, RC.
 
-Vehicle constants (mass, g, thrust curve, limits) are not here: they come from trt_sim's
-``VehicleParams`` (one model, one set of vehicle numbers).
+Sections: controller, estimator, ekf, velocity_hold, receiver, altitude. The controller's
+vehicle constants (mass, g, thrust curve, limits) are not here: they come from trt_sim's
+``VehicleParams`` (one model, one set of vehicle numbers). The exception is the ``ekf``
+section: the vehicle model the EKF *assumes* (mass, thrust scale, drag, actuator lag and
+limits) is its own, as a real vehicle differs from any model of it.
 """
 
 import copy
@@ -10,7 +13,7 @@ import pathlib
 from trt_control.lqr import read_yaml_mapping
 
 DEFAULT_CONTROLLER_CONFIG = pathlib.Path(__file__).resolve().parent / 'config' / 'controller.yaml'
-SECTIONS = ('controller', 'estimator', 'receiver', 'altitude')
+SECTIONS = ('controller', 'estimator', 'ekf', 'velocity_hold', 'receiver', 'altitude')
 
 
 def load_controller_config(path=None, overrides=None):

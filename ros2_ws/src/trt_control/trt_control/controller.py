@@ -167,13 +167,18 @@ class Controller:
         altitude: optional :class:`~trt_control.altitude.AltitudeController` (sec. 5.7), used
             when the setpoint asks for altitude hold and an altitude is passed to ``update``.
         armed: start armed (True) or disarmed.
+        velocity_hold: optional :class:`~trt_control.velocity_hold.VelocityHold`: with a
+            velocity passed to :meth:`run_period` and the sticks centred, it turns the
+            pilot's setpoint into one that holds zero horizontal velocity.
     """
 
-    def __init__(self, gains, config=None, altitude=None, armed=True):
+    def __init__(self, gains, config=None, altitude=None, armed=True, velocity_hold=None):
         if not isinstance(gains, GainSet):
             raise ValueError('gains must be a GainSet')
         self.config = config if config is not None else ControllerConfig()
         self.altitude = altitude
+        self.velocity_hold = velocity_hold
+        self._sp_hold = np.zeros(5)     # the setpoint the velocity hold makes of the pilot's
         self._gains = gains
         self._pending = None
         self._sp = None                 # the setpoint as an array for the kernel
@@ -221,6 +226,8 @@ class Controller:
         self._sp = None
         if self.altitude is not None:
             self.altitude.reset()
+        if self.velocity_hold is not None:
+            self.velocity_hold.reset()
 
     def arm(self):
         """Arm: the next update computes the control law."""
@@ -257,8 +264,12 @@ class Controller:
         self.run_period(t, att, setpoint, altitude, attitude_time)
         return self.u.copy(), self.status()
 
-    def run_period(self, t, attitude, setpoint=None, altitude=None, attitude_time=None):
+    def run_period(self, t, attitude, setpoint=None, altitude=None, attitude_time=None,
+                   velocity=None):
         """:meth:`update` without making objects; returns the mode.
+
+        ``velocity``: world velocity estimate [m/s] (3,) of this period's attitude, or None;
+        only the velocity hold (if any) uses it.
 
         The results are left in ``u`` (6,) and the last period's fields (:meth:`status` builds
         the :class:`ControllerStatus` from them).
@@ -311,6 +322,8 @@ class Controller:
             u, sat = self._shape(v, scale, 0.0, 0.0)
             out[O_U:O_U + NU] = u
             out[O_SAT:O_SAT + NU] = sat
+            if self.velocity_hold is not None:
+                self.velocity_hold.reset()
         else:
             mode = MODE_ACTIVE
             self._fs_t0 = None
@@ -321,7 +334,13 @@ class Controller:
                     scale = self.altitude.update(dt, sp.altitude, float(altitude), float(phi),
                                                  float(theta))
                     alt_err = sp.altitude - float(altitude)
-            self.e_psi = active_kernel(self.z, self._att6, self._sp, self._packed, self.e_psi,
+            sp_arr = self._sp
+            if self.velocity_hold is not None:
+                fresh = attitude is not None and velocity is not None
+                self.velocity_hold.update(dt, velocity if fresh else None, self._att6[2],
+                                          self._sp, self._sp_hold)
+                sp_arr = self._sp_hold
+            self.e_psi = active_kernel(self.z, self._att6, sp_arr, self._packed, self.e_psi,
                                        scale, out)
         self._last_scale = scale if mode != MODE_DISARMED else 1.0
         self.u = out[O_U:O_U + NU]
