@@ -1,13 +1,15 @@
 """What the nodes' own code costs per period, with no ROS delivery (issue 5's budget).
 
-Usage: ``python benchmarks/bench_nodes.py [--periods N] [--json]`` (``source scripts/env.sh``
-first; set ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`` and a ``ROS_DOMAIN_ID``).
+Usage: ``python benchmarks/bench_nodes.py [--periods N] [--estimator F] [--json]``
+(``source scripts/env.sh`` first; set ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`` and a
+``ROS_DOMAIN_ID``).
 
 The plant, estimator, controller and recorder nodes of ``trt fly hover`` are built with
 ``trt fly``'s parameters, but their publishers' ``publish`` is replaced by a list append and
 nothing spins: a loop calls each period's callbacks in lockstep order, with the bytes the
 previous callback produced (plant ``/trt/actuator_command`` -> the period's outputs;
-controller ``/clock`` and ``/trt/baro``; estimator ``/trt/imu`` -> ``/trt/attitude``;
+controller ``/clock`` and ``/trt/baro``; estimator ``/trt/imu`` -> ``/trt/attitude`` (the
+EKF also ``/trt/baro``, ``/trt/mag`` and ``/trt/actuator_command``);
 controller ``/trt/attitude`` -> command and status; the recorder writes every message to a
 bag in a temporary directory). So the loop is closed (the vehicle hovers), and the time per
 callback is the nodes' Python (unpack, core, CDR write, bag write) without rclpy, the DDS or
@@ -27,8 +29,11 @@ import time
 PERIOD_US = 1e6 / 300
 
 
-def run(periods=4000):
-    """Time the node callbacks over ``periods`` closed-loop periods; returns us per period."""
+def run(periods=4000, estimator=None):
+    """Time the node callbacks over ``periods`` closed-loop periods; returns us per period.
+
+    ``estimator``: the estimator node's filter (``trt fly --estimator``; None: its default).
+    """
     import rclpy
 
     from trt_bringup import fly, scenario
@@ -38,7 +43,7 @@ def run(periods=4000):
     from trt_sim.plant_node import PlantNode
 
     with tempfile.TemporaryDirectory() as tmp:
-        params = fly.run_parameters(scenario.load('hover'), out_dir=tmp)
+        params = fly.run_parameters(scenario.load('hover'), out_dir=tmp, estimator=estimator)
         ctx = rclpy.Context()
         rclpy.init(context=ctx, domain_id=int(os.environ.get('ROS_DOMAIN_ID', '0')))
         nodes = []
@@ -69,6 +74,9 @@ def _loop(periods, plant, est, ctl, rec, out):
     warm = periods // 2
     plant.resume()                                     # publishes period 0
     period, out[:] = list(out), []
+    ekf = est.filter == 'ekf'
+    est_inputs = {'/trt/baro': getattr(est, '_on_baro', None),
+                  '/trt/mag': getattr(est, '_on_mag', None)}
     for k in range(periods):
         t0 = clock()
         for topic, data in period:                     # the controller's other inputs
@@ -77,10 +85,17 @@ def _loop(periods, plant, est, ctl, rec, out):
             elif topic == '/trt/baro':
                 ctl.altitude._on_baro(data)
         t1 = clock()
+        if ekf:                                        # the EKF's other inputs
+            for topic, data in period:
+                if topic in est_inputs:
+                    est_inputs[topic](data)
         est._on_imu(next(d for t, d in period if t == '/trt/imu'))
         t2 = clock()
         ctl._on_attitude(out[0][1])                    # -> command, status
         t3 = clock()
+        if ekf:
+            est._on_command(out[1][1])                 # the command sent, for the EKF's model
+        t3e = clock()
         plant._on_command(out[1][1])                   # -> the next period's outputs
         t4 = clock()
         for topic, data in period + out[:3]:
@@ -91,7 +106,8 @@ def _loop(periods, plant, est, ctl, rec, out):
         t5 = clock()
         period, out[:] = out[3:], []
         if k >= warm:
-            for name, ns in zip(names, (t4 - t3, t2 - t1, t3 - t2 + t1 - t0, t5 - t4)):
+            for name, ns in zip(names, (t4 - t3e, t2 - t1 + t3e - t3, t3 - t2 + t1 - t0,
+                                        t5 - t4)):
                 total[name] += ns
     rec.close()
     n = periods - warm
@@ -106,11 +122,13 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument('--periods', type=int, default=4000,
                     help='closed-loop periods, the first half warm-up (default 4000)')
+    ap.add_argument('--estimator', default=None,
+                    help="the estimator node's filter (trt fly --estimator; default ekf)")
     ap.add_argument('--json', action='store_true', help='print one JSON object')
     args = ap.parse_args(argv)
     if args.periods < 2:
         ap.error('--periods must be at least 2')
-    res = run(args.periods)
+    res = run(args.periods, args.estimator)
     if args.json:
         print(json.dumps(res, indent=2))
         return 0

@@ -41,11 +41,14 @@ def test_readers_read_what_the_codec_reads(frame):
         for other in (bytearray(data), memoryview(data)):     # wrapped, not passed as bytes
             imu.sample[:] = 0.0
             assert imu.read(other) == t and imu.sample.tolist() == v.tolist()
-        a = ccv.attitude_msg(t, (1.0, 0.0, 0.0, 0.0), v[:3], v[3:], k % 2 == 0, k)
+        vel, cov = rng.normal(size=3), rng.uniform(0, 1, 9)
+        a = ccv.attitude_msg(t, (1.0, 0.0, 0.0, 0.0), v[:3], v[3:], k % 2 == 0, k,
+                             valid=k % 4 == 0, velocity=vel, velocity_cov=cov)
         a.header.frame_id = frame
         ref = ccv.attitude_to_arrays(serialize_message(a))
         assert att.read(serialize_message(a)) == t == ref[0]
-        assert att.sample.tolist() == [*ref[1], *ref[2], 1.0 if ref[3] else 0.0]
+        assert att.sample.tolist() == [*ref[1], *ref[2], 1.0 if ref[3] else 0.0,
+                                       1.0 if k % 4 == 0 else 0.0, *vel, *cov]
         c = cv.actuator_command_msg(t, np.abs(v[:3]), v[3:], armed=k % 3 != 0)
         c.header.frame_id = frame
         u, armed, t_ref = cv.actuator_command_to_u(serialize_message(c))
@@ -133,6 +136,25 @@ def test_estimator_writer_and_step_are_update_and_write():
             assert (wa.write_state(k, a.state, a.calibrated, a.dropped_samples)
                     == wb.write(k, ref.q, ref.euler, ref.rates, ref.calibrated,
                                 ref.dropped_samples)), (filt, k)
+
+
+def test_ekf_writer_is_the_attitude_message():
+    """``write_ekf`` gives the bytes of ``write`` with the EKF's state and covariance blocks."""
+    from trt_control.thrust_drag_ekf import EkfConfig, ThrustDragEkf
+
+    rng = np.random.default_rng(5)
+    f = ThrustDragEkf(EkfConfig(calibrate_samples=10))
+    wa, wb = ccv.AttitudeWriter(4), ccv.AttitudeWriter()
+    f.command(0, [4.8, 4.8, 2.35, 0.0, 0.0, 0.0])
+    for k in range(1, 60):
+        s = np.r_[rng.normal(0, 0.01, 3), rng.normal(0, 0.05, 3) + [0, 0, 9.80665]]
+        f.step(k * 3_333_333, s)
+        q = f.q.copy()
+        used = k % 7 != 0
+        assert (wa.write_ekf(k, f.st, f.P, used)
+                == wb.write(k, q, euler_from_quat(q), f.rates, f.calibrated,
+                            f.rejected['imu'], f.valid and used, f.velocity, f.P[0:3, 0:3],
+                            f.P[3:6, 3:6], 4, f.resets)), k
 
 
 def test_controller_writers_are_the_status_and_command_writers():

@@ -52,6 +52,11 @@ def test_control_writers_equal_fresh_messages():
         assert deserialize_message(data, Attitude) == ccv.attitude_msg(t, q, e, w, i % 2 == 0, i)
         t2, e2, w2, cal = ccv.attitude_to_arrays(data)
         assert (t2, cal) == (t, i % 2 == 0) and np.array_equal(e2, e) and np.array_equal(w2, w)
+        v, pc, vc = rng.normal(size=3), rng.normal(size=9), rng.normal(size=9)
+        data = att.write(t, q, e, w, True, i, valid=i % 3 == 0, velocity=v, orientation_cov=pc,
+                         velocity_cov=vc, estimator=4, resets=i)
+        assert deserialize_message(data, Attitude) == ccv.attitude_msg(
+            t, q, e, w, True, i, i % 3 == 0, v, pc, vc, 4, i)
         f, a = rng.uniform(0, 6, 3), rng.normal(size=3)
         data = cmd.write(t, f, a, armed=i % 3 != 0)
         assert (deserialize_message(data, ActuatorCommand)

@@ -8,7 +8,8 @@ Usage (a real ROS 2 install; launch is not available from the PyPI wheels)::
 Every node reads the shared parameter file ``share/trt_bringup/config/sim.yaml`` (argument
 ``params_file``), the same file ``trt fly`` uses, and the scenario sets what it sets in
 ``trt fly`` (``trt_bringup.fly.scenario_parameters``: the plant's initial position and
-attitude; the pilot reads the scenario itself). As in ``trt fly``, the scripted pilot is the
+attitude, the estimator's initial attitude, the controller's velocity hold; the pilot reads
+the scenario itself). As in ``trt fly``, the scripted pilot is the
 transmitter: it publishes ``/trt/rc`` and the setpoint mapper turns it into ``/trt/setpoint``.
 With ``pilot:=false`` the pilot is not started and any other RC source on ``/trt/rc`` flies.
 Unlike ``trt fly``, the graph runs on after the scenario's ``duration_s`` (the pilot holds the
@@ -50,8 +51,8 @@ def _nodes(context):
     name = LaunchConfiguration('scenario').perform(context)
     per_node = fly.scenario_parameters(scenario.load(name))
     rest = {                                     # name: (package, executable, extra params)
-        'estimator': ('trt_control', 'estimator', None),
-        'controller': ('trt_control', 'controller', None),
+        'estimator': ('trt_control', 'estimator', dict(per_node['estimator'])),
+        'controller': ('trt_control', 'controller', dict(per_node['controller'])),
         'setpoint_mapper': ('trt_control', 'setpoint_mapper', None),
     }
     if _flag(context, 'pilot'):

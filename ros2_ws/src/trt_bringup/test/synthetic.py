@@ -61,7 +61,9 @@ def write_bag(path, duration=4.0, rate=300.0, ground_truth=True, wall_offset=0.0
             header=_hdr(t + wall_offset),
             orientation=T['geometry_msgs/msg/Quaternion'](x=0.0, y=0.0, z=0.0, w=1.0),
             euler=_v3(*s['euler']), angular_velocity=_v3(*s['rates']), calibrated=True,
-            dropped_samples=0)
+            dropped_samples=0, valid=True, velocity=_v3(0.0, 0.0, 0.0),
+            orientation_covariance=np.zeros(9), velocity_covariance=np.zeros(9), estimator=0,
+            resets=0)
         w.add_topic('/trt/attitude', 'trt_msgs/msg/Attitude')
         w.write('/trt/attitude', ts, TS.serialize_cdr(att, 'trt_msgs/msg/Attitude'))
         cmd = T['trt_msgs/msg/ActuatorCommand'](header=_hdr(t + wall_offset),

@@ -40,6 +40,8 @@ EXECUTABLES = {'plant': 'trt_sim/plant', 'estimator': 'trt_control/estimator',
                'pilot': 'trt_bringup/pilot', 'recorder': 'trt_bringup/recorder'}
 EFFECT_NAMES = ('motor_lag', 'servo_slew', 'servo_saturation', 'thrust_saturation', 'drag',
                 'rotor_drag', 'rotor_gyro', 'ground', 'wind')
+#: ``trt fly --estimator`` choices (``estimator.filter`` of the estimator node).
+ESTIMATORS = ('ekf', 'complementary', 'mahony', 'madgwick')
 
 
 def load_sim_params(path=SIM_PARAMS):
@@ -64,11 +66,19 @@ def parse_effects(text):
 
 
 def run_parameters(scn, seed=0, ideal_sensors=False, realtime=False, effects=None,
-                   out_dir=None, base=None):
-    """Per-node parameter values for one run: sim.yaml + scenario + command-line choices."""
+                   out_dir=None, base=None, estimator=None):
+    """Per-node parameter values for one run: sim.yaml + scenario + command-line choices.
+
+    ``estimator``: one of :data:`ESTIMATORS` (None: the estimator node's default, the EKF).
+    """
     params = {n: dict(v) for n, v in (base or load_sim_params()).items()}
     plant = params['plant']
-    plant.update(scenario_parameters(scn)['plant'])
+    for node, values in scenario_parameters(scn).items():
+        params[node].update(values)
+    if estimator is not None:
+        if estimator not in ESTIMATORS:
+            raise ValueError(f'--estimator: {estimator!r} is not one of {", ".join(ESTIMATORS)}')
+        params['estimator']['estimator.filter'] = estimator
     plant.update({
         'seed': int(seed), 'ideal_sensors': bool(ideal_sensors),
         'mode': 'realtime' if realtime else 'lockstep',
@@ -86,13 +96,18 @@ def run_parameters(scn, seed=0, ideal_sensors=False, realtime=False, effects=Non
 
 
 def scenario_parameters(scn):
-    """What a scenario sets in the nodes' parameters: ``{'plant': {...}}``.
+    """What a scenario sets in the nodes' parameters: ``{node: {...}}``.
 
-    The initial position [m] and attitude [deg] of the plant. ``trt fly`` and the launch
-    files both take them from here (the pilot reads the scenario itself).
+    The initial position [m] and attitude [deg] of the plant, the initial attitude the EKF
+    calibrates at rest with (it is told how the vehicle stands, as a pilot would tell it),
+    and the controller's velocity hold. ``trt fly`` and the launch files both take them from
+    here (the pilot reads the scenario itself).
     """
+    attitude = [float(v) for v in scn.initial_attitude_deg]
     return {'plant': {'initial_position': [float(v) for v in scn.initial_position_m],
-                      'initial_attitude_deg': [float(v) for v in scn.initial_attitude_deg]}}
+                      'initial_attitude_deg': attitude},
+            'estimator': {'ekf.initial_attitude_deg': attitude},
+            'controller': {'velocity_hold.enabled': bool(scn.velocity_hold)}}
 
 
 def start_hold_parameters(nodes, listeners=()):
@@ -229,7 +244,7 @@ def python_stack(ctx, params):
 
 def fly(scenario, out_dir=None, seed=0, ideal_sensors=False, realtime=False, processes=False,
         effects=None, progress=False, kill=None, duration=None, stack=python_stack,
-        params_hook=None, dds=False):
+        params_hook=None, dds=False, estimator=None):
     """Fly ``scenario`` (a built-in name, YAML path or Scenario) and write the run's outputs.
 
     ``kill``: optional ``(node_name, t_sim_s)`` (``processes`` only): SIGKILL that node's process
@@ -238,6 +253,7 @@ def fly(scenario, out_dir=None, seed=0, ideal_sensors=False, realtime=False, pro
     optional ``f(params) -> None`` to adjust the per-node parameters (``trt hil`` uses both).
     ``dds``: composed, but every message through the middleware (no intra-process delivery,
     :mod:`trt_common.intra_process`); for comparison and for debugging the DDS path.
+    ``estimator``: the estimator node's filter (:data:`ESTIMATORS`; None: its default, ekf).
     Returns the summary dict (also written to ``out_dir/summary.json``).
     """
     scn = scenario if isinstance(scenario, scenario_mod.Scenario) else scenario_mod.load(
@@ -259,7 +275,8 @@ def fly(scenario, out_dir=None, seed=0, ideal_sensors=False, realtime=False, pro
     if out.exists() and any(out.iterdir()):
         raise ValueError(f'output directory {out} exists and is not empty')
     out.mkdir(parents=True, exist_ok=True)
-    params = run_parameters(scn, seed, ideal_sensors, realtime, effects, out)
+    params = run_parameters(scn, seed, ideal_sensors, realtime, effects, out,
+                            estimator=estimator)
     if params_hook is not None:
         params_hook(params)
     t0 = time.monotonic()
@@ -277,6 +294,9 @@ def fly(scenario, out_dir=None, seed=0, ideal_sensors=False, realtime=False, pro
     summary = _finish(scn, out, run, wall, dict(seed=seed, ideal_sensors=ideal_sensors,
                                                  realtime=realtime, processes=processes,
                                                  dds=dds,
+                                                 estimator=None if ideal_sensors else
+                                                 params['estimator'].get('estimator.filter',
+                                                                         'ekf'),
                                                  effects=params['plant']))
     return summary
 

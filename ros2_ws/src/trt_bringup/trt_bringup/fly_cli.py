@@ -27,7 +27,8 @@ def _fly(args):
             args.scenario, out_dir=args.out, seed=args.seed, ideal_sensors=args.ideal_sensors,
             realtime=args.realtime, processes=args.processes,
             effects=fly_mod.parse_effects(args.effects), progress=not args.json,
-            kill=_parse_kill(args.kill), duration=args.duration, dds=args.dds)
+            kill=_parse_kill(args.kill), duration=args.duration, dds=args.dds,
+            estimator=args.estimator)
     except RuntimeError as exc:          # a node process exited, the graph did not start
         raise CommandFailed(exc) from None
     return report(summary, render_table(summary))
@@ -100,6 +101,9 @@ def register(subparsers):
                    help='composed, but every message through DDS (default: messages between '
                         'the composed nodes skip the middleware while no other process '
                         'listens)')
+    p.add_argument('--estimator', choices=fly_mod.ESTIMATORS, default=None,
+                   help="the estimator node's filter (default ekf: the thrust-aware, "
+                        "drag-aided EKF; complementary is the firmware's QuatCalc)")
     p.add_argument('--kill', default=None, metavar='NODE@T',
                    help='fault injection (--processes): SIGKILL NODE at sim time T s')
     p.set_defaults(func=_fly)

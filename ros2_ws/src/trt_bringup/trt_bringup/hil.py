@@ -445,14 +445,22 @@ def pid_alive(pid):
     return True
 
 
+#: The estimator the firmware runs (its QuatCalc: ``trt_control.estimator``'s complementary
+#: filter, bit for bit). The ``trt fly`` twin of a HIL run flies the same one, so the two are
+#: compared like with like; ``trt fly`` itself defaults to the EKF.
+FIRMWARE_ESTIMATOR = 'complementary'
+
+
 def python_twin_hook(params):
     """``params_hook`` of the ``trt fly`` run a HIL run is compared with: the same plant options.
 
-    The same hold (1.5 s) and resend period; the pilot keeps ``output: rc`` (the Python stack has
-    the setpoint mapper).
+    The same hold (1.5 s) and resend period, the firmware's estimator
+    (:data:`FIRMWARE_ESTIMATOR`); the pilot keeps ``output: rc`` (the Python stack has the
+    setpoint mapper).
     """
     params['plant']['hold_s'] = max(float(params['plant'].get('hold_s', 0.0)), HIL_HOLD_S)
     params['plant']['lockstep_resend_s'] = HIL_RESEND_S
+    params['estimator']['estimator.filter'] = FIRMWARE_ESTIMATOR
 
 
 COMPARED = (('peak_roll_deg', 'abs'), ('peak_pitch_deg', 'abs'),

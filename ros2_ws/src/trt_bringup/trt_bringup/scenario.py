@@ -5,6 +5,7 @@ A scenario is a YAML mapping (the format of issue 5, documented in the README)::
     duration_s: 40
     initial: {position_m: [0, 0, 1], attitude_deg: [0, 0, 0]}
     altitude_hold: false        # true: the altitude controller holds altitude_m
+    velocity_hold: false        # true: the velocity hold with the sticks centred (optional)
     segments:                   # each adds to one setpoint channel over [t0, t1)
       - {channel: roll_deg,     shape: sine,  t0: 5,  t1: 15, amplitude: -0.8}
 
@@ -19,7 +20,9 @@ add. Shapes over ``[t0, t1)`` with amplitude A:
 - ``step``: ``A`` from ``t0`` on (``t1`` must still be given and be > ``t0``; it is not used);
 - ``ramp``: 0 at ``t0`` rising linearly to ``A`` at ``t1``, then held at ``A``.
 
-Besides the four keys above, an optional ``description`` string is allowed at the top level.
+Besides the keys above, an optional ``description`` string is allowed at the top level;
+``velocity_hold`` (default false) turns on the controller's velocity hold
+(``trt_control.velocity_hold``).
 Every error is a ``ValueError`` raised at load time, naming the segment (index and channel):
 an unknown key, channel or shape, ``t1 <= t0``, a value that is not a number (``5e-1`` is one,
 as in YAML 1.2), a segment that starts at or after ``duration_s``, an ``altitude_m`` segment
@@ -47,7 +50,8 @@ CHANNELS = {
     'altitude_m': ('altitude', 1.0),
 }
 SHAPES = ('sine', 'pulse', 'step', 'ramp')
-TOP_KEYS = {'duration_s', 'initial', 'altitude_hold', 'segments', 'description'}
+TOP_KEYS = {'duration_s', 'initial', 'altitude_hold', 'velocity_hold', 'segments',
+            'description'}
 REQUIRED_TOP_KEYS = {'duration_s', 'segments'}
 SEGMENT_KEYS = {'channel', 'shape', 't0', 't1', 'amplitude'}
 INITIAL_KEYS = {'position_m', 'attitude_deg'}
@@ -139,6 +143,7 @@ class Scenario:
     altitude_hold: bool
     segments: tuple
     description: str = ''
+    velocity_hold: bool = False
 
     @property
     def initial_attitude_rad(self):
@@ -188,6 +193,7 @@ class Scenario:
             'initial': {'position_m': list(self.initial_position_m),
                         'attitude_deg': list(self.initial_attitude_deg)},
             'altitude_hold': self.altitude_hold,
+            'velocity_hold': self.velocity_hold,
             'segments': [dataclasses.asdict(s) for s in self.segments],
         }
 
@@ -221,6 +227,10 @@ def from_dict(data, name='scenario'):
     hold = data.get('altitude_hold', False)
     if not isinstance(hold, bool):
         raise ValueError(f'scenario {name}: altitude_hold must be true or false, got {hold!r}')
+    velocity_hold = data.get('velocity_hold', False)
+    if not isinstance(velocity_hold, bool):
+        raise ValueError(f'scenario {name}: velocity_hold must be true or false, got '
+                         f'{velocity_hold!r}')
     raw_segments = data['segments'] if data['segments'] is not None else []
     if not isinstance(raw_segments, list):
         raise ValueError(f'scenario {name}: segments must be a list, got {raw_segments!r}')
@@ -235,7 +245,8 @@ def from_dict(data, name='scenario'):
     description = data.get('description', '')
     if not isinstance(description, str):
         raise ValueError(f'scenario {name}: description must be a string')
-    return Scenario(name, duration, position, attitude, hold, segments, description.strip())
+    return Scenario(name, duration, position, attitude, hold, segments, description.strip(),
+                    velocity_hold)
 
 
 class _Loader(yaml.SafeLoader):

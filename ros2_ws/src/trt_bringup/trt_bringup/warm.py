@@ -2,11 +2,11 @@
 
 The per-period code of the plant, estimator, controller and their message readers and writers
 runs in numba kernels (``@njit(cache=True)``: ``trt_sim.integrator``, ``trt_sim.sensors``,
-``trt_common.cdr_jit``, the packages' ``conversions``, ``trt_control.estimator`` and
-``controller``). Compiling them all takes about 30 s here; cached, each process loads them in
-well under a second. Each object below loads (or compiles) its kernels when it is made, so
-making one of each once fills the cache: the first ``trt fly`` after set-up, and each process of
-``--processes``, then start without the compile.
+``trt_common.cdr_jit``, the packages' ``conversions``, ``trt_control.estimator``,
+``thrust_drag_ekf`` and ``controller``). Compiling them all takes about 30 s here; cached,
+each process loads them in well under a second. Each object below loads (or compiles) its
+kernels when it is made, so making one of each once fills the cache: the first ``trt fly``
+after set-up, and each process of ``--processes``, then start without the compile.
 
 Usage: ``python -m trt_bringup.warm`` (prints the time taken).
 """
@@ -22,13 +22,16 @@ def warm():
     from trt_control import lqr
     from trt_control.controller import Controller, controller_config_from
     from trt_control.estimator import estimator_from_config
+    from trt_control.thrust_drag_ekf import ThrustDragEkf, ekf_config_from
     from trt_sim import conversions as cv
     from trt_sim.plant import PlantCore
 
-    estimator_from_config()
+    estimator_from_config(filter='complementary')
+    ThrustDragEkf(ekf_config_from())
     Controller(lqr.design_from_config(None), controller_config_from())
     for cls in (ccv.AttitudeWriter, ccv.CommandWriter, ccv.StatusWriter, ccv.AttitudeReader,
-                cv.ImuReader, cv.CommandReader, cv.PlantMessages):
+                ccv.BaroReader, ccv.MagReader, cv.ImuReader, cv.CommandReader,
+                cv.PlantMessages):
         cls()
     PlantCore()
     return time.perf_counter() - t0

@@ -49,7 +49,7 @@ def gains():
 
 def _run(gains, params, seed):
     """Closed loop with the estimator; returns trace, tilt (rad) per sample, 1 s mean velocity."""
-    est = estimator_from_config()
+    est = estimator_from_config(filter='complementary')
     tr = run_closed_loop(gains, DURATION, params=params, estimator=est, sensor_seed=seed)
     assert tr.t[-1] == pytest.approx(DURATION - est.dt)  # the run did not stop early
     tilt = np.arccos(np.cos(tr.euler[:, 0]) * np.cos(tr.euler[:, 1]))

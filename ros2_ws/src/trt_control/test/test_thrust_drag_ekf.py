@@ -348,7 +348,8 @@ def test_bad_samples_are_rejected_counted_and_change_nothing():
     assert f.command(102 * DT_NS, [-1.0, 4, 4, 0, 0, 0]) is False
     assert f.baro(t, math.nan) is False and f.baro(t, 1e9) is False
     assert f.mag(t, [math.inf, 0, 0]) is False and f.mag(t, [1.0, 0.0, 0.0]) is False
-    assert np.array_equal(f.st, st0) and np.array_equal(f.W, W0)
+    keep = slice(0, ekf_mod.S_CNT)               # state, actuator model, command
+    assert np.array_equal(f.st[keep], st0[keep]) and np.array_equal(f.W, W0)
     assert f.rejected == {'imu': 6, 'command': 3, 'baro': 2, 'mag': 2}
     # the clock did not move: the next good sample spans the gap, as for a filter that
     # never saw the bad ones

@@ -12,8 +12,10 @@ comes first and serves the period itself). A period whose attitude does not come
 without one: when a later clock tick or a later attitude arrives (real time), or after
 ``input_timeout_s`` of wall time (lockstep, where the clock waits for us).
 After ``controller.stale_periods`` such periods the core enters its failsafe (level, slow
-descent; ``trt_control.controller``) and the status says ``MODE_FAILSAFE``. Until the estimator
-reports ``calibrated`` its attitude is not used (the controller holds its failsafe output).
+descent; ``trt_control.controller``) and the status says ``MODE_FAILSAFE``. An attitude that is
+not ``calibrated`` and ``valid`` is not used (the controller holds its failsafe output then).
+With ``velocity_hold.enabled`` the estimate's velocity (when it has one) feeds the velocity
+hold (``trt_control.velocity_hold``).
 
 Live tuning: setting ``lqr.q_diag`` or ``lqr.r_diag`` re-solves the LQR in a worker thread and the
 new gains replace the old ones between two control periods (``gain_version`` counts swaps);
@@ -36,6 +38,7 @@ from trt_control import lqr
 from trt_control.altitude import altitude_from_config
 from trt_control.controller import Controller, controller_config_from
 from trt_control.node_common import GRAPH_QOS, AltitudeInput, core_config, declare_node_params
+from trt_control.velocity_hold import VelocityHold, velocity_hold_from_config
 from trt_msgs.msg import ActuatorCommand, Attitude, ControllerStatus, Setpoint, VehicleState
 
 
@@ -66,19 +69,22 @@ class ControllerNode(Node):
 
     def __init__(self, name='controller', **kwargs):
         super().__init__(name, **kwargs)
-        self.values = declare_node_params(self, 'controller', ('controller', 'altitude'))
+        self.values = declare_node_params(self, 'controller',
+                                          ('controller', 'altitude', 'velocity_hold'))
         cfg = core_config(self.values)
         if self.values['attitude_source'] not in ('estimator', 'ground_truth'):
             raise ValueError("attitude_source: expected 'estimator' or 'ground_truth', got "
                              f"{self.values['attitude_source']!r}")
         self.base_gains = lqr.design_from_config(self.values['lqr.config'] or None)
+        hold = velocity_hold_from_config(cfg, self.base_gains)
         self.core = Controller(gains_from_values(self.values, self.base_gains),
                                controller_config_from(cfg), altitude_from_config(cfg),
-                               armed=bool(self.values['armed']))
+                               armed=bool(self.values['armed']),
+                               velocity_hold=VelocityHold(hold) if hold is not None else None)
         self.altitude = AltitudeInput(self, self.values['altitude_source'])
         self.setpoint = None
         self._new_setpoint = False
-        self.attitude = None          # (t_ns, [phi theta psi p q r]) of the newest usable one
+        self.attitude = None          # (t_ns, [phi theta psi p q r], velocity or None)
         self.pending_ns = None        # clock period waiting to be served
         self.pending_wall = None
         self.served_ns = None
@@ -119,18 +125,23 @@ class ControllerNode(Node):
 
     def _on_attitude(self, msg):
         t_ns = self._att_reader.read(msg)
-        sample = self._att_reader.sample
-        self._attitude_arrived(t_ns, sample, sample[6] != 0.0)
+        s = self._att_reader.sample
+        usable = s[cv.A_CALIBRATED] != 0.0 and s[cv.A_VALID] != 0.0
+        velocity = (s[cv.A_VELOCITY:cv.A_VELOCITY + 3].copy() if s[cv.A_VEL_VAR] > 0.0
+                    else None)
+        self._attitude_arrived(t_ns, s, usable, velocity)
 
     def _on_truth(self, msg):
         g = cv.vehicle_state_to_arrays(msg)
-        self._attitude_arrived(g['t_ns'], np.concatenate([g['euler'], g['omega']]), True)
+        self._attitude_arrived(g['t_ns'], np.concatenate([g['euler'], g['omega']]), True,
+                               g['velocity'])
 
-    def _attitude_arrived(self, t_ns, attitude, usable):
+    def _attitude_arrived(self, t_ns, attitude, usable, velocity=None):
         """Keep a usable attitude and serve the period it answers (or resend for a repeat).
 
         ``attitude``: ``[phi, theta, psi, p, q, r]`` [rad, rad/s] (the first six entries are
-        used, copied).
+        used, copied); ``velocity``: its world velocity [m/s] (3,) or None (the velocity hold's
+        input).
         """
         if self.served_ns is not None and t_ns <= self.served_ns:
             if t_ns == self.served_ns and self._last_cmd is not None:
@@ -138,7 +149,7 @@ class ControllerNode(Node):
             return
         self._serve_missed(t_ns)
         if usable:
-            self.attitude = (t_ns, attitude[:6].copy())
+            self.attitude = (t_ns, attitude[:6].copy(), velocity)
         if self.pending_ns is None or t_ns >= self.pending_ns:
             self._serve(t_ns, fresh=usable)
 
@@ -175,13 +186,14 @@ class ControllerNode(Node):
     def _serve(self, t_ns, fresh):
         """One control period at ``t_ns``: unpack, call the core, publish command and status."""
         if fresh and self.attitude is not None:
-            att_t, att = self.attitude
+            att_t, att, velocity = self.attitude
         else:
-            att_t, att = None, None
+            att_t, att, velocity = None, None, None
         setpoint, self._new_setpoint = (self.setpoint if self._new_setpoint else None), False
         core = self.core
         core.run_period(t_ns * 1e-9, att, setpoint, self.altitude.value,
-                        attitude_time=None if att_t is None else att_t * 1e-9)
+                        attitude_time=None if att_t is None else att_t * 1e-9,
+                        velocity=velocity)
         self.served_ns = t_ns
         pending = self.pending_ns or t_ns
         self.pending_ns = pending if pending > t_ns else t_ns

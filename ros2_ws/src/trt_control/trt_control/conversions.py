@@ -9,6 +9,7 @@ of the same name builds (``trt_sim.conversions`` explains why).
 """
 
 import numpy as np
+from sensor_msgs.msg import FluidPressure, MagneticField
 
 from trt_common import cdr_jit
 from trt_common.jit import njit
@@ -23,10 +24,12 @@ from trt_common.messages import (
     vector3,
     writer,
 )
+from trt_control import thrust_drag_ekf as ekf
 from trt_control.controller import MODE_ACTIVE, O_E, O_SAT, Setpoint
 from trt_msgs.msg import Attitude, ControllerStatus, RcInput
 from trt_msgs.msg import Setpoint as SetpointMsg
 from trt_sim.conversions import (
+    CommandReader,
     ImuReader,
     actuator_command_msg,
     imu_to_arrays,
@@ -34,7 +37,9 @@ from trt_sim.conversions import (
 )
 from trt_sim.rotations import euler_into
 
-__all__ = ['AttitudeReader', 'AttitudeWriter', 'CommandWriter', 'ImuReader', 'RcWriter',
+__all__ = ['A_CALIBRATED', 'A_EULER', 'A_RATES', 'A_VALID', 'A_VELOCITY', 'A_VEL_VAR',
+           'ESTIMATOR_CODES', 'AttitudeReader', 'AttitudeWriter', 'BaroReader', 'CommandReader',
+           'CommandWriter', 'ImuReader', 'MagReader', 'RcWriter',
            'SetpointWriter', 'StatusWriter',
            'actuator_command_msg', 'attitude_msg', 'attitude_to_arrays', 'clock_to_ns',
            'imu_to_arrays', 'rc_frame', 'rc_msg', 'rc_to_arrays', 'setpoint_from_msg',
@@ -43,15 +48,30 @@ __all__ = ['AttitudeReader', 'AttitudeWriter', 'CommandWriter', 'ImuReader', 'Rc
 SETPOINT_FIELDS = ('roll', 'pitch', 'yaw_rate', 'thrust_scale', 'forward', 'sideways',
                    'altitude_hold', 'altitude')
 _ATTITUDE = Reader(Attitude, 'euler', 'angular_velocity', 'calibrated')
+#: ``Attitude.estimator`` of each ``estimator.filter`` name.
+ESTIMATOR_CODES = {'complementary': Attitude.ESTIMATOR_COMPLEMENTARY,
+                   'mahony': Attitude.ESTIMATOR_MAHONY, 'madgwick': Attitude.ESTIMATOR_MADGWICK,
+                   'ekf': Attitude.ESTIMATOR_EKF}
+_NO_COV = (0.0,) * 9
 _SETPOINT = Reader(SetpointMsg, *SETPOINT_FIELDS)
 _RC = Reader(RcInput, 'normalized', 'valid')
 
 
-def attitude_msg(t_ns, q_wxyz, euler, rates, calibrated, dropped):
-    """``trt_msgs/Attitude`` (frame ``base_link``) from the estimator's arrays."""
+def attitude_msg(t_ns, q_wxyz, euler, rates, calibrated, dropped, valid=None,
+                 velocity=(0.0, 0.0, 0.0), orientation_cov=_NO_COV, velocity_cov=_NO_COV,
+                 estimator=0, resets=0):
+    """``trt_msgs/Attitude`` (frame ``base_link``) from the estimator's arrays.
+
+    ``valid`` defaults to ``calibrated``; the covariances are 3 x 3 row-major (9 values).
+    """
     return Attitude(header=header(t_ns, 'base_link'), orientation=quaternion(q_wxyz),
                     euler=vector3(euler), angular_velocity=vector3(rates),
-                    calibrated=bool(calibrated), dropped_samples=int(dropped))
+                    calibrated=bool(calibrated), dropped_samples=int(dropped),
+                    valid=bool(calibrated if valid is None else valid),
+                    velocity=vector3(velocity),
+                    orientation_covariance=[float(v) for v in np.ravel(orientation_cov)],
+                    velocity_covariance=[float(v) for v in np.ravel(velocity_cov)],
+                    estimator=int(estimator), resets=int(resets))
 
 
 def attitude_to_arrays(msg):
@@ -63,10 +83,33 @@ def attitude_to_arrays(msg):
 
 
 class AttitudeReader(FieldReader):
-    """``/trt/attitude``: ``sample`` = euler [rad] (3), rates [rad/s] (3), calibrated (1 / 0)."""
+    """``/trt/attitude``: ``sample`` in the ``A_*`` layout.
+
+    Euler [rad] (3), rates [rad/s] (3), calibrated (1 / 0), valid (1 / 0), velocity [m/s]
+    (3), velocity_covariance (9, the first is the x variance [m^2/s^2]).
+    """
 
     def __init__(self):
-        super().__init__(Attitude, 'euler', 'angular_velocity', 'calibrated')
+        super().__init__(Attitude, 'euler', 'angular_velocity', 'calibrated', 'valid',
+                         'velocity', 'velocity_covariance')
+
+
+class BaroReader(FieldReader):
+    """``/trt/baro``: ``sample`` = pressure [Pa] (1)."""
+
+    def __init__(self):
+        super().__init__(FluidPressure, 'fluid_pressure')
+
+
+class MagReader(FieldReader):
+    """``/trt/mag``: ``sample`` = field [T] (3), body frame."""
+
+    def __init__(self):
+        super().__init__(MagneticField, 'magnetic_field')
+
+
+#: ``AttitudeReader.sample`` layout: euler, rates, calibrated, valid, velocity, its variance.
+A_EULER, A_RATES, A_CALIBRATED, A_VALID, A_VELOCITY, A_VEL_VAR = 0, 3, 6, 7, 8, 11
 
 
 def setpoint_from_msg(msg):
@@ -136,47 +179,99 @@ def status_msg(t_ns, status):
 class AttitudeWriter:
     """CDR bytes of :func:`attitude_msg` (what the estimator node publishes)."""
 
-    def __init__(self):
-        self._w = writer(attitude_msg(0, (1.0, 0.0, 0.0, 0.0), (0.0,) * 3, (0.0,) * 3, False, 0),
-                         ('orientation', 'euler', 'angular_velocity', 'calibrated',
-                          'dropped_samples'))
-        self._buf = cdr_jit.Buffer(self._w.codec, attitude_msg(
-            0, (1.0, 0.0, 0.0, 0.0), (0.0,) * 3, (0.0,) * 3, False, 0))
-        self._offs = np.array([self._buf.offset(f) for f in (
-            'header.stamp', 'orientation', 'euler', 'angular_velocity', 'calibrated',
-            'dropped_samples')], np.int64)
+    FIELDS = ('orientation', 'euler', 'angular_velocity', 'calibrated', 'dropped_samples',
+              'valid', 'velocity', 'orientation_covariance', 'velocity_covariance', 'estimator',
+              'resets')
+
+    def __init__(self, estimator=0):
+        template = attitude_msg(0, (1.0, 0.0, 0.0, 0.0), (0.0,) * 3, (0.0,) * 3, False, 0)
+        self._w = writer(template, self.FIELDS)
+        self._buf = cdr_jit.Buffer(self._w.codec, template)
+        self._offs = np.array([self._buf.offset(f) for f in ('header.stamp', *self.FIELDS)],
+                              np.int64)
+        self.estimator = int(estimator)
         state = np.zeros(13)
         state[0] = 1.0
-        self.write_state(0, state, False, 0)        # load the kernel now (cdr_jit.TailReader)
+        self.write_state(0, state, False, 0)        # load the kernels now (cdr_jit.TailReader)
+        st = np.zeros(ekf.N_ST)
+        st[ekf.X_Q] = 1.0
+        self.write_ekf(0, st, np.zeros((ekf.NE, ekf.NE)), False)
 
-    def write(self, t_ns, q_wxyz, euler, rates, calibrated, dropped):
-        """Bytes of ``attitude_msg(t_ns, q_wxyz, euler, rates, calibrated, dropped)``."""
+    def write(self, t_ns, q_wxyz, euler, rates, calibrated, dropped, valid=None,
+              velocity=(0.0, 0.0, 0.0), orientation_cov=_NO_COV, velocity_cov=_NO_COV,
+              estimator=0, resets=0):
+        """Bytes of ``attitude_msg`` of the same arguments."""
         w, x, y, z = q_wxyz
-        return self._w.write(t_ns, (x, y, z, w), euler, rates, bool(calibrated), int(dropped))
+        return self._w.write(t_ns, (x, y, z, w), euler, rates, bool(calibrated), int(dropped),
+                             bool(calibrated if valid is None else valid), velocity,
+                             [float(v) for v in np.ravel(orientation_cov)],
+                             [float(v) for v in np.ravel(velocity_cov)], int(estimator),
+                             int(resets))
 
     def write_state(self, t_ns, state, calibrated, dropped):
-        """:meth:`write` of an estimator ``state``, in one numba call.
+        """:meth:`write` of an attitude filter's ``state``, in one numba call.
 
         ``state``: ``AttitudeEstimator.state`` (q, bias, bias integral, rates); the Euler
-        angles are computed from its q.
+        angles are computed from its q; valid = calibrated; no velocity, no covariance.
         """
         _write_attitude(self._buf.mem, self._offs, int(t_ns), state, bool(calibrated),
-                        int(dropped))
+                        int(dropped), self.estimator)
+        return self._buf.tobytes()
+
+    def write_ekf(self, t_ns, st, P, used):
+        """:meth:`write` of a ``ThrustDragEkf``'s arrays ``st`` and ``P``, one numba call.
+
+        ``used``: the sample was taken (a rejected one publishes the estimate invalid).
+        """
+        _write_ekf(self._buf.mem, self._offs, int(t_ns), st, P, self.estimator, bool(used))
         return self._buf.tobytes()
 
 
 @njit(cache=True)
-def _write_attitude(mem, offs, t_ns, s, calibrated, dropped):
-    """Kernel of :meth:`AttitudeWriter.write_state` (``offs``: field offsets in ``mem``)."""
+def _put_attitude(mem, offs, t_ns, q, rates, calibrated, dropped, valid, estimator, resets):
+    """The fields of every estimate (``offs``: stamp and ``AttitudeWriter.FIELDS`` offsets)."""
     cdr_jit.put_stamp(mem, offs[0], t_ns)
     f = mem.view(np.float64)
     o = offs[1] // 8
-    f[o], f[o + 1], f[o + 2], f[o + 3] = s[1], s[2], s[3], s[0]     # x y z w
-    euler_into(s[0:4], f[offs[2] // 8:offs[2] // 8 + 3])
+    f[o], f[o + 1], f[o + 2], f[o + 3] = q[1], q[2], q[3], q[0]     # x y z w
+    euler_into(q, f[offs[2] // 8:offs[2] // 8 + 3])
     o = offs[3] // 8
-    f[o], f[o + 1], f[o + 2] = s[10], s[11], s[12]
+    f[o], f[o + 1], f[o + 2] = rates[0], rates[1], rates[2]
     mem[offs[4]] = 1 if calibrated else 0
     mem.view(np.uint32)[offs[5] // 4] = dropped
+    mem[offs[6]] = 1 if valid else 0
+    mem[offs[10]] = estimator
+    mem.view(np.uint32)[offs[11] // 4] = resets
+
+
+@njit(cache=True)
+def _write_attitude(mem, offs, t_ns, s, calibrated, dropped, estimator):
+    """Kernel of :meth:`AttitudeWriter.write_state`: no velocity, no covariance."""
+    _put_attitude(mem, offs, t_ns, s[0:4], s[10:13], calibrated, dropped, calibrated,
+                  estimator, 0)
+    f = mem.view(np.float64)
+    o = offs[7] // 8
+    f[o], f[o + 1], f[o + 2] = 0.0, 0.0, 0.0
+    for i in range(9):
+        f[offs[8] // 8 + i] = 0.0
+        f[offs[9] // 8 + i] = 0.0
+
+
+@njit(cache=True)
+def _write_ekf(mem, offs, t_ns, st, P, estimator, used):
+    """Kernel of :meth:`AttitudeWriter.write_ekf` (``thrust_drag_ekf``'s ``st`` layout)."""
+    calibrated = st[ekf.S_CALIBRATED] != 0.0
+    valid = used and calibrated and st[ekf.S_VALID] != 0.0
+    _put_attitude(mem, offs, t_ns, st[ekf.X_Q:ekf.X_Q + 4], st[ekf.S_RATES:ekf.S_RATES + 3],
+                  calibrated, int(st[ekf.S_REJ_IMU]), valid, estimator, int(st[ekf.S_RESETS]))
+    f = mem.view(np.float64)
+    o = offs[7] // 8
+    f[o], f[o + 1], f[o + 2] = st[ekf.X_V], st[ekf.X_V + 1], st[ekf.X_V + 2]
+    oq, ov = offs[8] // 8, offs[9] // 8
+    for i in range(3):
+        for j in range(3):
+            f[oq + 3 * i + j] = P[ekf.E_TH + i, ekf.E_TH + j]
+            f[ov + 3 * i + j] = P[ekf.E_V + i, ekf.E_V + j]
 
 
 @njit(cache=True)

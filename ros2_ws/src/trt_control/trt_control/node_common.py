@@ -44,12 +44,21 @@ NODE_SPECS = {
 def declare_node_params(node, node_name, sections):
     """Declare ``node_name``'s parameters (nodes.yaml) and controller.yaml ``sections``.
 
-    Returns the dict of values by dotted name.
+    The ``ekf`` section's ranges come from ``thrust_drag_ekf.FIELDS`` (the core validates
+    against the same table). Returns the dict of values by dotted name.
     """
     node_defaults = load_defaults(CONFIG_DIR / 'nodes.yaml', node_name)
     core_defaults, core_specs = load_commented_yaml(CONFIG_DIR / 'controller.yaml', sections)
     specs = {k: NODE_SPECS[k] for k in node_defaults}
     specs.update(core_specs)
+    if 'ekf' in sections:
+        from trt_control.thrust_drag_ekf import FIELDS
+
+        for key, (_unit, lo, hi, _what) in FIELDS.items():
+            name = f'ekf.{key}'
+            if lo is not None and not isinstance(core_defaults[name], list):
+                unit, text, _ = specs[name]
+                specs[name] = (unit, text, (lo, hi))
     return declare_all(node, specs, {**node_defaults, **core_defaults})
 
 

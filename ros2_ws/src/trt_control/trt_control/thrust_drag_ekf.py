@@ -106,8 +106,12 @@ E_TH, E_V, E_P, E_BG, E_BA, E_MU, E_W, NE = 0, 3, 6, 9, 12, 15, 16, 18
 S_ACT, S_CMD, S_CNT = NX, NX + 6, NX + 12
 C_SF_REJECTED, C_ZUPT_REJECTED, C_BARO_REJECTED, C_MAG_REJECTED, C_GAPS = range(5)
 N_COUNTS = 5
-S_HAVE_CMD, S_STEPS = S_CNT + N_COUNTS, S_CNT + N_COUNTS + 1
-N_ST = S_STEPS + 1
+# flags and outputs: a command taken, samples since calibration, the bias-corrected rates
+# [rad/s] (3), estimate valid, calibrated, IMU samples rejected, covariance resets
+S_HAVE_CMD = S_CNT + N_COUNTS
+S_STEPS, S_RATES, S_VALID = S_HAVE_CMD + 1, S_HAVE_CMD + 2, S_HAVE_CMD + 5
+S_CALIBRATED, S_REJ_IMU, S_RESETS = S_VALID + 1, S_VALID + 2, S_VALID + 3
+N_ST = S_RESETS + 1
 # Rows of W: P, two NE x NE scratch matrices, then the vectors dx, h, P h.
 W_P, W_F, W_T, W_DX, W_H, W_PH = 0, NE, 2 * NE, 3 * NE, 3 * NE + 1, 3 * NE + 2
 N_W = 3 * NE + 3
@@ -117,8 +121,8 @@ CHOLESKY_EVERY = 30
 # Packed parameter array (EkfConfig.pack).
 (K_G, K_KF, K_CD, K_TAU, K_SRATE, K_TILT, K_FMAX, K_QG, K_QA, K_QBG, K_QBA, K_RSF, K_GATE2,
  K_GROUND, K_RZUPT, K_RBARO, K_RMAG, K_GRANGE, K_ARANGE, K_MAXDT, K_QMU, K_MUEXC, K_QW,
- K_N) = range(24)
-N_K = 24
+ K_N, K_VALID2) = range(25)
+N_K = 25
 #: Bounds of the estimated drag scale (relative to ``rotor_drag_coeff``).
 MU_MIN, MU_MAX = 0.25, 4.0
 
@@ -270,6 +274,7 @@ class EkfConfig:
         k[K_MUEXC] = self.drag_scale_min_drag_m_s2
         k[K_QW] = self.wind_walk_m_s ** 2
         k[K_N] = NE if self.wind_states else E_W      # the active error states
+        k[K_VALID2] = math.radians(self.valid_tilt_std_deg) ** 2
         return k
 
 
@@ -602,8 +607,10 @@ def imu_kernel(st, W, sample, dt, k):
     """
     for i in range(3):
         if not (abs(sample[i]) <= k[K_GRANGE] and abs(sample[3 + i]) <= k[K_ARANGE]):
+            st[S_REJ_IMU] += 1
             return BAD_SAMPLE
     if not dt > 0.0:
+        st[S_REJ_IMU] += 1
         return BAD_SAMPLE
     if dt > k[K_MAXDT]:
         dt = k[K_MAXDT]
@@ -616,11 +623,17 @@ def imu_kernel(st, W, sample, dt, k):
         specific_force_kernel(st, W, sample[3:6], k)
     steps = st[S_STEPS] + 1.0
     st[S_STEPS] = steps
+    for i in range(3):
+        st[S_RATES + i] = sample[i] - st[X_BG + i]
+    st[S_VALID] = 0.0
     if not covariance_ok(W, int(k[K_N]), steps % CHOLESKY_EVERY == 0.0):
         return BAD_COVARIANCE
     for i in range(NX):
         if not math.isfinite(st[i]):
             return BAD_COVARIANCE
+    P = W[W_P:W_P + NE]
+    if P[0, 0] <= k[K_VALID2] and P[1, 1] <= k[K_VALID2]:
+        st[S_VALID] = 1.0
     return OK
 
 
@@ -689,6 +702,20 @@ def finite_k(v):
 
 
 @njit(cache=True)
+def field_ok(m):
+    """True for a usable magnetometer sample (3,) [T]: finite, not zero, within +-8.1 G.
+
+    (8.1 G is the HMC5883L's widest range.)
+    """
+    big = 0.0
+    for i in range(3):
+        if not math.isfinite(m[i]):
+            return False
+        big = max(big, abs(m[i]))
+    return 0.0 < big <= 8.1e-4
+
+
+@njit(cache=True)
 def command_kernel(st, u, k):
     """Take an actuator command ``u`` (6,) [N, rad]: False if not finite or a thrust < 0.
 
@@ -729,9 +756,8 @@ class ThrustDragEkf:
         self.x = self.st[0:NX]
         self.act = self.st[S_ACT:S_ACT + 6]
         self.cmd = self.st[S_CMD:S_CMD + 6]
+        self.rates = self.st[S_RATES:S_RATES + 3]
         self.P = self.W[W_P:W_P + NE]
-        self.rates = np.zeros(3)
-        self.resets = 0
         self.reset()
         self._warm()
 
@@ -746,6 +772,7 @@ class ThrustDragEkf:
             imu_kernel(st, W, s, self.dt_nominal, self.k)
         baro_kernel(st, W, 0.0, self.k)
         mag_kernel(st, W, np.array([1e-5, 0.0, -4e-5]), 0.0, self.k)
+        field_ok(s[3:6])
         finite_k(s)
 
     # ------------------------------------------------------------------ state
@@ -755,13 +782,11 @@ class ThrustDragEkf:
         self.st[X_Q] = 1.0
         self.st[X_MU] = 1.0
         self.W[:, :] = 0.0
-        self.rates[:] = 0.0
         self.calibrated = False
         self.status = STATUS_CALIBRATING
         self.t_ns = None             # stamp of the last accepted IMU sample
         self.t_cmd_ns = None
-        self.imu_samples = 0
-        self.rejected = {'imu': 0, 'command': 0, 'baro': 0, 'mag': 0}
+        self._rejected = {'command': 0, 'baro': 0, 'mag': 0}
         self._cal = {'w': np.zeros(3), 'a': np.zeros(3), 'n': 0, 'z': 0.0, 'nz': 0,
                      'm': np.zeros(3), 'nm': 0}
         self._rest = None            # the nominal state after calibration: the rest state
@@ -818,10 +843,22 @@ class ThrustDragEkf:
     @property
     def valid(self):
         """True when the estimate may be flown on (module docstring, "Bad input")."""
-        if not self.calibrated:
-            return False
-        lim = math.radians(self.config.valid_tilt_std_deg) ** 2
-        return bool(self.P[0, 0] <= lim and self.P[1, 1] <= lim and finite_k(self.x))
+        return self.calibrated and self.st[S_VALID] != 0.0
+
+    @property
+    def resets(self):
+        """Covariance resets since start."""
+        return int(self.st[S_RESETS])
+
+    @property
+    def imu_samples(self):
+        """IMU samples the filter has run on since its calibration."""
+        return int(self.st[S_STEPS])
+
+    @property
+    def rejected(self):
+        """Samples rejected (NaN, Inf, out of range, not newer): imu, command, baro, mag."""
+        return {'imu': int(self.st[S_REJ_IMU]), **self._rejected}
 
     def counts(self):
         """Gated innovations and gaps: specific force, zero velocity, baro, mag, IMU gaps."""
@@ -838,11 +875,18 @@ class ThrustDragEkf:
         a non-finite value, a negative thrust, a command older than the last.
         """
         u = np.asarray(u, dtype=float).reshape(-1)
-        if (u.shape != (6,) or (self.t_cmd_ns is not None and t_ns < self.t_cmd_ns)
-                or not command_kernel(self.st, u, self.k)):
-            self.rejected['command'] += 1
+        if u.shape != (6,):
+            self._rejected['command'] += 1
             return False
-        self.t_cmd_ns = int(t_ns)
+        return self.take_command(int(t_ns), u)
+
+    def take_command(self, t_ns, u):
+        """:meth:`command` for a node: ``u`` a float64 (6,) array, one numba call."""
+        last = self.t_cmd_ns
+        if (last is not None and t_ns < last) or not command_kernel(self.st, u, self.k):
+            self._rejected['command'] += 1
+            return False
+        self.t_cmd_ns = t_ns
         return True
 
     def imu(self, t_ns, sample):
@@ -853,7 +897,7 @@ class ThrustDragEkf:
         """
         s = np.asarray(sample, dtype=float).reshape(-1)
         if s.shape != (6,):
-            self.rejected['imu'] += 1
+            self.st[S_REJ_IMU] += 1
             return False
         return self.step(int(t_ns), s)
 
@@ -861,27 +905,25 @@ class ThrustDragEkf:
         """:meth:`imu` for a node: ``s`` a float64 (6,) array; one numba call once calibrated."""
         last = self.t_ns
         if last is not None and t_ns <= last:
-            self.rejected['imu'] += 1
+            self.st[S_REJ_IMU] += 1
             return False
         if not self.calibrated:
             return self._calibrate(t_ns, s)
         code = imu_kernel(self.st, self.W, s, (t_ns - last) * 1e-9, self.k)
+        if code == OK:
+            self.t_ns = t_ns
+            return True
         if code == BAD_SAMPLE:
-            self.rejected['imu'] += 1
             return False
         self.t_ns = t_ns
-        self.imu_samples += 1
-        r = self.rates
-        r[0], r[1], r[2] = s[0] - self.st[X_BG], s[1] - self.st[X_BG + 1], s[2] - self.st[X_BG + 2]
-        if code == BAD_COVARIANCE:
-            self.reset_to_rest()
+        self.reset_to_rest()
         return True
 
     def baro(self, t_ns, z):
         """A barometer height ``z`` [m, world z up] stamped ``t_ns``; True if fused."""
         z = float(z)
         if not (math.isfinite(z) and -1000.0 <= z <= 20000.0):
-            self.rejected['baro'] += 1
+            self._rejected['baro'] += 1
             return False
         if not self.calibrated:
             self._cal['z'] += z
@@ -896,8 +938,15 @@ class ThrustDragEkf:
         HMC5883L's +-8.1 G, or a zero field.
         """
         m = np.asarray(field, dtype=float).reshape(-1)
-        if m.shape != (3,) or not finite_k(m) or not 0.0 < np.abs(m).max() <= 8.1e-4:
-            self.rejected['mag'] += 1
+        if m.shape != (3,):
+            self._rejected['mag'] += 1
+            return False
+        return self.take_mag(int(t_ns), m)
+
+    def take_mag(self, t_ns, m):
+        """:meth:`mag` for a node: ``m`` a float64 (3,) array."""
+        if not field_ok(m):
+            self._rejected['mag'] += 1
             return False
         if not self.calibrated:
             self._cal['m'] += m
@@ -922,7 +971,7 @@ class ThrustDragEkf:
         c = self.config
         if not (np.all(np.abs(s[:3]) <= c.gyro_range_rad_s)
                 and np.all(np.abs(s[3:]) <= c.acc_range_m_s2)):
-            self.rejected['imu'] += 1
+            self.st[S_REJ_IMU] += 1
             return False
         self.t_ns = t_ns
         cal = self._cal
@@ -930,6 +979,7 @@ class ThrustDragEkf:
         cal['a'] += s[3:]
         cal['n'] += 1
         if cal['n'] < c.calibrate_samples:
+            self.rates[:] = s[:3] - cal['w'] / cal['n']
             return False
         n = cal['n']
         q0 = quat_from_euler(*np.radians(c.initial_attitude_deg))
@@ -949,6 +999,8 @@ class ThrustDragEkf:
         self._rest = x.copy()
         self._rest_P = self.P.copy()
         self.calibrated = True
+        self.st[S_CALIBRATED] = 1.0
+        self.st[S_VALID] = 1.0
         self.status = STATUS_OK
         self.rates[:] = s[:3] - self.gyro_bias
         return True
@@ -986,15 +1038,16 @@ class ThrustDragEkf:
 
         Before a calibration there is no rest state: then back to the start-up state.
         """
-        self.resets += 1
+        resets = self.resets + 1
         if self._rest is None:
-            resets = self.resets
             self.reset()
-            self.resets = resets
+            self.st[S_RESETS] = resets
             return
+        self.st[S_RESETS] = resets
         self.status = STATUS_RESET
         self.x[:] = self._rest
         self.act[:] = self.cmd
+        self.st[S_VALID] = 0.0
         self.W[:, :] = 0.0
         self.P[:, :] = self.reset_covariance()
 
