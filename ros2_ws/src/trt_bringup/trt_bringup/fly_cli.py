@@ -28,7 +28,7 @@ def _fly(args):
             realtime=args.realtime, processes=args.processes,
             effects=fly_mod.parse_effects(args.effects), progress=not args.json,
             kill=_parse_kill(args.kill), duration=args.duration, dds=args.dds,
-            estimator=args.estimator)
+            faults=args.fault, estimator=args.estimator)
     except RuntimeError as exc:          # a node process exited, the graph did not start
         raise CommandFailed(exc) from None
     return report(summary, render_table(summary))
@@ -106,4 +106,8 @@ def register(subparsers):
                         "drag-aided EKF; complementary is the firmware's QuatCalc)")
     p.add_argument('--kill', default=None, metavar='NODE@T',
                    help='fault injection (--processes): SIGKILL NODE at sim time T s')
+    p.add_argument('--fault', action='append', default=[], metavar='TOPIC:KIND@T0-T1',
+                   help='fault injection (composed graph): KIND nan, huge, future, past or '
+                        'silent on TOPIC (imu, attitude, setpoint, rc, actuator_command, baro, '
+                        'mag) for messages stamped T0 to T1 s; repeatable')
     p.set_defaults(func=_fly)

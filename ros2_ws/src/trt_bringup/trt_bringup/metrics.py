@@ -226,6 +226,84 @@ def controller_metrics(t, mode, max_changes=20):
             'changes': [{'t_s': float(t[i]), 'mode': names[i]} for i in change[:max_changes]]}
 
 
+#: ``trt_msgs/Attitude.estimator`` codes.
+ESTIMATOR_NAMES = {0: 'unknown', 1: 'complementary', 2: 'mahony', 3: 'madgwick', 4: 'ekf'}
+
+
+def _stats(err):
+    """``{'rms', 'max'}`` of an error column (max of the absolute value)."""
+    return {'rms': float(np.sqrt(np.mean(err ** 2))), 'max': float(np.max(np.abs(err)))}
+
+
+def matched_estimate(series):
+    """``(t, truth, estimate, valid)`` arrays of the periods both streams have, or None.
+
+    ``t`` [s] the periods' stamps; ``truth``, ``estimate``: dicts of ``euler`` (N x 3) [rad]
+    and ``velocity`` (N x 3) [m/s] (the estimate's NaN where it has none); matched on the
+    header stamp (both are stamped with the control period they describe). ``valid``: the
+    estimate's flag (N,).
+    """
+    from trt_bringup.bagio import GROUND_TRUTH
+
+    gt, att = series.get(GROUND_TRUTH), series.get('/trt/attitude')
+    if gt is None or att is None or len(gt) < 2 or len(att) < 2 or 'euler.x' not in att:
+        return None
+    _, ig, ia = np.intersect1d(np.round(gt.t * 1e9).astype(np.int64),
+                               np.round(att.t * 1e9).astype(np.int64), return_indices=True)
+    if len(ig) < 2:
+        return None
+
+    def vec(s, name, idx):
+        if f'{name}.x' not in s:
+            return np.full((len(idx), 3), np.nan)
+        return np.stack([np.asarray(s[f'{name}.{a}'], float)[idx] for a in 'xyz'], axis=1)
+
+    valid = np.ones(len(ia), bool)
+    if 'valid' in att:
+        valid = np.asarray(att['valid'])[ia].astype(bool)
+    v_est = vec(att, 'velocity', ia)
+    if 'velocity_covariance' in att:
+        has_v = np.asarray(att['velocity_covariance'], float).reshape(len(att), -1)[ia, 0] > 0
+        v_est[~has_v] = np.nan
+    else:
+        v_est[:] = np.nan
+    return (np.asarray(gt.t)[ig], {'euler': vec(gt, 'euler', ig),
+                                   'velocity': vec(gt, 'velocity', ig)},
+            {'euler': vec(att, 'euler', ia), 'velocity': v_est}, valid)
+
+
+def estimation_metrics(series):
+    """Estimation error from a bag with ground truth and ``/trt/attitude``; None otherwise.
+
+    Over the periods with a valid estimate: RMS and max of estimate minus truth per axis, the
+    Euler angles (thesis convention; yaw wrapped) in deg and, for an estimator with a
+    velocity (the EKF's), the world velocity in m/s. Also the share of periods with a valid
+    estimate, the estimator's name and its covariance resets.
+    """
+    matched = matched_estimate(series)
+    if matched is None:
+        return None
+    _t, truth, est, valid = matched
+    err = est['euler'] - truth['euler']
+    err = (err + np.pi) % (2 * np.pi) - np.pi
+    ok = valid & np.all(np.isfinite(err), axis=1)
+    out = {'periods': int(len(valid)), 'valid_fraction': float(np.mean(valid))}
+    att = series['/trt/attitude']
+    if 'estimator' in att:
+        out['estimator'] = ESTIMATOR_NAMES.get(int(np.asarray(att['estimator'])[-1]), 'unknown')
+    if 'resets' in att:
+        out['resets'] = int(np.max(att['resets']))
+    if not ok.any():
+        return out
+    out['attitude_error_deg'] = {a: _stats(np.degrees(err[ok, i]))
+                                 for i, a in enumerate(('roll', 'pitch', 'yaw'))}
+    dv = est['velocity'] - truth['velocity']
+    okv = ok & np.all(np.isfinite(dv), axis=1)
+    if okv.any():
+        out['velocity_error_m_s'] = {a: _stats(dv[okv, i]) for i, a in enumerate('xyz')}
+    return out
+
+
 def summarize(series, windows=(), scenario=None, thrust_max=THRUST_MAX_N,
               tilt_limit=TILT_LIMIT_RAD):
     """Metrics from ``bagio.read_bag`` output; uses whatever the bag has. JSON-able dict.
@@ -234,9 +312,13 @@ def summarize(series, windows=(), scenario=None, thrust_max=THRUST_MAX_N,
     ``ground_truth``). Otherwise attitude from ``/trt/attitude`` and actuators from
     ``/trt/actuator_command`` (source ``estimate``); no position metrics. Altitude hold uses
     ``/trt/setpoint`` if recorded, else ``scenario``. ``windows`` default to the scenario's.
-    With ``/trt/controller_status``: ``controller`` (:func:`controller_metrics`).
+    With ``/trt/controller_status``: ``controller`` (:func:`controller_metrics`). With ground
+    truth and ``/trt/attitude``: ``estimation`` (:func:`estimation_metrics`).
     """
     out = _summarize(series, windows, scenario, thrust_max, tilt_limit)
+    estimation = estimation_metrics(series)
+    if estimation is not None:
+        out['estimation'] = estimation
     status = series.get(CONTROLLER_STATUS)
     if status is not None and len(status) and 'mode' in status:
         out['controller'] = controller_metrics(status.t, status['mode'])

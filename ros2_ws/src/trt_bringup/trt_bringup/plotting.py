@@ -1,7 +1,9 @@
 """Flight plots in the layout of thesis fig. 6.1, plus a 3D path (matplotlib, Agg backend).
 
 ``flight.png``: four panels stacked over time: position x, y, z [m]; attitude roll, pitch,
-yaw [deg]; motor angle a1, a2, a3 [deg]; motor thrust F1, F2, F3 [N]. ``path3d.png``: the
+yaw [deg]; motor angle a1, a2, a3 [deg]; motor thrust F1, F2, F3 [N]; with ground truth and
+an estimate in the bag, also the estimate minus the truth (attitude [deg], and velocity
+[m/s] for an estimator that has one; gaps where the estimate was invalid). ``path3d.png``: the
 ground-truth path in the world frame (z up). From a bag without ground truth (the real flight
 controller through the bridge) the panels that have data are drawn (attitude from
 ``/trt/attitude``, motor angle and thrust from ``/trt/actuator_command``) and the rest is left
@@ -58,6 +60,26 @@ def _panels_from_series(series):
     return panels
 
 
+def _estimation_panels(series):
+    """Panels of estimate minus truth (attitude [deg]; velocity [m/s] if estimated), or []."""
+    from trt_bringup.metrics import matched_estimate
+
+    matched = matched_estimate(series)
+    if matched is None:
+        return []
+    t, truth, est, valid = matched
+    err = (est['euler'] - truth['euler'] + np.pi) % (2 * np.pi) - np.pi
+    err[~valid] = np.nan
+    panels = [('Estimate minus truth: attitude', t, np.degrees(err).T,
+               ('roll', 'pitch', 'yaw'), 'estimation error [deg]')]
+    dv = est['velocity'] - truth['velocity']
+    if np.isfinite(dv).any():
+        dv[~valid] = np.nan
+        panels.append(('Estimate minus truth: velocity (world)', t, dv.T, ('x', 'y', 'z'),
+                       'estimation error [m/s]'))
+    return panels
+
+
 def plot_flight(series, out_dir, title=''):
     """Write ``flight.png`` (fig. 6.1 layout) into ``out_dir``; returns its path or None.
 
@@ -66,6 +88,7 @@ def plot_flight(series, out_dir, title=''):
     panels = _panels_from_series(series)
     if not panels:
         return None
+    panels += _estimation_panels(series)
     out_dir = pathlib.Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     fig, axes = plt.subplots(len(panels), 1, sharex=True, figsize=(10, 2.4 * len(panels) + 0.8),

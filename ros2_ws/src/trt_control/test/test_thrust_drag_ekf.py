@@ -271,7 +271,7 @@ def test_default_accuracy_hover_and_sine(consistency_runs):
     figures, about 0.1 to 0.2 deg.)
     """
     for tr, f in consistency_runs:
-        assert tr.valid[tr.t > 0.4].all() and f.resets == 0
+        assert tr.valid[tr.t >= 0.5].all() and f.resets == 0
         assert _tilt_err_deg(tr).max() < 0.5
         assert np.abs(tr.velocity - tr.est_velocity)[tr.t > 0.6, :2].max() < 0.2
 
@@ -330,7 +330,8 @@ def test_gyro_and_vertical_accelerometer_bias_are_estimated():
 def test_bad_samples_are_rejected_counted_and_change_nothing():
     """NaN, Inf and out-of-range IMU samples, stale stamps, bad commands, baro and mag."""
     f = _calibrated()
-    f.command(100 * DT_NS, HOVER_U)
+    t0 = f.t_ns
+    f.command(t0 + DT_NS, HOVER_U)
     ref = ThrustDragEkf(f.config)
     for a, b in ((ref.st, f.st), (ref.W, f.W)):
         a[...] = b
@@ -338,14 +339,14 @@ def test_bad_samples_are_rejected_counted_and_change_nothing():
     good = np.array([0.001, -0.002, 0.0005, 0.01, -0.02, G])
     bad = [[math.nan, 0, 0, 0, 0, G], [0, 0, 0, math.inf, 0, G], [40.0, 0, 0, 0, 0, G],
            [0, 0, 0, 0, 0, 80.0], [0, 0, 0, 0, 0, -math.inf]]
-    t = 101 * DT_NS
+    t = t0 + 2 * DT_NS
     st0, W0 = f.st.copy(), f.W.copy()
     for s in bad:
         assert f.imu(t, s) is False
     assert f.imu(f.t_ns, good) is False                   # not newer than the last
-    assert f.command(50 * DT_NS, HOVER_U) is False        # older than the last command
-    assert f.command(102 * DT_NS, [math.nan] * 6) is False
-    assert f.command(102 * DT_NS, [-1.0, 4, 4, 0, 0, 0]) is False
+    assert f.command(t0, HOVER_U) is False                # older than the last command
+    assert f.command(t0 + 3 * DT_NS, [math.nan] * 6) is False
+    assert f.command(t0 + 3 * DT_NS, [-1.0, 4, 4, 0, 0, 0]) is False
     assert f.baro(t, math.nan) is False and f.baro(t, 1e9) is False
     assert f.mag(t, [math.inf, 0, 0]) is False and f.mag(t, [1.0, 0.0, 0.0]) is False
     keep = slice(0, ekf_mod.S_CNT)               # state, actuator model, command
@@ -353,7 +354,7 @@ def test_bad_samples_are_rejected_counted_and_change_nothing():
     assert f.rejected == {'imu': 6, 'command': 3, 'baro': 2, 'mag': 2}
     # the clock did not move: the next good sample spans the gap, as for a filter that
     # never saw the bad ones
-    t2 = 103 * DT_NS
+    t2 = t0 + 4 * DT_NS
     assert f.imu(t2, good) and ref.imu(t2, good)
     assert np.array_equal(f.st[:ekf_mod.S_CNT], ref.st[:ekf_mod.S_CNT])
     assert np.array_equal(f.P, ref.P)
@@ -366,8 +367,9 @@ def test_broken_covariance_resets_to_rest_and_reads_invalid(how):
     Back to the rest state, counted, status 'reset', estimate invalid, no NaN anywhere.
     """
     f = _calibrated()
-    f.command(100 * DT_NS, HOVER_U)
-    for i in range(100, 110):
+    n = f.config.calibrate_samples
+    f.command(n * DT_NS, HOVER_U)
+    for i in range(n, n + 10):
         f.imu(i * DT_NS, [0.0, 0.0, 0.0, 0.0, 0.0, G])
     if how == 'nan':
         f.P[3, 5] = f.P[5, 3] = math.nan
@@ -375,8 +377,8 @@ def test_broken_covariance_resets_to_rest_and_reads_invalid(how):
         f.P[4, 4] = -1e-3
     else:           # positive diagonal, not positive definite: found by the Cholesky check
         f.P[3, 4] = f.P[4, 3] = 10.0 * math.sqrt(f.P[3, 3] * f.P[4, 4])
-    t = 110
-    while f.resets == 0 and t < 110 + 2 * ekf_mod.CHOLESKY_EVERY:
+    t = n + 10
+    while f.resets == 0 and t < n + 10 + 2 * ekf_mod.CHOLESKY_EVERY:
         f.imu(t * DT_NS, [0.0, 0.0, 0.0, 0.0, 0.0, G])
         t += 1
     assert f.resets == 1 and f.status == 'reset'
@@ -426,7 +428,7 @@ def test_model_mismatch_bounded(drag, thrust):
     f = ThrustDragEkf(cfg)
     tr = run_sensor_loop(12.0, f, seed=0, setpoint_fn=_sines((2.0, 6.0, 5.729578),
                                                              (8.0, 12.0, 5.729578)))
-    assert f.resets == 0 and tr.valid[tr.t > 0.4].all()
+    assert f.resets == 0 and tr.valid[tr.t >= 0.5].all()
     assert _tilt_err_deg(tr).max() < 1.0
     assert f.drag_scale == pytest.approx(1.0 / (drag * thrust), rel=0.1)
 

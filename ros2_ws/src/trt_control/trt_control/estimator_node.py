@@ -1,19 +1,33 @@
 """The estimator node (``ros2 run trt_control estimator``): sensors -> /trt/attitude.
 
 ``estimator.filter`` chooses the filter: ``ekf`` (default; ``trt_control.thrust_drag_ekf``:
-/trt/imu, /trt/actuator_command, /trt/baro and /trt/mag in, attitude, velocity and their
+/trt/imu, /trt/actuator_command, /trt/baro and /trt/mag in; attitude, velocity and their
 covariances out), or one of the attitude filters of ``trt_control.estimator``
-(``complementary`` as the firmware's QuatCalc, ``mahony``, ``madgwick``: /trt/imu only).
-It never reads /trt/ground_truth (a real vehicle has none).
+(``complementary`` as the firmware's QuatCalc, ``mahony`` or ``madgwick``: /trt/imu only, after
+a gyro-bias calibration). It never reads /trt/ground_truth (a real vehicle has none).
 
-One Attitude is published per IMU sample, stamped like the sample. A NaN, Inf or
-out-of-range sample is rejected and counted (``dropped_samples``) and does not move the
-filter's clock; the estimate of the last good sample is published again, marked invalid for
-the EKF, so a lockstep graph keeps moving and nothing non-finite ever leaves the node. A
-sample with the same stamp as the last one (the lockstep plant resending a period) gets the
-last answer again. The EKF's ``valid`` is false while calibrating and after a covariance
-reset (logged) until the filter has converged again; the controller then holds its
-failsafe. Raw subscriptions and CDR-bytes publishing (``trt_common.cdr``).
+Inputs follow the rule of :mod:`trt_common.freshness`, by the node's clock (sim time in the
+graph): a sample stamped more than a period and a half ahead of the clock, or not newer than
+the last one used, is rejected and counted and changes nothing. Every other IMU sample is
+answered with one Attitude stamped like it: the new estimate (``valid`` true) for a valid
+sample, and an *invalid* one (``valid`` false, NaN orientation, rates and velocity) for a NaN,
+Inf or out-of-range sample, which the filter does not use and whose stamp does not move the
+filter's clock (the next valid sample's step spans the gap: at most ``imu_timeout_s`` for the
+attitude filters, after which the step restarts at the nominal period; at most the EKF's
+``max_dt_s``). So a lockstep graph keeps moving on bad samples, and the controller sees the
+bad period as one without an attitude. A sample with the same stamp as the last one used (the
+lockstep plant resending a period) gets the same answer again, and a resent invalid sample
+another invalid answer. Nothing from an earlier sample is ever published with a newer stamp.
+While calibrating (``calibrated`` false) the estimate is invalid too (published when
+``publish_during_calibration``). The EKF's estimate is also invalid after a covariance reset
+(logged) until the filter has converged again; the controller holds its failsafe meanwhile.
+
+The EKF's other inputs go through the same rule: the actuator command (judged against the
+newest IMU stamp used, as a command answers an IMU period; a disarmed command means the
+motors stop), the barometer and the magnetometer (by the node's clock). The counts
+(``dropped_samples`` in the message; ``counts`` of :attr:`EstimatorNode.imu` and the other
+streams) and a throttled warning say what was rejected and why. Raw subscriptions and
+CDR-bytes publishing (``trt_common.cdr``).
 """
 
 import sys
@@ -21,6 +35,7 @@ import sys
 from rclpy.node import Node
 from sensor_msgs.msg import FluidPressure, Imu, MagneticField
 
+from trt_common.freshness import FUTURE, INVALID, OLD, REPEAT, USE, InputStream
 from trt_common.node_params import run_node
 from trt_control import conversions as cv
 from trt_control.estimator import estimator_from_config
@@ -29,6 +44,10 @@ from trt_control.thrust_drag_ekf import ThrustDragEkf, ekf_config_from
 from trt_msgs.msg import ActuatorCommand, Attitude
 from trt_sim.params import default_params
 from trt_sim.sensors import altitude_from_pressure
+
+#: Nominal periods [s] of the EKF's other inputs (plant.yaml: 75 Hz magnetometer, 50 Hz
+#: barometer) for their freshness rule; stale after 10 of them (not used for now).
+MAG_PERIOD_S, BARO_PERIOD_S = 1.0 / 75.0, 1.0 / 50.0
 
 
 class EstimatorNode(Node):
@@ -40,15 +59,20 @@ class EstimatorNode(Node):
         cfg = core_config(self.values)
         self.filter = cfg['estimator']['filter']
         self.nominal_dt = 1.0 / float(cfg['controller']['loop_hz'])
-        self._last_stamp = None     # ns, newest sample seen (duplicate detection)
-        self._last_used = None      # ns, newest sample the filter used (its dt)
-        self._last_msg = None
-        self._imu = cv.ImuReader()
+        self.imu = InputStream('/trt/imu', self.nominal_dt * 1e9,
+                               float(self.values['imu_timeout_s']) * 1e9)
+        self._last_msg = None       # the answer to the last sample answered (for repeats)
+        self._last_msg_ns = None    # its stamp
         self._writer = cv.AttitudeWriter(cv.ESTIMATOR_CODES.get(self.filter, 0))
+        self._imu = cv.ImuReader()
         self._pub = self.create_publisher(Attitude, '/trt/attitude', GRAPH_QOS)
         if self.filter == 'ekf':
             self.core = ThrustDragEkf(ekf_config_from(cfg))
             self.resets = 0             # the filter's resets already logged
+            period = self.nominal_dt * 1e9
+            self.command = InputStream('/trt/actuator_command', period, 10 * period)
+            self.baro = InputStream('/trt/baro', BARO_PERIOD_S * 1e9, 10 * BARO_PERIOD_S * 1e9)
+            self.mag = InputStream('/trt/mag', MAG_PERIOD_S * 1e9, 10 * MAG_PERIOD_S * 1e9)
             self._cmd = cv.CommandReader()
             self._baro = cv.BaroReader()
             self._mag = cv.MagReader()
@@ -65,64 +89,117 @@ class EstimatorNode(Node):
             self._on_imu = self._on_imu_filter
         self.create_subscription(Imu, '/trt/imu', self._on_imu, GRAPH_QOS, raw=True)
 
-    def _new_stamp(self, t_ns):
-        """False for a repeated or older stamp (a repeat gets the last answer again)."""
-        if self._last_stamp is not None and t_ns <= self._last_stamp:
-            if t_ns == self._last_stamp and self._last_msg is not None:
-                self._pub.publish(self._last_msg)      # lockstep resend: same answer
-            return False
-        self._last_stamp = t_ns
-        return True
-
     def _on_imu_filter(self, data):
-        """Attitude filter: unpack the sample (CDR bytes), step, publish the estimate."""
+        """Attitude filter: unpack the sample (CDR bytes), check it, step, publish the answer."""
         t_ns = self._imu.read(data)
-        if not self._new_stamp(t_ns):
-            return
-        dt = self.nominal_dt if self._last_used is None else (t_ns - self._last_used) * 1e-9
         core = self.core
-        if core.step(self._imu.sample, dt):
-            self._last_used = t_ns
-        elif not (core.calibrated or self.values['publish_during_calibration']):
-            return
-        # (after a dropped sample this is the previous estimate again)
-        self._last_msg = self._writer.write_state(t_ns, core.state, core.calibrated,
-                                                  core.dropped_samples)
-        self._pub.publish(self._last_msg)
+        last_used = self.imu.last_used_ns
+        verdict = self.imu.check(t_ns, self.get_clock().now().nanoseconds,
+                                 core.sample_valid(self._imu.sample))
+        if verdict is USE:
+            dt = self.nominal_dt
+            if last_used is not None and t_ns - last_used <= self.imu.timeout_ns:
+                dt = (t_ns - last_used) * 1e-9
+            if not core.step(self._imu.sample, dt) and not (
+                    core.calibrated or self.values['publish_during_calibration']):
+                return                                 # calibrating, quietly
+            self._answer(t_ns, core.calibrated)
+        elif verdict is INVALID:
+            core.dropped_samples += 1
+            self._answer(t_ns, False)
+        else:
+            self._not_used(verdict, t_ns)
 
     def _on_imu_ekf(self, data):
-        """EKF: one IMU sample through the filter, publish the estimate (or the last, invalid)."""
+        """EKF: the sample through the rule and the filter, publish the answer."""
         t_ns = self._imu.read(data)
-        if not self._new_stamp(t_ns):
-            return
         core = self.core
-        used = core.step(t_ns, self._imu.sample)
-        if not (core.calibrated or self.values['publish_during_calibration']):
+        verdict = self.imu.check(t_ns, self.get_clock().now().nanoseconds,
+                                 core.sample_valid(self._imu.sample))
+        if verdict is USE:
+            if not core.step(t_ns, self._imu.sample) and not (
+                    core.calibrated or self.values['publish_during_calibration']):
+                return                                 # calibrating, quietly
+            if core.resets != self.resets:
+                self.resets = core.resets
+                self.get_logger().warning(
+                    f'EKF covariance not positive definite at t = {t_ns * 1e-9:.3f} s: reset '
+                    f'to the rest state (reset {core.resets}); invalid until it converges')
+            self._answer_ekf(t_ns, True)
+        elif verdict is INVALID:
+            core.count_rejected_imu()
+            self._answer_ekf(t_ns, False)
+        else:
+            self._not_used(verdict, t_ns)
+
+    def _not_used(self, verdict, t_ns):
+        """A repeat gets the last answer again; an old or future sample is counted."""
+        if verdict is REPEAT:
+            if self._last_msg_ns == t_ns:
+                self._pub.publish(self._last_msg)      # lockstep resend: the same answer
             return
-        if core.resets != self.resets:
-            self.resets = core.resets
-            self.get_logger().warning(
-                f'EKF covariance not positive definite at t = {t_ns * 1e-9:.3f} s: reset to '
-                f'the rest state (reset {core.resets}); invalid until it converges again')
-        self._last_msg = self._writer.write_ekf(t_ns, core.st, core.P, used)
-        self._pub.publish(self._last_msg)
+        if self.filter == 'ekf':
+            self.core.count_rejected_imu()
+        else:
+            self.core.dropped_samples += 1
+        self._warn_rejected(verdict, t_ns)
+
+    def _answer(self, t_ns, valid):
+        """Publish the estimate at ``t_ns`` (``valid``) or an invalid one; keep it for repeats."""
+        core = self.core
+        self._publish(t_ns, self._writer.write_state(t_ns, core.state, core.calibrated,
+                                                     core.dropped_samples, valid))
+
+    def _answer_ekf(self, t_ns, used):
+        """The EKF's estimate at ``t_ns`` (invalid unless ``used`` and valid); kept for repeats."""
+        self._publish(t_ns, self._writer.write_ekf(t_ns, self.core.st, self.core.P, used))
+
+    def _publish(self, t_ns, msg):
+        self._last_msg = msg
+        self._last_msg_ns = t_ns
+        self._pub.publish(msg)
+
+    def _warn_rejected(self, verdict, t_ns):
+        why = {FUTURE: 'stamped in the future', OLD: 'not newer than the last one used'}
+        c = self.imu.counts
+        self.get_logger().warning(
+            f'IMU sample at t = {t_ns * 1e-9:.6f} s rejected ({why[verdict]}); '
+            f'{c.future} future, {c.old} old, {c.invalid} invalid so far',
+            throttle_duration_sec=1.0)
 
     def _on_command(self, data):
-        """The command sent (a disarmed command means the motors stop)."""
+        """The command sent, for the EKF's actuator model (disarmed: the motors stop)."""
         t_ns = self._cmd.read(data)
         u = self._cmd.sample
         if u[6] == 0.0:
             u[0:6] = 0.0
-        self.core.take_command(t_ns, u[0:6])
+        ref = self.imu.last_used_ns
+        now = t_ns if ref is None else ref
+        verdict = self.command.check(t_ns, now, self.core.command_valid(u[0:6]))
+        if verdict is USE:
+            self.core.take_command(t_ns, u[0:6])
+        elif verdict is not REPEAT:
+            self.core.count_rejected('command')
 
     def _on_baro(self, data):
         t_ns = self._baro.read(data)
-        self.core.baro(t_ns, altitude_from_pressure(float(self._baro.sample[0]),
-                                                    self._baro_params))
+        z = altitude_from_pressure(float(self._baro.sample[0]), self._baro_params)
+        verdict = self.baro.check(t_ns, self.get_clock().now().nanoseconds,
+                                  self.core.baro_valid(z))
+        if verdict is USE:
+            self.core.baro(t_ns, z)
+        elif verdict is not REPEAT:
+            self.core.count_rejected('baro')
 
     def _on_mag(self, data):
         t_ns = self._mag.read(data)
-        self.core.take_mag(t_ns, self._mag.sample)
+        m = self._mag.sample
+        verdict = self.mag.check(t_ns, self.get_clock().now().nanoseconds,
+                                 self.core.mag_valid(m))
+        if verdict is USE:
+            self.core.take_mag(t_ns, m)
+        elif verdict is not REPEAT:
+            self.core.count_rejected('mag')
 
 
 def main(args=None):

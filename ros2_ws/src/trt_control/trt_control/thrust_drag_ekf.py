@@ -206,7 +206,7 @@ class EkfConfig:
     zero_velocity_noise_m_s: float = 0.02
     ground_thrust_fraction: float = 0.3
     innovation_gate: float = 5.0
-    calibrate_samples: int = 100
+    calibrate_samples: int = 150
     initial_attitude_deg: tuple = (0.0, 0.0, 0.0)
     initial_attitude_std_deg: float = 0.2
     initial_yaw_std_deg: float = 0.1
@@ -716,17 +716,34 @@ def field_ok(m):
 
 
 @njit(cache=True)
-def command_kernel(st, u, k):
-    """Take an actuator command ``u`` (6,) [N, rad]: False if not finite or a thrust < 0.
+def imu_sample_ok(sample, k):
+    """True if gyro ``sample[:3]`` and accel ``sample[3:6]`` are within range (NaN fails)."""
+    for i in range(3):
+        if not (abs(sample[i]) <= k[K_GRANGE] and abs(sample[3 + i]) <= k[K_ARANGE]):
+            return False
+    return True
 
-    The first one also sets the actuator state (clipped to the limits).
-    """
+
+@njit(cache=True)
+def command_ok_k(u):
+    """True if the command ``u`` (6,) is finite and no thrust is negative."""
     for i in range(6):
         if not math.isfinite(u[i]):
             return False
     for i in range(3):
         if u[i] < 0.0:
             return False
+    return True
+
+
+@njit(cache=True)
+def command_kernel(st, u, k):
+    """Take an actuator command ``u`` (6,) [N, rad]: False if not finite or a thrust < 0.
+
+    The first one also sets the actuator state (clipped to the limits).
+    """
+    if not command_ok_k(u):
+        return False
     if st[S_HAVE_CMD] == 0.0:
         for i in range(3):
             st[S_ACT + i] = min(u[i], k[K_FMAX])
@@ -773,6 +790,7 @@ class ThrustDragEkf:
         baro_kernel(st, W, 0.0, self.k)
         mag_kernel(st, W, np.array([1e-5, 0.0, -4e-5]), 0.0, self.k)
         field_ok(s[3:6])
+        imu_sample_ok(s, self.k)
         finite_k(s)
 
     # ------------------------------------------------------------------ state
@@ -851,6 +869,11 @@ class ThrustDragEkf:
         return int(self.st[S_RESETS])
 
     @property
+    def dropped_samples(self):
+        """IMU samples rejected so far (``rejected['imu']``; as ``AttitudeEstimator``'s)."""
+        return int(self.st[S_REJ_IMU])
+
+    @property
     def imu_samples(self):
         """IMU samples the filter has run on since its calibration."""
         return int(self.st[S_STEPS])
@@ -868,6 +891,32 @@ class ThrustDragEkf:
                 'gaps': int(c[C_GAPS])}
 
     # ------------------------------------------------------------------ inputs
+    def sample_valid(self, sample):
+        """True if an IMU sample (6,) float64 is finite and within the sensor ranges."""
+        return bool(imu_sample_ok(sample, self.k))
+
+    def command_valid(self, u):
+        """True if a command (6,) float64 is finite with no negative thrust."""
+        return bool(command_ok_k(u))
+
+    @staticmethod
+    def baro_valid(z):
+        """True if a barometer height [m] is finite and within [-1000, 20000] m."""
+        return math.isfinite(z) and -1000.0 <= z <= 20000.0
+
+    @staticmethod
+    def mag_valid(m):
+        """True if a magnetometer sample (3,) float64 [T] is usable (:func:`field_ok`)."""
+        return bool(field_ok(m))
+
+    def count_rejected_imu(self):
+        """Count an IMU sample a caller rejected (an input rule's verdict)."""
+        self.st[S_REJ_IMU] += 1
+
+    def count_rejected(self, stream):
+        """Count a ``'command'``, ``'baro'`` or ``'mag'`` sample a caller rejected."""
+        self._rejected[stream] += 1
+
     def command(self, t_ns, u):
         """Take the actuator command ``u = [F1 F2 F3 a1 a2 a3]`` [N, rad] stamped ``t_ns``.
 
@@ -922,7 +971,7 @@ class ThrustDragEkf:
     def baro(self, t_ns, z):
         """A barometer height ``z`` [m, world z up] stamped ``t_ns``; True if fused."""
         z = float(z)
-        if not (math.isfinite(z) and -1000.0 <= z <= 20000.0):
+        if not self.baro_valid(z):
             self._rejected['baro'] += 1
             return False
         if not self.calibrated:

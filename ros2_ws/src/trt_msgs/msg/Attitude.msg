@@ -14,9 +14,14 @@ geometry_msgs/Vector3 euler               # [rad] roll, pitch, yaw; C_b^n = Rx R
                                           #   roll, yaw in (-pi, pi], pitch in [-pi/2, pi/2]
 geometry_msgs/Vector3 angular_velocity    # [rad/s] bias-corrected body rates p, q, r
 bool calibrated                           # false while the at-rest calibration runs
-uint32 dropped_samples                    # [-] IMU samples rejected (NaN, Inf, out of range)
-bool valid                                # false: do not fly on this estimate (calibrating,
-                                          #   covariance reset, attitude 1-sigma too large)
+bool valid                                # true: a current estimate from a valid IMU sample.
+                                          # false: no usable estimate at this stamp (the sample
+                                          # was rejected, the filter is calibrating or was
+                                          # reset and has not converged again); orientation,
+                                          # euler, angular_velocity and velocity are then NaN
+                                          # and must not be used
+uint32 dropped_samples                    # [-] IMU samples rejected so far: NaN, Inf, out of
+                                          # range, stamped in the future or out of order
 geometry_msgs/Vector3 velocity            # [m/s] world frame; range [-50, 50]; an estimate
                                           #   only if velocity_covariance[0] > 0 (else 0)
 float64[9] orientation_covariance         # [rad^2] attitude error about base_link x, y, z,

@@ -43,7 +43,7 @@ ekf:
   zero_velocity_noise_m_s: 0.02  # [m/s] zero-velocity update while on the ground
   ground_thrust_fraction: 0.3    # [-] model thrust over weight below which it is on the ground
   innovation_gate: 5.0           # [-] innovations beyond this many sigma are rejected
-  calibrate_samples: 100         # [-] at-rest IMU samples of the calibration (0.33 s at 300 Hz)
+  calibrate_samples: 150         # [-] at-rest IMU samples of the calibration (0.5 s at 300 Hz)
   initial_attitude_deg: [0.0, 0.0, 0.0]  # [deg] roll pitch yaw at rest (a level start)
   initial_attitude_std_deg: 0.2  # [deg] roll and pitch 1-sigma of that attitude (levelled)
   initial_yaw_std_deg: 0.1       # [deg] yaw 1-sigma at rest (the initial yaw defines world x)
