@@ -206,18 +206,37 @@ def test_attitude_scenario_matches_the_thesis_signs(domain, tmp_path):
     assert s['run']['commands_rejected'] == 0
 
 
+#: Peak |roll|, |pitch| [deg] a scenario's setpoints ask for (its YAML), and how far from it
+#: the flown peak may be: the controller alone overshoots sec. 5.8's sine by its gain (1.11).
+SETPOINT_PEAKS = {'attitude': ((0.8, 1.4), 0.4), 'pitch-tracking': ((0.0, 5.73), 1.2),
+                  'hover': ((0.0, 0.0), 0.5), 'tilt': ((0.0, 0.0), 0.5),
+                  'altitude': ((0.0, 0.0), 0.5)}
+
+
 @pytest.mark.parametrize('name', ['attitude', 'hover', 'tilt', 'altitude', 'pitch-tracking'])
 def test_builtin_scenarios_fly_with_the_estimator(domain, tmp_path, name):
-    """Each built-in scenario flies end to end with sensors, estimator and rotor drag.
+    """Each built-in scenario flies end to end with sensors, the EKF and rotor drag.
 
-    Bounds are loose on purpose: the firmware's complementary filter reads the specific force
-    (thrust direction, not gravity) as "up", so during manoeuvres and motor tilt its attitude is
-    off by several degrees (README, "Estimator in the loop"); what must hold is a stable flight.
+    The EKF's estimation error (``metrics.estimation``, estimate minus truth from the bag):
+    roll and pitch within 0.5 deg, RMS within 0.2 deg. Its floor is the accelerometer's bias
+    random walk seen as a tilt (b / g: 1e-3 m/s^2/sqrt(s) over 40 s is 0.04 deg) and the
+    level-start assumption; the goals (0.3 deg, 0.1 deg RMS, benchmarks/) are tighter. The
+    flown peaks are those the setpoints ask for (the complementary filter's were off by 2 to
+    5 deg). No covariance reset, every estimate after the start hold valid.
     """
     summary = fly(name, out_dir=tmp_path / name)
     m = summary['metrics']
     assert summary['sim_time_s'] >= summary['duration_s'] - 1e-6
-    assert m['peak_roll_deg']['abs'] < 25.0 and m['peak_pitch_deg']['abs'] < 25.0
+    assert summary['options']['estimator'] == 'ekf'
+    (roll, pitch), tol = SETPOINT_PEAKS[name]
+    assert abs(m['peak_roll_deg']['abs'] - roll) < tol
+    assert abs(m['peak_pitch_deg']['abs'] - pitch) < tol
+    est = m['estimation']
+    assert est['estimator'] == 'ekf' and est['resets'] == 0
+    assert est['valid_fraction'] > 1.0 - 0.52 / summary['duration_s']     # (the 0.5 s hold)
+    for axis in ('roll', 'pitch'):
+        assert est['attitude_error_deg'][axis]['max'] < 0.5, est
+        assert est['attitude_error_deg'][axis]['rms'] < 0.2, est
     assert summary['run']['controller_mode'] == 'active'
     assert summary['run']['commands_rejected'] == 0
     _check_outputs(tmp_path / name, summary)

@@ -45,8 +45,14 @@ def vehicle_state(t):
         thrust=np.array(s['thrust']), tilt=np.array(s['tilt']))
 
 
-def write_bag(path, duration=4.0, rate=300.0, ground_truth=True, wall_offset=0.0):
-    """A bag with ground truth (optional), attitude, actuator commands and setpoints."""
+def write_bag(path, duration=4.0, rate=300.0, ground_truth=True, wall_offset=0.0,
+              attitude_error=(0.0, 0.0, 0.0), velocity_error=None, invalid_every=0):
+    """A bag with ground truth (optional), attitude, actuator commands and setpoints.
+
+    The attitude is the truth plus ``attitude_error`` [rad]; with ``velocity_error`` [m/s] it
+    also has a velocity estimate (the truth's plus that, variance 0.01); every
+    ``invalid_every``-th one is invalid (1 rad off, to show it is left out).
+    """
     w = recorder.BagWriter(path, typestore=TS, chunk_bytes=8192)
     n = int(round(duration * rate)) + 1
     for k in range(n):
@@ -57,13 +63,19 @@ def write_bag(path, duration=4.0, rate=300.0, ground_truth=True, wall_offset=0.0
             w.add_topic('/trt/ground_truth', 'trt_msgs/msg/VehicleState')
             w.write('/trt/ground_truth', ts, TS.serialize_cdr(
                 vehicle_state(t), 'trt_msgs/msg/VehicleState'))
+        invalid = invalid_every and k % invalid_every == 0
+        e = np.add(s['euler'], attitude_error) + (1.0 if invalid else 0.0)
+        v_cov = np.zeros(9)
+        v = (0.0, 0.0, 0.0)
+        if velocity_error is not None:
+            v, v_cov[0] = np.add((1.0, t, 0.0), velocity_error), 0.01
         att = T['trt_msgs/msg/Attitude'](
             header=_hdr(t + wall_offset),
             orientation=T['geometry_msgs/msg/Quaternion'](x=0.0, y=0.0, z=0.0, w=1.0),
-            euler=_v3(*s['euler']), angular_velocity=_v3(*s['rates']), calibrated=True,
-            valid=True, dropped_samples=0, velocity=_v3(0.0, 0.0, 0.0),
-            orientation_covariance=np.zeros(9), velocity_covariance=np.zeros(9), estimator=0,
-            resets=0)
+            euler=_v3(*e), angular_velocity=_v3(*s['rates']), calibrated=True,
+            valid=not invalid, dropped_samples=0, velocity=_v3(*v),
+            orientation_covariance=np.zeros(9), velocity_covariance=v_cov, estimator=4,
+            resets=2)
         w.add_topic('/trt/attitude', 'trt_msgs/msg/Attitude')
         w.write('/trt/attitude', ts, TS.serialize_cdr(att, 'trt_msgs/msg/Attitude'))
         cmd = T['trt_msgs/msg/ActuatorCommand'](header=_hdr(t + wall_offset),

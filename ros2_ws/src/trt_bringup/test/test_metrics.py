@@ -134,3 +134,27 @@ def test_summarize_without_ground_truth(tmp_path):
     assert m['peak_pitch_deg']['signed'] == pytest.approx(math.degrees(-0.05))
     assert m['max_thrust_n'] == pytest.approx(6.4)
     assert 'displacement_m' not in m
+
+
+def test_estimation_error_from_the_bag(tmp_path):
+    """Estimate minus truth per axis, matched on the stamps, invalid estimates left out."""
+    err, verr = (0.01, -0.02, 0.005), (0.1, 0.0, -0.05)
+    write_bag(tmp_path / 'bag', duration=2.0, attitude_error=err, velocity_error=verr,
+              invalid_every=10)
+    est = metrics.summarize(bagio.read_bag(tmp_path / 'bag'))['estimation']
+    assert est['estimator'] == 'ekf' and est['resets'] == 2
+    assert est['valid_fraction'] == pytest.approx(0.9, abs=0.01)
+    for axis, e in zip(('roll', 'pitch', 'yaw'), err):
+        assert est['attitude_error_deg'][axis]['max'] == pytest.approx(math.degrees(abs(e)))
+        assert est['attitude_error_deg'][axis]['rms'] == pytest.approx(math.degrees(abs(e)))
+    for axis, e in zip('xyz', verr):
+        assert est['velocity_error_m_s'][axis]['max'] == pytest.approx(abs(e), abs=1e-12)
+
+
+def test_no_estimation_error_without_truth_or_velocity(tmp_path):
+    write_bag(tmp_path / 'a', duration=1.0, ground_truth=False)
+    assert 'estimation' not in metrics.summarize(bagio.read_bag(tmp_path / 'a'))
+    write_bag(tmp_path / 'b', duration=1.0)
+    est = metrics.summarize(bagio.read_bag(tmp_path / 'b'))['estimation']
+    assert est['attitude_error_deg']['roll']['max'] == 0.0
+    assert 'velocity_error_m_s' not in est                    # no velocity estimate in it

@@ -791,7 +791,11 @@ class ThrustDragEkf:
         mag_kernel(st, W, np.array([1e-5, 0.0, -4e-5]), 0.0, self.k)
         field_ok(s[3:6])
         imu_sample_ok(s, self.k)
+        command_ok_k(s)
         finite_k(s)
+        rows = np.empty((2, 1 + NE))
+        specific_force_rows(st, self.k, rows)
+        dcm_k(st[X_Q:X_Q + 4], np.empty((3, 3)))       # (the calibration's, from Python)
 
     # ------------------------------------------------------------------ state
     def reset(self):
