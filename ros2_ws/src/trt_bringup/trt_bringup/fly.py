@@ -389,7 +389,13 @@ def _fly_composed(scn, params, progress, stack, intra_process=True, faults=()):
                 'loop_cpu_s': loop_cpu,
                 'published': published,
                 'recorded': bag_counts, 'periods': plant.core.k,
+                'repeats_not_recorded': dict(recorder.repeats),
                 'commands_rejected': plant.core.stats.rejected,
+                'commands_ignored': {k: getattr(plant.core.commands.counts, k)
+                                     for k in ('future', 'old', 'repeat')},
+                'command_loss_episodes': plant.core.stats.command_loss_episodes,
+                'command_lost_s': plant.core.stats.command_lost_periods
+                / plant.core.config.control_rate_hz,
                 'controller_mode': getattr(getattr(controller, 'last_status', None),
                                            'mode_name', 'none'),
                 'executor': type(executor).__name__,
@@ -574,7 +580,7 @@ def _drain(executor, recorder, counter, timeout_s=5.0):
     deadline = time.monotonic() + timeout_s
     while True:
         published = counter.counts
-        rec = recorder.counts
+        rec = recorder.heard
         if all(rec.get(t, 0) >= n for t, n in published.items() if t in recorder.subscribed):
             return published
         if time.monotonic() >= deadline:
@@ -780,10 +786,19 @@ def run_warnings(scn, run, outputs):
                    f"on ROS_DOMAIN_ID {os.environ.get('ROS_DOMAIN_ID', '0')}? Its messages "
                    "mixed with this one's; give each run its own domain")
     published, recorded = run.get('published'), run.get('recorded')
+    repeats = run.get('repeats_not_recorded') or {}
     if published and recorded is not None:
         for topic, n in sorted(published.items()):
-            if topic in recorded and recorded[topic] < n:
+            if topic in recorded and recorded[topic] + repeats.get(topic, 0) < n:
                 out.append(f'{topic}: {n} messages published, {recorded[topic]} in the bag')
+    if run.get('command_loss_episodes'):
+        out.append(f"no valid actuator command for longer than the plant's command_timeout_s "
+                   f"{run['command_loss_episodes']} time(s): the motors stopped for "
+                   f"{run.get('command_lost_s', 0.0):.2f} s in all")
+    ignored = run.get('commands_ignored') or {}
+    if run.get('commands_rejected') or ignored.get('future'):
+        out.append(f"the plant rejected {run.get('commands_rejected', 0)} actuator commands "
+                   f"(values) and {ignored.get('future', 0)} stamped in the future")
     late = outputs.get('late_topics')
     if late:
         out.append('the bag misses the start of ' + ', '.join(
