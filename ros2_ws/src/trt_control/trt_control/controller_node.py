@@ -107,6 +107,7 @@ class ControllerNode(Node):
                                controller_config_from(cfg), altitude_from_config(cfg),
                                armed=bool(self.values['armed']),
                                velocity_hold=VelocityHold(hold) if hold is not None else None)
+        self._hold = hold is not None
         period_ns = 1e9 / float(cfg['controller']['loop_hz'])
         self.altitude = AltitudeInput(self, self.values['altitude_source'],
                                       timeout_s=float(self.values['altitude_timeout_s']))
@@ -161,8 +162,9 @@ class ControllerNode(Node):
     def _on_attitude(self, msg):
         t_ns = self._att_reader.read(msg)
         s = self._att_reader.sample
-        velocity = (s[cv.A_VELOCITY:cv.A_VELOCITY + 3].copy() if s[cv.A_VEL_VAR] > 0.0
-                    else None)
+        velocity = None
+        if self._hold and s[cv.A_VEL_VAR] > 0.0:          # (only the velocity hold uses it)
+            velocity = s[cv.A_VELOCITY:cv.A_VELOCITY + 3].copy()
         self._attitude_arrived(t_ns, s, s[cv.A_VALID] != 0.0, velocity)
 
     def _on_truth(self, msg):

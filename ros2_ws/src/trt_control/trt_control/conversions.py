@@ -239,7 +239,7 @@ class AttitudeWriter:
         ``used``: the sample was taken; a rejected one (or a filter not valid) publishes the
         estimate invalid, NaN orientation, angles, rates and velocity.
         """
-        _write_ekf(self._buf.mem, self._offs, int(t_ns), st, P, self.estimator, bool(used))
+        _write_ekf(self._buf.mem, self._offs, t_ns, st, P, self.estimator + 256 * bool(used))
         return self._buf.tobytes()
 
 
@@ -292,8 +292,13 @@ def _write_attitude(mem, offs, t_ns, s, calibrated, valid, dropped, estimator):
 
 
 @njit(cache=True)
-def _write_ekf(mem, offs, t_ns, st, P, estimator, used):
-    """Kernel of :meth:`AttitudeWriter.write_ekf` (``thrust_drag_ekf``'s ``st`` layout)."""
+def _write_ekf(mem, offs, t_ns, st, P, code):
+    """Kernel of :meth:`AttitudeWriter.write_ekf` (``thrust_drag_ekf``'s ``st`` layout).
+
+    ``code``: the estimator's number plus 256 if the sample was used (one argument fewer
+    for numba's dispatcher: this runs once per IMU sample).
+    """
+    estimator, used = code % 256, code >= 256
     calibrated = st[ekf.S_CALIBRATED] != 0.0
     valid = used and calibrated and st[ekf.S_VALID] != 0.0
     _put_attitude(mem, offs, t_ns, st[ekf.X_Q:ekf.X_Q + 4], st[ekf.S_RATES:ekf.S_RATES + 3],

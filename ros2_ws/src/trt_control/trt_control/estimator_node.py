@@ -89,12 +89,21 @@ class EstimatorNode(Node):
             self._on_imu = self._on_imu_filter
         self.create_subscription(Imu, '/trt/imu', self._on_imu, GRAPH_QOS, raw=True)
 
+    def _now_ns(self):
+        """The node's clock [ns] (sim time in the graph).
+
+        ``Clock.now()`` without its ``Time`` object and handle guard (7 us against 2 us
+        here, per IMU sample); the handle is used from the executor's thread, which also
+        destroys the node, as ``trt_bringup.fly``'s shared time source does.
+        """
+        return self.get_clock().handle.get_now().nanoseconds
+
     def _on_imu_filter(self, data):
         """Attitude filter: unpack the sample (CDR bytes), check it, step, publish the answer."""
         t_ns = self._imu.read(data)
         core = self.core
         last_used = self.imu.last_used_ns
-        verdict = self.imu.check(t_ns, self.get_clock().now().nanoseconds,
+        verdict = self.imu.check(t_ns, self._now_ns(),
                                  core.sample_valid(self._imu.sample))
         if verdict is USE:
             dt = self.nominal_dt
@@ -114,7 +123,7 @@ class EstimatorNode(Node):
         """EKF: the sample through the rule and the filter, publish the answer."""
         t_ns = self._imu.read(data)
         core = self.core
-        verdict = self.imu.check(t_ns, self.get_clock().now().nanoseconds,
+        verdict = self.imu.check(t_ns, self._now_ns(),
                                  core.sample_valid(self._imu.sample))
         if verdict is USE:
             if not core.step(t_ns, self._imu.sample) and not (
@@ -184,7 +193,7 @@ class EstimatorNode(Node):
     def _on_baro(self, data):
         t_ns = self._baro.read(data)
         z = altitude_from_pressure(float(self._baro.sample[0]), self._baro_params)
-        verdict = self.baro.check(t_ns, self.get_clock().now().nanoseconds,
+        verdict = self.baro.check(t_ns, self._now_ns(),
                                   self.core.baro_valid(z))
         if verdict is USE:
             self.core.baro(t_ns, z)
@@ -194,7 +203,7 @@ class EstimatorNode(Node):
     def _on_mag(self, data):
         t_ns = self._mag.read(data)
         m = self._mag.sample
-        verdict = self.mag.check(t_ns, self.get_clock().now().nanoseconds,
+        verdict = self.mag.check(t_ns, self._now_ns(),
                                  self.core.mag_valid(m))
         if verdict is USE:
             self.core.take_mag(t_ns, m)

@@ -957,15 +957,16 @@ class ThrustDragEkf:
     def step(self, t_ns, s):
         """:meth:`imu` for a node: ``s`` a float64 (6,) array; one numba call once calibrated."""
         last = self.t_ns
-        if last is not None and t_ns <= last:
+        if self.calibrated and t_ns > last:
+            code = imu_kernel(self.st, self.W, s, (t_ns - last) * 1e-9, self.k)
+            if code == OK:
+                self.t_ns = t_ns
+                return True
+        elif last is not None and t_ns <= last:
             self.st[S_REJ_IMU] += 1
             return False
-        if not self.calibrated:
+        else:
             return self._calibrate(t_ns, s)
-        code = imu_kernel(self.st, self.W, s, (t_ns - last) * 1e-9, self.k)
-        if code == OK:
-            self.t_ns = t_ns
-            return True
         if code == BAD_SAMPLE:
             return False
         self.t_ns = t_ns
