@@ -347,3 +347,61 @@ def test_setpoint_mapper_refuses_old_future_and_replayed_rc_frames():
         assert mapper.rc.counts.repeat == 39
         assert mapper.core.rc_lost and sp.roll == 0.0 and sp.thrust_scale < 1.0
         mapper.destroy_node()
+
+
+@pytest.mark.parametrize('filt', ['ekf', 'complementary'])
+def test_estimator_node_never_reads_ground_truth(filt):
+    """The estimator's inputs are the vehicle's: no /trt/ground_truth (a real one has none).
+
+    The EKF reads the IMU, the command sent, the barometer and the magnetometer; an attitude
+    filter the IMU (and every node its /clock and parameter topics).
+    """
+    with ros_context() as ctx:
+        est = EstimatorNode(context=ctx, parameter_overrides=[
+            Parameter('estimator.filter', value=filt)])
+        topics = {s.topic_name for s in est.subscriptions}
+        est.destroy_node()
+    assert '/trt/ground_truth' not in topics
+    graph = {t for t in topics if t.startswith('/trt/')}
+    expected = {'/trt/imu'} | ({'/trt/actuator_command', '/trt/baro', '/trt/mag'}
+                               if filt == 'ekf' else set())
+    assert graph == expected
+
+
+def test_estimator_node_fuses_the_command_baro_and_mag():
+    """The EKF in the node takes the command, barometer and magnetometer samples.
+
+    Fed a level vehicle at rest holding hover thrust, its estimate stays level and valid.
+    """
+    from sensor_msgs.msg import FluidPressure, MagneticField
+
+    from trt_sim import conversions as scv
+
+    with ros_context() as ctx:
+        est = EstimatorNode(context=ctx)
+        probe = Probe(ctx)
+        cmd_pub = probe.create_publisher(ActuatorCommand, '/trt/actuator_command', GRAPH_QOS)
+        baro_pub = probe.create_publisher(FluidPressure, '/trt/baro', GRAPH_QOS)
+        mag_pub = probe.create_publisher(MagneticField, '/trt/mag', GRAPH_QOS)
+        ex = make_executor(ctx, est, probe)
+        period = 3_333_333
+        for k in range(300):
+            t = k * period
+            probe.imu_pub.publish(_imu(t, gyro=(0.0, 0.0, 0.0)))
+            spin_until(ex, lambda n=k: len(probe.attitude) > n, timeout_s=5)
+            cmd_pub.publish(scv.actuator_command_msg(t, (4.805, 4.806, 2.353),
+                                                     (-0.0056, 0.0056, 0.0)))
+            if k % 6 == 0:
+                baro_pub.publish(scv.baro_msg(t, 101313.0))
+            if k % 4 == 0:
+                mag_pub.publish(scv.mag_msg(t, (0.8e-6, 15.0e-6, -48.8e-6)))
+            spin_until(ex, lambda: False, timeout_s=0.002)
+        ex.shutdown()
+        core = est.core
+        assert core.have_command and core.rejected == {'imu': 0, 'command': 0, 'baro': 0,
+                                                        'mag': 0}
+        assert core.psi_ref is not None                      # the heading reference at rest
+        last = probe.attitude[-1]
+        assert last.valid and last.estimator == Attitude.ESTIMATOR_EKF and last.resets == 0
+        assert abs(last.euler.x) < 1e-3 and abs(last.euler.y) < 1e-3
+        assert last.velocity_covariance[0] > 0 and last.orientation_covariance[0] > 0

@@ -74,6 +74,7 @@ class EstimatorNode(Node):
             self.baro = InputStream('/trt/baro', BARO_PERIOD_S * 1e9, 10 * BARO_PERIOD_S * 1e9)
             self.mag = InputStream('/trt/mag', MAG_PERIOD_S * 1e9, 10 * MAG_PERIOD_S * 1e9)
             self._cmd = cv.CommandReader()
+            self._u = self._cmd.sample[0:6]     # (a view: the reader fills it in place)
             self._baro = cv.BaroReader()
             self._mag = cv.MagReader()
             self._baro_params = default_params().sensors.baro   # the ISA of the altitude
@@ -134,12 +135,16 @@ class EstimatorNode(Node):
                 self.get_logger().warning(
                     f'EKF covariance not positive definite at t = {t_ns * 1e-9:.3f} s: reset '
                     f'to the rest state (reset {core.resets}); invalid until it converges')
-            self._answer_ekf(t_ns, True)
+            used = True
         elif verdict is INVALID:
             core.count_rejected_imu()
-            self._answer_ekf(t_ns, False)
+            used = False
         else:
             self._not_used(verdict, t_ns)
+            return
+        self._last_msg = msg = self._writer.write_ekf(t_ns, core.st, core.P, used)
+        self._last_msg_ns = t_ns
+        self._pub.publish(msg)
 
     def _not_used(self, verdict, t_ns):
         """A repeat gets the last answer again; an old or future sample is counted."""
@@ -156,17 +161,11 @@ class EstimatorNode(Node):
     def _answer(self, t_ns, valid):
         """Publish the estimate at ``t_ns`` (``valid``) or an invalid one; keep it for repeats."""
         core = self.core
-        self._publish(t_ns, self._writer.write_state(t_ns, core.state, core.calibrated,
-                                                     core.dropped_samples, valid))
-
-    def _answer_ekf(self, t_ns, used):
-        """The EKF's estimate at ``t_ns`` (invalid unless ``used`` and valid); kept for repeats."""
-        self._publish(t_ns, self._writer.write_ekf(t_ns, self.core.st, self.core.P, used))
-
-    def _publish(self, t_ns, msg):
-        self._last_msg = msg
+        self._last_msg = msg = self._writer.write_state(t_ns, core.state, core.calibrated,
+                                                        core.dropped_samples, valid)
         self._last_msg_ns = t_ns
         self._pub.publish(msg)
+
 
     def _warn_rejected(self, verdict, t_ns):
         why = {FUTURE: 'stamped in the future', OLD: 'not newer than the last one used'}
@@ -179,16 +178,15 @@ class EstimatorNode(Node):
     def _on_command(self, data):
         """The command sent, for the EKF's actuator model (disarmed: the motors stop)."""
         t_ns = self._cmd.read(data)
-        u = self._cmd.sample
-        if u[6] == 0.0:
-            u[0:6] = 0.0
+        u, core = self._u, self.core
+        if self._cmd.sample[6] == 0.0:
+            u[:] = 0.0
         ref = self.imu.last_used_ns
-        now = t_ns if ref is None else ref
-        verdict = self.command.check(t_ns, now, self.core.command_valid(u[0:6]))
+        verdict = self.command.check(t_ns, t_ns if ref is None else ref, core.command_valid(u))
         if verdict is USE:
-            self.core.take_command(t_ns, u[0:6])
+            core.take_command(t_ns, u)
         elif verdict is not REPEAT:
-            self.core.count_rejected('command')
+            core.count_rejected('command')
 
     def _on_baro(self, data):
         t_ns = self._baro.read(data)
