@@ -1,18 +1,20 @@
 """The estimator's goals (issue 19), measured through ``trt fly``: the composed ROS graph.
 
 Usage: ``python benchmarks/bench_estimator.py [--scenarios a,b] [--seed N]
-[--hold-seeds 0,1,2,3,4] [--skip complementary,mismatch,hold] [--keep DIR] [--json]``
+[--hold-seeds 0,1,2,3,4] [--skip complementary,mismatch,hold] [--keep DIR [--reuse]]
+[--json]``
 (``source scripts/env.sh`` and a ``ROS_DOMAIN_ID`` first).
 
 Per built-in scenario (default sensors and plant effects, seed ``--seed``):
 
 - the run with the default estimator (the EKF) and the same scenario with
-  ``--ideal-sensors`` (the controller on ground truth) and a same-seed hover of the same
-  length with the EKF; the *attitude error due to estimation* is the true attitude of the
-  sensor run minus that of the ideal run, minus the same-seed hover's (whose ideal twin
-  stays level): ``(x_s - x_i) - x_h`` per axis, roll and pitch, from the ground truth in the
-  bags, matched on the period stamps, after the 0.5 s start hold. Goal: max <= 0.3 deg, RMS
-  <= 0.1 deg;
+  ``--ideal-sensors`` (the controller on ground truth) and a same-seed *still* twin with the
+  EKF: the scenario without its segments (the same length, initial state and altitude hold,
+  so the same barometer-driven thrust: its ideal twin stays level); the *attitude error due
+  to estimation* is the true attitude of the sensor run minus that of the ideal run, minus
+  the still twin's: ``(x_s - x_i) - x_h`` per axis, roll and pitch, from the ground truth in
+  the bags, matched on the period stamps, after the 0.5 s start hold. Goal: max <= 0.3 deg,
+  RMS <= 0.1 deg;
 - the displacement of each segment window and of the whole run against the ideal run's.
   Goal: within 20 %;
 - the estimation error itself (estimate minus truth, ``summary.json``'s
@@ -29,6 +31,7 @@ Prints the machine and the command, then markdown tables; ``--json`` one JSON ob
 """
 
 import argparse
+import dataclasses
 import json
 import os
 import pathlib
@@ -45,6 +48,9 @@ MISMATCH = {'drag +30 %, thrust +10 %': {'ekf.rotor_drag_coeff': 0.039, 'ekf.thr
 HOLD_S = 0.5
 
 
+REUSE = False      # --reuse: a run directory with a summary.json is read, not flown again
+
+
 def _fly(out, scenario, **kw):
     """``trt fly`` in this process; returns (summary, attitude truth by stamp)."""
     from trt_bringup import bagio
@@ -56,7 +62,11 @@ def _fly(out, scenario, **kw):
         if hook_values:
             params['estimator'].update(hook_values)
 
-    summary = fly_mod.fly(scenario, out_dir=out, params_hook=hook, **kw)
+    done = pathlib.Path(out) / 'summary.json'
+    if REUSE and done.exists():
+        summary = json.loads(done.read_text())
+    else:
+        summary = fly_mod.fly(scenario, out_dir=out, params_hook=hook, **kw)
     gt = bagio.read_bag(pathlib.Path(out) / 'bag',
                         topics=[bagio.GROUND_TRUTH])[bagio.GROUND_TRUTH]
     stamps = np.round(gt.t * 1e9).astype(np.int64)
@@ -131,7 +141,8 @@ def run(scenarios, seed, hold_seeds, skip, keep=None):
         d = root / name
         sens, s_truth = _fly(d / 'ekf', name, seed=seed)
         ideal, i_truth = _fly(d / 'ideal', name, seed=seed, ideal_sensors=True)
-        hover, h_truth = _fly(d / 'hover', 'hover', seed=seed, duration=scn.duration_s)
+        still = dataclasses.replace(scn, name=f'{name}-still', segments=())
+        _, h_truth = _fly(d / 'still', still, seed=seed)
         row = {'command': f'trt fly {name} --seed {seed}',
                'ideal_command': f'trt fly {name} --ideal-sensors',
                'peaks': _peaks(sens), 'ideal_peaks': _peaks(ideal),
@@ -235,6 +246,8 @@ def main(argv=None):
     ap.add_argument('--hold-seeds', default='0,1,2,3,4')
     ap.add_argument('--skip', default='', help=f'comma list of {", ".join(MEASUREMENTS)}')
     ap.add_argument('--keep', default=None, help='keep the runs in this directory')
+    ap.add_argument('--reuse', action='store_true',
+                    help='with --keep: read the runs already there instead of flying them')
     ap.add_argument('--json', action='store_true')
     args = ap.parse_args(argv)
     skip = {s for s in args.skip.split(',') if s}
@@ -242,6 +255,8 @@ def main(argv=None):
         ap.error(f'--skip: unknown {sorted(skip - set(MEASUREMENTS))}')
     scenarios = [s for s in args.scenarios.split(',') if s]
     seeds = [int(s) for s in args.hold_seeds.split(',') if s]
+    global REUSE
+    REUSE = bool(args.reuse and args.keep)
     res = run(scenarios, args.seed, seeds, skip, args.keep)
     res['machine'] = {'python': platform.python_version(), 'cores': os.cpu_count(),
                       'command': ' '.join([os.path.basename(sys.executable), *sys.argv])}

@@ -191,22 +191,20 @@ class EstimatorNode(Node):
     def _on_baro(self, data):
         t_ns = self._baro.read(data)
         z = altitude_from_pressure(float(self._baro.sample[0]), self._baro_params)
-        verdict = self.baro.check(t_ns, self._now_ns(),
-                                  self.core.baro_valid(z))
-        if verdict is USE:
-            self.core.baro(t_ns, z)
-        elif verdict is not REPEAT:
-            self.core.count_rejected('baro')
+        self._offer(self.baro, t_ns, self.core.baro_valid(z), self.core.baro, z, 'baro')
 
     def _on_mag(self, data):
         t_ns = self._mag.read(data)
         m = self._mag.sample
-        verdict = self.mag.check(t_ns, self._now_ns(),
-                                 self.core.mag_valid(m))
+        self._offer(self.mag, t_ns, self.core.mag_valid(m), self.core.take_mag, m, 'mag')
+
+    def _offer(self, stream, t_ns, valid, take, value, name):
+        """A sample of one of the EKF's aiding streams through the rule, then ``take`` it."""
+        verdict = stream.check(t_ns, self._now_ns(), valid)
         if verdict is USE:
-            self.core.take_mag(t_ns, m)
+            take(t_ns, value)
         elif verdict is not REPEAT:
-            self.core.count_rejected('mag')
+            self.core.count_rejected(name)
 
 
 def main(args=None):
