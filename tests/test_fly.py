@@ -207,10 +207,12 @@ def test_attitude_scenario_matches_the_thesis_signs(domain, tmp_path):
 
 
 #: Peak |roll|, |pitch| [deg] a scenario's setpoints ask for (its YAML), and how far from it
-#: the flown peak may be: the controller alone overshoots sec. 5.8's sine by its gain (1.11).
+#: the flown peak may be: the controller alone overshoots sec. 5.8's sine by its gain (1.11);
+#: in ``altitude`` the altitude hold flies on the raw barometer (0.1 m noise), whose thrust
+#: corrections pitch the body by up to 0.7 deg (on the true altitude it stays level).
 SETPOINT_PEAKS = {'attitude': ((0.8, 1.4), 0.4), 'pitch-tracking': ((0.0, 5.73), 1.2),
                   'hover': ((0.0, 0.0), 0.5), 'tilt': ((0.0, 0.0), 0.5),
-                  'altitude': ((0.0, 0.0), 0.5)}
+                  'altitude': ((0.0, 0.0), 1.0)}
 
 
 @pytest.mark.parametrize('name', ['attitude', 'hover', 'tilt', 'altitude', 'pitch-tracking'])

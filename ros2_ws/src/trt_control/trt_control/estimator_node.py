@@ -78,7 +78,6 @@ class EstimatorNode(Node):
             self._baro = cv.BaroReader()
             self._mag = cv.MagReader()
             self._baro_params = default_params().sensors.baro   # the ISA of the altitude
-            self._on_imu = self._on_imu_ekf
             self.create_subscription(ActuatorCommand, '/trt/actuator_command',
                                      self._on_command, GRAPH_QOS, raw=True)
             self.create_subscription(FluidPressure, '/trt/baro', self._on_baro, GRAPH_QOS,
@@ -87,7 +86,6 @@ class EstimatorNode(Node):
                                      raw=True)
         else:
             self.core = estimator_from_config(cfg)
-            self._on_imu = self._on_imu_filter
         self.create_subscription(Imu, '/trt/imu', self._on_imu, GRAPH_QOS, raw=True)
 
     def _now_ns(self):
@@ -98,6 +96,13 @@ class EstimatorNode(Node):
         destroys the node, as ``trt_bringup.fly``'s shared time source does.
         """
         return self.get_clock().handle.get_now().nanoseconds
+
+    def _on_imu(self, data):
+        """One IMU sample (CDR bytes): the EKF's path or the attitude filter's."""
+        if self.filter == 'ekf':
+            self._on_imu_ekf(data)
+        else:
+            self._on_imu_filter(data)
 
     def _on_imu_filter(self, data):
         """Attitude filter: unpack the sample (CDR bytes), check it, step, publish the answer."""
