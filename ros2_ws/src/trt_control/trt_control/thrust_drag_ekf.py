@@ -92,11 +92,9 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
+from trt_common.constants import G0
 from trt_common.jit import njit
 from trt_sim.rotations import euler_from_quat, quat_from_euler
-
-#: Standard gravity [m/s^2] (a physical constant, ISO 80000-3), not a vehicle parameter.
-G0 = 9.80665
 
 # Nominal state layout (st[0:NX]).
 X_Q, X_V, X_P, X_BG, X_BA, X_MU, X_W, NX = 0, 4, 7, 10, 13, 16, 17, 19

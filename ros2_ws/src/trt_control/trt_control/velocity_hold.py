@@ -28,6 +28,8 @@ loop: ``v' = a - c g v`` with the rotor drag ``c g`` (about 0.3 1/s) on top of `
 import math
 from dataclasses import dataclass
 
+from trt_common.constants import G0
+
 #: Setpoint array layout (as the controller's kernel takes it).
 SP_ROLL, SP_PITCH, SP_YAW_RATE, SP_FORWARD, SP_SIDEWAYS = range(5)
 
@@ -51,7 +53,7 @@ class VelocityHoldConfig:
     stick_deadband: float = math.radians(0.05)
     accel_per_rad_forward: float = 7.88
     accel_per_rad_sideways: float = 1.93
-    g: float = 9.80665
+    g: float = G0
 
     def __post_init__(self):
         """Validate: every value finite and >= 0, the two authorities > 0 (ValueError)."""
