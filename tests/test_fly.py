@@ -500,3 +500,32 @@ def test_a_composed_run_that_gets_no_command_stops_and_says_so(domain, tmp_path,
     assert not summary['complete'] and summary['run']['stalled_at_s'] == 0.0
     assert summary['warnings'][0].startswith('the graph stopped at t = 0.000 s of 5 s')
     assert (tmp_path / 'run' / 'summary.json').is_file()
+
+
+def test_velocity_hold_in_the_graph_stops_a_push(domain, tmp_path):
+    """A scenario's ``velocity_hold: true`` reaches the controller through ``trt fly``.
+
+    A sideways push (rear rotor tilted 3 deg, 1 to 3 s), then the sticks centred. Without the
+    hold only the rotor drag slows the vehicle (1 / (c g) = 3.4 s; the EKF's tilt error
+    keeps some of it going): about half the push's speed is left at 8 s. With it, the hold
+    nulls the EKF's velocity, so what is left is that estimate's error, 0.01 to 0.05 m/s
+    (docs/ESTIMATOR.md): under 0.05 m/s and under half of the speed without the hold.
+    """
+    from trt_bringup.scenario import from_dict
+
+    def push(hold):
+        return from_dict({'duration_s': 8, 'velocity_hold': hold, 'segments': [
+            {'channel': 'sideways_deg', 'shape': 'pulse', 't0': 1, 't1': 3, 'amplitude': 3}]},
+            name=f'push-{hold}')
+
+    speeds = {}
+    for hold in (False, True):
+        s = fly(push(hold), out_dir=tmp_path / str(hold))
+        assert s['complete'], s['warnings']
+        gt = bagio.read_bag(tmp_path / str(hold) / 'bag',
+                            topics=[bagio.GROUND_TRUTH])[bagio.GROUND_TRUTH]
+        v = np.hypot(gt['velocity.x'], gt['velocity.y'])
+        speeds[hold] = (v[(gt.t > 2.9) & (gt.t < 3.1)].max(), v[-1])
+    peak, end = speeds[False]
+    assert peak > 0.1 and end > 0.3 * peak                    # drag alone
+    assert speeds[True][1] < min(0.05, 0.5 * end)               # the hold

@@ -184,3 +184,21 @@ def test_initial_must_be_a_mapping_or_left_empty():
     for bad in ([], 0, 'up'):
         with pytest.raises(ValueError, match='initial must be a mapping'):
             sc.from_dict(_doc(initial=bad))
+
+
+def test_velocity_hold_flag_reaches_the_controller_and_the_estimator_its_attitude():
+    """``velocity_hold`` is off unless a scenario says true; anything else is refused."""
+    from trt_bringup.fly import scenario_parameters
+
+    base = {'duration_s': 5, 'segments': [],
+            'initial': {'position_m': [0, 0, 1], 'attitude_deg': [1, -2, 30]}}
+    off = sc.from_dict(base)
+    assert not off.velocity_hold
+    assert scenario_parameters(off)['controller'] == {'velocity_hold.enabled': False}
+    on = sc.from_dict({**base, 'velocity_hold': True})
+    params = scenario_parameters(on)
+    assert params['controller'] == {'velocity_hold.enabled': True}
+    assert params['estimator'] == {'ekf.initial_attitude_deg': [1.0, -2.0, 30.0]}
+    assert on.to_dict()['velocity_hold'] is True
+    with pytest.raises(ValueError, match='velocity_hold must be true or false'):
+        sc.from_dict({**base, 'velocity_hold': 'yes'})
