@@ -146,13 +146,14 @@ def test_tf_has_the_body_and_three_tilting_rotors(run):
 def test_estimate_odometry_is_the_attitude_estimate(run):
     """/trt/odometry/estimate: the estimator's orientation and rates; position not estimated.
 
-    None while the estimate is invalid (the calibration's first 0.33 s).
+    None while the estimate is invalid (the EKF's calibration: its first 150 samples, the
+    plant's 0.5 s start hold).
     """
     out, _summary = run
     est = _messages(out / 'bag', odometry.ODOMETRY_ESTIMATE)
     att = {_stamp(m): m for _t, m in _messages(out / 'bag', '/trt/attitude')}
     first_valid = min(t for t, m in att.items() if m.valid)
-    assert 0.3 < first_valid < 0.4
+    assert 149 / 300 - 1e-6 < first_valid < 151 / 300
     assert len(est) == pytest.approx((6.0 - first_valid) * RATE, abs=2)
     for _t, m in est:
         a = att[_stamp(m)]                                       # the same sample's stamp
