@@ -8,7 +8,7 @@ Flies ``trt fly hover`` for ``--sim-s`` (default 120) s of sim time into a tempo
 (or takes the bag ``--bag``), then times, on the topics ``trt plot`` decodes
 (``plot_cli.PLOT_TOPICS``):
 
-- ``bagio.read_bag`` as it is: numpy columns (``trt_bringup.cdr_columns``);
+- ``bagio.read_bag`` as it is: numpy columns (``trt_common.cdr_columns``);
 - the same with every message decoded by rosbags one by one (how it read before the columns);
 - rosbags' reader alone, iterating over the messages without decoding them (the floor);
 - the whole of ``plot_cli.make_outputs`` (read, trajectory.csv, plots, metrics).
