@@ -275,16 +275,11 @@ class BridgeNode(Node):
             log.info(f'FC: {text}')
 
     def _publish_stats(self):
-        """Timer (1 Hz wall): ``/trt/link_stats``.
-
-        One sent before the clock runs (a pre-flight longer than the timer's second) does not
-        count as the clock's first: the first poll on the running clock still sends that.
-        """
-        now = self._now_ns()
-        self._stats_sent = self._stats_sent or now > 0
+        """Timer (1 Hz wall): ``/trt/link_stats``."""
+        self._stats_sent = True
         with self._lock:
             st = self.link.stats()
-        self._pub_stats.publish(cv.link_stats_msg(st, now))
+        self._pub_stats.publish(cv.link_stats_msg(st, self._now_ns()))
 
     # ------------------------------------------------------------------ parameter mirror
     def _mirror(self, pv):
