@@ -274,12 +274,18 @@ class BridgeNode(Node):
         else:
             log.info(f'FC: {text}')
 
-    def _publish_stats(self):
-        """Timer (1 Hz wall): ``/trt/link_stats``."""
-        self._stats_sent = True
+    def _publish_stats(self, first=False):
+        """Timer (1 Hz wall): ``/trt/link_stats``; ``first``: the running graph's first one.
+
+        One the timer sends before the clock runs (a pre-flight longer than the timer's
+        second) is not the first of the run: the first HIL sample (or the first poll on a
+        running clock) still sends that one.
+        """
+        now = self._now_ns()
+        self._stats_sent = self._stats_sent or first or now > 0
         with self._lock:
             st = self.link.stats()
-        self._pub_stats.publish(cv.link_stats_msg(st, self._now_ns()))
+        self._pub_stats.publish(cv.link_stats_msg(st, now))
 
     # ------------------------------------------------------------------ parameter mirror
     def _mirror(self, pv):
@@ -379,7 +385,7 @@ class BridgeNode(Node):
     def _on_imu(self, msg):
         """One HIL_SENSOR per IMU sample; a repeated sample gets the cached answer again."""
         if not self._stats_sent:
-            self._publish_stats()  # the first one with the first sample (HIL: at sim time 0)
+            self._publish_stats(first=True)  # with the first sample (HIL: at sim time 0)
         for obs in self._observers:
             if not obs.hil_sample(msg):
                 return  # withheld (an observer's fault injection)
