@@ -180,28 +180,33 @@ def _imu(t_ns, gyro=(0.001, -0.002, 0.0005), acc=(0.0, 0.0, 9.80665)):
     return msg
 
 
-def test_estimator_node_answers_bad_samples_with_an_invalid_estimate():
+@pytest.mark.parametrize('filt', ['complementary', 'ekf'])
+def test_estimator_node_answers_bad_samples_with_an_invalid_estimate(filt):
     """NaN and out-of-range IMU samples are counted and answered 'invalid' (NaN values).
 
-    Never the previous estimate with the new stamp; the filter is not moved by them.
+    Never the previous estimate with the new stamp; the filter is not moved by them. (The
+    attitude filters calibrate on 100 samples, the EKF on 150.)
     """
     with ros_context() as ctx:
-        est = EstimatorNode(context=ctx)
+        est = EstimatorNode(context=ctx, parameter_overrides=[
+            Parameter('estimator.filter', value=filt)])
+        n_cal = 150 if filt == 'ekf' else 100
         probe = Probe(ctx)
         ex = make_executor(ctx, est, probe)
-        bad = {120: dict(gyro=(math.nan, 0.0, 0.0)), 130: dict(gyro=(math.inf, 0.0, 0.0)),
-               140: dict(acc=(0.0, 0.0, 1e4))}
-        for k in range(160):
+        bad = {n_cal + 20: dict(gyro=(math.nan, 0.0, 0.0)),
+               n_cal + 30: dict(gyro=(math.inf, 0.0, 0.0)), n_cal + 40: dict(acc=(0.0, 0.0, 1e4))}
+        n = n_cal + 60
+        for k in range(n):
             probe.imu_pub.publish(_imu(k * 3_333_333, **bad.get(k, {})))
             spin_until(ex, lambda n=k: len(probe.attitude) > n, timeout_s=5)
         ex.shutdown()
-        assert len(probe.attitude) == 160
+        assert len(probe.attitude) == n
         assert est.core.dropped_samples == 3 and probe.attitude[-1].dropped_samples == 3
         assert not probe.attitude[50].calibrated and probe.attitude[-1].calibrated
         for k, m in enumerate(probe.attitude):
             assert cv.stamp_ns(m.header.stamp) == k * 3_333_333
             vals = [m.euler.x, m.euler.y, m.euler.z, m.angular_velocity.x, m.orientation.w]
-            if k in bad or k < 99:                 # rejected, or calibrating
+            if k in bad or k < n_cal - 1:          # rejected, or calibrating
                 assert not m.valid and all(math.isnan(v) for v in vals), k
             else:
                 assert m.valid and all(math.isfinite(v) for v in vals), k
@@ -222,14 +227,14 @@ def test_estimator_node_rejects_a_future_stamp_without_adopting_it():
         clock = probe.create_publisher(Clock, '/clock', GRAPH_QOS)
         ex = make_executor(ctx, est, probe)
         period = 3_333_333
-        for k in range(130):
+        for k in range(170):                  # (the EKF calibrates on the first 150)
             t = k * period
             c = Clock()
             c.clock.sec, c.clock.nanosec = divmod(t, 10**9)
             clock.publish(c)
             assert spin_until(ex, lambda t=t: est.get_clock().now().nanoseconds == t,
                               timeout_s=5)
-            if k == 110:
+            if k == 160:
                 probe.imu_pub.publish(_imu(t + 100 * 10**9))      # from the future
             probe.imu_pub.publish(_imu(t))
             assert spin_until(ex, lambda t=t: probe.attitude and cv.stamp_ns(
@@ -237,7 +242,7 @@ def test_estimator_node_rejects_a_future_stamp_without_adopting_it():
         ex.shutdown()
         assert est.imu.counts.future == 1 and est.core.dropped_samples == 1
         stamps = [cv.stamp_ns(m.header.stamp) for m in probe.attitude]
-        assert stamps == [k * period for k in range(130)]    # every real sample answered
+        assert stamps == [k * period for k in range(170)]    # every real sample answered
         assert probe.attitude[-1].valid
 
 
@@ -342,3 +347,61 @@ def test_setpoint_mapper_refuses_old_future_and_replayed_rc_frames():
         assert mapper.rc.counts.repeat == 39
         assert mapper.core.rc_lost and sp.roll == 0.0 and sp.thrust_scale < 1.0
         mapper.destroy_node()
+
+
+@pytest.mark.parametrize('filt', ['ekf', 'complementary'])
+def test_estimator_node_never_reads_ground_truth(filt):
+    """The estimator's inputs are the vehicle's: no /trt/ground_truth (a real one has none).
+
+    The EKF reads the IMU, the command sent, the barometer and the magnetometer; an attitude
+    filter the IMU (and every node its /clock and parameter topics).
+    """
+    with ros_context() as ctx:
+        est = EstimatorNode(context=ctx, parameter_overrides=[
+            Parameter('estimator.filter', value=filt)])
+        topics = {s.topic_name for s in est.subscriptions}
+        est.destroy_node()
+    assert '/trt/ground_truth' not in topics
+    graph = {t for t in topics if t.startswith('/trt/')}
+    expected = {'/trt/imu'} | ({'/trt/actuator_command', '/trt/baro', '/trt/mag'}
+                               if filt == 'ekf' else set())
+    assert graph == expected
+
+
+def test_estimator_node_fuses_the_command_baro_and_mag():
+    """The EKF in the node takes the command, barometer and magnetometer samples.
+
+    Fed a level vehicle at rest holding hover thrust, its estimate stays level and valid.
+    """
+    from sensor_msgs.msg import FluidPressure, MagneticField
+
+    from trt_sim import conversions as scv
+
+    with ros_context() as ctx:
+        est = EstimatorNode(context=ctx)
+        probe = Probe(ctx)
+        cmd_pub = probe.create_publisher(ActuatorCommand, '/trt/actuator_command', GRAPH_QOS)
+        baro_pub = probe.create_publisher(FluidPressure, '/trt/baro', GRAPH_QOS)
+        mag_pub = probe.create_publisher(MagneticField, '/trt/mag', GRAPH_QOS)
+        ex = make_executor(ctx, est, probe)
+        period = 3_333_333
+        for k in range(300):
+            t = k * period
+            probe.imu_pub.publish(_imu(t, gyro=(0.0, 0.0, 0.0)))
+            spin_until(ex, lambda n=k: len(probe.attitude) > n, timeout_s=5)
+            cmd_pub.publish(scv.actuator_command_msg(t, (4.805, 4.806, 2.353),
+                                                     (-0.0056, 0.0056, 0.0)))
+            if k % 6 == 0:
+                baro_pub.publish(scv.baro_msg(t, 101313.0))
+            if k % 4 == 0:
+                mag_pub.publish(scv.mag_msg(t, (0.8e-6, 15.0e-6, -48.8e-6)))
+            spin_until(ex, lambda: False, timeout_s=0.002)
+        ex.shutdown()
+        core = est.core
+        assert core.have_command and core.rejected == {'imu': 0, 'command': 0, 'baro': 0,
+                                                        'mag': 0}
+        assert core.psi_ref is not None                      # the heading reference at rest
+        last = probe.attitude[-1]
+        assert last.valid and last.estimator == Attitude.ESTIMATOR_EKF and last.resets == 0
+        assert abs(last.euler.x) < 1e-3 and abs(last.euler.y) < 1e-3
+        assert last.velocity_covariance[0] > 0 and last.orientation_covariance[0] > 0

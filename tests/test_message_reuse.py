@@ -57,6 +57,13 @@ def test_control_writers_equal_fresh_messages():
         m = deserialize_message(att.write(t, q, e, w, calibrated, i, valid=False), Attitude)
         assert (m.calibrated, m.valid, m.dropped_samples) == (calibrated, False, i)
         assert np.isnan([m.orientation.w, m.euler.x, m.angular_velocity.z]).all()
+        assert np.isnan([m.velocity.x, m.velocity.y, m.velocity.z]).all()
+        # the EKF's fields: velocity, covariances, estimator, resets
+        v, pc, vc = rng.normal(size=3), rng.normal(size=9), rng.normal(size=9)
+        data = att.write(t, q, e, w, True, i, valid=True, velocity=v, orientation_cov=pc,
+                         velocity_cov=vc, estimator=4, resets=i)
+        assert deserialize_message(data, Attitude) == ccv.attitude_msg(
+            t, q, e, w, True, i, True, v, pc, vc, 4, i)
         f, a = rng.uniform(0, 6, 3), rng.normal(size=3)
         data = cmd.write(t, f, a, armed=i % 3 != 0)
         assert (deserialize_message(data, ActuatorCommand)

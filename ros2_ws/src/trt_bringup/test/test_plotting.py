@@ -29,6 +29,27 @@ def test_nothing_to_plot(tmp_path):
     assert plotting.plot_all({}, tmp_path / 'plots') == []
 
 
+def test_estimate_minus_truth_panels(tmp_path):
+    """With ground truth and an estimate: the estimate-minus-truth panels.
+
+    The attitude error panel, and the velocity one when the estimate has a velocity; gaps
+    (NaN) where the estimate was invalid.
+    """
+    import numpy as np
+
+    write_bag(tmp_path / 'a', duration=1.0)
+    assert [p[0] for p in plotting._estimation_panels(bagio.read_bag(tmp_path / 'a'))] == [
+        'Estimate minus truth: attitude']
+    write_bag(tmp_path / 'b', duration=1.0, attitude_error=(0.01, 0.0, 0.0),
+              velocity_error=(0.1, 0.0, 0.0), invalid_every=5)
+    panels = plotting._estimation_panels(bagio.read_bag(tmp_path / 'b'))
+    assert len(panels) == 2
+    roll = panels[0][2][0]
+    assert np.nanmax(roll) == np.nanmin(roll) and np.isnan(roll).sum() > 0
+    assert np.nanmax(roll) == pytest.approx(np.degrees(0.01))
+    assert plotting.plot_flight(bagio.read_bag(tmp_path / 'b'), tmp_path / 'plots').exists()
+
+
 def test_report_panels_decimation_and_sensor_mode(tmp_path):
     """The report's panels from a synthetic bag; min-max decimation keeps extremes in order."""
     import numpy as np

@@ -39,6 +39,8 @@ EXECUTABLES = {'plant': 'trt_sim/plant', 'estimator': 'trt_control/estimator',
                'controller': 'trt_control/controller',
                'setpoint_mapper': 'trt_control/setpoint_mapper',
                'pilot': 'trt_bringup/pilot', 'recorder': 'trt_bringup/recorder'}
+#: ``trt fly --estimator`` choices (``estimator.filter`` of the estimator node).
+ESTIMATORS = ('ekf', 'complementary', 'mahony', 'madgwick')
 
 
 def load_sim_params(path=SIM_PARAMS):
@@ -63,11 +65,19 @@ def parse_effects(text):
 
 
 def run_parameters(scn, seed=0, ideal_sensors=False, realtime=False, effects=None,
-                   out_dir=None, base=None):
-    """Per-node parameter values for one run: sim.yaml + scenario + command-line choices."""
+                   out_dir=None, base=None, estimator=None):
+    """Per-node parameter values for one run: sim.yaml + scenario + command-line choices.
+
+    ``estimator``: one of :data:`ESTIMATORS` (None: the estimator node's default, the EKF).
+    """
     params = {n: dict(v) for n, v in (base or load_sim_params()).items()}
     plant = params['plant']
-    plant.update(scenario_parameters(scn)['plant'])
+    for node, values in scenario_parameters(scn).items():
+        params[node].update(values)
+    if estimator is not None:
+        if estimator not in ESTIMATORS:
+            raise ValueError(f'--estimator: {estimator!r} is not one of {", ".join(ESTIMATORS)}')
+        params['estimator']['estimator.filter'] = estimator
     plant.update({
         'seed': int(seed), 'ideal_sensors': bool(ideal_sensors),
         'mode': 'realtime' if realtime else 'lockstep',
@@ -85,13 +95,18 @@ def run_parameters(scn, seed=0, ideal_sensors=False, realtime=False, effects=Non
 
 
 def scenario_parameters(scn):
-    """What a scenario sets in the nodes' parameters: ``{'plant': {...}}``.
+    """What a scenario sets in the nodes' parameters: ``{node: {...}}``.
 
-    The initial position [m] and attitude [deg] of the plant. ``trt fly`` and the launch
-    files both take them from here (the pilot reads the scenario itself).
+    The initial position [m] and attitude [deg] of the plant, the initial attitude the EKF
+    calibrates at rest with (it is told how the vehicle stands, as a pilot would tell it),
+    and the controller's velocity hold. ``trt fly`` and the launch files both take them from
+    here (the pilot reads the scenario itself).
     """
+    attitude = [float(v) for v in scn.initial_attitude_deg]
     return {'plant': {'initial_position': [float(v) for v in scn.initial_position_m],
-                      'initial_attitude_deg': [float(v) for v in scn.initial_attitude_deg]}}
+                      'initial_attitude_deg': attitude},
+            'estimator': {'ekf.initial_attitude_deg': attitude},
+            'controller': {'velocity_hold.enabled': bool(scn.velocity_hold)}}
 
 
 def start_hold_parameters(nodes, listeners=()):
@@ -228,7 +243,7 @@ def python_stack(ctx, params):
 
 def fly(scenario, out_dir=None, seed=0, ideal_sensors=False, realtime=False, processes=False,
         effects=None, progress=False, kill=None, duration=None, stack=python_stack,
-        params_hook=None, dds=False, faults=(), checks=None, notify=None):
+        params_hook=None, dds=False, faults=(), estimator=None, checks=None, notify=None):
     """Fly ``scenario`` (a built-in name, YAML path or Scenario) and write the run's outputs.
 
     ``kill``: optional ``(node_name, t_sim_s)`` (``processes`` only): SIGKILL that node's process
@@ -239,6 +254,7 @@ def fly(scenario, out_dir=None, seed=0, ideal_sensors=False, realtime=False, pro
     :mod:`trt_common.intra_process`); for comparison and for debugging the DDS path.
     ``faults``: :class:`trt_bringup.faults.Fault` records (or their ``TOPIC:KIND@T0-T1``
     text) injected into the composed graph (:mod:`trt_bringup.faults`).
+    ``estimator``: the estimator node's filter (:data:`ESTIMATORS`; None: its default, ekf).
     Returns the summary dict (also written to ``out_dir/summary.json``).
 
     ``checks``: ``{name: value}`` overriding thresholds of :mod:`trt_bringup.checks` (the
@@ -264,10 +280,12 @@ def fly(scenario, out_dir=None, seed=0, ideal_sensors=False, realtime=False, pro
 
     limits = checks_mod.thresholds(checks)
     clips = _setpoint_clips(scn)
+    out = pathlib.Path(out_dir) if out_dir is not None else default_out_dir(scn.name)
+    params = run_parameters(scn, seed, ideal_sensors, realtime, effects, out,
+                            estimator=estimator)       # (checks the estimator's name too)
     for clip in clips:                  # said now, and again in the summary
         (notify or _notify)(f"setpoint clipped: {clip['message']}")
-    out = prepare_out_dir(out_dir if out_dir is not None else default_out_dir(scn.name))
-    params = run_parameters(scn, seed, ideal_sensors, realtime, effects, out)
+    out = prepare_out_dir(out)
     if params_hook is not None:
         params_hook(params)
     t0 = time.monotonic()
@@ -287,7 +305,11 @@ def fly(scenario, out_dir=None, seed=0, ideal_sensors=False, realtime=False, pro
     try:
         return _finish(scn, out, run, wall, dict(seed=seed, ideal_sensors=ideal_sensors,
                                                  realtime=realtime, processes=processes,
-                                                 dds=dds, effects=params['plant']),
+                                                 dds=dds,
+                                                 estimator=None if ideal_sensors else
+                                                 params['estimator'].get('estimator.filter',
+                                                                         'ekf'),
+                                                 effects=params['plant']),
                        limits, clips)
     except OSError as exc:
         rec_error = (run.get('recorder_error') or {}).get('error')

@@ -29,7 +29,8 @@ def _fly(args):
             realtime=args.realtime, processes=args.processes,
             effects=fly_mod.parse_effects(args.effects), progress=not args.json,
             kill=_parse_kill(args.kill), duration=args.duration, dds=args.dds,
-            faults=args.fault, checks=dict(parse_check(c) for c in args.check))
+            faults=args.fault, estimator=args.estimator,
+            checks=dict(parse_check(c) for c in args.check))
     except RuntimeError as exc:   # a node process did not start, a write failed (fly.RunFailed)
         raise CommandFailed(exc) from None
     return report(summary, render_table(summary))
@@ -118,6 +119,9 @@ def register(subparsers):
                    help='composed, but every message through DDS (default: messages between '
                         'the composed nodes skip the middleware while no other process '
                         'listens)')
+    p.add_argument('--estimator', choices=fly_mod.ESTIMATORS, default=None,
+                   help="the estimator node's filter (default ekf: the thrust-aware, "
+                        "drag-aided EKF; complementary is the firmware's QuatCalc)")
     p.add_argument('--kill', default=None, metavar='NODE@T',
                    help='fault injection (--processes): SIGKILL NODE at sim time T s')
     p.add_argument('--check', action='append', default=[], metavar='NAME=VALUE',

@@ -810,6 +810,183 @@ class RcLossMetrics:
                 'found': self._found is not None}
 
 
+#: ``trt_msgs/Attitude.estimator`` codes.
+ESTIMATOR_NAMES = {0: 'unknown', 1: 'complementary', 2: 'mahony', 3: 'madgwick', 4: 'ekf'}
+
+
+def _xyz(series, name, n):
+    """``name.x/y/z`` of a chunk as N x 3 floats (NaN where the chunk has no such field)."""
+    if f'{name}.x' not in series:
+        return np.full((n, 3), np.nan)
+    return np.stack([np.asarray(series[f'{name}.{a}'], float) for a in 'xyz'], axis=1)
+
+
+class EstimationMetrics:
+    """Estimate against truth, streamed: :func:`estimation_metrics`'s numbers chunk by chunk.
+
+    :meth:`add_truth` (``/trt/ground_truth``) and :meth:`add_estimate` (``/trt/attitude``)
+    take chunks in bag order; samples are matched on their header stamp (both are stamped
+    with the control period they describe). A sample not matched once the other stream has
+    gone past its stamp never will be and is dropped, so what waits stays small. ``collect``:
+    keep the matched samples (:func:`matched_estimate`); ``on_matched``: optional
+    ``f(t, attitude error N x 3 [rad], velocity error N x 3 [m/s])`` of each matched batch,
+    NaN where the estimate is invalid (or has no velocity).
+    """
+
+    def __init__(self, collect=False, on_matched=None):
+        self.collect, self.on_matched = collect, on_matched
+        self._truth = None              # (ns, euler, velocity) waiting for an estimate
+        self._est = None                # (ns, euler, velocity, valid) waiting for a truth
+        self._matched = []
+        self._n = self._n_valid = 0
+        self._n_truth = self._n_est = 0
+        self._sq = np.zeros(3)
+        self._max = np.zeros(3)
+        self._n_ok = 0
+        self._vsq = np.zeros(3)
+        self._vmax = np.zeros(3)
+        self._n_vok = 0
+        self.estimator = None
+        self.resets = None
+
+    def add_truth(self, series):
+        """A ground-truth chunk (trt_msgs/VehicleState)."""
+        n = len(series)
+        if not n or 'euler.x' not in series:
+            return
+        self._n_truth += n
+        new = (np.round(np.asarray(series.t) * 1e9).astype(np.int64), _xyz(series, 'euler', n),
+               _xyz(series, 'velocity', n))
+        self._truth = new if self._truth is None else tuple(
+            np.concatenate([a, b]) for a, b in zip(self._truth, new))
+        self._match()
+
+    def add_estimate(self, series):
+        """An attitude-estimate chunk (trt_msgs/Attitude)."""
+        n = len(series)
+        if not n or 'euler.x' not in series:
+            return
+        self._n_est += n
+        valid = (np.asarray(series['valid']).astype(bool) if 'valid' in series
+                 else np.ones(n, bool))
+        v = _xyz(series, 'velocity', n)
+        if 'velocity_covariance' in series:
+            v[np.asarray(series['velocity_covariance'], float).reshape(n, -1)[:, 0] <= 0] = \
+                np.nan
+        else:
+            v[:] = np.nan
+        if 'estimator' in series:
+            self.estimator = ESTIMATOR_NAMES.get(int(np.asarray(series['estimator'])[-1]),
+                                                 'unknown')
+        if 'resets' in series:
+            r = int(np.max(series['resets']))
+            self.resets = r if self.resets is None else max(self.resets, r)
+        new = (np.round(np.asarray(series.t) * 1e9).astype(np.int64), _xyz(series, 'euler', n),
+               v, valid)
+        self._est = new if self._est is None else tuple(
+            np.concatenate([a, b]) for a, b in zip(self._est, new))
+        self._match()
+
+    def _match(self):
+        if self._truth is None or self._est is None:
+            return
+        (tn, te, tv), (en, ee, ev, valid) = self._truth, self._est
+        _, ig, ia = np.intersect1d(tn, en, return_indices=True)
+        if len(ig):
+            self._take(tn[ig], te[ig], tv[ig], ee[ia], ev[ia], valid[ia])
+        keep_t = np.ones(len(tn), bool)
+        keep_t[ig] = False
+        keep_t &= tn >= en.max()            # (older ones can no longer match)
+        keep_e = np.ones(len(en), bool)
+        keep_e[ia] = False
+        keep_e &= en >= tn.max()
+        self._truth = tuple(a[keep_t] for a in self._truth)
+        self._est = tuple(a[keep_e] for a in self._est)
+
+    def _take(self, ns, truth_e, truth_v, est_e, est_v, valid):
+        err = (est_e - truth_e + np.pi) % (2 * np.pi) - np.pi
+        ok = valid & np.all(np.isfinite(err), axis=1)
+        self._n += len(ns)
+        self._n_valid += int(valid.sum())
+        if ok.any():
+            e = np.degrees(err[ok])
+            self._sq += np.sum(e ** 2, axis=0)
+            self._max = np.maximum(self._max, np.max(np.abs(e), axis=0))
+            self._n_ok += int(ok.sum())
+        dv = est_v - truth_v
+        okv = ok & np.all(np.isfinite(dv), axis=1)
+        if okv.any():
+            self._vsq += np.sum(dv[okv] ** 2, axis=0)
+            self._vmax = np.maximum(self._vmax, np.max(np.abs(dv[okv]), axis=0))
+            self._n_vok += int(okv.sum())
+        if self.collect:
+            self._matched.append((ns, truth_e, truth_v, est_e, est_v, valid))
+        if self.on_matched is not None:
+            e_out = np.where(valid[:, None], err, np.nan)
+            v_out = np.where(valid[:, None], dv, np.nan)
+            self.on_matched(ns * 1e-9, e_out, v_out)
+
+    def matched(self):
+        """``(t, truth, estimate, valid)`` as :func:`matched_estimate` (with ``collect``)."""
+        if self._n < 2 or not self._matched:
+            return None
+        ns, te, tv, ee, ev, valid = (np.concatenate(p) for p in zip(*self._matched))
+        return ns * 1e-9, {'euler': te, 'velocity': tv}, {'euler': ee, 'velocity': ev}, valid
+
+    def result(self):
+        """The :func:`estimation_metrics` dict, or None (no two matched periods)."""
+        if self._n < 2 or self._n_truth < 2 or self._n_est < 2:
+            return None
+        out = {'periods': self._n, 'valid_fraction': self._n_valid / self._n}
+        if self.estimator is not None:
+            out['estimator'] = self.estimator
+        if self.resets is not None:
+            out['resets'] = self.resets
+        if not self._n_ok:
+            return out
+        rms = np.sqrt(self._sq / self._n_ok)
+        out['attitude_error_deg'] = {a: {'rms': float(rms[i]), 'max': float(self._max[i])}
+                                     for i, a in enumerate(('roll', 'pitch', 'yaw'))}
+        if self._n_vok:
+            vrms = np.sqrt(self._vsq / self._n_vok)
+            out['velocity_error_m_s'] = {a: {'rms': float(vrms[i]), 'max': float(self._vmax[i])}
+                                         for i, a in enumerate('xyz')}
+        return out
+
+
+def _estimation(series, collect=False):
+    from trt_bringup.bagio import GROUND_TRUTH
+
+    acc = EstimationMetrics(collect=collect)
+    gt, att = series.get(GROUND_TRUTH), series.get('/trt/attitude')
+    if gt is not None and att is not None:
+        acc.add_truth(gt)
+        acc.add_estimate(att)
+    return acc
+
+
+def matched_estimate(series):
+    """``(t, truth, estimate, valid)`` arrays of the periods both streams have, or None.
+
+    ``t`` [s] the periods' stamps; ``truth``, ``estimate``: dicts of ``euler`` (N x 3) [rad]
+    and ``velocity`` (N x 3) [m/s] (the estimate's NaN where it has none); matched on the
+    header stamp (both are stamped with the control period they describe). ``valid``: the
+    estimate's flag (N,).
+    """
+    return _estimation(series, collect=True).matched()
+
+
+def estimation_metrics(series):
+    """Estimation error from a bag with ground truth and ``/trt/attitude``; None otherwise.
+
+    Over the periods with a valid estimate: RMS and max of estimate minus truth per axis, the
+    Euler angles (thesis convention; yaw wrapped) in deg and, for an estimator with a
+    velocity (the EKF's), the world velocity in m/s. Also the share of periods with a valid
+    estimate, the estimator's name and its covariance resets. (:class:`EstimationMetrics`.)
+    """
+    return _estimation(series).result()
+
+
 class FlightMetrics:
     """All of a bag's metrics, from its chunks in bag order (what :func:`summarize` returns).
 
@@ -817,11 +994,13 @@ class FlightMetrics:
     ``trajectory.csv`` rows) or ``'estimate'`` (attitude from :meth:`add_attitude`,
     actuators from :meth:`add_command`). ``setpoint``: ``'stream'`` (the bag's
     ``/trt/setpoint`` through :meth:`add_setpoint`), a Scenario, or None. ``windows``
-    default to the scenario's. Controller status through :meth:`add_status`.
+    default to the scenario's. Controller status through :meth:`add_status`; the estimate
+    against the truth through :meth:`add_truth` and :meth:`add_attitude`
+    (:class:`EstimationMetrics`, ``on_matched`` its callback).
     """
 
     def __init__(self, source='ground_truth', scenario=None, windows=(), setpoint=None,
-                 thrust_max=THRUST_MAX_N, tilt_limit=TILT_LIMIT_RAD):
+                 thrust_max=THRUST_MAX_N, tilt_limit=TILT_LIMIT_RAD, on_matched=None):
         if scenario is not None and not windows:
             windows = scenario.windows()
         self.source = source
@@ -830,11 +1009,16 @@ class FlightMetrics:
         self.actuators = ActuatorMetrics(thrust_max, tilt_limit)
         self.controller = ControllerMetrics()
         self.rc = RcLossMetrics()
+        self.estimation = EstimationMetrics(on_matched=on_matched)
         self._att_span = None
 
     def add_trajectory(self, rows):
         """Resampled ground truth rows (``bagio.Resampler``)."""
         self.trajectory.add(rows)
+
+    def add_truth(self, series):
+        """A ``/trt/ground_truth`` chunk, for the estimation error."""
+        self.estimation.add_truth(series)
 
     def add_setpoint(self, series):
         """A ``/trt/setpoint`` chunk (a :class:`bagio.Series`)."""
@@ -845,7 +1029,8 @@ class FlightMetrics:
             self.trajectory.add_setpoint(series.t, series['altitude'], series['altitude_hold'])
 
     def add_attitude(self, series):
-        """A ``/trt/attitude`` chunk (used when the bag has no ground truth)."""
+        """A ``/trt/attitude`` chunk (the estimation error; the attitude metrics without truth)."""
+        self.estimation.add_estimate(series)
         if self.source == 'estimate' and len(series) and 'euler.x' in series:
             self.attitude.add(series.t, series['euler.x'], series['euler.y'], series['euler.z'])
             t0 = self._att_span[0] if self._att_span else float(series.t[0])
@@ -876,6 +1061,9 @@ class FlightMetrics:
             actuators = self.actuators.result()
             if actuators['max_thrust_n'] is not None:
                 out.update(actuators)
+        estimation = self.estimation.result()
+        if estimation is not None:
+            out['estimation'] = estimation
         controller = self.controller.result()
         if controller is not None:
             out['controller'] = controller
@@ -894,7 +1082,8 @@ def summarize(series, windows=(), scenario=None, thrust_max=THRUST_MAX_N,
     ``/trt/actuator_command`` (source ``estimate``); no position metrics. Altitude hold uses
     ``/trt/setpoint`` if recorded, else ``scenario``. ``windows`` default to the scenario's.
     With ``/trt/controller_status``: ``controller`` (:func:`controller_metrics`); with the
-    setpoint's ``rc_lost``: ``rc`` (:class:`RcLossMetrics`).
+    setpoint's ``rc_lost``: ``rc`` (:class:`RcLossMetrics`); with ground truth and
+    ``/trt/attitude``: ``estimation`` (:func:`estimation_metrics`).
     """
     from trt_bringup.bagio import GROUND_TRUTH, trajectory
 
@@ -908,6 +1097,8 @@ def summarize(series, windows=(), scenario=None, thrust_max=THRUST_MAX_N,
         acc.add_setpoint(sp)
     if acc.source == 'ground_truth':
         acc.add_trajectory(trajectory(gt))
+    if gt is not None:
+        acc.add_truth(gt)
     for topic, add in (('/trt/attitude', acc.add_attitude),
                        ('/trt/actuator_command', acc.add_command),
                        (CONTROLLER_STATUS, acc.add_status)):

@@ -3,7 +3,9 @@
 ``flight.png``: four panels stacked over time: position x, y, z [m]; attitude roll, pitch,
 yaw [deg] with the roll and pitch setpoints; motor angle a1, a2, a3 [deg]; motor thrust F1, F2,
 F3 [N]; and, when the run commands them, the forward and sideways tilt setpoints [rad] (the
-input of thesis fig. 6.2). Each legend stands beside its panel, outside the data; the three
+input of thesis fig. 6.2); with ground truth and an estimate in the bag, the estimate minus
+the truth (attitude [deg], and velocity [m/s] for an estimator that has one; gaps where the
+estimate was invalid). Each legend stands beside its panel, outside the data; the three
 traces of a panel differ in colour and line style (solid, dashed, dotted: F1 and F2 of a
 hover overlap and stay visible). The title names the sensor mode
 (:func:`trt_bringup.report.sensor_mode`). The interactive report is
@@ -83,6 +85,26 @@ def _tilt_setpoint_panel(series):
             'tilt setpoint [rad]')
 
 
+def _estimation_panels(series):
+    """Panels of estimate minus truth (attitude [deg]; velocity [m/s] if estimated), or []."""
+    from trt_bringup.metrics import matched_estimate
+
+    matched = matched_estimate(series)
+    if matched is None:
+        return []
+    t, truth, est, valid = matched
+    err = (est['euler'] - truth['euler'] + np.pi) % (2 * np.pi) - np.pi
+    err[~valid] = np.nan
+    panels = [('Estimate minus truth: attitude', t, np.degrees(err).T,
+               ('roll', 'pitch', 'yaw'), 'estimation error [deg]')]
+    dv = est['velocity'] - truth['velocity']
+    if np.isfinite(dv).any():
+        dv[~valid] = np.nan
+        panels.append(('Estimate minus truth: velocity (world)', t, dv.T, ('x', 'y', 'z'),
+                       'estimation error [m/s]'))
+    return panels
+
+
 def _full_title(title, mode):
     return f'{title} ({mode})' if title and mode else title or mode
 
@@ -98,6 +120,7 @@ def plot_flight(series, out_dir, title='', mode='', traj=None):
     panels = _panels_from_series(series, traj)
     if not panels:
         return None
+    panels += _estimation_panels(series)
     tilt = _tilt_setpoint_panel(series)
     if tilt is not None:
         panels.append(tilt)

@@ -206,13 +206,18 @@ class Controller:
         altitude: optional :class:`~trt_control.altitude.AltitudeController` (sec. 5.7), used
             when the setpoint asks for altitude hold and an altitude is passed to ``update``.
         armed: start armed (True) or disarmed.
+        velocity_hold: optional :class:`~trt_control.velocity_hold.VelocityHold`: with a
+            velocity passed to :meth:`run_period` and the sticks centred, it turns the
+            pilot's setpoint into one that holds zero horizontal velocity.
     """
 
-    def __init__(self, gains, config=None, altitude=None, armed=True):
+    def __init__(self, gains, config=None, altitude=None, armed=True, velocity_hold=None):
         if not isinstance(gains, GainSet):
             raise ValueError('gains must be a GainSet')
         self.config = config if config is not None else ControllerConfig()
         self.altitude = altitude
+        self.velocity_hold = velocity_hold
+        self._sp_hold = np.zeros(5)     # the setpoint the velocity hold makes of the pilot's
         self._gains = gains
         self._pending = None
         self._sp = None                 # the setpoint as an array for the kernel
@@ -265,6 +270,8 @@ class Controller:
         self._sp = None
         if self.altitude is not None:
             self.altitude.reset()
+        if self.velocity_hold is not None:
+            self.velocity_hold.reset()
 
     def arm(self):
         """Arm: the next update computes the control law."""
@@ -302,8 +309,11 @@ class Controller:
         return self.u.copy(), self.status()
 
     def run_period(self, t, attitude, setpoint=None, altitude=None, attitude_time=None,
-                   setpoint_fresh=True):
+                   setpoint_fresh=True, velocity=None):
         """:meth:`update` without making objects; returns the mode.
+
+        ``velocity``: world velocity estimate [m/s] (3,) of this period's attitude, or None;
+        only the velocity hold (if any) uses it.
 
         The results are left in ``u`` (6,) and the last period's fields (:meth:`status` builds
         the :class:`ControllerStatus` from them).
@@ -368,7 +378,13 @@ class Controller:
                         altitude_stale = True
                 z0, e_psi0 = self._z_saved, self.e_psi
                 z0[:] = self.z
-                e_psi = active_kernel(self.z, self._att6, self._sp, self._packed, self.e_psi,
+                sp_arr = self._sp
+                if self.velocity_hold is not None:
+                    fresh = attitude is not None and velocity is not None
+                    self.velocity_hold.update(dt, velocity if fresh else None, self._att6[2],
+                                              self._sp, self._sp_hold)
+                    sp_arr = self._sp_hold
+                e_psi = active_kernel(self.z, self._att6, sp_arr, self._packed, self.e_psi,
                                       scale, out)
                 if finite6(out[O_U:O_U + NU]) and math.isfinite(e_psi):
                     self.e_psi = e_psi
@@ -378,6 +394,8 @@ class Controller:
                     mode, reason, alt_err = MODE_FAILSAFE, FAILSAFE_OUTPUT, 0.0
             if mode == MODE_FAILSAFE:
                 scale = self._failsafe(t, out)
+                if self.velocity_hold is not None:
+                    self.velocity_hold.reset()
         self.failsafe_reason = reason
         self.altitude_stale = altitude_stale
         self._last_scale = scale if mode != MODE_DISARMED else 1.0

@@ -12,7 +12,9 @@ been missing, invalid or out of range for ``controller.stale_periods`` periods, 
 setpoint has been fresh for ``setpoint_timeout_s``, or when the control law's command is not
 finite; the status says ``MODE_FAILSAFE`` and why (``failsafe_reason``), and the node logs each
 entry. Fresh valid input returns it to ACTIVE. An altitude (barometer or truth) older than
-``altitude_timeout_s`` is not used (``altitude_stale``).
+``altitude_timeout_s`` is not used (``altitude_stale``). With ``velocity_hold.enabled`` the
+estimate's velocity (when it has one: the EKF's) feeds the velocity hold
+(``trt_control.velocity_hold``).
 
 Live tuning: setting ``lqr.q_diag`` or ``lqr.r_diag`` re-solves the LQR in a worker thread and the
 new gains replace the old ones between two control periods (``gain_version`` counts swaps);
@@ -47,6 +49,7 @@ from trt_control.controller import (
 )
 from trt_control.node_common import GRAPH_QOS, AltitudeInput, core_config, declare_node_params
 from trt_control.period_schedule import RESEND, PeriodSchedule
+from trt_control.velocity_hold import VelocityHold, velocity_hold_from_config
 from trt_msgs.msg import ActuatorCommand, Attitude, ControllerStatus, Setpoint, VehicleState
 
 
@@ -92,15 +95,19 @@ class ControllerNode(Node):
 
     def __init__(self, name='controller', **kwargs):
         super().__init__(name, **kwargs)
-        self.values = declare_node_params(self, 'controller', ('controller', 'altitude'))
+        self.values = declare_node_params(self, 'controller',
+                                          ('controller', 'altitude', 'velocity_hold'))
         cfg = core_config(self.values)
         if self.values['attitude_source'] not in ('estimator', 'ground_truth'):
             raise ValueError("attitude_source: expected 'estimator' or 'ground_truth', got "
                              f"{self.values['attitude_source']!r}")
         self.base_gains = lqr.design_from_config(self.values['lqr.config'] or None)
+        hold = velocity_hold_from_config(cfg, self.base_gains)
         self.core = Controller(gains_from_values(self.values, self.base_gains),
                                controller_config_from(cfg), altitude_from_config(cfg),
-                               armed=bool(self.values['armed']))
+                               armed=bool(self.values['armed']),
+                               velocity_hold=VelocityHold(hold) if hold is not None else None)
+        self._hold = hold is not None
         period_ns = 1e9 / float(cfg['controller']['loop_hz'])
         self.altitude = AltitudeInput(self, self.values['altitude_source'],
                                       timeout_s=float(self.values['altitude_timeout_s']))
@@ -109,7 +116,7 @@ class ControllerNode(Node):
             float(self.values['setpoint_timeout_s']) * 1e9, float(self.values['input_timeout_s']))
         self.setpoint = None
         self._new_setpoint = False
-        self.attitude = None          # (t_ns, [phi theta psi p q r]) of the newest usable one
+        self.attitude = None          # (t_ns, [phi theta psi p q r], velocity or None)
         self.periods = 0
         self.tuning_errors = 0
         self._mode = None             # (mode, reason) of the last period, for the log
@@ -154,18 +161,23 @@ class ControllerNode(Node):
 
     def _on_attitude(self, msg):
         t_ns = self._att_reader.read(msg)
-        sample = self._att_reader.sample
-        self._attitude_arrived(t_ns, sample, sample[6] != 0.0)
+        s = self._att_reader.sample
+        velocity = None
+        if self._hold and s[cv.A_VEL_VAR] > 0.0:          # (only the velocity hold uses it)
+            velocity = s[cv.A_VELOCITY:cv.A_VELOCITY + 3].copy()
+        self._attitude_arrived(t_ns, s, s[cv.A_VALID] != 0.0, velocity)
 
     def _on_truth(self, msg):
         g = cv.vehicle_state_to_arrays(msg)
-        self._attitude_arrived(g['t_ns'], np.concatenate([g['euler'], g['omega']]), True)
+        self._attitude_arrived(g['t_ns'], np.concatenate([g['euler'], g['omega']]), True,
+                               g['velocity'])
 
-    def _attitude_arrived(self, t_ns, attitude, valid):
+    def _attitude_arrived(self, t_ns, attitude, valid, velocity=None):
         """Check an attitude, keep it if usable, serve what the schedule says.
 
         ``attitude``: ``[phi, theta, psi, p, q, r]`` [rad, rad/s] (the first six entries are
-        used, copied). ``valid``: the estimator's flag.
+        used, copied). ``valid``: the estimator's flag. ``velocity``: its world velocity
+        [m/s] (3,) or None (the velocity hold's input).
         """
         usable = bool(valid) and bool(usable6(attitude, self.core.config.max_rate))
         if valid and not usable:
@@ -179,7 +191,7 @@ class ControllerNode(Node):
             self._rejected('attitude', verdict, t_ns)
             return
         if verdict is USE:
-            self.attitude = (t_ns, attitude[:6].copy())
+            self.attitude = (t_ns, attitude[:6].copy(), velocity)
         for serve in serves:
             self._serve(serve)
 
@@ -210,14 +222,15 @@ class ControllerNode(Node):
         """One control period: unpack, call the core, publish command and status."""
         t_ns = serve.t_ns
         if serve.fresh and self.attitude is not None:
-            att_t, att = self.attitude
+            att_t, att, velocity = self.attitude
         else:
-            att_t, att = None, None
+            att_t, att, velocity = None, None, None
         setpoint, self._new_setpoint = (self.setpoint if self._new_setpoint else None), False
         core = self.core
         mode = core.run_period(t_ns * 1e-9, att, setpoint, self.altitude.value_at(t_ns),
                                attitude_time=None if att_t is None else att_t * 1e-9,
-                               setpoint_fresh=self.schedule.setpoint_fresh(t_ns))
+                               setpoint_fresh=self.schedule.setpoint_fresh(t_ns),
+                               velocity=velocity)
         self.periods += 1
         self._last_cmd = self._cmd_writer.write_u(t_ns, core.u, core.armed)
         self._pub_cmd.publish(self._last_cmd)

@@ -9,6 +9,7 @@ of the same name builds (``trt_sim.conversions`` explains why).
 """
 
 import numpy as np
+from sensor_msgs.msg import FluidPressure, MagneticField
 
 from trt_common import cdr_jit
 from trt_common.jit import njit
@@ -23,10 +24,12 @@ from trt_common.messages import (
     vector3,
     writer,
 )
+from trt_control import thrust_drag_ekf as ekf
 from trt_control.controller import MODE_ACTIVE, O_E, O_SAT, Setpoint
 from trt_msgs.msg import Attitude, ControllerStatus, RcInput
 from trt_msgs.msg import Setpoint as SetpointMsg
 from trt_sim.conversions import (
+    CommandReader,
     ImuReader,
     actuator_command_msg,
     imu_to_arrays,
@@ -34,8 +37,9 @@ from trt_sim.conversions import (
 )
 from trt_sim.rotations import euler_into
 
-__all__ = ['AttitudeReader', 'AttitudeWriter', 'CommandWriter', 'ImuReader', 'RcWriter',
-           'SetpointWriter', 'StatusWriter',
+__all__ = ['A_EULER', 'A_RATES', 'A_VALID', 'A_VELOCITY', 'A_VEL_VAR', 'ESTIMATOR_CODES',
+           'AttitudeReader', 'AttitudeWriter', 'BaroReader', 'CommandReader', 'CommandWriter',
+           'ImuReader', 'MagReader', 'RcWriter', 'SetpointWriter', 'StatusWriter',
            'actuator_command_msg', 'attitude_msg', 'attitude_to_arrays', 'clock_to_ns',
            'imu_to_arrays', 'rc_frame', 'rc_msg', 'rc_to_arrays', 'setpoint_from_msg',
            'setpoint_msg', 'setpoint_stamped', 'stamp_ns', 'status_msg',
@@ -44,22 +48,34 @@ __all__ = ['AttitudeReader', 'AttitudeWriter', 'CommandWriter', 'ImuReader', 'Rc
 SETPOINT_FIELDS = ('roll', 'pitch', 'yaw_rate', 'thrust_scale', 'forward', 'sideways',
                    'altitude_hold', 'altitude')
 _ATTITUDE = Reader(Attitude, 'euler', 'angular_velocity', 'calibrated', 'valid')
+#: ``Attitude.estimator`` of each ``estimator.filter`` name.
+ESTIMATOR_CODES = {'complementary': Attitude.ESTIMATOR_COMPLEMENTARY,
+                   'mahony': Attitude.ESTIMATOR_MAHONY, 'madgwick': Attitude.ESTIMATOR_MADGWICK,
+                   'ekf': Attitude.ESTIMATOR_EKF}
+_NO_COV = (0.0,) * 9
 _SETPOINT = Reader(SetpointMsg, *SETPOINT_FIELDS)
 _RC = Reader(RcInput, 'normalized', 'valid')
 
 
-def attitude_msg(t_ns, q_wxyz, euler, rates, calibrated, dropped, valid=None):
+def attitude_msg(t_ns, q_wxyz, euler, rates, calibrated, dropped, valid=None,
+                 velocity=(0.0, 0.0, 0.0), orientation_cov=_NO_COV, velocity_cov=_NO_COV,
+                 estimator=0, resets=0):
     """``trt_msgs/Attitude`` (frame ``base_link``) from the estimator's arrays.
 
     ``valid`` defaults to ``calibrated``. An invalid estimate carries NaN in its orientation,
-    Euler angles and rates (Attitude.msg), whatever the arrays hold.
+    Euler angles, rates and velocity (Attitude.msg), whatever the arrays hold. The
+    covariances are 3 x 3 row-major (9 values).
     """
     valid = bool(calibrated) if valid is None else bool(valid)
     if not valid:
-        q_wxyz, euler, rates = (NAN,) * 4, (NAN,) * 3, (NAN,) * 3
+        q_wxyz, euler, rates, velocity = (NAN,) * 4, (NAN,) * 3, (NAN,) * 3, (NAN,) * 3
     return Attitude(header=header(t_ns, 'base_link'), orientation=quaternion(q_wxyz),
                     euler=vector3(euler), angular_velocity=vector3(rates),
-                    calibrated=bool(calibrated), valid=valid, dropped_samples=int(dropped))
+                    calibrated=bool(calibrated), valid=valid, dropped_samples=int(dropped),
+                    velocity=vector3(velocity),
+                    orientation_covariance=[float(v) for v in np.ravel(orientation_cov)],
+                    velocity_covariance=[float(v) for v in np.ravel(velocity_cov)],
+                    estimator=int(estimator), resets=int(resets))
 
 
 def attitude_to_arrays(msg):
@@ -71,10 +87,33 @@ def attitude_to_arrays(msg):
 
 
 class AttitudeReader(FieldReader):
-    """``/trt/attitude``: ``sample`` = euler [rad] (3), rates [rad/s] (3), valid (1 / 0)."""
+    """``/trt/attitude``: ``sample`` in the ``A_*`` layout.
+
+    Euler [rad] (3), rates [rad/s] (3), valid (1 / 0), velocity [m/s] (3),
+    velocity_covariance (9, the first is the x variance [m^2/s^2]).
+    """
 
     def __init__(self):
-        super().__init__(Attitude, 'euler', 'angular_velocity', 'valid')
+        super().__init__(Attitude, 'euler', 'angular_velocity', 'valid', 'velocity',
+                         'velocity_covariance')
+
+
+#: ``AttitudeReader.sample`` layout: euler, rates, valid, velocity, its covariance.
+A_EULER, A_RATES, A_VALID, A_VELOCITY, A_VEL_VAR = 0, 3, 6, 7, 10
+
+
+class BaroReader(FieldReader):
+    """``/trt/baro``: ``sample`` = pressure [Pa] (1)."""
+
+    def __init__(self):
+        super().__init__(FluidPressure, 'fluid_pressure')
+
+
+class MagReader(FieldReader):
+    """``/trt/mag``: ``sample`` = field [T] (3), body frame."""
+
+    def __init__(self):
+        super().__init__(MagneticField, 'magnetic_field')
 
 
 def setpoint_from_msg(msg):
@@ -150,36 +189,57 @@ def status_msg(t_ns, status):
 class AttitudeWriter:
     """CDR bytes of :func:`attitude_msg` (what the estimator node publishes)."""
 
-    def __init__(self):
+    FIELDS = ('orientation', 'euler', 'angular_velocity', 'calibrated', 'valid',
+              'dropped_samples', 'velocity', 'orientation_covariance', 'velocity_covariance',
+              'estimator', 'resets')
+
+    def __init__(self, estimator=0):
         template = attitude_msg(0, (1.0, 0.0, 0.0, 0.0), (0.0,) * 3, (0.0,) * 3, False, 0)
-        self._w = writer(template, ('orientation', 'euler', 'angular_velocity', 'calibrated',
-                                    'valid', 'dropped_samples'))
+        self._w = writer(template, self.FIELDS)
         self._buf = cdr_jit.Buffer(self._w.codec, template)
-        self._offs = np.array([self._buf.offset(f) for f in (
-            'header.stamp', 'orientation', 'euler', 'angular_velocity', 'calibrated', 'valid',
-            'dropped_samples')], np.int64)
+        self._offs = np.array([self._buf.offset(f) for f in ('header.stamp', *self.FIELDS)],
+                              np.int64)
+        self.estimator = int(estimator)
         state = np.zeros(13)
         state[0] = 1.0
-        self.write_state(0, state, False, 0)        # load the kernel now (cdr_jit.TailReader)
+        self.write_state(0, state, False, 0)        # load the kernels now (cdr_jit.TailReader)
+        st = np.zeros(ekf.N_ST)
+        st[ekf.X_Q] = 1.0
+        self.write_ekf(0, st, np.zeros((ekf.NE, ekf.NE)), False)
 
-    def write(self, t_ns, q_wxyz, euler, rates, calibrated, dropped, valid=None):
-        """Bytes of ``attitude_msg(t_ns, q_wxyz, euler, rates, calibrated, dropped, valid)``."""
-        msg = attitude_msg(t_ns, q_wxyz, euler, rates, calibrated, dropped, valid)
+    def write(self, t_ns, q_wxyz, euler, rates, calibrated, dropped, valid=None,
+              velocity=(0.0, 0.0, 0.0), orientation_cov=_NO_COV, velocity_cov=_NO_COV,
+              estimator=0, resets=0):
+        """Bytes of ``attitude_msg`` of the same arguments."""
+        msg = attitude_msg(t_ns, q_wxyz, euler, rates, calibrated, dropped, valid, velocity,
+                           orientation_cov, velocity_cov, estimator, resets)
         o = msg.orientation
         return self._w.write(t_ns, (o.x, o.y, o.z, o.w), _xyz(msg.euler),
                              _xyz(msg.angular_velocity), msg.calibrated, msg.valid,
-                             msg.dropped_samples)
+                             msg.dropped_samples, _xyz(msg.velocity),
+                             list(msg.orientation_covariance), list(msg.velocity_covariance),
+                             msg.estimator, msg.resets)
 
     def write_state(self, t_ns, state, calibrated, dropped, valid=None):
-        """:meth:`write` of an estimator ``state``, in one numba call.
+        """:meth:`write` of an attitude filter's ``state``, in one numba call.
 
         ``state``: ``AttitudeEstimator.state`` (q, bias, bias integral, rates); the Euler
         angles are computed from its q. ``valid`` defaults to ``calibrated``; an invalid
-        estimate is written with NaN orientation, angles and rates.
+        estimate is written with NaN orientation, angles and rates. No velocity, no
+        covariance.
         """
         valid = bool(calibrated) if valid is None else bool(valid)
         _write_attitude(self._buf.mem, self._offs, int(t_ns), state, bool(calibrated), valid,
-                        int(dropped))
+                        int(dropped), self.estimator)
+        return self._buf.tobytes()
+
+    def write_ekf(self, t_ns, st, P, used):
+        """:meth:`write` of a ``ThrustDragEkf``'s arrays ``st`` and ``P``, one numba call.
+
+        ``used``: the sample was taken; a rejected one (or a filter not valid) publishes the
+        estimate invalid, NaN orientation, angles, rates and velocity.
+        """
+        _write_ekf(self._buf.mem, self._offs, t_ns, st, P, self.estimator + 256 * bool(used))
         return self._buf.tobytes()
 
 
@@ -191,17 +251,20 @@ NAN = float('nan')
 
 
 @njit(cache=True)
-def _write_attitude(mem, offs, t_ns, s, calibrated, valid, dropped):
-    """Kernel of :meth:`AttitudeWriter.write_state` (``offs``: field offsets in ``mem``)."""
+def _put_attitude(mem, offs, t_ns, q, rates, calibrated, valid, dropped, estimator, resets):
+    """The fields of every estimate (``offs``: stamp and ``AttitudeWriter.FIELDS`` offsets).
+
+    Invalid: NaN orientation, Euler angles and rates.
+    """
     cdr_jit.put_stamp(mem, offs[0], t_ns)
     f = mem.view(np.float64)
     o = offs[1] // 8
     e = offs[2] // 8
     r = offs[3] // 8
     if valid:
-        f[o], f[o + 1], f[o + 2], f[o + 3] = s[1], s[2], s[3], s[0]     # x y z w
-        euler_into(s[0:4], f[e:e + 3])
-        f[r], f[r + 1], f[r + 2] = s[10], s[11], s[12]
+        f[o], f[o + 1], f[o + 2], f[o + 3] = q[1], q[2], q[3], q[0]     # x y z w
+        euler_into(q, f[e:e + 3])
+        f[r], f[r + 1], f[r + 2] = rates[0], rates[1], rates[2]
     else:
         for i in range(4):
             f[o + i] = np.nan
@@ -211,6 +274,46 @@ def _write_attitude(mem, offs, t_ns, s, calibrated, valid, dropped):
     mem[offs[4]] = 1 if calibrated else 0
     mem[offs[5]] = 1 if valid else 0
     mem.view(np.uint32)[offs[6] // 4] = dropped
+    mem[offs[10]] = estimator
+    mem.view(np.uint32)[offs[11] // 4] = resets
+
+
+@njit(cache=True)
+def _write_attitude(mem, offs, t_ns, s, calibrated, valid, dropped, estimator):
+    """Kernel of :meth:`AttitudeWriter.write_state`: no velocity, no covariance."""
+    _put_attitude(mem, offs, t_ns, s[0:4], s[10:13], calibrated, valid, dropped, estimator, 0)
+    f = mem.view(np.float64)
+    o = offs[7] // 8
+    v = 0.0 if valid else np.nan
+    f[o], f[o + 1], f[o + 2] = v, v, v
+    for i in range(9):
+        f[offs[8] // 8 + i] = 0.0
+        f[offs[9] // 8 + i] = 0.0
+
+
+@njit(cache=True)
+def _write_ekf(mem, offs, t_ns, st, P, code):
+    """Kernel of :meth:`AttitudeWriter.write_ekf` (``thrust_drag_ekf``'s ``st`` layout).
+
+    ``code``: the estimator's number plus 256 if the sample was used (one argument fewer
+    for numba's dispatcher: this runs once per IMU sample).
+    """
+    estimator, used = code % 256, code >= 256
+    calibrated = st[ekf.S_CALIBRATED] != 0.0
+    valid = used and calibrated and st[ekf.S_VALID] != 0.0
+    _put_attitude(mem, offs, t_ns, st[ekf.X_Q:ekf.X_Q + 4], st[ekf.S_RATES:ekf.S_RATES + 3],
+                  calibrated, valid, int(st[ekf.S_REJ_IMU]), estimator, int(st[ekf.S_RESETS]))
+    f = mem.view(np.float64)
+    o = offs[7] // 8
+    if valid:
+        f[o], f[o + 1], f[o + 2] = st[ekf.X_V], st[ekf.X_V + 1], st[ekf.X_V + 2]
+    else:
+        f[o], f[o + 1], f[o + 2] = np.nan, np.nan, np.nan
+    oq, ov = offs[8] // 8, offs[9] // 8
+    for i in range(3):
+        for j in range(3):
+            f[oq + 3 * i + j] = P[ekf.E_TH + i, ekf.E_TH + j]
+            f[ov + 3 * i + j] = P[ekf.E_V + i, ekf.E_V + j]
 
 
 @njit(cache=True)

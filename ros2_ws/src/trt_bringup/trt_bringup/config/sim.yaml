@@ -6,8 +6,11 @@
 plant:
   ros__parameters:
     use_sim_time: false          # the plant is the clock source
-    hold_s: 0.5                  # [s] held still at the start: the estimator's 100-sample gyro
-                                 # calibration (0.33 s at 300 Hz) sees a vehicle at rest
+    hold_s: 0.5                  # [s] held still at the start: the estimator's calibration
+                                 # at rest (EKF 150 samples, 0.5 s at 300 Hz; the attitude
+                                 # filters 100) sees a vehicle at rest, and the EKF starts
+                                 # filtering when the vehicle flies (a held vehicle does not
+                                 # follow the thrust model)
     # Linear rotor drag (trt_sim effect, off in the thesis model): without it the accelerometer
     # only ever sees the thrust direction and no attitude estimator can find "level" in flight.
     # `trt fly --effects none` (with --ideal-sensors) flies the thesis model exactly.
