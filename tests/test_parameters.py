@@ -103,3 +103,17 @@ def test_the_controller_tuning_parameters_follow_the_gains_in_force():
         assert list(ctrl.get_parameter('gains.k').value) == manual
         ex.shutdown()
         ctrl.destroy_node()
+
+
+def test_a_gain_design_finishing_after_destroy_leaves_the_node_alone():
+    """A retune whose worker runs after destroy_node does nothing (no use of a dead handle)."""
+    from trt_control.controller_node import ControllerNode
+
+    with ros_context() as ctx:
+        ctrl = ControllerNode(context=ctx)
+        gains = ctrl.core.gains
+        q = [10.0, 10.0, 20.0, 0.5, 0.5, 0.5, 0.05, 0.05, 0.05]
+        ctrl.destroy_node()
+        ctrl._retune({**ctrl.values, 'lqr.q_diag': q}, {'lqr.q_diag'})   # the late worker
+        ctrl.core.run_period(0.0, None)
+        assert ctrl.core.gains is gains and ctrl.tuning_errors == 0

@@ -121,6 +121,7 @@ class ControllerNode(Node):
         self.tuning_errors = 0
         self._mode = None             # (mode, reason) of the last period, for the log
         self._tuning_lock = threading.Lock()
+        self._closed = False            # destroy_node ran: a late retune must not touch the node
         self._pub_cmd = self.create_publisher(ActuatorCommand, '/trt/actuator_command', GRAPH_QOS)
         self._pub_status = self.create_publisher(ControllerStatus, '/trt/controller_status',
                                                  GRAPH_QOS)
@@ -283,6 +284,8 @@ class ControllerNode(Node):
     def _retune(self, values, changed):
         """Worker thread: design the new gain set, hand it to the core for the next period."""
         with self._tuning_lock:
+            if self._closed:
+                return
             try:
                 gains = gains_from_values(values, self.base_gains, changed, self.core.gains)
             except ValueError as exc:
@@ -304,6 +307,12 @@ class ControllerNode(Node):
         finally:
             self._writing_back = False
         self.values.update(values)
+
+    def destroy_node(self):
+        """Wait for a gain design in progress, then destroy; later ones do nothing."""
+        with self._tuning_lock:
+            self._closed = True
+        return super().destroy_node()
 
 
 def main(args=None):
