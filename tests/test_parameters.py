@@ -117,3 +117,16 @@ def test_a_gain_design_finishing_after_destroy_leaves_the_node_alone():
         ctrl._retune({**ctrl.values, 'lqr.q_diag': q}, {'lqr.q_diag'})   # the late worker
         ctrl.core.run_period(0.0, None)
         assert ctrl.core.gains is gains and ctrl.tuning_errors == 0
+
+
+def test_the_estimator_declares_only_the_controller_rate_it_uses():
+    """Of controller.yaml's controller block the estimator uses only loop_hz (its period)."""
+    from trt_control.estimator_node import EstimatorNode
+
+    with ros_context() as ctx:
+        est = EstimatorNode(context=ctx)
+        declared = set(est._parameters)
+        assert {n for n in declared if n.startswith('controller.')} == {'controller.loop_hz'}
+        assert any(n.startswith('ekf.') for n in declared)
+        assert any(n.startswith('estimator.') for n in declared)
+        est.destroy_node()

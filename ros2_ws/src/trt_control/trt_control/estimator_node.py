@@ -55,7 +55,8 @@ class EstimatorNode(Node):
 
     def __init__(self, name='estimator', **kwargs):
         super().__init__(name, **kwargs)
-        self.values = declare_node_params(self, 'estimator', ('controller', 'estimator', 'ekf'))
+        self.values = declare_node_params(self, 'estimator',
+                                          ('controller.loop_hz', 'estimator', 'ekf'))
         cfg = core_config(self.values)
         self.filter = cfg['estimator']['filter']
         self.nominal_dt = 1.0 / float(cfg['controller']['loop_hz'])

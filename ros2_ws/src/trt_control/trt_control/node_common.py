@@ -52,11 +52,22 @@ NODE_SPECS = {
 def declare_node_params(node, node_name, sections):
     """Declare ``node_name``'s parameters (nodes.yaml) and controller.yaml ``sections``.
 
-    The ``ekf`` section's ranges come from ``thrust_drag_ekf.FIELDS`` (the core validates
-    against the same table). Returns the dict of values by dotted name.
+    A section is a whole top-level block (``'ekf'``) or one key of a block
+    (``'controller.loop_hz'``), so a node declares only what it uses. The ``ekf`` section's
+    ranges come from ``thrust_drag_ekf.FIELDS`` (the core validates against the same table).
+    Returns the dict of values by dotted name.
     """
     node_defaults = load_defaults(CONFIG_DIR / 'nodes.yaml', node_name)
-    core_defaults, core_specs = load_commented_yaml(CONFIG_DIR / 'controller.yaml', sections)
+    whole = {s for s in sections if '.' not in s}
+    keys = {s for s in sections if '.' in s}
+    core_defaults, core_specs = load_commented_yaml(
+        CONFIG_DIR / 'controller.yaml', whole | {k.split('.', 1)[0] for k in keys})
+    unused = [k for k in core_defaults if k.split('.', 1)[0] not in whole and k not in keys]
+    for k in unused:
+        del core_defaults[k], core_specs[k]
+    missing = keys - set(core_defaults)
+    if missing:
+        raise KeyError(f'controller.yaml has no {sorted(missing)}')
     specs = {k: NODE_SPECS[k] for k in node_defaults}
     specs.update(core_specs)
     if 'ekf' in sections:
