@@ -71,10 +71,12 @@ from trt_common.node_params import spin
 rclpy.init()
 node = Node('spun')
 got = []
-node.create_subscription(String, '/trt/test_spin', lambda m: got.append(m.data), 100)
+sub = node.create_subscription(String, '/trt/test_spin', lambda m: got.append(m.data), 100)
 
 def count(request, response):
-    response.success, response.message = True, str(len(got))
+    # messages heard, and the publishers this subscription has matched
+    response.success = True
+    response.message = f'{len(got)} {sub.get_publisher_count()}'
     return response
 
 node.create_service(Trigger, '~/count', count)
@@ -84,6 +86,17 @@ try:
 except KeyboardInterrupt:
     pass
 """
+
+
+def _ask(ex, client):
+    """The spun node's ``(messages heard, publishers matched)``."""
+    from graphtest import spin_until
+    from std_srvs.srv import Trigger
+
+    future = client.call_async(Trigger.Request())
+    assert spin_until(ex, future.done, timeout_s=5), 'service request not answered'
+    heard, publishers = future.result().message.split()
+    return int(heard), int(publishers)
 
 
 @pytest.mark.ros
@@ -114,16 +127,15 @@ def test_spin_takes_messages_and_requests_from_another_process(ros_env):
         client = node.create_client(Trigger, '/spun/count')
         assert spin_until(ex, lambda: pub.get_subscription_count() > 0
                           and client.service_is_ready(), timeout_s=20)
-        time.sleep(0.5)                      # the publisher's match seen from both sides
+        assert spin_until(ex, lambda: _ask(ex, client)[1] > 0, timeout_s=20), \
+            'the other process never matched the publisher'
         for i in range(25):
             pub.publish(String(data=str(i)))
         counts = []
         deadline = time.monotonic() + 20
-        while time.monotonic() < deadline and counts[-1:] != ['25']:
-            future = client.call_async(Trigger.Request())
-            assert spin_until(ex, future.done, timeout_s=5), 'service request not answered'
-            counts.append(future.result().message)
-        assert counts[-1] == '25', counts
+        while time.monotonic() < deadline and counts[-1:] != [25]:
+            counts.append(_ask(ex, client)[0])
+        assert counts[-1] == 25, counts
     finally:
         _stop(proc)
         ex.shutdown()

@@ -253,3 +253,36 @@ def test_no_estimation_error_without_truth_or_velocity(tmp_path):
     est = metrics.summarize(bagio.read_bag(tmp_path / 'b'))['estimation']
     assert est['attitude_error_deg']['roll']['max'] == 0.0
     assert 'velocity_error_m_s' not in est                    # no velocity estimate in it
+
+
+def _part(series, sl):
+    """The messages ``sl`` of a bagio.Series, as a chunk of the stream."""
+    import dataclasses
+
+    return dataclasses.replace(series, t=series.t[sl], log_t=series.log_t[sl],
+                               fields={k: v[sl] for k, v in series.fields.items()})
+
+
+@pytest.mark.parametrize('seed', range(4))
+def test_streamed_estimation_error_equals_the_whole_bag(tmp_path, seed):
+    """Truth and estimate chunks in any interleaving (one stream ahead, or used up) give the
+    numbers of the whole bag."""
+    write_bag(tmp_path / 'bag', duration=2.0, attitude_error=(0.01, -0.02, 0.005),
+              velocity_error=(0.1, 0.0, -0.05), invalid_every=7)
+    series = bagio.read_bag(tmp_path / 'bag')
+    gt, att = series[bagio.GROUND_TRUTH], series['/trt/attitude']
+    whole = metrics.estimation_metrics(series)
+    rng = np.random.default_rng(seed)
+    acc = metrics.EstimationMetrics()
+    parts = [('t', p) for p in _chunks(len(gt), rng)] + [('e', p) for p in _chunks(len(att),
+                                                                                rng)]
+    order = rng.permutation(len(parts)) if seed else range(len(parts))   # seed 0: truth first
+    done = {'t': 0, 'e': 0}
+    queues = {'t': [p for k, p in parts if k == 't'], 'e': [p for k, p in parts if k == 'e']}
+    for i in order:
+        kind = parts[i][0]
+        sl = queues[kind][done[kind]]           # each stream's chunks stay in bag order
+        done[kind] += 1
+        (acc.add_truth if kind == 't' else acc.add_estimate)(
+            _part(gt if kind == 't' else att, sl))
+    _same(whole, acc.result())

@@ -891,6 +891,8 @@ class EstimationMetrics:
         if self._truth is None or self._est is None:
             return
         (tn, te, tv), (en, ee, ev, valid) = self._truth, self._est
+        if not len(tn) or not len(en):
+            return
         _, ig, ia = np.intersect1d(tn, en, return_indices=True)
         if len(ig):
             self._take(tn[ig], te[ig], tv[ig], ee[ia], ev[ia], valid[ia])

@@ -70,6 +70,7 @@ def make_outputs(bag_dir, out_dir, scenario=None, title=''):
             bounded.add(chunk)
             if chunk.topic == bagio.GROUND_TRUTH:
                 error.add_truth(chunk)
+                flight.add_truth(chunk)
                 if source == 'ground_truth':
                     rows(resampler.add(chunk))
             elif chunk.topic == SETPOINT:
