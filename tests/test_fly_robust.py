@@ -416,17 +416,24 @@ def test_the_start_up_failsafe_is_reported_as_such_and_a_clean_run_is_complete(d
     """Every flight starts in failsafe (calibration): said with its duration, not a warning."""
     from trt_bringup.fly_cli import render_table
 
+    from trt_control.thrust_drag_ekf import ekf_config_from
+
     summary = fly_mod.fly('hover', out_dir=tmp_path / 'run', duration=2.0)
     c = summary['metrics']['controller']
-    assert c['startup'] == {'duration_s': pytest.approx(0.33, abs=0.01), 'modes': ['failsafe'],
-                            'ended': True, 'stale_periods': c['startup']['stale_periods']}
+    # The EKF calibrates on calibrate_samples IMU samples (one per control period, 300 Hz);
+    # the controller is in failsafe until its first valid estimate, one period before.
+    startup = (ekf_config_from().calibrate_samples - 1) / 300
+    assert c['startup'] == {'duration_s': pytest.approx(startup, abs=0.01),
+                            'modes': ['failsafe'], 'ended': True,
+                            'stale_periods': c['startup']['stale_periods']}
     assert c['failsafe_episodes'][0]['phase'] == 'start-up'
-    assert c['failsafe_episodes'][0]['end_s'] == pytest.approx(0.33, abs=0.01)
-    assert c['failsafe_s'] == pytest.approx(0.33, abs=0.01)      # the start counts in all
+    assert c['failsafe_episodes'][0]['end_s'] == pytest.approx(startup, abs=0.01)
+    assert c['failsafe_s'] == pytest.approx(startup, abs=0.01)    # the start counts in all
     assert c['in_flight']['failsafe_s'] == 0.0 and c['failsafe_entries_t_s'] == []
     assert summary['complete'] and summary['warnings'] == []
     assert summary['checks'] == checks_mod.thresholds()
-    assert 'start-up 0.33 s in failsafe (until the first attitude)' in render_table(summary)
+    assert f'start-up {startup:.2f} s in failsafe (until the first attitude)' in render_table(
+        summary)
 
 
 @pytest.mark.ros
