@@ -103,7 +103,7 @@ static void sim_uart_no_stdio(avr_t *avr)
  * host instructions per AVR cycle (callgrind), against about 100 without it. Firmware-visible
  * behaviour is unchanged: only an enabled level-mode INTn would behave like a falling edge.
  * simavr's reset turns the polling back on, so a harness calls this again after one. trt_hil
- * uses it (it paces the MCU by the plant); trt_simavr does not (see firmware/README.md). */
+ * uses it (it paces the MCU by the plant); trt_simavr does not (see docs/FIRMWARE.md). */
 static inline void sim_no_level_poll(avr_t *avr)
 {
     for (uint8_t i = 0; i < EXTINT_COUNT; i++)

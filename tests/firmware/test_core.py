@@ -1,7 +1,7 @@
 """Host tests of the firmware core (firmware/src/core) through ctypes.
 
 Reference implementations below are straightforward float64 re-implementations of the equations
-documented in firmware/README.md (eq. 2.2, eq. 2.3, QuatCalc filter, LQR law with anti-windup).
+documented in docs/FIRMWARE.md (eq. 2.2, eq. 2.3, QuatCalc filter, LQR law with anti-windup).
 """
 import math
 
@@ -65,7 +65,7 @@ def euler(q):
 
 
 class RefFilter:
-    """float64 re-implementation of firmware/src/core/att.c (README 'Attitude filter')."""
+    """float64 re-implementation of firmware/src/core/att.c (docs/FIRMWARE.md, Attitude filter)."""
 
     def __init__(self, dt, k, n, g, gyro_range, acc_range):
         self.dt, self.k, self.n, self.g = dt, k, n, g
@@ -160,7 +160,7 @@ def test_filter_drops_invalid_samples(core):
 
 # ---- LQR ------------------------------------------------------------------------------
 class RefLqr:
-    """float64 re-implementation of firmware/src/core/lqr.c (README 'Control law')."""
+    """float64 re-implementation of firmware/src/core/lqr.c (docs/FIRMWARE.md, Control law)."""
 
     def __init__(self, cfg):
         self.K = np.array(cfg.K[:], float).reshape(6, 9)

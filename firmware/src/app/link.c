@@ -1,4 +1,4 @@
-/* link.c - MAVLink 2 messages of the flight controller (see firmware/README.md, "Links" and
+/* link.c - MAVLink 2 messages of the flight controller (see docs/FIRMWARE.md, "Links", and
  * docs/GROUND_STATION.md for what a ground station gets). */
 #include "link.h"
 

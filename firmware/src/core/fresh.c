@@ -1,5 +1,5 @@
 /*
- * fresh.c - the freshness rule of sensor samples (trt_core.h; firmware/README.md "Sensor
+ * fresh.c - the freshness rule of sensor samples (trt_core.h; docs/FIRMWARE.md "Sensor
  * samples"): the same rule as trt_common.freshness of the nodes, in integers. The board's clock
  * for a stream stamped by the host (HIL_SENSOR.time_usec) is the last used sample's stamp plus
  * one period per loop since; a stamp up to one period and a half past it is taken.

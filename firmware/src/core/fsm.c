@@ -1,5 +1,5 @@
 /*
- * fsm.c - arming and failsafe state machine (documented in firmware/README.md).
+ * fsm.c - arming and failsafe state machine (documented in docs/FIRMWARE.md).
  *
  *   DISARMED --(arm command or stick gesture, RC fresh, estimator ready, throttle low,
  *               sensor samples valid and fresh: trt_fsm_arm_blockers() == 0)--> ARMED

@@ -1,7 +1,7 @@
 """ROS message <-> MAVLink dataclass conversions of the bridge (pure functions, no node, no I/O).
 
 The MAVLink side is :mod:`trt_bridge.codec`'s dataclasses; the ROS side trt_msgs, sensor_msgs and
-std_msgs.  Frames and signs as docs/CONVENTIONS.md and firmware/README.md:
+std_msgs.  Frames and signs as docs/CONVENTIONS.md and docs/FIRMWARE.md:
 
 - ATTITUDE is MAVLink's: ZYX Euler angles of the FRD -> NED rotation and FRD body rates; they
   go to ``trt_msgs/Attitude`` as the thesis Euler angles ``C_b^n = Rx(phi) Ry(theta) Rz(psi)``

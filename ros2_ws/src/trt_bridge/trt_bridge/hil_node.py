@@ -5,9 +5,9 @@ Sits where a pilot's radio sits. Subscribes ``/trt/setpoint`` (the scripted pilo
 the bridge (``forward: rc``) sends as RC_CHANNELS_OVERRIDE. The pulses are the exact inverse of
 the firmware's linear ``trt_sp_from_rc`` with the FC's own ``RC_GAIN_*`` parameters
 (``trt_bridge.conversions.rc_override_from_setpoint``; the firmware applies no deadband or expo,
-so trt_control's shaped RC cannot be used, firmware/README "Setpoints").
+so trt_control's shaped RC cannot be used, docs/FIRMWARE.md "Setpoints").
 
-Start-up sequence (sim time, during the plant's ``hold_s``; firmware/README "Arming"):
+Start-up sequence (sim time, during the plant's ``hold_s``; docs/FIRMWARE.md "Arming"):
 throttle closed and sticks centred until ``throttle_up_s``; from ``arm_at_s`` (after the
 firmware's 100-sample gyro calibration, 0.33 s) MAV_CMD_COMPONENT_ARM_DISARM(1) is sent every
 0.1 s of sim time until an HIL answer reports SAFETY_ARMED (the firmware arms only with RC fresh,
