@@ -177,12 +177,12 @@ def test_firmware_readme_has_one_cycle_budget():
 
 
 def test_trt_parser_imports_nothing_heavy():
-    """Building ``trt``'s parser imports neither ROS nor numba, matplotlib or python-control.
+    """Building ``trt``'s parser imports neither ROS nor numba, SciPy, matplotlib or control.
 
     docs/CONVENTIONS.md ("Lazy imports"): ``trt --help`` and ``trt model`` stay fast.
     """
     code = ('import sys\nfrom trt_bringup.cli import build_parser\nbuild_parser()\n'
-            "print(sorted(m for m in ('rclpy', 'numba', 'matplotlib', 'control') "
+            "print(sorted(m for m in ('rclpy', 'numba', 'scipy', 'matplotlib', 'control') "
             'if m in sys.modules))')
     proc = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,
                           timeout=120)
