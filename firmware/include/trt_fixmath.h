@@ -5,7 +5,7 @@
  * mul, AVR201 style, ~20 cycles) instead of libgcc's __mulhisi3 / __mulsi3 calls (~60-120
  * cycles), and variable shifts move whole bytes first. Every helper returns exactly what the C
  * expression in its comment returns (the host build uses that expression), so results are
- * bit-identical between the AVR, the host libraries and the earlier code.
+ * bit-identical between the AVR and the host libraries.
  */
 #ifndef TRT_FIXMATH_H
 #define TRT_FIXMATH_H
