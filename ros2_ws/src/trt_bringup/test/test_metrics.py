@@ -265,8 +265,10 @@ def _part(series, sl):
 
 @pytest.mark.parametrize('seed', range(4))
 def test_streamed_estimation_error_equals_the_whole_bag(tmp_path, seed):
-    """Truth and estimate chunks in any interleaving (one stream ahead, or used up) give the
-    numbers of the whole bag."""
+    """Truth and estimate chunks in any interleaving give the numbers of the whole bag.
+
+    One stream may be ahead of the other, or used up.
+    """
     write_bag(tmp_path / 'bag', duration=2.0, attitude_error=(0.01, -0.02, 0.005),
               velocity_error=(0.1, 0.0, -0.05), invalid_every=7)
     series = bagio.read_bag(tmp_path / 'bag')
