@@ -114,16 +114,17 @@ def test_lockstep_holds_until_a_command_arrives():
 
 def test_lockstep_resend_is_timed_from_the_last_publish():
     """Resend ticks that queued up back to back do not resend a period just published."""
-    import time
+    wall = [100.0]
     with ros_context() as ctx:
-        plant = _plant(ctx, lockstep_resend_s=0.2)
+        plant = PlantNode(context=ctx, wall_clock=lambda: wall[0],
+                          parameter_overrides=[Parameter('lockstep_resend_s', value=0.2)])
         log = _publish_log(plant)
         plant.resume()                                   # period 0 out
         n = len(log)
         for _ in range(3):
             plant._resend()                              # (ticks that waited in a queue)
         assert len(log) == n
-        time.sleep(0.21)
+        wall[0] += 0.21
         plant._resend()
         assert len(log) == 2 * n and log[n:] == log[:n]  # the same period again
         plant._resend()

@@ -109,7 +109,8 @@ def plant_from_parameters(values):
 class PlantNode(Node):
     """ROS shell around ``PlantCore`` and ``PlantSchedule``: unpack, call, publish."""
 
-    def __init__(self, name='plant', **kwargs):
+    def __init__(self, name='plant', wall_clock=None, **kwargs):
+        """``wall_clock``: ``f() -> s`` for the lockstep resend and the start hold (tests)."""
         super().__init__(name, **kwargs)
         defaults = load_defaults(CONFIG_DIR / 'plant.yaml', 'plant')
         self.values = declare_all(self, PARAM_SPECS, defaults, read_only=True)
@@ -135,7 +136,8 @@ class PlantNode(Node):
             self.core, self.lockstep, self._period_outputs,
             paused=bool(self.values['start_paused']),
             realtime_first=tuple(self.values['realtime_first']), resend_s=resend_s,
-            start_timeout_s=float(self.values['start_timeout_s']), gate=gate)
+            start_timeout_s=float(self.values['start_timeout_s']), gate=gate,
+            **({'clock': wall_clock} if wall_clock is not None else {}))
         if self.lockstep:
             # checked twice per resend interval: a resend comes 1 to 1.5 intervals after
             self.create_timer(resend_s / 2, lambda: self._send(self.schedule.resend()))
