@@ -48,4 +48,6 @@ def load_bench(ros_env, monkeypatch):
 def pytest_terminal_summary(terminalreporter):
     """Say how many DDS domains the run used: past 133 they repeat (see ``domains``)."""
     if next_domain.issued:
-        terminalreporter.write_line(f'DDS domains used: {next_domain.issued} of 133')
+        shared = (f'; {next_domain.shared} shared with other runs holding every other one'
+                  if next_domain.shared else '')
+        terminalreporter.write_line(f'DDS domains used: {next_domain.issued} of 133{shared}')
