@@ -415,7 +415,6 @@ def test_the_start_up_failsafe_is_reported_as_such_and_a_clean_run_is_complete(d
                                                                                tmp_path):
     """Every flight starts in failsafe (calibration): said with its duration, not a warning."""
     from trt_bringup.fly_cli import render_table
-
     from trt_control.thrust_drag_ekf import ekf_config_from
 
     summary = fly_mod.fly('hover', out_dir=tmp_path / 'run', duration=2.0)
