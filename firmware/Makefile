@@ -7,21 +7,28 @@
 #   make all-targets / clean
 # Options: LQR=fixed|float (AVR control law arithmetic, default fixed), TEST_HOOKS=0|1 (1: the
 #          MAV_CMD_USER_1 watchdog-stall hook, for test images only; tests build it in their own
-#          B directory), GAINS_CMD (default `trt lqr --emit-c`), PYTHON, FW_VERSION.
+#          B directory), EST=ekf|comp (estimator: the steady-state EKF, the default with
+#          LQR=fixed, or the complementary filter, the only one with LQR=float), GAINS_CMD
+#          (default `trt lqr --emit-c`), EKF_CMD (default `trt ekf --emit-c`), PYTHON, FW_VERSION.
 MCU       ?= atmega2560
 F_CPU     ?= 16000000UL
 LQR       ?= fixed
+EST       ?= $(if $(filter fixed,$(LQR)),ekf,comp)
 TEST_HOOKS ?= 0
 FW_VERSION ?= 0.3.0
 B         ?= build
 ROOT      := $(abspath ..)
 PYTHON    ?= $(shell test -x $(ROOT)/.venv/bin/python && echo $(ROOT)/.venv/bin/python || echo python3)
 GAINS_CMD ?= trt lqr --emit-c
+EKF_CMD   ?= trt ekf --emit-c
 CONTROL_CFG := $(wildcard $(ROOT)/ros2_ws/src/trt_control/trt_control/config/*.yaml)
 # what the header is computed from: the vehicle model and the LQR design code
 GAINS_DEPS  := $(wildcard $(ROOT)/ros2_ws/src/trt_sim/trt_sim/config/vehicle.yaml \
                  $(ROOT)/ros2_ws/src/trt_control/trt_control/lqr.py \
                  $(ROOT)/ros2_ws/src/trt_control/trt_control/cli.py)
+# and the EKF's steady-state gain: its model (thrust_drag_ekf) and the design (steady_ekf)
+EKF_DEPS    := $(GAINS_DEPS) $(wildcard $(ROOT)/ros2_ws/src/trt_control/trt_control/steady_ekf.py \
+                 $(ROOT)/ros2_ws/src/trt_control/trt_control/thrust_drag_ekf.py)
 
 CORE_SRC  := $(wildcard src/core/*.c)
 APP_SRC   := $(wildcard src/app/*.c) hal/avr/hal_avr.c
@@ -32,6 +39,12 @@ AVR_FLAGS := -mmcu=$(MCU) -DF_CPU=$(F_CPU) -Os -Wall -Wextra -ffunction-sections
              -fdata-sections -Iinclude -Ihal -I$(B) -I$(B)/mavlink -Isrc/app
 ifeq ($(LQR),fixed)
 AVR_FLAGS += -DTRT_LQR_FIXED
+endif
+ifeq ($(EST),ekf)
+ifneq ($(LQR),fixed)
+$(error EST=ekf needs LQR=fixed (the EKF runs on the fixed build's integer attitude))
+endif
+AVR_FLAGS += -DTRT_EST_EKF
 endif
 ifeq ($(TEST_HOOKS),1)
 AVR_FLAGS += -DTRT_TEST_HOOKS
@@ -64,6 +77,14 @@ $(B)/trt_gains.h: $(CONTROL_CFG) $(GAINS_DEPS) | $(B)
 	@echo "gains: $(GAINS_CMD) $@"
 	@$(GAINS_CMD) $@ >/dev/null
 
+# `trt ekf --emit-c PATH`: the EKF's steady-state gain at hover and the model it assumes
+$(B)/trt_ekf.h: $(CONTROL_CFG) $(EKF_DEPS) | $(B)
+	@command -v $(firstword $(EKF_CMD)) >/dev/null 2>&1 || { \
+	    echo "firmware: '$(firstword $(EKF_CMD))' not found; the EKF header comes from" \
+	         "'$(EKF_CMD)' (run scripts/setup, then: source scripts/env.sh)" >&2; exit 1; }
+	@echo "ekf: $(EKF_CMD) $@"
+	@$(EKF_CMD) $@ >/dev/null
+
 MAVLINK_XML = $(shell $(PYTHON) -c "import os, pymavlink; d = os.path.dirname(pymavlink.__file__); \
   c = [os.path.join(d, p, 'common.xml') for p in ('message_definitions/v1.0', 'dialects/v20')]; \
   print(next(p for p in c if os.path.exists(p)))")
@@ -73,7 +94,7 @@ $(MAVLINK_H): | $(B)
 	    $(MAVLINK_XML) >/dev/null
 
 $(B)/fw_config.txt: Makefile | $(B)
-	@printf 'LQR=%s\nTEST_HOOKS=%s\nFW_VERSION=%s\n' $(LQR) $(TEST_HOOKS) $(FW_VERSION) > $@
+	@printf 'LQR=%s\nEST=%s\nTEST_HOOKS=%s\nFW_VERSION=%s\n' $(LQR) $(EST) $(TEST_HOOKS) $(FW_VERSION) > $@
 
 # the build's version for AUTOPILOT_VERSION: FW_VERSION (major.minor.patch, a development
 # release) and the first 16 hex digits of the git commit (zeros outside a git checkout), sent as
@@ -93,11 +114,11 @@ $(B)/trt_version.h: FORCE | $(B)
 	cmp -s $@.tmp $@ && rm -f $@.tmp || mv $@.tmp $@
 
 # ---- AVR ------------------------------------------------------------------------------------
-$(B)/avr/core_%.o: src/core/%.c include/*.h $(B)/trt_gains.h Makefile | $(B)/avr
+$(B)/avr/core_%.o: src/core/%.c include/*.h $(B)/trt_gains.h $(B)/trt_ekf.h Makefile | $(B)/avr
 	$(AVR_CC) -std=c11 $(AVR_FLAGS) -c $< -o $@
 $(B)/avr/core_asm_%.o: src/core/avr/%.S Makefile | $(B)/avr
 	$(AVR_CC) $(AVR_FLAGS) -c $< -o $@
-$(B)/avr/%.o: src/app/%.c include/*.h hal/*.h src/app/*.h $(B)/trt_gains.h $(B)/trt_version.h $(MAVLINK_H) Makefile | $(B)/avr
+$(B)/avr/%.o: src/app/%.c include/*.h hal/*.h src/app/*.h $(B)/trt_gains.h $(B)/trt_ekf.h $(B)/trt_version.h $(MAVLINK_H) Makefile | $(B)/avr
 	$(AVR_CC) -std=gnu11 $(AVR_FLAGS) -Wno-address-of-packed-member -c $< -o $@
 $(B)/avr/hal_avr.o: hal/avr/hal_avr.c hal/*.h Makefile | $(B)/avr
 	$(AVR_CC) -std=gnu11 $(AVR_FLAGS) -c $< -o $@
@@ -114,11 +135,13 @@ size: $(B)/trt_fc.elf
 	  fl, 100.0 * fl / 262144, ram, 100.0 * ram / 8192 }'
 
 # ---- host -----------------------------------------------------------------------------------
-host: $(B)/host/libtrt_core.so $(B)/host/libtrt_core_fixed.so
-$(B)/host/libtrt_core.so: $(CORE_SRC) $(HOST_HAL) include/*.h hal/*.h $(B)/trt_gains.h | $(B)/host
+host: $(B)/host/libtrt_core.so $(B)/host/libtrt_core_fixed.so $(B)/host/libtrt_core_ekf.so
+$(B)/host/libtrt_core.so: $(CORE_SRC) $(HOST_HAL) include/*.h hal/*.h $(B)/trt_gains.h $(B)/trt_ekf.h | $(B)/host
 	gcc $(HOST_CFLAGS) -shared $(CORE_SRC) $(HOST_HAL) -lm -o $@
-$(B)/host/libtrt_core_fixed.so: $(CORE_SRC) $(HOST_HAL) include/*.h hal/*.h $(B)/trt_gains.h | $(B)/host
+$(B)/host/libtrt_core_fixed.so: $(CORE_SRC) $(HOST_HAL) include/*.h hal/*.h $(B)/trt_gains.h $(B)/trt_ekf.h | $(B)/host
 	gcc $(HOST_CFLAGS) -DTRT_LQR_FIXED -shared $(CORE_SRC) $(HOST_HAL) -lm -o $@
+$(B)/host/libtrt_core_ekf.so: $(CORE_SRC) $(HOST_HAL) include/*.h hal/*.h $(B)/trt_gains.h $(B)/trt_ekf.h | $(B)/host
+	gcc $(HOST_CFLAGS) -DTRT_LQR_FIXED -DTRT_EST_EKF -shared $(CORE_SRC) $(HOST_HAL) -lm -o $@
 
 # ---- simavr harness ---------------------------------------------------------------------------
 sim: $(B)/sim/trt_simavr
@@ -133,7 +156,7 @@ $(B)/sim/trt_hil: sim/trt_hil.c sim/sim_uart.h | $(B)/sim
 # the host HAL, whose UARTs are byte queues (hal/host/hal_host.c), pgmspace from hal/host/avr
 linkhost: $(B)/host/liblink.so
 $(B)/host/liblink.so: src/app/link.c src/app/link.h sim/link_host.c $(CORE_SRC) $(HOST_HAL) \
-                      include/*.h hal/*.h $(B)/trt_gains.h $(B)/trt_version.h $(MAVLINK_H) | $(B)/host
+                      include/*.h hal/*.h $(B)/trt_gains.h $(B)/trt_ekf.h $(B)/trt_version.h $(MAVLINK_H) | $(B)/host
 	gcc $(HOST_CFLAGS) -std=gnu11 -DTRT_LQR_FIXED -DF_CPU=$(F_CPU) -Ihal/host -Isrc/app \
 	    -I$(B)/mavlink -Wno-address-of-packed-member -Wno-stringop-truncation -shared \
 	    src/app/link.c sim/link_host.c $(CORE_SRC) $(HOST_HAL) -lm -o $@
@@ -150,5 +173,5 @@ $(B)/bench.elf: bench/bench.c $(CORE_OBJ)
 lawcheck: $(B)/lawcheck.elf $(B)/host/lawcheck
 $(B)/lawcheck.elf: bench/lawcheck.c $(CORE_OBJ)
 	$(AVR_CC) -std=gnu11 $(AVR_FLAGS) $^ $(AVR_LDFLAGS) -Wl,-u,vfprintf -lprintf_min -o $@
-$(B)/host/lawcheck: bench/lawcheck.c $(CORE_SRC) $(HOST_HAL) include/*.h hal/*.h $(B)/trt_gains.h | $(B)/host
+$(B)/host/lawcheck: bench/lawcheck.c $(CORE_SRC) $(HOST_HAL) include/*.h hal/*.h $(B)/trt_gains.h $(B)/trt_ekf.h | $(B)/host
 	gcc $(HOST_CFLAGS) -DTRT_LQR_FIXED bench/lawcheck.c $(CORE_SRC) $(HOST_HAL) -lm -o $@

@@ -64,6 +64,8 @@ int main(void)
     trt_fc_control(&fc, &in, &out);
     in.arm_cmd = 0;
     in.rc_us[2] = 1833;
+    trt_fc_control(&fc, &in, &out); /* hover outputs: the EKF's command (airborne) */
+    trt_fc_sent(&fc, &out);
     rep("state", out.state);
     mx = 0;
     for (k = 0; k < 64; k++) {
@@ -81,6 +83,20 @@ int main(void)
             mx = c;
     }
     rep("fc_estimate_max", mx);
+#ifdef TRT_EST_EKF
+    T0();
+    (void)trt_ekf_update(&fc.ekf, &fc.att, in.gyro, in.acc);
+    c = T1();
+    rep("ekf_update", c);
+    rep("ekf_airborne", fc.ekf.airborne);
+    {
+        int32_t t[3] = {1000, -2000, 500};
+        T0();
+        trt_att_step_q(&fc.att, t);
+        c = T1();
+        rep("att_step_q", c);
+    }
+#endif
     mx = 0;
     for (k = 0; k < 64; k++) {
         in.rc_new = 1;

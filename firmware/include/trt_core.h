@@ -137,6 +137,62 @@ float trt_att_yaw_q(const trt_att_t *f);
  * trt_att_tilt_q and trt_att_yaw_q); float build: trt_atan2_fast / trt_asin_fast. */
 void trt_att_mavlink(const trt_att_t *f, float rpy[3]);
 
+/* Shared with the EKF (ekf.c): the sample rule (1: finite and within the ranges), round(v 2^fb)
+ * from the float bits (saturated, NaN 0), and in the fixed build the integer q step (t the
+ * half rotation vector in Q32, then the products) and the products of q. */
+int trt_att_sample_ok(const trt_att_t *f, const float w[3], const float a[3]);
+int32_t trt_f2q(float v, uint8_t fb);
+void trt_att_step_q(trt_att_t *f, const int32_t t[3]);
+void trt_att_products_q(trt_att_t *f);
+
+/* ---- the thrust-drag EKF with its steady-state gain at hover (ekf.c; build/trt_ekf.h from
+ * `trt ekf --emit-c`, trt_control/steady_ekf.py; docs/ESTIMATOR.md "The firmware's filter") --
+ * The fixed build's estimator (EST=ekf, the default with LQR=fixed). The attitude is the
+ * trt_att_t's (q in Q30, its integer step, calibration sums, bias, rates); this struct holds the
+ * rest. Integer formats: velocity Q26 m/s (world x, y), gyro bias Q32 rad/s (|b| < 0.5),
+ * rates Q24 rad/s, specific force Q22 m/s^2, actuator thrust Q28 N and tilt Q30 rad, the
+ * command Q16 (the law's uq). att.bias keeps the calibration's bias (float). The attitude and
+ * the actuator model run every sample, the velocity and the specific-force update at a third of
+ * the rate, one part per sample (ekf.c). */
+#define TRT_EKF_NSTATE 6 /* dth_x dth_y dv_x dv_y db_x db_y */
+typedef struct {
+    int32_t kq[TRT_EKF_NSTATE];    /* per-axis gains: dth_x/2 (r_y), dth_y/2 (r_x) Q34,
+                                    * dv_x (r_x), dv_y (r_y) Q28, db_x (r_y), db_y (r_x) Q34 */
+    int32_t v[2];                  /* world velocity x, y (Q26 m/s) */
+    int32_t bg[3];                 /* gyro bias (Q32 rad/s; z from the calibration) */
+    int32_t wq[3];                 /* bias-corrected rates of the last sample (Q24 rad/s) */
+    int32_t ba[3];                 /* accelerometer bias (Q22 m/s^2, the calibration's) */
+    int32_t as[3];                 /* specific force summed since the last velocity step (Q22) */
+    int32_t f[3];                  /* actuator model: thrust (Q28 N) */
+    int32_t a[3];                  /* actuator model: tilt (Q30 rad) */
+    int32_t cmd[6];                /* the command sent (the law's last uq, Q16 N / rad) */
+    int32_t ht[2];                 /* the rotors' body x, y specific force (Q22 m/s^2) */
+    int32_t gd;                    /* drag factor -c kf sum F (Q29 1/s) */
+    int32_t r[2];                  /* innovation x, y (Q30 m/s^2), applied in phase 1 */
+    int32_t alpha;                 /* motor lag 1 - exp(-dt / tau) (Q32) */
+    int32_t step;                  /* servo slew per sample (Q30 rad) */
+    int32_t tilt;                  /* tilt limit (Q16 rad) */
+    int32_t fmax;                  /* thrust limit (Q16 N) */
+    int32_t kf;                    /* thrust_scale / mass (Q28 1/kg) */
+    int32_t ck;                    /* drag coefficient * kf (Q35) */
+    int32_t ground;                /* sum F_i below which on the ground (Q26 N) */
+    int32_t gate[2];               /* innovation gate x, y (Q22 m/s^2) */
+    int32_t dtq;                   /* IMU period (Q39 s) */
+    int32_t hdtq;                  /* half the IMU period (Q40 s) */
+    int32_t q0i[4];                /* attitude at rest (the calibration's, Q30) */
+    float gb[3];                   /* gravity in the body at rest, C0^T [0, 0, g] (m/s^2) */
+    float inv_ncal;                /* 1 / calibration samples */
+    uint16_t gated;                /* innovations rejected by the gate */
+    uint8_t airborne;              /* the thrust model says airborne (phase 2) */
+    uint8_t have_r;                /* an innovation to apply (phase 0 -> 1) */
+    uint8_t phase;                 /* 0 velocity + innovation, 1 correction, 2 thrust model */
+} trt_ekf_t;
+
+void trt_ekf_init(trt_ekf_t *e, const trt_cfg_t *cfg);
+/* one IMU sample through the filter (calibration first, as trt_att_update); the same returns */
+int trt_ekf_update(trt_ekf_t *e, trt_att_t *f, const float gyro[3], const float acc[3]);
+void trt_ekf_command(trt_ekf_t *e, const int32_t uq[6]); /* the outputs just sent */
+
 /* ---- setpoint ---------------------------------------------------------------------------------*/
 typedef struct {
     float roll;     /* rad (SP_x) */
@@ -317,6 +373,7 @@ typedef struct {
     float a2;
     uint8_t prev_state;
     uint8_t yaw_stale;    /* euler[2] (psi, not used by the law) not yet computed for att.q */
+    trt_ekf_t ekf;        /* EST=ekf: the estimator besides att (always present: one layout) */
 } trt_fc_t;
 
 void trt_fc_init(trt_fc_t *fc, const trt_cfg_t *cfg); /* cfg NULL: defaults */
@@ -324,7 +381,11 @@ void trt_fc_init(trt_fc_t *fc, const trt_cfg_t *cfg); /* cfg NULL: defaults */
  * and everything after it keep their state), 1 if there was none (in->imu_new == 0) */
 int trt_fc_estimate(trt_fc_t *fc, const trt_fc_in_t *in);
 void trt_fc_control(trt_fc_t *fc, const trt_fc_in_t *in, trt_fc_out_t *out);
-void trt_fc_step(trt_fc_t *fc, const trt_fc_in_t *in, trt_fc_out_t *out); /* + out_float */
+/* the outputs of trt_fc_control are the ones sent: the EKF's actuator model takes them as its
+ * command (EST=ekf; nothing otherwise). The loop calls it after trt_fc_control, outside the
+ * control stage; trt_fc_tick does it itself when it sets the outputs. */
+void trt_fc_sent(trt_fc_t *fc, const trt_fc_out_t *out);
+void trt_fc_step(trt_fc_t *fc, const trt_fc_in_t *in, trt_fc_out_t *out); /* + sent, out_float */
 /* state machine only (no estimator, no law): the loop calls this when it has no valid sensor
  * sample, so the failsafe and the RC timeout go on. The outputs are kept, except in FAILSAFE
  * with the sensors lost: there is no attitude to control, so the outputs go open loop to the

@@ -90,6 +90,16 @@ static inline __attribute__((always_inline)) int32_t trt_mul16u(int32_t a, uint1
     return hi + (int32_t)(lo >> 16);
 }
 
+/* (a b) >> 32 from three 16x16 hardware products: ah bh + (ah bl) >> 16 + (al bh) >> 16
+ * (al bl and the carries of the two floors are dropped: within -3..0 LSB of floor(a b 2^-32);
+ * the same integer operations on the host). The attitude filter's (att.c) and the EKF's. */
+static inline __attribute__((always_inline)) int32_t trt_mulq(int32_t a, int32_t b)
+{
+    int16_t ah = (int16_t)(a >> 16), bh = (int16_t)(b >> 16);
+    return trt_mac16(trt_mulsu16((uint16_t)b, ah) >> 16, ah, bh) +
+           (trt_mulsu16((uint16_t)a, bh) >> 16);
+}
+
 /* v >> 8 (arithmetic) as three byte moves and a sign byte. In C, gcc merges a byte shift
  * with the bit shifts that follow into one constant shift, which -Os emits as a bit loop. */
 static inline __attribute__((always_inline)) int32_t trt_asr8(int32_t v)

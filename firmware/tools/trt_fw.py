@@ -54,6 +54,21 @@ class Att(C.Structure):
                 ('qi', C.c_int32 * 4), ('pq', C.c_int32 * 5)]
 
 
+class Ekf(C.Structure):
+    """trt_ekf_t (the steady-state EKF's state and constants, ekf.c)."""
+
+    _fields_ = [('kq', C.c_int32 * 6), ('v', C.c_int32 * 2), ('bg', C.c_int32 * 3),
+                ('wq', C.c_int32 * 3), ('ba', C.c_int32 * 3), ('as_', C.c_int32 * 3),
+                ('f', C.c_int32 * 3), ('a', C.c_int32 * 3), ('cmd', C.c_int32 * 6),
+                ('ht', C.c_int32 * 2), ('gd', C.c_int32), ('r', C.c_int32 * 2),
+                ('alpha', C.c_int32), ('step', C.c_int32), ('tilt', C.c_int32),
+                ('fmax', C.c_int32), ('kf', C.c_int32), ('ck', C.c_int32),
+                ('ground', C.c_int32), ('gate', C.c_int32 * 2), ('dtq', C.c_int32),
+                ('hdtq', C.c_int32), ('q0i', C.c_int32 * 4), ('gb', C.c_float * 3),
+                ('inv_ncal', C.c_float), ('gated', C.c_uint16), ('airborne', C.c_uint8),
+                ('have_r', C.c_uint8), ('phase', C.c_uint8)]
+
+
 class Lqr(C.Structure):
     """trt_lqr_t."""
 
@@ -96,11 +111,31 @@ class Fresh(C.Structure):
                 ('age', C.c_uint16), ('have', C.c_uint8)]
 
 
-class Core:
-    """ctypes view of the host-built core library."""
+def read_fw_config(path=None):
+    """``build/fw_config.txt`` (the options the ELF was built with) as a dict."""
+    path = path or os.path.join(BUILD, 'fw_config.txt')
+    with open(path) as fh:
+        return dict(line.strip().split('=', 1) for line in fh if '=' in line)
 
-    def __init__(self, fixed=False):
-        name = 'libtrt_core_fixed.so' if fixed else 'libtrt_core.so'
+
+def core_for(built):
+    """The host core built like the ELF of ``built`` (:func:`read_fw_config`)."""
+    fixed = built.get('LQR') == 'fixed'
+    return Core(fixed=fixed, ekf=fixed and built.get('EST', 'comp') == 'ekf')
+
+
+class Core:
+    """ctypes view of the host-built core library.
+
+    ``fixed``: the integer build (libtrt_core_fixed.so); with ``ekf`` also the steady-state
+    EKF as the estimator (libtrt_core_ekf.so, the AVR default build).
+    """
+
+    def __init__(self, fixed=False, ekf=False):
+        if ekf and not fixed:
+            raise ValueError('the EKF build is a fixed-point build (fixed=True)')
+        name = ('libtrt_core_ekf.so' if ekf else 'libtrt_core_fixed.so' if fixed
+                else 'libtrt_core.so')
         path = os.path.join(BUILD, 'host', name)
         if not os.path.exists(path):
             raise FileNotFoundError(f'{path} missing: run make -C firmware host')
@@ -144,6 +179,12 @@ class Core:
             'trt_fresh_check': (C.c_uint8, [P(Fresh), C.c_uint64]),
             'trt_fresh_loop': (None, [P(Fresh), C.c_uint8, C.c_uint8, C.c_uint64]),
         }
+        if fixed:
+            sig.update({
+                'trt_ekf_init': (None, [P(Ekf), P(Cfg)]),
+                'trt_ekf_update': (C.c_int, [P(Ekf), P(Att), P(C.c_float), P(C.c_float)]),
+                'trt_ekf_command': (None, [P(Ekf), P(C.c_int32)]),
+            })
         for fn, (res, args) in sig.items():
             f = getattr(lib, fn)
             f.restype = res
@@ -367,6 +408,25 @@ def build_hooked():
     return os.path.join(HOOKS_BUILD, 'trt_fc.elf')
 
 
+def calibration_samples(elf=ELF):
+    """The at-rest samples the ELF calibrates over, from the headers of its build directory.
+
+    EST=ekf (``fw_config.txt``): ``TRT_EKF_CAL_SAMPLES`` of ``trt_ekf.h``; otherwise
+    ``TRT_GYRO_CAL_SAMPLES`` of ``trt_gains.h``.
+    """
+    d = os.path.dirname(os.path.abspath(elf))
+    cfg_path = os.path.join(d, 'fw_config.txt')
+    built = read_fw_config(cfg_path) if os.path.exists(cfg_path) else {}
+    name, header = (('TRT_EKF_CAL_SAMPLES', 'trt_ekf.h') if built.get('EST') == 'ekf'
+                    else ('TRT_GYRO_CAL_SAMPLES', 'trt_gains.h'))
+    with open(os.path.join(d, header)) as fh:
+        for line in fh:
+            parts = line.split()
+            if len(parts) >= 3 and parts[0] == '#define' and parts[1] == name:
+                return int(parts[2])
+    raise RuntimeError(f'{name} not found in {os.path.join(d, header)}')
+
+
 def measure_cycles(elf=ELF, steps=300, timeout=60.0):
     """Run `elf` in simavr in HIL lock-step, armed at hover with a moving IMU input.
 
@@ -385,13 +445,14 @@ def measure_cycles(elf=ELF, steps=300, timeout=60.0):
     with Sim(elf) as sim:
         sim.wait_type('HEARTBEAT', chan=0, timeout=timeout)
         level = ([0.0, 0.0, 0.0], [0.0, 0.0, 9.81])
-        for k in range(100):
+        n_cal = calibration_samples(elf)
+        for k in range(n_cal):
             if k % 6 == 0:
                 sim.rc_override(low)
             sim.hil_step(k, *level, timeout=timeout)
         sim.rc_override(low)
         sim.command(sim.m.MAV_CMD_COMPONENT_ARM_DISARM, 1.0)
-        sim.hil_step(100, *level, timeout=timeout)
+        sim.hil_step(n_cal, *level, timeout=timeout)
         armed_from = len(sim.log[0])
         for k in range(steps):
             t = k / 300.0
@@ -399,7 +460,7 @@ def measure_cycles(elf=ELF, steps=300, timeout=60.0):
                 sim.rc_override(hover)
             g = [0.3 * math.sin(2 * t), 0.2 * math.sin(3 * t), 0.1 * math.cos(t)]
             a = [0.5 * math.sin(t), -0.4 * math.cos(2 * t), 9.81]
-            msg = sim.hil_step(101 + k, g, a, timeout=timeout)
+            msg = sim.hil_step(n_cal + 1 + k, g, a, timeout=timeout)
         if int(msg.controls[6]) != 1:
             raise RuntimeError('firmware did not arm in HIL')
         got = set()

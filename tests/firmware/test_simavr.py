@@ -97,7 +97,7 @@ def motion(k):
 
 
 def test_hil_round_trip_matches_host_core(sim, built):
-    core = trt_fw.Core(fixed=built.get('LQR') == 'fixed')
+    core = trt_fw.core_for(built)
     cfg = core.cfg()
     n_cal = int(cfg.gyro_cal_samples)
     sim.wait_type('HEARTBEAT', chan=0)
@@ -125,7 +125,7 @@ def test_hil_round_trip_matches_host_core(sim, built):
 
 
 def test_rc_loss_failsafe_in_simavr(sim, built):
-    core = trt_fw.Core(fixed=built.get('LQR') == 'fixed')
+    core = trt_fw.core_for(built)
     cfg = core.cfg()
     n_cal = int(cfg.gyro_cal_samples)
     timeout = int(cfg.fs_rc_timeout_s * cfg.loop_hz)
@@ -164,7 +164,7 @@ def test_hil_frame_timeout_failsafe_and_resend_cached(sim, built):
     (gyro and accelerometer unhealthy, errors_count2 = failsafe cause 2, sensors lost),
     STATUSTEXT and the next HIL answer.
     """
-    core = trt_fw.Core(fixed=built.get('LQR') == 'fixed')
+    core = trt_fw.core_for(built)
     fc, steps, fw = armed_twin(sim, core, core.cfg(), moving=60)
     level = ([0.0, 0.0, 0.0], [0.0, 0.0, 9.81])
     t_last = 1000 + (len(steps) - 1) * 3333
@@ -252,7 +252,7 @@ def test_invalid_hil_samples_are_rejected_and_a_nan_stream_fails_safe(sim, built
     FAILSAFE within the 0.5 s timeout (LAND, SYS_STATUS, STATUSTEXT), and it comes back ARMED
     only after 1 s of valid samples and RC.
     """
-    core = trt_fw.Core(fixed=built.get('LQR') == 'fixed')
+    core = trt_fw.core_for(built)
     cfg = core.cfg()
     timeout = int(cfg.fs_rc_timeout_s * cfg.loop_hz)
     fc, steps, _ = armed_twin(sim, core, cfg)
@@ -343,7 +343,7 @@ def test_stalled_loop_trips_watchdog_and_reboots_disarmed(built):
         ack = sim.wait_type('COMMAND_ACK', chan=0, cond=lambda m: m.command == 31010)
         assert ack.result == sim.m.MAV_RESULT_UNSUPPORTED
     elf = trt_fw.build_hooked()
-    core = trt_fw.Core(fixed=built.get('LQR') == 'fixed')
+    core = trt_fw.core_for(built)
     n_cal = int(core.cfg().gyro_cal_samples)
     with trt_fw.Sim(elf) as sim:
         sim.wait_type('HEARTBEAT', chan=0)

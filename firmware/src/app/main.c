@@ -137,6 +137,7 @@ int main(void)
             c = hal_cycles32() - t1;
             if (c > lk.ctrl_cyc)
                 lk.ctrl_cyc = c;
+            trt_fc_sent(&fc, &out); /* the EKF's command: these outputs */
             ran = 1;
         } else if (sample || in.sensor_lost || !lk.hil) {
             /* no valid sample: the state machine alone (HIL: once per sample, lock-step, and

@@ -43,7 +43,7 @@ static void products(trt_att_t *f)
 
 /* round(v 2^fb) from the bits of v, |v| 2^fb < 2^31 (larger: saturated; NaN: 0). Byte
  * access to the IEEE-754 fields (no 32-bit shifts by 23) */
-static int32_t f2q(float v, uint8_t fb)
+int32_t trt_f2q(float v, uint8_t fb)
 {
     union {
         float f;
@@ -77,21 +77,14 @@ static int32_t f2q(float v, uint8_t fb)
     return neg ? -m : m;
 }
 
+#define f2q trt_f2q
 #define f2q30(v) f2q((v), 30)
 
 #ifdef TRT_LQR_FIXED
-/* (a b) >> 32 from three 16x16 hardware products: ah bh + (ah bl) >> 16 + (al bh) >> 16
- * (al bl and the carries of the two floors are dropped: within -3..0 LSB of floor(a b 2^-32);
- * the same integer operations on the host) */
-static inline __attribute__((always_inline)) int32_t mulq(int32_t a, int32_t b)
-{
-    int16_t ah = (int16_t)(a >> 16), bh = (int16_t)(b >> 16);
-    return trt_mac16(trt_mulsu16((uint16_t)b, ah) >> 16, ah, bh) +
-           (trt_mulsu16((uint16_t)a, bh) >> 16);
-}
+#define mulq trt_mulq
 
 /* products of the integer q (Q30) in Q28: xz, wy, yz, wx, x^2 + y^2 */
-static void products_q(trt_att_t *f)
+void trt_att_products_q(trt_att_t *f)
 {
     const int32_t *q = f->qi;
     f->pq[0] = mulq(q[1], q[3]);
@@ -99,6 +92,32 @@ static void products_q(trt_att_t *f)
     f->pq[2] = mulq(q[2], q[3]);
     f->pq[3] = mulq(q[0], q[1]);
     f->pq[4] = mulq(q[1], q[1]) + mulq(q[2], q[2]);
+}
+
+/* q <- (q + q (x) [0, t]) normalised (one Newton step), t the half rotation vector in Q32;
+ * then the products. The integer step of trt_att_update, also the EKF's (ekf.c) */
+void trt_att_step_q(trt_att_t *f, const int32_t t[3])
+{
+    int32_t n[4], d;
+    const int32_t *q = f->qi;
+    int i;
+    n[0] = q[0] - mulq(q[1], t[0]) - mulq(q[2], t[1]) - mulq(q[3], t[2]);
+    n[1] = q[1] + mulq(q[0], t[0]) + mulq(q[2], t[2]) - mulq(q[3], t[1]);
+    n[2] = q[2] + mulq(q[0], t[1]) - mulq(q[1], t[2]) + mulq(q[3], t[0]);
+    n[3] = q[3] + mulq(q[0], t[2]) + mulq(q[1], t[1]) - mulq(q[2], t[0]);
+    /* |n|^2 - 1 in Q28; one Newton step 1/sqrt(s) ~ 1 - (s - 1)/2 as in the float path */
+    d = mulq(n[0], n[0]) + mulq(n[1], n[1]) + mulq(n[2], n[2]) + mulq(n[3], n[3]) -
+        (1L << 28);
+    if (d > -2684355L && d < 2684355L) { /* |s - 1| < 0.01 */
+        d *= 8;                           /* (s - 1) / 2 in Q32 */
+        for (i = 0; i < 4; i++)
+            f->qi[i] = n[i] - mulq(n[i], d);
+    } else { /* never after a unit start; kept for robustness (float) */
+        float sc = 1.0f / sqrtf(ldexpf((float)d, -28) + 1.0f);
+        for (i = 0; i < 4; i++)
+            f->qi[i] = f2q(ldexpf((float)n[i], -30) * sc, 30);
+    }
+    trt_att_products_q(f);
 }
 
 /* the float q and products from the integer state (read-outs, not per step) */
@@ -252,7 +271,7 @@ static uint32_t fbits(float x)
     return b.u & 0x7FFFFFFFUL;
 }
 
-static int valid(const trt_att_t *f, const float w[3], const float a[3])
+int trt_att_sample_ok(const trt_att_t *f, const float w[3], const float a[3])
 {
     uint32_t gr = fbits(f->gyro_range), ar = fbits(f->acc_range);
     int i;
@@ -268,7 +287,7 @@ int trt_att_update(trt_att_t *f, const float gyro[3], const float acc[3])
     float th[3], a2, n, qw, qx, qy, qz;
     int i;
 
-    if (!valid(f, gyro, acc)) {
+    if (!trt_att_sample_ok(f, gyro, acc)) {
         if (f->dropped < 0xFFFF)
             f->dropped++;
         return -1;
@@ -293,7 +312,7 @@ int trt_att_update(trt_att_t *f, const float gyro[3], const float acc[3])
 #ifdef TRT_LQR_FIXED
             for (i = 0; i < 4; i++)
                 f->qi[i] = f2q(f->q[i], 30);
-            products_q(f);
+            trt_att_products_q(f);
 #endif
             f->ready = 1;
         }
@@ -304,8 +323,8 @@ int trt_att_update(trt_att_t *f, const float gyro[3], const float acc[3])
     {
         /* integer update: the half rotation vector t in Q32 (|t| < 0.12 at the gyro limit),
          * q in Q30, every product a byte-aligned (a b) >> 32 (mulq) */
-        int32_t t[3], n[4], d;
-        const int32_t *q = f->qi, *p = f->pq;
+        int32_t t[3];
+        const int32_t *p = f->pq;
         (void)qw;
         (void)qx;
         (void)qy;
@@ -327,23 +346,7 @@ int trt_att_update(trt_att_t *f, const float gyro[3], const float acc[3])
             t[2] += (mulq(ka0, v1) - mulq(ka1, v0)) * 4;
             f->acc_used = 1;
         }
-        n[0] = q[0] - mulq(q[1], t[0]) - mulq(q[2], t[1]) - mulq(q[3], t[2]);
-        n[1] = q[1] + mulq(q[0], t[0]) + mulq(q[2], t[2]) - mulq(q[3], t[1]);
-        n[2] = q[2] + mulq(q[0], t[1]) - mulq(q[1], t[2]) + mulq(q[3], t[0]);
-        n[3] = q[3] + mulq(q[0], t[2]) + mulq(q[1], t[1]) - mulq(q[2], t[0]);
-        /* |n|^2 - 1 in Q28; one Newton step 1/sqrt(s) ~ 1 - (s - 1)/2 as in the float path */
-        d = mulq(n[0], n[0]) + mulq(n[1], n[1]) + mulq(n[2], n[2]) + mulq(n[3], n[3]) -
-            (1L << 28);
-        if (d > -2684355L && d < 2684355L) { /* |s - 1| < 0.01 */
-            d *= 8;                           /* (s - 1) / 2 in Q32 */
-            for (i = 0; i < 4; i++)
-                f->qi[i] = n[i] - mulq(n[i], d);
-        } else { /* never after a unit start; kept for robustness (float) */
-            float sc = 1.0f / sqrtf(ldexpf((float)d, -28) + 1.0f);
-            for (i = 0; i < 4; i++)
-                f->qi[i] = f2q(ldexpf((float)n[i], -30) * sc, 30);
-        }
-        products_q(f);
+        trt_att_step_q(f, t);
         return 0;
     }
 #endif

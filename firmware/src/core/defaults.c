@@ -2,6 +2,9 @@
 #include "trt_gains.h" /* first: it may define optional macros trt_config.h defaults */
 #include "trt_config.h"
 #include "trt_core.h"
+#ifdef TRT_EST_EKF
+#include "trt_ekf.h" /* trt ekf --emit-c: the EKF's calibration samples */
+#endif
 
 #if TRT_NX != TRT_CORE_NX || TRT_NU != TRT_CORE_NU
 #error "trt_gains.h dimensions do not match the firmware (9 error states, 6 inputs)"
@@ -28,7 +31,11 @@ void trt_cfg_default(trt_cfg_t *c)
     c->thrust_max = (float)TRT_THRUST_MAX_N;
     c->loop_hz = (float)TRT_LOOP_HZ;
     c->acc_gain = (float)TRT_ACC_GAIN;
+#ifdef TRT_EST_EKF
+    c->gyro_cal_samples = (float)TRT_EKF_CAL_SAMPLES;
+#else
     c->gyro_cal_samples = (float)TRT_GYRO_CAL_SAMPLES;
+#endif
     c->rc_gain[0] = (float)TRT_RC_GAIN_ROLL;
     c->rc_gain[1] = (float)TRT_RC_GAIN_PITCH;
     c->rc_gain[2] = (float)TRT_RC_GAIN_YAW;

@@ -8,12 +8,19 @@
  * out->u (float N, rad) is filled by trt_fc_out_float() from out->uq, which the HIL reply and
  * the host tests call; the flight path needs only the counts.
  * LQR=float: the same steps in float (the reference for the fixed build).
+ * The estimator: EST=ekf (TRT_EST_EKF, the default with LQR=fixed) the thrust-drag EKF with its
+ * steady-state gain (ekf.c), fed with the outputs of the loop before; EST=comp the
+ * complementary filter (att.c, QuatCalc; the float build's only one).
  */
 #include <math.h>
 #include <stddef.h>
 
 #include "trt_core.h"
 #include "trt_fixmath.h"
+
+#if defined(TRT_EST_EKF) && !defined(TRT_LQR_FIXED)
+#error "EST=ekf needs LQR=fixed (the EKF runs on the integer attitude of the fixed build)"
+#endif
 
 #define LANDED_ACC 0.02f /* fraction of g */
 #define LANDED_GYRO 0.1f /* rad/s */
@@ -44,6 +51,9 @@ void trt_fc_init(trt_fc_t *fc, const trt_cfg_t *cfg)
     else
         trt_cfg_default(&fc->cfg);
     trt_att_init(&fc->att, &fc->cfg);
+#ifdef TRT_EST_EKF
+    trt_ekf_init(&fc->ekf, &fc->cfg);
+#endif
     trt_lqr_init(&fc->lqr, &fc->cfg);
     trt_fsm_init(&fc->fsm, &fc->cfg);
     trt_rcq_init(&fc->rcq, &fc->cfg);
@@ -90,6 +100,9 @@ uint32_t trt_fc_sizeof(void)
 /* round(v 2^fbits) (half away from zero) saturated to +-32767, straight from the IEEE-754
  * bits: the 24-bit mantissa shifted by the exponent (~100 cycles instead of a soft-float
  * multiply plus lrintf, ~500). |v| 2^fbits < 0.5 gives 0; inf/NaN bits saturate by sign. */
+#ifdef TRT_EST_EKF
+__attribute__((unused))
+#endif
 static int16_t qsat(float v, uint8_t fbits)
 {
     union {
@@ -138,8 +151,13 @@ int trt_fc_estimate(trt_fc_t *fc, const trt_fc_in_t *in)
     int i;
     if (!in->imu_new)
         return 1;
+#ifdef TRT_EST_EKF
+    if (trt_ekf_update(&fc->ekf, &fc->att, in->gyro, in->acc) != 0)
+        return -1;
+#else
     if (trt_att_update(&fc->att, in->gyro, in->acc) != 0)
-        return -1; /* rejected sample: the filter keeps its state, the caller no step */
+        return -1;
+#endif /* rejected sample: the filter keeps its state, the caller no step */
     if (!fc->att.ready)
         return 0;
     /* phi, theta only: the law does not use psi (yaw is rate-commanded through e_psi), so
@@ -154,6 +172,16 @@ int trt_fc_estimate(trt_fc_t *fc, const trt_fc_in_t *in)
     trt_att_tilt(&fc->att, fc->euler);
 #endif
     fc->yaw_stale = 1;
+#ifdef TRT_EST_EKF
+    /* |a|^2 only where it is used (landed(), in FAILSAFE); the law's rates Q24 -> Q11 */
+    if (fc->fsm.state == TRT_FAILSAFE)
+        fc->a2 = in->acc[0] * in->acc[0] + in->acc[1] * in->acc[1] + in->acc[2] * in->acc[2];
+    for (i = 0; i < 3; i++) {
+        int32_t w = trt_rshr32(fc->ekf.wq[i], 13);
+        fc->pqr[i] = fc->att.wc[i];
+        fc->xq[i + 3] = w > 32767 ? 32767 : (w < -32767 ? -32767 : (int16_t)w);
+    }
+#else
     fc->a2 = fc->att.a2;
     for (i = 0; i < 3; i++) {
         fc->pqr[i] = fc->att.wc[i];
@@ -161,6 +189,7 @@ int trt_fc_estimate(trt_fc_t *fc, const trt_fc_in_t *in)
         fc->xq[i + 3] = qsat(fc->pqr[i], 11);
 #endif
     }
+#endif
     return 0;
 }
 
@@ -333,6 +362,13 @@ void trt_fc_tick(trt_fc_t *fc, const trt_fc_in_t *in, trt_fc_out_t *out)
         outputs_off(fc, out);
     else if (out->state == TRT_FAILSAFE && in->sensor_lost)
         outputs_open_loop(fc, thrust, out);
+    else {
+        fc->prev_state = out->state;
+        return; /* the outputs in effect stay, and so does the EKF's command */
+    }
+#ifdef TRT_EST_EKF
+    trt_ekf_command(&fc->ekf, out->uq);
+#endif
     fc->prev_state = out->state;
 }
 
@@ -408,6 +444,16 @@ void trt_fc_control(trt_fc_t *fc, const trt_fc_in_t *in, trt_fc_out_t *out)
     fc->prev_state = out->state;
 }
 
+void trt_fc_sent(trt_fc_t *fc, const trt_fc_out_t *out)
+{
+#ifdef TRT_EST_EKF
+    trt_ekf_command(&fc->ekf, out->uq); /* the actuator model's input at the next sample */
+#else
+    (void)fc;
+    (void)out;
+#endif
+}
+
 void trt_fc_out_float(trt_fc_out_t *out)
 {
 #ifdef TRT_LQR_FIXED
@@ -432,6 +478,7 @@ void trt_fc_step(trt_fc_t *fc, const trt_fc_in_t *in, trt_fc_out_t *out)
 {
     trt_fc_estimate(fc, in);
     trt_fc_control(fc, in, out);
+    trt_fc_sent(fc, out);
     trt_fc_out_float(out);
     out->euler[2] = trt_fc_yaw(fc);
 }
