@@ -158,13 +158,20 @@ int trt_ekf_update(trt_ekf_t *e, trt_att_t *f, const float gyro[3], const float 
         wz = mulq(q[0], q[3]);
         xx = mulq(q[1], q[1]);
         zz = mulq(q[3], q[3]);
-        /* rows 0 and 1 of C in Q29 (the Q28 products are C / 2); y^2 = (x^2 + y^2) - x^2 */
+        /* rows 0 and 1 of C: C / 2 from the Q28 products (y^2 = (x^2 + y^2) - x^2), that is
+         * C in Q27, times 4 -> Q29 */
         c00 = (1L << 27) - p[4] + xx - zz;
         c01 = xy - wz;
         c02 = p[0] + p[1];
         c10 = xy + wz;
         c11 = (1L << 27) - xx - zz;
         c12 = p[2] - p[3];
+        c00 <<= 2;
+        c01 <<= 2;
+        c02 <<= 2;
+        c10 <<= 2;
+        c11 <<= 2;
+        c12 <<= 2;
         /* (C sum a)_xy dt: Q29 x Q22 -> Q19 m/s^2, x Q39 s -> Q26 m/s */
         e->v[0] += mulq(mulq(c00, e->as[0]) + mulq(c01, e->as[1]) + mulq(c02, e->as[2]), e->dtq);
         e->v[1] += mulq(mulq(c10, e->as[0]) + mulq(c11, e->as[1]) + mulq(c12, e->as[2]), e->dtq);

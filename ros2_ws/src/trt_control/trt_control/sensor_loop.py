@@ -107,10 +107,12 @@ class _Attitude:
 
 
 def make_estimator(estimator, dt=1.0 / 300.0):
-    """The loop's adapter for an ``AttitudeEstimator`` or a ``ThrustDragEkf``."""
+    """The loop's adapter for an ``AttitudeEstimator``, a ``ThrustDragEkf`` or a
+    ``SteadyStateEkf`` (the firmware's filter, the EKF's interface)."""
+    from trt_control.steady_ekf import SteadyStateEkf
     from trt_control.thrust_drag_ekf import ThrustDragEkf
 
-    if isinstance(estimator, ThrustDragEkf):
+    if isinstance(estimator, (ThrustDragEkf, SteadyStateEkf)):
         return _Ekf(estimator)
     return _Attitude(estimator, dt)
 

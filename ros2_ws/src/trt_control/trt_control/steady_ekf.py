@@ -313,6 +313,18 @@ class SteadyStateEkf:
         return self.x[ekf.X_V:ekf.X_V + 3]
 
     @property
+    def position(self):
+        """World position [m] (3,): not estimated (NaN)."""
+        return np.full(3, math.nan)
+
+    def std(self):
+        """Standard deviations of the EKF's error state (NE,): the steady-state ones, NaN for
+        the states this filter does not have."""
+        sd = np.full(ekf.NE, math.nan)
+        sd[list(STATES)] = np.sqrt(np.diag(self.gain.P_post))
+        return sd
+
+    @property
     def gyro_bias(self):
         """Gyro bias [rad/s] (3,)."""
         return self.x[ekf.X_BG:ekf.X_BG + 3]
