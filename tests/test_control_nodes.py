@@ -349,7 +349,7 @@ def test_setpoint_mapper_refuses_old_future_and_replayed_rc_frames():
         mapper.destroy_node()
 
 
-@pytest.mark.parametrize('filt', ['ekf', 'complementary'])
+@pytest.mark.parametrize('filt', ['ekf', 'ekf_steady', 'complementary'])
 def test_estimator_node_never_reads_ground_truth(filt):
     """The estimator's inputs are the vehicle's: no /trt/ground_truth (a real one has none).
 
@@ -364,7 +364,7 @@ def test_estimator_node_never_reads_ground_truth(filt):
     assert '/trt/ground_truth' not in topics
     graph = {t for t in topics if t.startswith('/trt/')}
     expected = {'/trt/imu'} | ({'/trt/actuator_command', '/trt/baro', '/trt/mag'}
-                               if filt == 'ekf' else set())
+                               if filt.startswith('ekf') else set())
     assert graph == expected
 
 
@@ -405,3 +405,38 @@ def test_estimator_node_fuses_the_command_baro_and_mag():
         assert last.valid and last.estimator == Attitude.ESTIMATOR_EKF and last.resets == 0
         assert abs(last.euler.x) < 1e-3 and abs(last.euler.y) < 1e-3
         assert last.velocity_covariance[0] > 0 and last.orientation_covariance[0] > 0
+
+
+def test_estimator_node_runs_the_firmware_filter():
+    """``estimator.filter: ekf_steady``: the firmware's filter (``trt_control.steady_ekf``).
+
+    The node takes the command and publishes the steady-state filter's level, valid estimate
+    with its constant covariance and its own estimator code (``trt hil``'s twin flies this).
+    """
+    from trt_sim import conversions as scv
+
+    with ros_context() as ctx:
+        est = EstimatorNode(context=ctx, parameter_overrides=[
+            Parameter('estimator.filter', value='ekf_steady')])
+        probe = Probe(ctx)
+        cmd_pub = probe.create_publisher(ActuatorCommand, '/trt/actuator_command', GRAPH_QOS)
+        ex = make_executor(ctx, est, probe)
+        period = 3_333_333
+        for k in range(300):
+            t = k * period
+            probe.imu_pub.publish(_imu(t, gyro=(0.0, 0.0, 0.0)))
+            spin_until(ex, lambda n=k: len(probe.attitude) > n, timeout_s=5)
+            cmd_pub.publish(scv.actuator_command_msg(t, (4.805, 4.806, 2.353),
+                                                     (-0.0056, 0.0056, 0.0)))
+            spin_until(ex, lambda: False, timeout_s=0.002)
+        ex.shutdown()
+        core = est.core
+        assert type(core).__name__ == 'SteadyStateEkf' and core.calibrated
+        assert core.rejected == {'imu': 0, 'command': 0, 'baro': 0, 'mag': 0}
+        assert core.cmd[0] == pytest.approx(4.805) and core.airborne
+        last = probe.attitude[-1]
+        assert last.valid and last.estimator == Attitude.ESTIMATOR_EKF_STEADY
+        assert abs(last.euler.x) < 1e-3 and abs(last.euler.y) < 1e-3
+        sd = core.gain.P_post
+        assert last.orientation_covariance[0] == pytest.approx(sd[0, 0])
+        assert last.velocity_covariance[0] == pytest.approx(sd[2, 2])

@@ -281,7 +281,7 @@ def test_mavutil_arming_and_disarm_rules(board):
     assert command(c, m.MAV_CMD_COMPONENT_ARM_DISARM, math.nan).result == m.MAV_RESULT_DENIED
     assert not wait_msg(c, 'HEARTBEAT').base_mode & m.MAV_MODE_FLAG_SAFETY_ARMED
     feeder = board.feed(rc=LOW)
-    feeder.wait_answers(150)  # calibrated (100 samples), RC fresh
+    feeder.wait_answers(150)  # RC fresh; the calibration (150 samples) by PREARM_CHECK below
     wait_msg(c, 'SYS_STATUS', lambda s: s.onboard_control_sensors_health
              & m.MAV_SYS_STATUS_PREARM_CHECK)
     ack = command(c, m.MAV_CMD_COMPONENT_ARM_DISARM, 1)
@@ -308,33 +308,45 @@ def test_mavutil_arming_and_disarm_rules(board):
     wait_msg(c, 'HEARTBEAT', lambda h: not h.base_mode & m.MAV_MODE_FLAG_SAFETY_ARMED)
 
 
-def attitude_after_calibration(board, acc, gyro=(0.0, 0.0, 0.0)):
-    """ATTITUDE messages once the board has calibrated on a HIL_SENSOR of ``acc``/``gyro``."""
+def attitude_after_tilt(board, gyro, angle):
+    """ATTITUDE messages of a board calibrated level, then turned at the body rates ``gyro``.
+
+    ``gyro`` (FLU, rad/s) until ``angle`` (rad) of ``ATTITUDE`` roll (x) or pitch (y) is passed.
+
+    The firmware's estimator (the EKF) takes the start as level (its calibration puts a slope
+    into the accelerometer bias), and on the ground it turns with the gyro alone, so the tilt
+    is made with the gyro.
+    """
     c = gcs(board)
-    feeder = board.feed(acc=acc, gyro=gyro)
-    feeder.wait_answers(120)
+    feeder = board.feed()
+    feeder.wait_answers(200)
     wait_msg(c, 'SYS_STATUS', lambda s: s.onboard_control_sensors_health
              & mavutil.mavlink.MAV_SYS_STATUS_AHRS)
+    field = 'roll' if gyro[0] else 'pitch'
+    feeder.gyro = tuple(gyro)
+    wait_msg(c, 'ATTITUDE', lambda a: getattr(a, field) > angle)
+    feeder.gyro = (0.0, 0.0, 0.0)
+    n0 = feeder.answers
+    wait_msg(c, 'ATTITUDE', lambda a: feeder.answers > n0 + 10)
     return c, [wait_msg(c, 'ATTITUDE') for _ in range(5)]
 
 
 def test_mavutil_attitude_of_a_nose_up_vehicle_is_a_positive_pitch(board):
-    # 10 deg nose up: the accelerometer's +g (up, in FLU) leans towards the nose
-    theta = 10 * DEG
-    _, att = attitude_after_calibration(board, (G * math.sin(theta), 0.0, G * math.cos(theta)))
+    # nose up: a negative rate about the body's left axis (FLU y)
+    c, att = attitude_after_tilt(board, (0.0, -0.3, 0.0), 5 * DEG)
     for a in att:
-        assert a.pitch == pytest.approx(theta, abs=0.2 * DEG)
-        assert a.roll == pytest.approx(0.0, abs=0.2 * DEG)
-        assert a.yaw == pytest.approx(90 * DEG, abs=0.2 * DEG)  # psi = 0 is east in ENU
+        assert 5 * DEG < a.pitch < 8 * DEG
+        assert a.roll == pytest.approx(0.0, abs=0.05 * DEG)
+        assert a.yaw == pytest.approx(90 * DEG, abs=0.05 * DEG)  # psi = 0 is east in ENU
+        assert a.pitch == pytest.approx(att[0].pitch, abs=1e-5)   # still
 
 
 def test_mavutil_attitude_of_a_right_wing_down_vehicle_is_a_positive_roll(board):
-    # right wing down: +g (up) leans towards the left wing, body +y in FLU
-    phi = 10 * DEG
-    c, att = attitude_after_calibration(board, (0.0, G * math.sin(phi), G * math.cos(phi)))
+    # right wing down: a positive rate about the body's forward axis (FLU x)
+    c, att = attitude_after_tilt(board, (0.3, 0.0, 0.0), 5 * DEG)
     for a in att:
-        assert a.roll == pytest.approx(phi, abs=0.2 * DEG)
-        assert a.pitch == pytest.approx(0.0, abs=0.2 * DEG)
+        assert 5 * DEG < a.roll < 8 * DEG
+        assert a.pitch == pytest.approx(0.0, abs=0.05 * DEG)
     # a clockwise turn seen from above (FLU r < 0): positive yawspeed, the heading grows
     # (the firmware's own clock, time_boot_ms, runs ahead of the HIL samples' in lock-step:
     # the heading's growth is checked, not its rate per time_boot_ms)

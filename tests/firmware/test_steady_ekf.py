@@ -18,7 +18,8 @@ import trt_fw
 pytest.importorskip('trt_control')
 pytest.importorskip('trt_sim')
 
-from trt_control import cli, steady_ekf as se  # noqa: E402
+from trt_control import cli  # noqa: E402
+from trt_control import steady_ekf as se
 from trt_control.controller import Setpoint  # noqa: E402
 from trt_control.thrust_drag_ekf import ekf_config_from  # noqa: E402
 
@@ -53,8 +54,10 @@ def gain():
 
 
 class Recorder(se.SteadyStateEkf):
-    """The twin as ``run_sensor_loop`` flies it, keeping every input in order; the commands
-    quantised to the law's Q16 first (what the firmware's actuator model reads)."""
+    """The twin as ``run_sensor_loop`` flies it, keeping every input in order.
+
+    The commands are quantised to the law's Q16 first (what the firmware's actuator model reads).
+    """
 
     def __init__(self, gain):
         super().__init__(gain)
@@ -72,8 +75,10 @@ class Recorder(se.SteadyStateEkf):
 
 @pytest.fixture(scope='module')
 def flight(gain):
-    """Fly the Python twin closed loop (the graph's loop without ROS, rotor drag on, 0.5 s at
-    rest first); its inputs in order, and its estimation error against the truth."""
+    """Fly the Python twin closed loop; its inputs in order (the error against the truth checked).
+
+    The graph's loop without ROS, rotor drag on, 0.5 s at rest first.
+    """
     from trt_control.sensor_loop import attitude_error, run_sensor_loop
 
     rec = Recorder(gain)
@@ -105,8 +110,10 @@ def c_filter(core):
 
 
 def test_c_filter_matches_the_python_twin(core, flight, gain):
-    """Sample by sample: same calibration end, phase and ground/air decision, gated count;
-    Euler angles within 1.5e-5 rad, velocity 1e-4 m/s, gyro bias 2e-6 rad/s.
+    """Sample by sample the C filter is its twin: 1.5e-5 rad, 1e-4 m/s, 2e-6 rad/s.
+
+    The same calibration end, phase, ground/air decision and gated count; Euler angles within
+    1.5e-5 rad, velocity 1e-4 m/s, gyro bias 2e-6 rad/s.
 
     The C code is integer (q Q30, velocity Q26, bias Q32, specific force Q22, every product
     (a b) >> 32 within -3..0 LSB), the twin float64 with the same schedule and model.
@@ -177,8 +184,10 @@ def test_generated_header_is_what_trt_ekf_emits(tmp_path, core):
 
 
 def test_ekf_build_flies_the_pipeline(core, gain):
-    """libtrt_core_ekf.so (the AVR default: EST=ekf): calibrate, arm, hover on the model's
-    specific force; the motors run and the estimate stays level."""
+    """libtrt_core_ekf.so (the AVR default, EST=ekf) calibrates, arms and hovers level.
+
+    Fed the model's hover specific force, the motors run and the estimate stays level.
+    """
     fc = core.new_fc()
     cfg = core.cfg()
     assert int(cfg.gyro_cal_samples) == gain.config.calibrate_samples

@@ -23,7 +23,7 @@ Python estimator/controller/mapper replaced by the firmware:
   1 us pulse (1800 us; with the default 1.2 it is 1833.3 us and 1 us steps give a 0.04 % thrust
   error, metres of altitude drift over a 40 s scenario).
 * Start-up: the plant holds the vehicle for :data:`HIL_HOLD_S` (1.5 s) while the firmware
-  calibrates (100 samples), the transmitter keeps the throttle closed and arms the FC by
+  calibrates (150 samples, 0.5 s), the transmitter keeps the throttle closed and arms the FC by
   MAV_CMD_COMPONENT_ARM_DISARM at 0.6 s, and opens the throttle at 1.2 s
   (:mod:`trt_bridge.hil_node`). The firmware has no arm-by-RC-channel rule; ch7/ch8 are ignored.
 * Sensors: the plant's sensor models (noise, bias, quantisation) unless ``ideal_sensors``; the
@@ -44,7 +44,7 @@ import time
 from trt_bridge.observer import BridgeObserver
 
 HIL_BAUD = 1_000_000
-HIL_HOLD_S = 1.5          # [s] plant hold: calibration (0.33 s) + arming + throttle-up
+HIL_HOLD_S = 1.5          # [s] plant hold: calibration (0.5 s) + arming + throttle-up
 HIL_ARM_AT_S = 0.6        # [s] first ARM_DISARM command (calibration done)
 HIL_THROTTLE_UP_S = 1.2   # [s] scenario setpoints from here on
 HIL_THRUST_GAIN = 1.25    # [-] RC_GAIN_THR: hover thrust scale 1 = 1800 us exactly
@@ -423,10 +423,11 @@ def pid_alive(pid):
     return True
 
 
-#: The estimator the firmware runs (its QuatCalc: ``trt_control.estimator``'s complementary
-#: filter, bit for bit). The ``trt fly`` twin of a HIL run flies the same one, so the two are
-#: compared like with like; ``trt fly`` itself defaults to the EKF.
-FIRMWARE_ESTIMATOR = 'complementary'
+#: The estimator the firmware runs (EST=ekf: the EKF with its steady-state gain at hover,
+#: ``trt_control.steady_ekf``, whose float64 twin the C code is compared with in
+#: tests/firmware/test_steady_ekf.py). The ``trt fly`` twin of a HIL run flies the same one, so
+#: the two are compared like with like; ``trt fly`` itself defaults to the full EKF.
+FIRMWARE_ESTIMATOR = 'ekf_steady'
 
 
 def python_twin_hook(params):

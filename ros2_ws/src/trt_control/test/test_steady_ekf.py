@@ -8,7 +8,9 @@ import math
 import numpy as np
 import pytest
 
-from trt_control import cli, steady_ekf as se, thrust_drag_ekf as ekf
+from trt_control import cli
+from trt_control import steady_ekf as se
+from trt_control import thrust_drag_ekf as ekf
 
 
 @pytest.fixture(scope='module')

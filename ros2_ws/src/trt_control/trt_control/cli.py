@@ -201,7 +201,7 @@ def render_ekf_header(gain, source):
         f' * accelerometer noise {c.accel_noise_density:g} m/s^2/sqrt(Hz), gyro bias walk '
         f'{c.gyro_bias_walk:g} rad/s/sqrt(s),',
         f' * model noise {c.model_noise_m_s2:g} m/s^2, accelerometer bias known (the '
-        'calibration\'s).',
+        "calibration's).",
         ' */',
         '#ifndef TRT_EKF_H',
         '#define TRT_EKF_H',

@@ -51,7 +51,7 @@ _ATTITUDE = Reader(Attitude, 'euler', 'angular_velocity', 'calibrated', 'valid')
 #: ``Attitude.estimator`` of each ``estimator.filter`` name.
 ESTIMATOR_CODES = {'complementary': Attitude.ESTIMATOR_COMPLEMENTARY,
                    'mahony': Attitude.ESTIMATOR_MAHONY, 'madgwick': Attitude.ESTIMATOR_MADGWICK,
-                   'ekf': Attitude.ESTIMATOR_EKF}
+                   'ekf': Attitude.ESTIMATOR_EKF, 'ekf_steady': Attitude.ESTIMATOR_EKF_STEADY}
 _NO_COV = (0.0,) * 9
 _SETPOINT = Reader(SetpointMsg, *SETPOINT_FIELDS)
 _RC = Reader(RcInput, 'normalized', 'valid')

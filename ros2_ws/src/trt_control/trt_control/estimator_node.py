@@ -2,9 +2,11 @@
 
 ``estimator.filter`` chooses the filter: ``ekf`` (default; ``trt_control.thrust_drag_ekf``:
 /trt/imu, /trt/actuator_command, /trt/baro and /trt/mag in; attitude, velocity and their
-covariances out), or one of the attitude filters of ``trt_control.estimator``
-(``complementary`` as the firmware's QuatCalc, ``mahony`` or ``madgwick``: /trt/imu only, after
-a gyro-bias calibration). It never reads /trt/ground_truth (a real vehicle has none).
+covariances out), ``ekf_steady`` (the firmware's: the EKF with its steady-state gain at hover,
+``trt_control.steady_ekf``; /trt/imu and /trt/actuator_command, the barometer and magnetometer
+taken and not fused), or one of the attitude filters of ``trt_control.estimator``
+(``complementary`` as the thesis firmware's QuatCalc, ``mahony`` or ``madgwick``: /trt/imu only,
+after a gyro-bias calibration). It never reads /trt/ground_truth (a real vehicle has none).
 
 Inputs follow the rule of :mod:`trt_common.freshness`, by the node's clock (sim time in the
 graph): a sample stamped more than a period and a half ahead of the clock, or not newer than
@@ -38,12 +40,17 @@ from sensor_msgs.msg import FluidPressure, Imu, MagneticField
 from trt_common.freshness import FUTURE, INVALID, OLD, REPEAT, USE, InputStream
 from trt_common.node_params import run_node
 from trt_control import conversions as cv
+from trt_control import steady_ekf
 from trt_control.estimator import estimator_from_config
 from trt_control.node_common import GRAPH_QOS, core_config, declare_node_params
 from trt_control.thrust_drag_ekf import ThrustDragEkf, ekf_config_from
 from trt_msgs.msg import ActuatorCommand, Attitude
 from trt_sim.params import default_params
 from trt_sim.sensors import altitude_from_pressure
+
+#: The filters with the EKF's interface: the EKF, and its steady-state form (the firmware's,
+#: ``trt_control.steady_ekf``: no barometer or magnetometer, a constant gain).
+EKF_FILTERS = ('ekf', 'ekf_steady')
 
 #: Nominal periods [s] of the EKF's other inputs (plant.yaml: 75 Hz magnetometer, 50 Hz
 #: barometer) for their freshness rule; stale after 10 of them (not used for now).
@@ -66,8 +73,9 @@ class EstimatorNode(Node):
         self._writer = cv.AttitudeWriter(cv.ESTIMATOR_CODES.get(self.filter, 0))
         self._imu = cv.ImuReader()
         self._pub = self.create_publisher(Attitude, '/trt/attitude', GRAPH_QOS)
-        if self.filter == 'ekf':
-            self.core = ThrustDragEkf(ekf_config_from(cfg))
+        if self.filter in EKF_FILTERS:
+            self.core = (ThrustDragEkf(ekf_config_from(cfg)) if self.filter == 'ekf'
+                         else steady_ekf.filter_from_config(cfg))
             self.resets = 0             # the filter's resets already logged
             period = self.nominal_dt * 1e9
             self.command = InputStream('/trt/actuator_command', period, 10 * period)
@@ -99,7 +107,7 @@ class EstimatorNode(Node):
 
     def _on_imu(self, data):
         """One IMU sample (CDR bytes): the EKF's path or the attitude filter's."""
-        if self.filter == 'ekf':
+        if self.filter in EKF_FILTERS:
             self._on_imu_ekf(data)
         else:
             self._on_imu_filter(data)
@@ -157,7 +165,7 @@ class EstimatorNode(Node):
             if self._last_msg_ns == t_ns:
                 self._pub.publish(self._last_msg)      # lockstep resend: the same answer
             return
-        if self.filter == 'ekf':
+        if self.filter in EKF_FILTERS:
             self.core.count_rejected_imu()
         else:
             self.core.dropped_samples += 1

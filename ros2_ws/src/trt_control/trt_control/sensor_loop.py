@@ -107,8 +107,10 @@ class _Attitude:
 
 
 def make_estimator(estimator, dt=1.0 / 300.0):
-    """The loop's adapter for an ``AttitudeEstimator``, a ``ThrustDragEkf`` or a
-    ``SteadyStateEkf`` (the firmware's filter, the EKF's interface)."""
+    """The loop's adapter for an ``AttitudeEstimator``, ``ThrustDragEkf`` or ``SteadyStateEkf``.
+
+    (``SteadyStateEkf``, the firmware's filter, has the EKF's interface.)
+    """
     from trt_control.steady_ekf import SteadyStateEkf
     from trt_control.thrust_drag_ekf import ThrustDragEkf
 

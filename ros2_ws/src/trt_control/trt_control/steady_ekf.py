@@ -8,24 +8,24 @@ reference of the C code (:class:`SteadyStateEkf`, the ``trt fly`` twin of a HIL 
 ``estimator.filter: ekf_steady``) and writes the firmware's header (:func:`render_header`,
 ``trt ekf --emit-c``). Design notes: docs/ESTIMATOR.md "The firmware's filter".
 
-The gain. The EKF's own error-state model (its kernels: ``specific_force_rows`` for ``H``,
-the blocks of ``predict_kernel`` for ``F = I + A dt``) linearised at the hover nominal
-(level, at rest, the actuators at the hover command ``u_hover``, the accelerometer reading
-the model's thrust specific force), restricted to the states the specific force observes
-there: roll and pitch error, world x and y velocity, x and y gyro bias (per axis the chain
-tilt -> velocity -> drag). ``scipy.linalg.solve_discrete_are`` on that model with the EKF's
-noise (``Q dt`` of its densities and walks, ``R`` its per-sample specific-force noise), over
-the samples between two updates (``F^n``, ``sum F^i Q F^iT``), gives the prior covariance
-``P``; ``K = P H^T S^-1``, ``S = H P H^T + R``. At hover the two horizontal axes do not
-couple (the gain's cross terms are zero to rounding; the firmware applies it per axis). Left out: yaw and the z
-gyro bias (nothing observes them without the magnetometer: the gyro integrates them, the
-bias from the calibration), vertical velocity (not fused; the law does not use it), the
-accelerometer bias (not observable apart from tilt and velocity, docs/ESTIMATOR.md: the
-calibration's value is kept) and the drag scale (not observable at hover). The EKF run to
-convergence at hover with the accelerometer bias known has this gain at its own rate
-(``update_every=1``, ``test_steady_ekf.py``). The correction computed in phase 0 is applied
-one sample later (phase 1); the design leaves that delay out (``(F - I) K r`` is ``g dt``
-times the attitude correction in velocity, 3 % of one correction).
+The gain. The EKF's own error-state model (its kernels: ``specific_force_rows`` for ``H``, the
+blocks of ``predict_kernel`` for ``F = I + A dt``) linearised at the hover nominal (level, at
+rest, the actuators at the hover command ``u_hover``, the accelerometer reading the model's
+thrust specific force), restricted to the states the specific force observes there: roll and
+pitch error, world x and y velocity, x and y gyro bias (per axis the chain tilt -> velocity ->
+drag). ``scipy.linalg.solve_discrete_are`` on that model with the EKF's noise (``Q dt`` of its
+densities and walks, ``R`` its per-sample specific-force noise), over the samples between two
+updates (``F^n``, ``sum F^i Q F^iT``), gives the prior covariance ``P``; ``K = P H^T S^-1``,
+``S = H P H^T + R``. At hover the two horizontal axes do not couple (the gain's cross terms are
+zero to rounding; the firmware applies it per axis). Left out: yaw and the z gyro bias (nothing
+observes them without the magnetometer: the gyro integrates them, the bias from the
+calibration), vertical velocity (not fused; the law does not use it), the accelerometer bias
+(not observable apart from tilt and velocity, docs/ESTIMATOR.md: the calibration's value is
+kept) and the drag scale (not observable at hover). The EKF run to convergence at hover with
+the accelerometer bias known has this gain at its own rate (``update_every=1``,
+``test_steady_ekf.py``). The correction computed in phase 0 is applied one sample later (phase
+1); the design leaves that delay out (``(F - I) K r``, ``g dt`` times the attitude correction
+in velocity, is 0.1 % of the velocity correction).
 
 The filter, per accepted IMU sample (``w`` gyro, ``a`` accelerometer, ``dt = 1 / imu_rate``),
 the order of the firmware's integer code (firmware/src/core/ekf.c). The attitude and the
@@ -234,7 +234,7 @@ def firmware_constants(gain):
     )
     for name, ok, what in checks:
         if not ok:
-            raise ValueError(f'{name}: must be {what} for the firmware\'s integer formats')
+            raise ValueError(f"{name}: must be {what} for the firmware's integer formats")
     return out
 
 
@@ -318,8 +318,10 @@ class SteadyStateEkf:
         return np.full(3, math.nan)
 
     def std(self):
-        """Standard deviations of the EKF's error state (NE,): the steady-state ones, NaN for
-        the states this filter does not have."""
+        """Standard deviations of the EKF's error state (NE,): the steady-state ones.
+
+        NaN for the states this filter does not have.
+        """
         sd = np.full(ekf.NE, math.nan)
         sd[list(STATES)] = np.sqrt(np.diag(self.gain.P_post))
         return sd

@@ -2,10 +2,11 @@
 # trt_control.thrust_drag_ekf for the EKF). World frame: z up (REP 103); body frame base_link.
 
 uint8 ESTIMATOR_UNKNOWN = 0               # (a source that does not say: the flight controller)
-uint8 ESTIMATOR_COMPLEMENTARY = 1         # the firmware's QuatCalc, bit for bit
+uint8 ESTIMATOR_COMPLEMENTARY = 1         # the thesis firmware's QuatCalc, bit for bit
 uint8 ESTIMATOR_MAHONY = 2
 uint8 ESTIMATOR_MADGWICK = 3
 uint8 ESTIMATOR_EKF = 4                   # thrust-aware, drag-aided error-state EKF
+uint8 ESTIMATOR_EKF_STEADY = 5            # the same with its steady-state gain (the firmware's)
 
 std_msgs/Header header                    # frame_id: base_link; stamp: the IMU sample's stamp
 

@@ -10,7 +10,8 @@ controller:
   integral_limit: 0.5         # [rad s] clamp on each integral state
   yaw_error_limit: 0.5        # [rad] clamp on the integrated yaw-rate error state
 estimator:
-  filter: ekf                 # ekf (thrust_drag_ekf), complementary (firmware), mahony, madgwick
+  filter: ekf                 # ekf (thrust_drag_ekf), ekf_steady (steady_ekf, the firmware's),
+                              # complementary (thesis firmware), mahony, madgwick
   acc_gain: 0.005             # [-] per-sample accelerometer correction (Rx.QuatAccGain)
   gyro_calibrate_samples: 100 # [-] samples averaged for the gyro bias (Rx._GyroCalibrateSamples)
   mahony_kp: 1.0              # [1/s] Mahony proportional gain
