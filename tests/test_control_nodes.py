@@ -368,6 +368,25 @@ def test_estimator_node_never_reads_ground_truth(filt):
     assert graph == expected
 
 
+def _hover_at_rest(ex, probe, cmd_pub, n, also=None):
+    """``n`` IMU samples of a level vehicle at rest, each answered, then the hover command.
+
+    ``also(k, t)``: called each period after the command (more inputs).
+    """
+    from trt_sim import conversions as scv
+
+    period = 3_333_333
+    for k in range(n):
+        t = k * period
+        probe.imu_pub.publish(_imu(t, gyro=(0.0, 0.0, 0.0)))
+        spin_until(ex, lambda n=k: len(probe.attitude) > n, timeout_s=5)
+        cmd_pub.publish(scv.actuator_command_msg(t, (4.805, 4.806, 2.353),
+                                                 (-0.0056, 0.0056, 0.0)))
+        if also is not None:
+            also(k, t)
+        spin_until(ex, lambda: False, timeout_s=0.002)
+
+
 def test_estimator_node_fuses_the_command_baro_and_mag():
     """The EKF in the node takes the command, barometer and magnetometer samples.
 
@@ -384,18 +403,14 @@ def test_estimator_node_fuses_the_command_baro_and_mag():
         baro_pub = probe.create_publisher(FluidPressure, '/trt/baro', GRAPH_QOS)
         mag_pub = probe.create_publisher(MagneticField, '/trt/mag', GRAPH_QOS)
         ex = make_executor(ctx, est, probe)
-        period = 3_333_333
-        for k in range(300):
-            t = k * period
-            probe.imu_pub.publish(_imu(t, gyro=(0.0, 0.0, 0.0)))
-            spin_until(ex, lambda n=k: len(probe.attitude) > n, timeout_s=5)
-            cmd_pub.publish(scv.actuator_command_msg(t, (4.805, 4.806, 2.353),
-                                                     (-0.0056, 0.0056, 0.0)))
+
+        def aiding(k, t):
             if k % 6 == 0:
                 baro_pub.publish(scv.baro_msg(t, 101313.0))
             if k % 4 == 0:
                 mag_pub.publish(scv.mag_msg(t, (0.8e-6, 15.0e-6, -48.8e-6)))
-            spin_until(ex, lambda: False, timeout_s=0.002)
+
+        _hover_at_rest(ex, probe, cmd_pub, 300, aiding)
         ex.shutdown()
         core = est.core
         assert core.have_command and core.rejected == {'imu': 0, 'command': 0, 'baro': 0,
@@ -413,22 +428,13 @@ def test_estimator_node_runs_the_firmware_filter():
     The node takes the command and publishes the steady-state filter's level, valid estimate
     with its constant covariance and its own estimator code (``trt hil``'s twin flies this).
     """
-    from trt_sim import conversions as scv
-
     with ros_context() as ctx:
         est = EstimatorNode(context=ctx, parameter_overrides=[
             Parameter('estimator.filter', value='ekf_steady')])
         probe = Probe(ctx)
         cmd_pub = probe.create_publisher(ActuatorCommand, '/trt/actuator_command', GRAPH_QOS)
         ex = make_executor(ctx, est, probe)
-        period = 3_333_333
-        for k in range(300):
-            t = k * period
-            probe.imu_pub.publish(_imu(t, gyro=(0.0, 0.0, 0.0)))
-            spin_until(ex, lambda n=k: len(probe.attitude) > n, timeout_s=5)
-            cmd_pub.publish(scv.actuator_command_msg(t, (4.805, 4.806, 2.353),
-                                                     (-0.0056, 0.0056, 0.0)))
-            spin_until(ex, lambda: False, timeout_s=0.002)
+        _hover_at_rest(ex, probe, cmd_pub, 300)
         ex.shutdown()
         core = est.core
         assert type(core).__name__ == 'SteadyStateEkf' and core.calibrated

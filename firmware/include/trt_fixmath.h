@@ -100,6 +100,20 @@ static inline __attribute__((always_inline)) int32_t trt_mulq(int32_t a, int32_t
            (trt_mulsu16((uint16_t)a, bh) >> 16);
 }
 
+/* v 2^-fb as a float, exact up to the float's rounding of v: int -> float, then fb off the
+ * exponent (no soft-float multiply; 0 stays 0) */
+static inline __attribute__((always_inline)) float trt_q2f(int32_t v, uint8_t fb)
+{
+    union {
+        float f;
+        uint32_t u;
+    } b;
+    b.f = (float)v;
+    if (b.u & 0x7F800000UL)
+        b.u -= (uint32_t)fb << 23;
+    return b.f;
+}
+
 /* v >> 8 (arithmetic) as three byte moves and a sign byte. In C, gcc merges a byte shift
  * with the bit shifts that follow into one constant shift, which -Os emits as a bit loop. */
 static inline __attribute__((always_inline)) int32_t trt_asr8(int32_t v)

@@ -81,19 +81,6 @@ void trt_ekf_command(trt_ekf_t *e, const int32_t uq[6])
         e->cmd[i] = uq[i];
 }
 
-/* v 2^-24 as a float: int -> float, then 24 off the exponent (exact, no soft-float multiply) */
-static float q24f(int32_t v)
-{
-    union {
-        float f;
-        uint32_t u;
-    } b;
-    b.f = (float)v;
-    if (b.u & 0x7F800000UL)
-        b.u -= 24UL << 23;
-    return b.f;
-}
-
 /* the end of the calibration: the EKF's rest state (steady_ekf.SteadyStateEkf._calibrate) */
 static void calibrated(trt_ekf_t *e, trt_att_t *f, const float gyro[3])
 {
@@ -104,7 +91,7 @@ static void calibrated(trt_ekf_t *e, trt_att_t *f, const float gyro[3])
         e->ba[i] = trt_f2q(f->asum[i] * e->inv_ncal - e->gb[i], 22);
         e->as[i] = 0;
         e->wq[i] = trt_f2q(gyro[i], 24) - trt_asr8(e->bg[i]);
-        f->wc[i] = q24f(e->wq[i]);
+        f->wc[i] = trt_q2f(e->wq[i], 24);
     }
     for (i = 0; i < 4; i++)
         f->qi[i] = e->q0i[i];
@@ -139,7 +126,7 @@ int trt_ekf_update(trt_ekf_t *e, trt_att_t *f, const float gyro[3], const float 
          * rotation over the sample (Q24 x Q40 -> Q32), the accelerometer minus its bias (Q22),
          * summed for the velocity */
         e->wq[i] = trt_f2q(gyro[i], 24) - trt_asr8(e->bg[i]);
-        f->wc[i] = q24f(e->wq[i]);
+        f->wc[i] = trt_q2f(e->wq[i], 24);
         t[i] = mulq(e->wq[i], e->hdtq);
         aq[i] = trt_f2q(acc[i], 22) - e->ba[i];
         e->as[i] += aq[i];

@@ -132,17 +132,10 @@ static int16_t qsat(float v, uint8_t fbits)
 }
 
 #ifdef TRT_LQR_FIXED
-/* v 2^-13 (exact): int -> float, then 13 off the exponent (no soft-float multiply) */
+/* v 2^-13 (exact) */
 static float q13f(int16_t v)
 {
-    union {
-        float f;
-        uint32_t u;
-    } b;
-    b.f = (float)v;
-    if (b.u & 0x7F800000UL)
-        b.u -= 13UL << 23;
-    return b.f;
+    return trt_q2f(v, 13);
 }
 #endif
 
@@ -208,14 +201,7 @@ static int16_t q30_q15(int32_t v)
 
 static float q29f(int32_t v)
 {
-    union {
-        float f;
-        uint32_t u;
-    } b;
-    b.f = (float)v; /* v 2^-29: int -> float, then 29 off the exponent (exact) */
-    if (b.u & 0x7F800000UL)
-        b.u -= 29UL << 23;
-    return b.f;
+    return trt_q2f(v, 29); /* v 2^-29 */
 }
 
 float trt_att_yaw_q(const trt_att_t *f)

@@ -139,14 +139,20 @@ def run_lqr(config=None, controller_config=None, vehicle=None, emit_c=None):
         'margins': margins,
     }
     if emit_c:
-        path = pathlib.Path(emit_c)
-        if path.is_dir():
-            raise ValueError(f'--emit-c {path}: is a directory')
-        if not path.parent.is_dir():
-            raise ValueError(f'--emit-c {path}: directory {path.parent} does not exist')
-        path.write_text(render_header(gains, params, ctrl_cfg, cfg['_path']))
-        result['header'] = str(path)
+        result['header'] = write_header(emit_c, render_header(gains, params, ctrl_cfg,
+                                                              cfg['_path']))
     return result
+
+
+def write_header(emit_c, text):
+    """Write a generated header to the ``--emit-c`` path; returns the path (ValueError if bad)."""
+    path = pathlib.Path(emit_c)
+    if path.is_dir():
+        raise ValueError(f'--emit-c {path}: is a directory')
+    if not path.parent.is_dir():
+        raise ValueError(f'--emit-c {path}: directory {path.parent} does not exist')
+    path.write_text(text)
+    return str(path)
 
 
 def _cmd_lqr(args):
@@ -154,27 +160,26 @@ def _cmd_lqr(args):
     return run_lqr(args.config, args.controller_config, args.vehicle, args.emit_c)
 
 
+def _design_args(p, config_help, controller_help, emit_help):
+    """The options ``trt lqr`` and ``trt ekf`` share."""
+    p.add_argument('--config', default=None, help=config_help)
+    p.add_argument('--controller-config', default=None, help=controller_help)
+    p.add_argument('--vehicle', default=None, help='trt_sim vehicle YAML (default: package)')
+    p.add_argument('--emit-c', default=None, metavar='PATH', help=emit_help)
+
+
 def register(subparsers):
     """Add ``trt lqr`` and ``trt ekf`` to the ``trt`` dispatcher."""
     p = subparsers.add_parser('lqr', help='design the LQR with integral action (thesis 5.8)')
-    p.add_argument('--config', default=None,
-                   help='LQR YAML (default: trt_control config/lqr.yaml, thesis sec. 5.8)')
-    p.add_argument('--controller-config', default=None,
-                   help='controller YAML for the header constants (default: controller.yaml)')
-    p.add_argument('--vehicle', default=None, help='trt_sim vehicle YAML (default: package)')
-    p.add_argument('--emit-c', default=None, metavar='PATH',
-                   help='also write the firmware C header to PATH')
+    _design_args(p, 'LQR YAML (default: trt_control config/lqr.yaml, thesis sec. 5.8)',
+                 'controller YAML for the header constants (default: controller.yaml)',
+                 'also write the firmware C header to PATH')
     p.set_defaults(func=_cmd_lqr)
     p = subparsers.add_parser('ekf', help="the EKF's steady-state gain at hover (the firmware's)")
-    p.add_argument('--config', default=None,
-                   help='LQR YAML of the hover trim (default: trt_control config/lqr.yaml)')
-    p.add_argument('--controller-config', default=None,
-                   help='controller YAML with the ekf section (default: controller.yaml)')
-    p.add_argument('--vehicle', default=None, help='trt_sim vehicle YAML (default: package)')
-    p.add_argument('--emit-c', default=None, metavar='PATH',
-                   help="also write the firmware's estimator C header to PATH")
+    _design_args(p, 'LQR YAML of the hover trim (default: trt_control config/lqr.yaml)',
+                 'controller YAML with the ekf section (default: controller.yaml)',
+                 "also write the firmware's estimator C header to PATH")
     p.set_defaults(func=_cmd_ekf)
-
 
 def render_ekf_header(gain, source):
     """Text of the firmware's estimator header (``trt ekf --emit-c``), no date: reproducible."""
@@ -249,13 +254,7 @@ def run_ekf(config=None, controller_config=None, vehicle=None, emit_c=None):
         'config': source,
     }
     if emit_c:
-        path = pathlib.Path(emit_c)
-        if path.is_dir():
-            raise ValueError(f'--emit-c {path}: is a directory')
-        if not path.parent.is_dir():
-            raise ValueError(f'--emit-c {path}: directory {path.parent} does not exist')
-        path.write_text(render_ekf_header(gain, source))
-        result['header'] = str(path)
+        result['header'] = write_header(emit_c, render_ekf_header(gain, source))
     return result
 
 
