@@ -103,3 +103,30 @@ def test_the_controller_tuning_parameters_follow_the_gains_in_force():
         assert list(ctrl.get_parameter('gains.k').value) == manual
         ex.shutdown()
         ctrl.destroy_node()
+
+
+def test_a_gain_design_finishing_after_destroy_leaves_the_node_alone():
+    """A retune whose worker runs after destroy_node does nothing (no use of a dead handle)."""
+    from trt_control.controller_node import ControllerNode
+
+    with ros_context() as ctx:
+        ctrl = ControllerNode(context=ctx)
+        gains = ctrl.core.gains
+        q = [10.0, 10.0, 20.0, 0.5, 0.5, 0.5, 0.05, 0.05, 0.05]
+        ctrl.destroy_node()
+        ctrl._retune({**ctrl.values, 'lqr.q_diag': q}, {'lqr.q_diag'})   # the late worker
+        ctrl.core.run_period(0.0, None)
+        assert ctrl.core.gains is gains and ctrl.tuning_errors == 0
+
+
+def test_the_estimator_declares_only_the_controller_rate_it_uses():
+    """Of controller.yaml's controller block the estimator uses only loop_hz (its period)."""
+    from trt_control.estimator_node import EstimatorNode
+
+    with ros_context() as ctx:
+        est = EstimatorNode(context=ctx)
+        declared = set(est._parameters)
+        assert {n for n in declared if n.startswith('controller.')} == {'controller.loop_hz'}
+        assert any(n.startswith('ekf.') for n in declared)
+        assert any(n.startswith('estimator.') for n in declared)
+        est.destroy_node()

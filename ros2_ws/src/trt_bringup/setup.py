@@ -28,10 +28,10 @@ setup(
     tests_require=['pytest'],
     entry_points={
         'console_scripts': [
-            'trt = trt_bringup.cli:main',
-            'pilot = trt_bringup.pilot_node:main',
-            'recorder = trt_bringup.recorder_node:main',
-            'state_publisher = trt_bringup.state_publisher_node:main',
+            'trt = trt_bringup.entry:trt',
+            'pilot = trt_bringup.entry:pilot',
+            'recorder = trt_bringup.entry:recorder',
+            'state_publisher = trt_bringup.entry:state_publisher',
         ],
     },
 )

@@ -67,3 +67,53 @@ def test_late_topics_are_named():
     s['/e'] = bagio.Series('/e', 'x/msg/Y', np.array([]), np.array([]), {})
     del s['/c']
     assert plot_cli.late_topics(s) == {} and plot_cli.late_topics({}) == {}
+
+
+def test_the_read_takes_no_more_memory_for_a_longer_flight(tmp_path, monkeypatch):
+    """A flight 8 times longer: about the same peak of traced allocations while streaming.
+
+    Small batches and plot envelopes so that both flights are read in many batches and
+    decimated; the peak is taken from the start to the plots (what the bag's length could
+    make grow: the batches, the metrics' and writers' state, the envelopes), and what the
+    plots and the report are handed is bounded (they draw it, whatever the flight's length).
+    Keeping the decoded columns would add ``whole``; the reader's index of the bag's chunks
+    grows a little with the bag.
+    """
+    import gc
+    import tracemalloc
+
+    from trt_bringup import bagio, envelope, plotting
+
+    monkeypatch.setattr(bagio, 'BATCH_BYTES', 64_000)
+    monkeypatch.setattr(envelope, 'MAX_BUCKETS', 100)
+    handed = []
+    plot_all = plotting.plot_all
+
+    def measured(series, *args, **kwargs):
+        handed.append((tracemalloc.get_traced_memory()[1], {t: len(s) for t, s in
+                                                            series.items()},
+                       len(kwargs['traj'])))
+        return plot_all(series, *args, **kwargs)
+    monkeypatch.setattr(plotting, 'plot_all', measured)
+    bags = {}
+    for seconds in (3.0, 24.0):
+        bags[seconds] = tmp_path / f'{seconds:g}' / 'bag'
+        write_bag(bags[seconds], duration=seconds)
+        plot_cli.make_outputs(bags[seconds], tmp_path / f'warm{seconds:g}')   # imports
+    handed.clear()
+    for seconds, bag in bags.items():
+        gc.collect()
+        tracemalloc.start()
+        try:
+            result = plot_cli.make_outputs(bag, tmp_path / f'{seconds:g}')
+        finally:
+            tracemalloc.stop()
+        assert result['metrics']['duration_s'] == pytest.approx(seconds)
+        assert (tmp_path / f'{seconds:g}' / 'plots' / 'report.html').is_file()
+    whole = sum(v.nbytes for s in bagio.read_bag(bag, topics=plot_cli.PLOT_TOPICS).values()
+                for v in s.fields.values())          # the longer flight's decoded columns
+    (short, short_sizes, _), (long, long_sizes, long_rows) = handed
+    assert long - short < 0.5 * whole, (short, long, whole)
+    assert max(long_sizes.values()) <= 4 * 100 + 2 and long_rows <= 4 * 100 + 2
+    assert long_sizes.keys() == short_sizes.keys() == {'/trt/attitude', '/trt/setpoint',
+                                                        '/trt/actuator_command'}

@@ -43,12 +43,14 @@ def _legend(ax):
     ax.legend(loc='upper left', bbox_to_anchor=(1.01, 1.0), fontsize='small', borderaxespad=0)
 
 
-def _panels_from_series(series):
+def _panels_from_series(series, traj=None):
     """List of (title, t, columns, labels, ylabel) for the panels the data supports."""
     panels = []
     gt = series.get(GROUND_TRUTH)
-    if gt is not None and len(gt) > 1:
-        tr = trajectory(gt)
+    if traj is None and gt is not None and len(gt) > 1:
+        traj = trajectory(gt)
+    if traj is not None and len(traj) > 1:
+        tr = traj
         t = tr[:, 0]
         panels.append(('Position', t, tr[:, 1:4].T, ('x', 'y', 'z'), 'position [m]'))
         panels.append(('Attitude', t, np.degrees(tr[:, 4:7]).T, ('roll', 'pitch', 'yaw'),
@@ -107,13 +109,15 @@ def _full_title(title, mode):
     return f'{title} ({mode})' if title and mode else title or mode
 
 
-def plot_flight(series, out_dir, title='', mode=''):
+def plot_flight(series, out_dir, title='', mode='', traj=None):
     """Write ``flight.png`` (fig. 6.1 layout) into ``out_dir``; returns its path or None.
 
-    ``series``: ``bagio.read_bag`` output; ``mode``: the sensor mode, put in the title. None
-    if the bag has nothing to plot.
+    ``series``: ``bagio.read_bag`` output (or, for a long flight, its bounded picture,
+    :class:`trt_bringup.envelope.BoundedSeries`); ``mode``: the sensor mode, put in the
+    title; ``traj``: the ``trajectory.csv`` rows to plot instead of resampling the ground
+    truth. None if the bag has nothing to plot.
     """
-    panels = _panels_from_series(series)
+    panels = _panels_from_series(series, traj)
     if not panels:
         return None
     panels += _estimation_panels(series)
@@ -148,12 +152,17 @@ def plot_flight(series, out_dir, title='', mode=''):
     return path
 
 
-def plot_path_3d(series, out_dir, title='', mode=''):
-    """Write ``path3d.png`` (ground-truth path, world frame z up); None without ground truth."""
+def plot_path_3d(series, out_dir, title='', mode='', path_rows=None):
+    """Write ``path3d.png`` (ground-truth path, world frame z up); None without ground truth.
+
+    ``path_rows``: ``trajectory.csv`` rows to draw instead of resampling the ground truth.
+    """
     gt = series.get(GROUND_TRUTH)
-    if gt is None or len(gt) < 2:
+    if path_rows is None and gt is not None and len(gt) > 1:
+        path_rows = trajectory(gt)
+    if path_rows is None or len(path_rows) < 2:
         return None
-    tr = trajectory(gt)
+    tr = path_rows
     out_dir = pathlib.Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     fig = plt.figure(figsize=(7, 6))
@@ -173,7 +182,11 @@ def plot_path_3d(series, out_dir, title='', mode=''):
     return path
 
 
-def plot_all(series, out_dir, title='', mode=''):
-    """Write every plot the data supports into ``out_dir``; returns the list of paths."""
-    return [p for p in (plot_flight(series, out_dir, title, mode),
-                        plot_path_3d(series, out_dir, title, mode)) if p is not None]
+def plot_all(series, out_dir, title='', mode='', traj=None, path_rows=None):
+    """Write every plot the data supports into ``out_dir``; returns the list of paths.
+
+    ``traj``, ``path_rows``: rows for the time panels and the 3D path (see
+    :func:`plot_flight`).
+    """
+    return [p for p in (plot_flight(series, out_dir, title, mode, traj),
+                        plot_path_3d(series, out_dir, title, mode, path_rows)) if p is not None]

@@ -266,9 +266,17 @@ PANELS = [attitude_panel, rate_panel, position_panels, actuator_panels, estimate
           controller_panel, tilt_setpoint_panel, hil_panels, gyro_spectrum_panel]
 
 
-def panels(series):
-    """Every panel the bag's data supports, in :data:`PANELS` order."""
-    return [p for build in PANELS for p in build(series)]
+def panels(series, builders=None):
+    """Every panel the bag's data supports, in :data:`PANELS` order.
+
+    ``builders``: ``{builder: replacement}``, a replacement being a function of no argument
+    that returns the panels (``plot_cli.make_outputs`` gives the two that need every sample
+    from :mod:`trt_bringup.streamed_panels`, and ``series`` is then a bounded picture of
+    the bag, :class:`trt_bringup.envelope.BoundedSeries`).
+    """
+    builders = builders or {}
+    return [p for build in PANELS
+            for p in (builders[build]() if build in builders else build(series))]
 
 
 def _figure(panel, x_range, width):
@@ -296,18 +304,19 @@ def _figure(panel, x_range, width):
     return fig
 
 
-def build_html(series, title='', facts=None):
+def build_html(series, title='', facts=None, found=None):
     """The report page (HTML text) for ``series`` (``bagio.read_bag`` output).
 
-    ``facts``: ``{label: text}`` shown in the header (sensor mode, bag, counts, ...).
-    ``ValueError`` if the bag has nothing to plot.
+    ``facts``: ``{label: text}`` shown in the header (sensor mode, bag, counts, ...);
+    ``found``: the panels, if already built (:func:`panels`). ``ValueError`` if the bag has
+    nothing to plot.
     """
     from bokeh.embed import file_html
     from bokeh.layouts import column
     from bokeh.models import Div, Range1d
     from bokeh.resources import INLINE
 
-    found = panels(series)
+    found = panels(series) if found is None else found
     if not found:
         raise ValueError('nothing to plot in the bag')
     starts = [p.traces[0][1][0] for p in found if p.x_axis == 'time']
@@ -325,10 +334,10 @@ def build_html(series, title='', facts=None):
     return file_html(layout, resources=INLINE, title=title or 'Flight report')
 
 
-def write_report(series, out_dir, title='', facts=None):
+def write_report(series, out_dir, title='', facts=None, found=None):
     """Write ``out_dir/report.html``; returns its path, or None if there is nothing to plot."""
     try:
-        text = build_html(series, title, facts)
+        text = build_html(series, title, facts, found)
     except ValueError:
         return None
     out_dir = pathlib.Path(out_dir)
