@@ -446,3 +446,16 @@ def test_estimator_node_runs_the_firmware_filter():
         sd = core.gain.P_post
         assert last.orientation_covariance[0] == pytest.approx(sd[0, 0])
         assert last.velocity_covariance[0] == pytest.approx(sd[2, 2])
+
+
+def test_every_estimator_is_named_alike_in_the_message_the_cli_and_the_summary():
+    """trt_msgs/Attitude's ESTIMATOR_* codes, the writer's names, --estimator and metrics."""
+    from trt_bringup import fly, metrics
+    from trt_control import conversions as cv
+    from trt_msgs.msg import Attitude
+
+    codes = {name[len('ESTIMATOR_'):].lower(): getattr(Attitude, name)
+             for name in dir(Attitude) if name.startswith('ESTIMATOR_')}
+    assert metrics.ESTIMATOR_NAMES == {c: n for n, c in codes.items()}
+    assert cv.ESTIMATOR_CODES == {n: c for n, c in codes.items() if n != 'unknown'}
+    assert set(fly.ESTIMATORS) == set(cv.ESTIMATOR_CODES)

@@ -40,7 +40,7 @@ EXECUTABLES = {'plant': 'trt_sim/plant', 'estimator': 'trt_control/estimator',
                'setpoint_mapper': 'trt_control/setpoint_mapper',
                'pilot': 'trt_bringup/pilot', 'recorder': 'trt_bringup/recorder'}
 #: ``trt fly --estimator`` choices (``estimator.filter`` of the estimator node).
-ESTIMATORS = ('ekf', 'complementary', 'mahony', 'madgwick')
+ESTIMATORS = ('ekf', 'ekf_steady', 'complementary', 'mahony', 'madgwick')
 
 
 def load_sim_params(path=SIM_PARAMS):

@@ -121,7 +121,8 @@ def register(subparsers):
                         'listens)')
     p.add_argument('--estimator', choices=fly_mod.ESTIMATORS, default=None,
                    help="the estimator node's filter (default ekf: the thrust-aware, "
-                        "drag-aided EKF; complementary is the firmware's QuatCalc)")
+                        "drag-aided EKF; ekf_steady: its hover steady-state gain, as the "
+                        "firmware flies it; complementary: the thesis firmware's QuatCalc)")
     p.add_argument('--kill', default=None, metavar='NODE@T',
                    help='fault injection (--processes): SIGKILL NODE at sim time T s')
     p.add_argument('--check', action='append', default=[], metavar='NAME=VALUE',

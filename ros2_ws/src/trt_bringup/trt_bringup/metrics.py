@@ -811,7 +811,8 @@ class RcLossMetrics:
 
 
 #: ``trt_msgs/Attitude.estimator`` codes.
-ESTIMATOR_NAMES = {0: 'unknown', 1: 'complementary', 2: 'mahony', 3: 'madgwick', 4: 'ekf'}
+ESTIMATOR_NAMES = {0: 'unknown', 1: 'complementary', 2: 'mahony', 3: 'madgwick', 4: 'ekf',
+                   5: 'ekf_steady'}
 
 
 def _xyz(series, name, n):
