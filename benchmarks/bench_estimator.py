@@ -179,7 +179,7 @@ def run(scenarios, seed, hold_seeds, skip, keep=None):
             'altitude_hold': False, 'velocity_hold': True, 'segments': []}))
         res['hold'] = {'scenario': str(spec.name), 'seeds': {}}
         for s in hold_seeds:
-            summ, truth = _fly(root / f'hold-{s}', str(spec), seed=s)
+            _summ, truth = _fly(root / f'hold-{s}', str(spec), seed=s)
             p = truth['position'][:, :2] - truth['position'][0, :2]
             dist = np.hypot(p[:, 0], p[:, 1])
             res['hold']['seeds'][s] = {'max_drift_m': float(dist.max()),

@@ -125,7 +125,7 @@ def run(periods, recorder=True, intra=False):
             nodes.append(node)
         if recorder:                          # made last, as trt fly makes it
             rec = Node('recorder', context=ctx)
-            topics = list(msg_types) + ['/clock']
+            topics = [*msg_types, '/clock']
             for topic in topics:
                 rec.create_subscription(msg_types[topic], topic, _count(state), GRAPH_QOS,
                                         raw=True)

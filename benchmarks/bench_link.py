@@ -18,7 +18,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / 'ros2_ws/src/trt_bridge'))
 
-from trt_bridge import codec, framing  # noqa: E402
+from trt_bridge import codec, framing
 
 LOOP_HZ = 300.0
 

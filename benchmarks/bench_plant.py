@@ -25,9 +25,9 @@ except ImportError:  # run from a source checkout without the built workspace
     sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1] / 'ros2_ws' / 'src'
                            / 'trt_sim'))
 
-import numpy as np  # noqa: E402
+import numpy as np
 
-from trt_sim.bench import bench_plant  # noqa: E402
+from trt_sim.bench import bench_plant
 
 DT = 1e-3
 
@@ -37,7 +37,7 @@ def bench_rotorpy(steps):
     try:
         from rotorpy.vehicles.crazyflie_params import quad_params
         from rotorpy.vehicles.multirotor import Multirotor
-    except Exception as exc:  # noqa: BLE001 - report any import failure
+    except Exception as exc:  # report any import failure
         return {'error': f'rotorpy not importable: {exc!r}'}
     vehicle = Multirotor(quad_params)
     state = {k: np.array(v, dtype=float) for k, v in vehicle.initial_state.items()}
@@ -51,7 +51,7 @@ def bench_rotorpy(steps):
     try:
         import importlib.metadata as md
         version = md.version('rotorpy')
-    except Exception:  # noqa: BLE001
+    except Exception:
         version = 'unknown'
     return {'steps': steps, 'seconds': elapsed, 'steps_per_s': steps / elapsed,
             'realtime_factor': steps / elapsed * DT, 'version': version,

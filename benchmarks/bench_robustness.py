@@ -59,7 +59,7 @@ def run(n=200, seed=0, spread=0.2, duration=10.0, bound_deg=10.0, disturbance_de
         'stable': n_stable, 'fraction_stable': n_stable / n if n else math.nan,
         'peak_deg_max': max((r['peak_deg'] for r in results), default=math.nan),
         'worst': worst, 'wall_s': wall,
-        'command': ' '.join(['python', 'benchmarks/bench_robustness.py'] + sys.argv[1:]),
+        'command': ' '.join(['python', 'benchmarks/bench_robustness.py', *sys.argv[1:]]),
     }
 
 

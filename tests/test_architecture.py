@@ -47,9 +47,9 @@ def find_cycle(graph):
         state[node] = 'open'
         for nxt in sorted(graph.get(node, ())):
             if state.get(nxt) == 'open':
-                return path[path.index(nxt):] + [nxt]
+                return [*path[path.index(nxt):], nxt]
             if nxt not in state:
-                found = visit(nxt, path + [nxt])
+                found = visit(nxt, [*path, nxt])
                 if found:
                     return found
         state[node] = 'done'
@@ -85,13 +85,13 @@ def ros_reached(module, modules):
             continue
         seen.add(name)
         parents = ['.'.join(name.split('.')[:n]) for n in range(1, name.count('.') + 1)]
-        todo += [(p, chain + (p,)) for p in parents if p in modules]   # packages' __init__
+        todo += [(p, (*chain, p)) for p in parents if p in modules]   # packages' __init__
         for imp in imports(modules[name]):
             if is_ros(imp.module):
                 found.append((imp.module, chain, imp.where()))
             for target in (imp.module, imp.module.rsplit('.', 1)[0]):
                 if target in modules and target != name:
-                    todo.append((target, chain + (target,)))
+                    todo.append((target, (*chain, target)))
                     break
     return found
 

@@ -38,7 +38,7 @@ def test_deliveries_per_period_follow_the_topology(floor, recorder, intra):
     rate = _rates(floor.GRAPH)
     assert set(rate) == set(floor.types())          # every topic is published by someone
     others = [t for _trig, _outs, extra in floor.GRAPH.values() for t in extra]
-    counted = others + (list(floor.types()) + ['/clock'] if recorder else [])
+    counted = others + ([*floor.types(), '/clock'] if recorder else [])
     expected = sum(rate[t] for t in counted)
     r = floor.run(240, recorder=recorder, intra=intra)
     assert r['periods'] == 240

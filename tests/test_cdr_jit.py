@@ -79,7 +79,7 @@ def test_readers_hand_other_bytes_to_the_codec():
     long = cv.actuator_command_msg(9, (1.0,) * 3, (0.0,) * 3)
     long.header.frame_id = 'f' * 5000                 # beyond the buffer: the codec reads it
     assert cmd.read(serialize_message(long)) == 9
-    with pytest.raises(TypeError, match='only header.frame_id may be variable'):
+    with pytest.raises(TypeError, match=r'only header\.frame_id may be variable'):
         cdr_jit.TailReader(cv.codec(ControllerStatus), ('mode',))
 
 
@@ -126,7 +126,7 @@ def test_estimator_writer_and_step_are_update_and_write():
         assert a.q.tolist() == [1.0, 0.0, 0.0, 0.0]
         wa, wb = ccv.AttitudeWriter(), ccv.AttitudeWriter()
         for k in range(600):
-            s = np.r_[rng.normal(0, 0.3, 3), rng.normal(0, 1, 3) + [0, 0, 9.8]]
+            s = np.r_[rng.normal(0, 0.3, 3), rng.normal(0, 1, 3) + np.array([0, 0, 9.8])]
             if k % 97 == 5:
                 s[rng.integers(0, 6)] = (np.nan, np.inf, 1e6)[k % 3]
             dt = -1.0 if k % 131 == 7 else 1 / 300
@@ -149,7 +149,7 @@ def test_ekf_writer_is_the_attitude_message():
     wa, wb = ccv.AttitudeWriter(4), ccv.AttitudeWriter()
     f.command(0, [4.8, 4.8, 2.35, 0.0, 0.0, 0.0])
     for k in range(1, 60):
-        s = np.r_[rng.normal(0, 0.01, 3), rng.normal(0, 0.05, 3) + [0, 0, 9.80665]]
+        s = np.r_[rng.normal(0, 0.01, 3), rng.normal(0, 0.05, 3) + np.array([0, 0, 9.80665])]
         f.step(k * 3_333_333, s)
         q = f.q.copy()
         used = k % 7 != 0

@@ -48,7 +48,7 @@ def _ideal_loop(ctx, **ctrl_params):
     """
     plant = PlantNode(context=ctx, parameter_overrides=[Parameter('ideal_sensors', value=True)])
     ctrl_params.setdefault('setpoint_timeout_s', 60.0)
-    params = SIM_TIME + [Parameter('attitude_source', value='ground_truth')]
+    params = [*SIM_TIME, Parameter('attitude_source', value='ground_truth')]
     params += [Parameter(k, value=v) for k, v in ctrl_params.items()]
     ctrl = ControllerNode(context=ctx, parameter_overrides=params)
     probe = Probe(ctx)
@@ -63,7 +63,7 @@ def test_roll_setpoint_step_moves_f1_f2_apart_with_the_thesis_sign(roll_sp, sign
     positive roll step raises F2 over F1 at first; a negative step the other way round.
     """
     with ros_context() as ctx:
-        plant, ctrl, probe, ex = _ideal_loop(ctx)
+        plant, _ctrl, probe, ex = _ideal_loop(ctx)
         assert spin_until(ex, lambda: plant.core.k >= 30, timeout_s=30)
         n0 = len(probe.commands)
         before = np.array(probe.commands[-1].thrust)
@@ -87,7 +87,7 @@ def _setpoint(**kw):
 def test_every_period_is_served_once_and_stamped_like_the_clock():
     """Lockstep: one command per plant period, stamps equal to the period starts."""
     with ros_context() as ctx:
-        plant, ctrl, probe, ex = _ideal_loop(ctx)
+        plant, _ctrl, probe, ex = _ideal_loop(ctx)
         assert spin_until(ex, lambda: plant.core.k >= 120, timeout_s=30)
         ex.shutdown()
         stamps = sorted({cv.stamp_ns(m.header.stamp) for m in probe.commands})
@@ -159,8 +159,8 @@ def test_stale_attitude_enters_the_failsafe_and_says_so():
     """No attitude source at all: periods are served stale after the timeout -> FAILSAFE."""
     with ros_context() as ctx:
         plant = PlantNode(context=ctx)
-        ctrl = ControllerNode(context=ctx, parameter_overrides=SIM_TIME + [
-            Parameter('input_timeout_s', value=0.005)])
+        ctrl = ControllerNode(context=ctx, parameter_overrides=[
+            *SIM_TIME, Parameter('input_timeout_s', value=0.005)])
         probe = Probe(ctx)
         ex = make_executor(ctx, plant, ctrl, probe)
         assert spin_until(ex, lambda: len(probe.status) >= 10, timeout_s=30)

@@ -280,7 +280,7 @@ def test_report_renders_in_a_real_browser(run, tmp_path):
 
         deadline = time.monotonic() + 90
         while True:
-            canvases, inked, roots = driver.execute_script(drawn)
+            canvases, inked, _roots = driver.execute_script(drawn)
             if inked >= expected or time.monotonic() > deadline:
                 break
             time.sleep(0.5)

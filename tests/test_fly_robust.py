@@ -147,7 +147,7 @@ def test_an_output_directory_that_takes_no_file_is_refused_and_removed(tmp_path,
 def test_the_seed_range_is_the_plants():
     from trt_sim.plant_node import PARAM_SPECS
 
-    assert fly_mod.SEED_RANGE == PARAM_SPECS['seed'][2]
+    assert PARAM_SPECS['seed'][2] == fly_mod.SEED_RANGE
 
 
 def test_the_command_line_says_the_same_in_one_line(tmp_path):

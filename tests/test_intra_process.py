@@ -235,7 +235,7 @@ def test_only_on_the_events_executor_and_its_own_nodes(graph):
     """Other executors are refused (order, callback groups); so are nodes spun elsewhere."""
     from rclpy.executors import MultiThreadedExecutor, SingleThreadedExecutor
 
-    (a, b), ex = graph()
+    (a, _b), ex = graph()
     for cls in (SingleThreadedExecutor, MultiThreadedExecutor):
         other = cls(context=a.context)
         with pytest.raises(ValueError, match='EventsExecutor'):
@@ -357,7 +357,7 @@ def test_publishes_from_threads_arrive_once_each_in_order(graph, history):
 def test_keep_last_from_threads_gives_exactly_the_depth(graph):
     """Three threads overflow a depth-3 reader that does not run: it then gets 3 samples."""
     qos = QoSProfile(depth=3, history=HistoryPolicy.KEEP_LAST)
-    _a, _b, ex, pub, got, bus = _one_topic(graph, QoSProfile(depth=50), qos)
+    _a, _b, ex, pub, got, _bus = _one_topic(graph, QoSProfile(depth=50), qos)
     pub.publish(UInt32(data=0))                  # (the route refresh, before the threads)
     assert spin_until([ex], lambda: got == [0])
     got.clear()
@@ -432,7 +432,7 @@ def test_close_while_a_thread_publishes(graph):
             for i in range(20000):
                 pub.publish(UInt32(data=i))
                 started.set()
-        except Exception as exc:                 # noqa: BLE001 (any error fails the test)
+        except Exception as exc:                 # any error fails the test
             errors.append(exc)
     t = threading.Thread(target=publish_many)
     t.start()

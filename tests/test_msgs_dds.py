@@ -34,7 +34,7 @@ def _stop(proc):
 
 def test_package_defines_the_contract():
     """The interface package carries at least the messages the graph contract names."""
-    assert EXPECTED_TYPES <= set(_types())
+    assert set(_types()) >= EXPECTED_TYPES
 
 
 def test_samples_differ_by_seed():

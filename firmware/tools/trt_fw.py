@@ -10,6 +10,7 @@ Python: pymavlink's tables).
   UART0 (telemetry) and UART1 (HIL) on pipes and speaks MAVLink 2 to it as the bridge does
   (``trt_bridge.codec`` messages, ``trt_bridge.framing`` frames).
 """
+import contextlib
 import ctypes as C
 import os
 import select
@@ -261,10 +262,8 @@ class Sim:
     def close(self):
         """Stop the simulator."""
         for fd in list(self.wfd.values()) + list(self.rfd.values()):
-            try:
+            with contextlib.suppress(OSError):
                 os.close(fd)
-            except OSError:
-                pass
         if self.proc.poll() is None:
             self.proc.terminate()
             try:
@@ -307,7 +306,7 @@ class Sim:
                     return msg
             if self.proc.poll() is not None:
                 raise RuntimeError('simulator exited: ' + self.proc.stderr.read().decode())
-        raise TimeoutError('no matching message within %.1f s' % timeout)
+        raise TimeoutError(f'no matching message within {timeout:.1f} s')
 
     def wait_type(self, mtype, chan=None, timeout=20.0, cond=None):
         """Wait for a message named `mtype` (``'HEARTBEAT'``; on `chan`, matching `cond`)."""

@@ -8,7 +8,7 @@ import sys
 import pytest
 
 sys.path.insert(0, os.path.join(os.path.dirname(__file__), '..', '..', 'firmware', 'tools'))
-import trt_fw  # noqa: E402
+import trt_fw
 
 
 @pytest.fixture(scope='session')

@@ -52,7 +52,7 @@ def test_pe_table_vs_eq_2_2(cores):
         ref = min(max(p0 * f ** 3 + p1 * f ** 2 + p2 * f + p3, 0.0), float(cfg.pe_max))
         worst = max(worst, abs(core.lib.trt_pe_counts_q(oq, fq) - ref))
     bound = 2 * abs(p1) / 8192 + 0.125 + 0.5 + 0.08
-    print('PE table vs eq. 2.2: max %.3f counts (bound %.3f)' % (worst, bound))
+    print(f'PE table vs eq. 2.2: max {worst:.3f} counts (bound {bound:.3f})')
     assert worst <= bound
 
 
@@ -68,7 +68,7 @@ def test_servo_q_vs_eq_2_3(cores):
             aq = int(round(a * 65536))
             ref = min(max(8000.0 + cfg.servo_sign[i] * a * cpr, 0.0), 16000.0)
             worst = max(worst, abs(core.lib.trt_servo_counts_q(oq, i, aq) - ref))
-    print('servo (Q16) vs eq. 2.3: max %.3f counts' % worst)
+    print(f'servo (Q16) vs eq. 2.3: max {worst:.3f} counts')
     assert worst <= 1.3
 
 
@@ -88,7 +88,7 @@ def test_atan2_asin_approximations(cores):
     for x in np.concatenate([rng.uniform(-1, 1, N), [-1.0, -0.5, 0.0, 0.5, 1.0]]):
         x = float(np.float32(x))
         worst_as = max(worst_as, abs(lib.trt_asin_fast(x) - math.asin(x)))
-    print('atan2 max %.2e rad, asin max %.2e rad' % (worst, worst_as))
+    print(f'atan2 max {worst:.2e} rad, asin max {worst_as:.2e} rad')
     assert worst < 2.5e-6 and worst_as < 3e-7
 
 
@@ -130,8 +130,8 @@ def test_q_format_lqr_vs_float64(cores):
         err = np.abs(np.array(u[:]) - ref)
         ratio = max(ratio, float(np.max(err / bound)))
         worst_f, worst_a = max(worst_f, err[:3].max()), max(worst_a, err[3:].max())
-    print('Q-format LQR vs float64: max |dF| %.2e N, max |da| %.2e rad, max err/bound %.2f'
-          % (worst_f, worst_a, ratio))
+    print(f'Q-format LQR vs float64: max |dF| {worst_f:.2e} N, max |da| {worst_a:.2e} rad, '
+          f'max err/bound {ratio:.2f}')
     assert ratio <= 1.0
     assert worst_f < 4e-3 and worst_a < 3.5e-4
 
@@ -162,8 +162,8 @@ def test_integer_atan2_asin(cores):
             sq = int(round(s * 2.0 ** 30))
             ref = math.asin(max(-1.0, min(1.0, sq / 2.0 ** 30)))
             worst_as = max(worst_as, abs(lib.trt_asin_q29(sq) / 2.0 ** 29 - ref))
-        print('integer atan2 max %.2e rad (bound %.2e), asin max %.2e rad (bound %.2e)'
-              % (worst, ATAN2_Q_BOUND, worst_as, ASIN_Q_BOUND))
+        print(f'integer atan2 max {worst:.2e} rad (bound {ATAN2_Q_BOUND:.2e}), '
+              f'asin max {worst_as:.2e} rad (bound {ASIN_Q_BOUND:.2e})')
         assert worst < ATAN2_Q_BOUND and worst_as < ASIN_Q_BOUND
 
 
@@ -198,9 +198,9 @@ def test_integer_tilt_q13(cores):
             continue  # |theta| within 0.06 deg of 90: phi is not defined there
         worst = [max(worst[0], err[0]), max(worst[1], err[1])]
         ratio = max(ratio, err[0] / b[0], err[1] / b[1])
-    print('integer tilt (Q13) vs float64: max |d phi| %.2e, max |d theta| %.2e rad '
-          '(%.2f / %.2f LSB), max err/bound %.2f'
-          % (worst[0], worst[1], worst[0] * 8192, worst[1] * 8192, ratio))
+    print(f'integer tilt (Q13) vs float64: max |d phi| {worst[0]:.2e}, '
+          f'max |d theta| {worst[1]:.2e} rad '
+          f'({worst[0] * 8192:.2f} / {worst[1] * 8192:.2f} LSB), max err/bound {ratio:.2f}')
     assert ratio <= 1.0
 
 
@@ -223,8 +223,7 @@ def test_integer_yaw_telemetry(cores):
         err = min(err, 2 * math.pi - err)  # +-pi wrap
         bound = ATAN2_Q_BOUND + (2.0 ** -15 + 2.0 ** -14.5) / rxy + 4e-7
         worst, ratio = max(worst, err), max(ratio, err / bound)
-    print('integer yaw (telemetry) vs float64: max %.2e rad, max err/bound %.2f'
-          % (worst, ratio))
+    print(f'integer yaw (telemetry) vs float64: max {worst:.2e} rad, max err/bound {ratio:.2f}')
     assert ratio <= 1.0
 
 
@@ -289,8 +288,8 @@ def test_integer_filter_step(cores):
         s = n @ n
         ref = n * (1.5 - 0.5 * s)
         worst = max(worst, float(np.max(np.abs(got - ref))))
-    print('integer filter step vs float64: max %.2e per component (bound %.1e)'
-          % (worst, FILTER_STEP_BOUND))
+    print(f'integer filter step vs float64: max {worst:.2e} per component '
+          f'(bound {FILTER_STEP_BOUND:.1e})')
     assert worst < FILTER_STEP_BOUND
 
 
@@ -323,5 +322,5 @@ def test_calibration_attitude_without_trig(cores):
         ref = np.array([c1 * c2, s1 * c2, c1 * s2, s1 * s2])
         got = np.array(att.qi[:], float) / 2.0 ** 30
         worst = max(worst, min(np.max(np.abs(got - ref)), np.max(np.abs(got + ref))))
-    print('calibration attitude (no trig) vs float64: max %.2e' % worst)
+    print(f'calibration attitude (no trig) vs float64: max {worst:.2e}')
     assert worst < 16 * 2.0 ** -24

@@ -250,8 +250,8 @@ def test_fixed_point_lqr_accuracy(core, core_fixed):
     err = np.abs(uf - ux)
     assert err[:, :3].max() < 4e-3, err[:, :3].max()  # N (0.08 % of hover thrust)
     assert err[:, 3:].max() < 3.5e-4, err[:, 3:].max()  # rad (about 3 servo counts)
-    print('fixed vs float: max |dF| = %.2e N, max |da| = %.2e rad'
-          % (err[:, :3].max(), err[:, 3:].max()))
+    print(f'fixed vs float: max |dF| = {err[:, :3].max():.2e} N, '
+          f'max |da| = {err[:, 3:].max():.2e} rad')
 
 
 # ---- setpoints, state machine, pipeline --------------------------------------------------------

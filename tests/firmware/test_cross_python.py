@@ -27,12 +27,12 @@ import trt_fw
 pytest.importorskip('trt_control')
 pytest.importorskip('trt_sim')
 
-from trt_control.controller import Controller, Setpoint, controller_config_from  # noqa: E402
-from trt_control.estimator import AttitudeEstimator  # noqa: E402
-from trt_control.lqr import design_from_config  # noqa: E402
-from trt_sim.params import default_params  # noqa: E402
-from trt_sim.sensors import SensorSuite  # noqa: E402
-from trt_sim.simulator import Simulator  # noqa: E402
+from trt_control.controller import Controller, Setpoint, controller_config_from
+from trt_control.estimator import AttitudeEstimator
+from trt_control.lqr import design_from_config
+from trt_sim.params import default_params
+from trt_sim.sensors import SensorSuite
+from trt_sim.simulator import Simulator
 
 F32 = np.float32
 N_FLY = 1200  # 4 s of flight after the 100-sample calibration
@@ -141,8 +141,9 @@ def test_c_filter_matches_python_estimator(cores, flight, fixed):
     assert [g is None for g in got] == [e is None for e in rec['est']]  # same calibration end
     de = np.array([np.abs(g[0] - e[0]) for g, e in zip(got, rec['est']) if g is not None])
     dr = np.array([np.abs(g[1] - e[1]) for g, e in zip(got, rec['est']) if g is not None])
-    print('C filter vs trt_control (%s lib): max |d euler| = %.2e rad, max |d rate| = %.2e rad/s'
-          % ('fixed' if fixed else 'float', de.max(), dr.max()))
+    kind = 'fixed' if fixed else 'float'
+    print(f'C filter vs trt_control ({kind} lib): max |d euler| = {de.max():.2e} rad, '
+          f'max |d rate| = {dr.max():.2e} rad/s')
     assert len(de) == N_FLY + 1
     assert de.max() < FILTER_EULER_TOL, de.max(axis=0)
     assert dr.max() < FILTER_RATE_TOL, dr.max(axis=0)
@@ -167,8 +168,8 @@ def test_integer_tilt_matches_python_estimator(cores, flight):
             core.lib.trt_att_tilt_q(att, xq)
             worst = max(worst, float(np.max(np.abs(np.array(xq[:]) / 8192.0 - e[0][:2]))))
     bound = 2.0 ** -14 + 2.1e-5 + FILTER_EULER_TOL
-    print('integer tilt (Q13) vs trt_control: max %.2e rad (%.2f LSB), bound %.2e'
-          % (worst, worst * 8192, bound))
+    print(f'integer tilt (Q13) vs trt_control: max {worst:.2e} rad ({worst * 8192:.2f} LSB), '
+          f'bound {bound:.2e}')
     assert worst < bound
 
 
@@ -219,8 +220,9 @@ def test_c_controller_matches_python_controller(cores, flight):
     got, gsat = run_c_law(core, core.cfg(), rec)
     assert gsat == wsat
     rel = np.abs(got - want) / np.maximum(np.abs(want), 1e-2)
-    print('C float law vs trt_control: max rel %.2e, max |dF| %.2e N, max |da| %.2e rad'
-          % (rel.max(), np.abs(got - want)[:, :3].max(), np.abs(got - want)[:, 3:].max()))
+    print(f'C float law vs trt_control: max rel {rel.max():.2e}, '
+          f'max |dF| {np.abs(got - want)[:, :3].max():.2e} N, '
+          f'max |da| {np.abs(got - want)[:, 3:].max():.2e} rad')
     np.testing.assert_allclose(got, want, rtol=1e-4, atol=1e-6)
 
 
@@ -240,7 +242,7 @@ def test_c_controller_fixed_build(cores, flight):
     want, wsat = python_reference(rec)
     got, gsat = run_c_law(core, core.cfg(), rec)
     err = np.abs(got - want)
-    print('C fixed law vs trt_control: max |dF| %.2e N, max |da| %.2e rad'
-          % (err[:, :3].max(), err[:, 3:].max()))
+    print(f'C fixed law vs trt_control: max |dF| {err[:, :3].max():.2e} N, '
+          f'max |da| {err[:, 3:].max():.2e} rad')
     assert err[:, :3].max() < FIXED_F_TOL and err[:, 3:].max() < FIXED_A_TOL
     assert sum(a != b for a, b in zip(gsat, wsat)) <= 2  # only at a clip boundary

@@ -20,7 +20,7 @@ import pytest
 import trt_fw
 
 os.environ.setdefault('MAVLINK20', '1')  # mavutil: MAVLink 2 from the first frame (the board
-from pymavlink import mavutil  # noqa: E402  takes no MAVLink 1)
+from pymavlink import mavutil  # takes no MAVLink 1)
 
 pytestmark = [pytest.mark.simavr, pytest.mark.timeout(900)]
 
@@ -177,8 +177,8 @@ def test_mavutil_sees_a_tricopter_with_its_version_health_and_mode(board):
     v = wait_msg(c, 'AUTOPILOT_VERSION')
     caps = m.MAV_PROTOCOL_CAPABILITY_MAVLINK2 | m.MAV_PROTOCOL_CAPABILITY_PARAM_FLOAT
     assert v.capabilities & caps == caps
-    cfg = dict(line.strip().split('=') for line in open(os.path.join(trt_fw.BUILD,
-                                                                     'fw_config.txt')))
+    with open(os.path.join(trt_fw.BUILD, 'fw_config.txt')) as fh:
+        cfg = dict(line.strip().split('=') for line in fh)
     major, minor, patch = (int(x) for x in cfg['FW_VERSION'].split('.'))
     assert v.flight_sw_version == (major << 24) | (minor << 16) | (patch << 8)  # type DEV
     commit = subprocess.run(['git', '-C', trt_fw.FW_DIR, 'rev-parse', 'HEAD'],

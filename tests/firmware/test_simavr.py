@@ -25,14 +25,14 @@ def built():
     reason = None
     try:
         trt_fw.build(['all', 'host', 'sim'])
-    except Exception as exc:  # noqa: BLE001
+    except Exception as exc:
         reason = f'firmware build failed: {exc}'
     if reason is None:
         reason = trt_fw.simavr_available()
     if reason:
         pytest.skip(reason)
-    cfg = dict(line.strip().split('=') for line in open(FW_CFG) if '=' in line)
-    return cfg
+    with open(FW_CFG) as fh:
+        return dict(line.strip().split('=') for line in fh if '=' in line)
 
 
 @pytest.fixture()
@@ -115,8 +115,8 @@ def test_hil_round_trip_matches_host_core(sim, built):
     assert np.all(fw[:n_cal + 1, :3] == 0)  # disarmed / throttle closed at arming
     assert np.all(fw[n_cal + 1:, :3].sum(axis=1) > 5.0)  # motors running after arming
     err = np.abs(fw - host)
-    print('HIL vs host core: max |dF| %.2e N, max |da| %.2e rad'
-          % (err[:, :3].max(), err[:, 3:].max()))
+    print(f'HIL vs host core: max |dF| {err[:, :3].max():.2e} N, '
+          f'max |da| {err[:, 3:].max():.2e} rad')
     assert err[:, :3].max() < 5e-3 and err[:, 3:].max() < 5e-4
     if built.get('LQR') == 'fixed':
         # integer law, tilt and output helpers (inline assembly on the AVR, C on the host)
@@ -235,7 +235,7 @@ def armed_twin(sim, core, cfg, moving=30):
     steps.append((*level, LOW, 1))
     for k in range(moving):
         steps.append((*motion(k), HOVER if k % 6 == 0 else None, 0))
-    fw, host, states = hil_replay(sim, core, steps, n_cal)
+    fw, _host, states = hil_replay(sim, core, steps, n_cal)
     assert states[-1] == (1, 1)
     fc = core.new_fc()  # the host twin, replayed to the same point
     for gyro, acc, rc, arm in steps:

@@ -11,11 +11,11 @@ import time
 
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1]))
 
-import rclpy  # noqa: E402
-from msg_samples import sample, to_plain  # noqa: E402
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
+import rclpy
+from msg_samples import sample, to_plain
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
-import trt_msgs.msg  # noqa: E402
+import trt_msgs.msg
 
 QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                  durability=DurabilityPolicy.TRANSIENT_LOCAL)

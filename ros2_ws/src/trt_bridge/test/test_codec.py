@@ -139,9 +139,9 @@ def test_every_message_of_the_dialect_is_pymavlinks_layout_both_ways(msg_id):
     """
     pm = mav.mavlink_map[msg_id]
     cls = codec.message_class(msg_id)
-    assert (cls.MSG_ID, cls.MSG_NAME, cls.CRC_EXTRA, cls.PAYLOAD_SIZE) == (
-        pm.id, pm.msgname, pm.crc_extra, pm.unpacker.size)
-    assert cls.FIELDS == tuple(pm.fieldnames) and issubclass(cls, codec.Message)
+    assert (pm.id, pm.msgname, pm.crc_extra, pm.unpacker.size) == (
+        cls.MSG_ID, cls.MSG_NAME, cls.CRC_EXTRA, cls.PAYLOAD_SIZE)
+    assert tuple(pm.fieldnames) == cls.FIELDS and issubclass(cls, codec.Message)
     arrays = dict(zip(pm.ordered_fieldnames, pm.array_lengths))
     rng = random.Random(msg_id)
     packer = mav.MAVLink(None, srcSystem=1, srcComponent=1)

@@ -9,6 +9,8 @@ with its exact content, unless a CRC-valid frame the decoder accepted starts bef
 overlaps it (garbage that happens to carry a valid CRC, about 1 in 65536 candidates: no decoder
 can tell it from a real frame, so it is allowed and reported as a hypothesis event).
 """
+import itertools
+
 from hypothesis import event, given, settings
 from hypothesis import strategies as st
 from raw_frames import frame
@@ -88,7 +90,7 @@ def run(data, cuts):
     dec = framing.StreamDecoder()
     frames = []
     edges = sorted({c % (len(data) + 1) for c in cuts} | {0, len(data)})
-    for a, b in zip(edges, edges[1:]):
+    for a, b in itertools.pairwise(edges):
         frames += dec.feed(data[a:b])
         assert dec.buffered <= 2 * framing.MAX_FRAME_LEN
     frames += dec.flush()
@@ -99,7 +101,7 @@ def check(dec, frames, intact):
     s = dec.stats
     # every byte is in exactly one accepted frame or counted as garbage
     assert sum(f.length for f in frames) + s.garbage_bytes == s.bytes_in
-    for f, g in zip(frames, frames[1:]):
+    for f, g in itertools.pairwise(frames):
         assert g.offset >= f.offset + f.length  # frames never overlap
     assert s.frames_ok + s.unknown_messages == len(frames)
     by_offset = {f.offset: f for f in frames}

@@ -1,4 +1,5 @@
 """Link: heartbeats, statistics, reconnect with backoff (pty), heartbeat loss, parameters."""
+import contextlib
 import math
 import os
 import select
@@ -163,7 +164,7 @@ def test_fc_heartbeat_loss_drops_connected_after_timeout():
 
 
 def test_link_counts_decoder_faults():
-    link, fc, clock = make_link()
+    link, fc, _clock = make_link()
     link.poll()
     bad = bytearray(framing.encode(codec.Attitude(), 1, 1, 1))
     bad[-1] ^= 1
@@ -202,10 +203,8 @@ class PtyFactory:
 
     def close_all(self):
         for fd in self.masters + self.slaves:
-            try:
+            with contextlib.suppress(OSError):
                 os.close(fd)
-            except OSError:
-                pass
 
 
 def read_until_frames(link, clock, n, steps=1000):
@@ -245,7 +244,7 @@ def test_pty_closed_and_reopened_reconnects_with_backoff():
             clock.sleep(0.01)
             link.poll()
         attempts = [round(t - t_lost, 6) for t in link.open_attempts[1:]]
-        gaps = [round(b - a, 6) for a, b in zip([0.0] + attempts, attempts)]
+        gaps = [round(b - a, 6) for a, b in zip([0.0, *attempts], attempts)]
         assert gaps[:5] == [0.1, 0.2, 0.4, 0.8, 1.6]
         assert all(abs(g - 2.0) < 0.011 for g in gaps[5:]) and len(gaps) >= 7
         assert link.reconnects == 0 and link.open_failures == len(attempts)

@@ -45,7 +45,7 @@ def cmd_build(args):
     fw = _trt_fw()
     try:
         out = fw.build(['all', 'host', 'sim'])
-    except Exception as exc:  # noqa: BLE001 - make's log is the message
+    except Exception as exc:  # make's log is the message
         raise ValueError(f'firmware build failed: {getattr(exc, "stderr", exc)}') from exc
     res = {'elf': fw.ELF}
     res.update(_size_report(out))
@@ -60,7 +60,7 @@ def cmd_cycles(args):
     if not args.no_build and args.elf is None:
         try:
             fw.build(['all', 'sim'])
-        except Exception as exc:  # noqa: BLE001
+        except Exception as exc:
             raise ValueError(f'firmware build failed: {getattr(exc, "stderr", exc)}') from exc
     elf = args.elf or fw.ELF
     if not os.path.exists(elf):

@@ -17,10 +17,12 @@ are seconds on the injected clock (``time.monotonic`` by default), so tests run 
 from __future__ import annotations
 
 import collections
+import contextlib
 import math
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Any, Callable, Protocol
+from typing import Any, Protocol
 
 from trt_bridge import codec, framing
 
@@ -248,10 +250,8 @@ class Link:
         self.port_errors += 1
         port, self._port = self._port, None
         if port is not None:
-            try:
+            with contextlib.suppress(Exception):  # a dead port may fail to close; dropped anyway
                 port.close()
-            except Exception:  # a dead port may fail to close; it is dropped either way
-                pass
         self._next_open = now + self._backoff
         self._backoff = min(2.0 * self._backoff, self.config.backoff_max_s)
 
@@ -259,10 +259,8 @@ class Link:
         """Close the transport (a later :meth:`poll` reopens it)."""
         port, self._port = self._port, None
         if port is not None:
-            try:
+            with contextlib.suppress(Exception):  # closing is best effort
                 port.close()
-            except Exception:  # closing is best effort
-                pass
 
     # -- I/O -------------------------------------------------------------------------------
 
@@ -314,11 +312,11 @@ class Link:
                 for fr in new:
                     self._handle(fr, now)
                 frames.extend(new)
-        if self._port is not None and now >= self._next_hb:
-            if self.send(codec.Heartbeat(), now):  # MAV_TYPE_GCS, MAV_STATE_ACTIVE
-                self._next_hb += self.config.heartbeat_period_s
-                if self._next_hb <= now:  # late (or first): restart the schedule from now
-                    self._next_hb = now + self.config.heartbeat_period_s
+        if (self._port is not None and now >= self._next_hb
+                and self.send(codec.Heartbeat(), now)):  # MAV_TYPE_GCS, MAV_STATE_ACTIVE
+            self._next_hb += self.config.heartbeat_period_s
+            if self._next_hb <= now:  # late (or first): restart the schedule from now
+                self._next_hb = now + self.config.heartbeat_period_s
         self._param_timers(now)
         return frames
 

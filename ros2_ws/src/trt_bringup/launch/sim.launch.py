@@ -86,4 +86,4 @@ def generate_launch_description():
         DeclareLaunchArgument('pilot', default_value='true',
                               description='start the scripted pilot (RC on /trt/rc)'),
     ]
-    return LaunchDescription(args + [OpaqueFunction(function=_nodes)])
+    return LaunchDescription([*args, OpaqueFunction(function=_nodes)])

@@ -8,7 +8,7 @@ import sys
 import pytest
 
 sys.path.insert(0, str(pathlib.Path(__file__).parent))  # the synthetic helper
-from synthetic import write_bag  # noqa: E402
+from synthetic import write_bag
 
 ROS2 = pathlib.Path(__file__).resolve().parents[4] / 'scripts' / 'bin' / 'ros2'
 

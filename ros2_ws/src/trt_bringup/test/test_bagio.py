@@ -9,7 +9,9 @@ import pytest
 from trt_bringup import bagio
 
 sys.path.insert(0, str(pathlib.Path(__file__).parent))  # the synthetic helper
-from synthetic import truth, write_bag  # noqa: E402
+import itertools
+
+from synthetic import truth, write_bag
 
 
 def test_read_bag_series(tmp_path):
@@ -95,8 +97,8 @@ def test_the_resampler_in_chunks_gives_the_whole_trajectory(tmp_path, pieces):
     whole = bagio.trajectory(gt)
     r = bagio.Resampler()
     cuts = np.linspace(0, len(gt), pieces + 1).astype(int)
-    rows = [r.add(_slice(gt, slice(a, b))) for a, b in zip(cuts[:-1], cuts[1:])]
-    streamed = np.vstack(rows + [r.finish()])
+    rows = [r.add(_slice(gt, slice(a, b))) for a, b in itertools.pairwise(cuts)]
+    streamed = np.vstack([*rows, r.finish()])
     assert streamed.shape == whole.shape == (201, 16)
     assert np.allclose(streamed, whole, rtol=1e-12, atol=1e-12)
     assert r.rows == 201

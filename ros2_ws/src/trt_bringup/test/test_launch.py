@@ -275,7 +275,7 @@ def test_emulated_launch_records_from_period_0_whoever_starts_last(monkeypatch, 
         for f in logs.values():
             f.close()
     log = {n: (tmp_path / f'{n}.log').read_text() for n in procs}
-    series = bagio.read_bag(tmp_path / 'bag', topics=plot_cli.PLOT_TOPICS + ('/trt/imu',))
+    series = bagio.read_bag(tmp_path / 'bag', topics=(*plot_cli.PLOT_TOPICS, '/trt/imu'))
     imu = series['/trt/imu']
     assert len(imu) > 30, {n: t[-2000:] for n, t in log.items()}       # it flew
     assert float(imu.t[0]) == 0.0                                       # from period 0

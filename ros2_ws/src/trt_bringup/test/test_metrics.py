@@ -10,7 +10,7 @@ from trt_bringup import bagio, metrics
 from trt_bringup.scenario import from_dict
 
 sys.path.insert(0, str(pathlib.Path(__file__).parent))  # the synthetic helper
-from synthetic import write_bag  # noqa: E402
+from synthetic import write_bag
 
 
 @pytest.mark.parametrize('lag_deg, gain', [(0.0, 1.0), (6.5, 1.1), (-3.0, 0.5)])

@@ -1,4 +1,5 @@
 """Scripted pilot core: 50 Hz ticks of sim time, one publish per due tick, scenario values."""
+import itertools
 import math
 
 import pytest
@@ -12,7 +13,7 @@ def test_ticks_at_rate():
     published = [k * dt for k in range(300 * 2) if pilot.update(k * dt) is not None]
     assert len(published) == 100                            # 2 s at 50 Hz
     assert published[0] == 0.0
-    assert all(b - a == pytest.approx(0.02, abs=dt) for a, b in zip(published, published[1:]))
+    assert all(b - a == pytest.approx(0.02, abs=dt) for a, b in itertools.pairwise(published))
 
 
 def test_no_burst_after_a_jump_and_reset():

@@ -9,7 +9,7 @@ import pytest
 from trt_bringup import plot_cli
 
 sys.path.insert(0, str(pathlib.Path(__file__).parent))  # the synthetic helper
-from synthetic import write_bag  # noqa: E402
+from synthetic import write_bag
 
 
 def _run(argv):

@@ -7,7 +7,7 @@ import pytest
 from trt_bringup import bagio, plotting
 
 sys.path.insert(0, str(pathlib.Path(__file__).parent))  # the synthetic helper
-from synthetic import write_bag  # noqa: E402
+from synthetic import write_bag
 
 
 def test_plots_with_ground_truth(tmp_path):

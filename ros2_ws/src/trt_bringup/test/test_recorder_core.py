@@ -83,7 +83,7 @@ def test_open_bag_is_readable_after_each_flush(tmp_path):
     w = _write(bag, 300, close=False, chunk_bytes=2048)
     w.flush()
     assert bag_repair.needs_repair(bag)                   # not closed ...
-    counts, rolls, _ = _read(bag)                       # ... but readable as it is
+    counts, _rolls, _ = _read(bag)                       # ... but readable as it is
     assert counts == {'/trt/setpoint': 300, '/clock': 300}
     with open(bag / 'bag.mcap', 'rb') as f:
         assert sum(1 for _ in make_reader(f, validate_crcs=True).iter_messages()) == 600
@@ -486,7 +486,7 @@ def test_a_full_disk_leaves_the_bag_readable(tmp_path, monkeypatch):
         w.write('/trt/setpoint', i * 10_000_000, _setpoint(i))
     with pytest.raises(OSError, match='No space'):
         w.flush()
-    counts, rolls, _ = _read(bag)                       # readable, as before the failed write
+    counts, _rolls, _ = _read(bag)                       # readable, as before the failed write
     assert counts == {'/trt/setpoint': 100, '/clock': 100}
     with pytest.raises(OSError, match='No space'):
         w.close()
@@ -497,7 +497,7 @@ def test_a_full_disk_leaves_the_bag_readable(tmp_path, monkeypatch):
 def test_an_unwritable_output_is_a_clear_error(tmp_path):
     """A bag under a file, or in a read-only directory: ValueError naming the bag."""
     (tmp_path / 'file').write_text('x')
-    with pytest.raises(ValueError, match='cannot write the bag .*file/bag'):
+    with pytest.raises(ValueError, match=r'cannot write the bag .*file/bag'):
         recorder.BagWriter(tmp_path / 'file' / 'bag').open()
     if os.geteuid() != 0:                               # (root writes anywhere)
         ro = tmp_path / 'ro'

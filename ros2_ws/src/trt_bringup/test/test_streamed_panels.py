@@ -1,4 +1,6 @@
 """The report's estimate-error and gyro-spectrum panels, streamed, equal the whole-bag ones."""
+import itertools
+
 import numpy as np
 import pytest
 
@@ -12,7 +14,7 @@ def _series(topic, t, **fields):
 
 
 def _chunks(series, cuts):
-    for a, b in zip(cuts[:-1], cuts[1:]):
+    for a, b in itertools.pairwise(cuts):
         yield Series(series.topic, '', series.t[a:b], series.t[a:b],
                      {k: v[a:b] for k, v in series.fields.items()})
 

@@ -144,7 +144,7 @@ def _chunk_data(compression, data, size, crc):
     if compression == 'zstd':
         try:
             data = zstd_module().decompress(data)
-        except Exception:  # noqa: BLE001 (a torn or corrupt frame: the chunk is not kept)
+        except Exception:  # a torn or corrupt frame: the chunk is not kept
             return None
     elif compression:
         return None
@@ -221,7 +221,7 @@ def _metadata_agrees(bag, mcap):
         info = yaml.safe_load(meta.read_text())['rosbag2_bagfile_information']
         with open(mcap, 'rb') as fh:
             stats = make_reader(fh).get_summary().statistics
-    except Exception:  # noqa: BLE001 (unreadable metadata or summary: not in agreement)
+    except Exception:  # unreadable metadata or summary: not in agreement
         return False
     return stats is not None and int(info.get('message_count', -1)) == stats.message_count
 
@@ -298,6 +298,6 @@ def _fill_hashes(state):
         try:
             register_msgdef(typestore, name, text)
             rihs = typestore.hash_rihs01(name)
-        except Exception:  # noqa: BLE001 (an unparsable schema only loses its hash)
+        except Exception:  # an unparsable schema only loses its hash
             rihs = ''
         state.schemas[name] = (sid, enc, text, rihs)

@@ -147,7 +147,7 @@ def _install_common_parent(subparsers, common):
     original = subparsers.add_parser
 
     def add_parser(name, **kwargs):
-        parents = list(kwargs.pop('parents', [])) + [common]
+        parents = [*kwargs.pop('parents', []), common]
         child = original(name, parents=parents, **kwargs)
         original_add_subparsers = child.add_subparsers
 

@@ -21,10 +21,10 @@ import pathlib
 import matplotlib
 
 matplotlib.use('Agg')
-import matplotlib.pyplot as plt  # noqa: E402 (backend first)
-import numpy as np  # noqa: E402
+import matplotlib.pyplot as plt  # backend first
+import numpy as np
 
-from trt_bringup.bagio import GROUND_TRUTH, trajectory  # noqa: E402
+from trt_bringup.bagio import GROUND_TRUTH, trajectory
 
 _COLOURS = ('tab:blue', 'tab:orange', 'tab:green')
 _STYLES = ('-', '--', ':')

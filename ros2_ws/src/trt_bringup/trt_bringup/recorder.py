@@ -482,9 +482,8 @@ class BagWriter:
             chunk.extend(head)
             chunk.extend(data)
             self._seq += 1
-            if len(chunk) >= self.chunk_bytes:
-                self.flush()
-            elif self.auto_flush and self.clock() - self._last_flush >= self.flush_interval_s:
+            if len(chunk) >= self.chunk_bytes or (
+                    self.auto_flush and self.clock() - self._last_flush >= self.flush_interval_s):
                 self.flush()
 
         self._writers[topic] = write
@@ -533,7 +532,7 @@ class BagWriter:
         before = (dict(state.counts), len(state.chunk_indexes), state.start, state.end)
         parts = _chunk_blob(state, self._pos, self._chunk, self._chunk_msgs, self.compression)
         try:
-            self._put(parts + [_tail()] if write_tail else parts, keep_tail=write_tail)
+            self._put([*parts, _tail()] if write_tail else parts, keep_tail=write_tail)
         except BaseException:
             # Not written: the index forgets the chunk, which stays in memory for the next
             # flush (the file was cut back to the data position, with a tail).

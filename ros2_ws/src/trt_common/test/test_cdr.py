@@ -164,7 +164,8 @@ def test_slots_and_unsupported_types():
     assert not codec.has_field('velocity') and not codec.has_field('header.stamp.x')
     with pytest.raises(KeyError, match='Imu has no field'):
         codec.slot('velocity')
-    with pytest.raises(TypeError, match='JointState.name: .*sequences of strings .*not supported'):
+    with pytest.raises(TypeError,
+                       match=r'JointState\.name: .*sequences of strings .*not supported'):
         cdr.Codec(JointState)
 
 

@@ -118,7 +118,7 @@ def fielddefs_items(fielddefs, msgtype, prefix=()):
         raise TypeError(f'unknown type {msgtype}') from None
     items = []
     for name, (kind, detail) in fields:
-        path = prefix + (name,)
+        path = (*prefix, name)
         if kind == _NODE_NAME:
             items += fielddefs_items(fielddefs, detail, path)
         elif kind == _NODE_BASE:

@@ -75,7 +75,7 @@ TASK_BUDGET_S = 0.002
 class _Reader:
     """One local subscription: its QoS depth, its samples waiting, how it wants its data."""
 
-    __slots__ = ('subscription', 'callback', 'depth', 'seq', 'msg_type', 'raw', 'alive')
+    __slots__ = ('alive', 'callback', 'depth', 'msg_type', 'raw', 'seq', 'subscription')
 
     def __init__(self, subscription):
         qos = subscription.qos_profile
@@ -91,7 +91,7 @@ class _Reader:
 class _Route:
     """A publisher's local readers, valid while its matched-reader count stays the same."""
 
-    __slots__ = ('readers', 'matched', 'external', 'next_check', 'calls')
+    __slots__ = ('calls', 'external', 'matched', 'next_check', 'readers')
 
     def __init__(self):
         self.calls = 0                     # publish calls (either path), for publish_calls()

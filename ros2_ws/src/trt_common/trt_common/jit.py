@@ -45,7 +45,7 @@ def registered_packages():
             from ament_index_python.packages import get_resources
 
             names.update(get_resources(RESOURCE_TYPE))
-        except (ImportError, LookupError, OSError, EnvironmentError):
+        except (ImportError, LookupError, OSError):
             pass
         _packages = tuple(sorted(names))
     return _packages

@@ -145,7 +145,7 @@ def load_commented_yaml(path, sections=None):
     defaults = {}
     specs = {}
     for sec, values in data.items():
-        if sections is not None and sec not in sections or not isinstance(values, dict):
+        if (sections is not None and sec not in sections) or not isinstance(values, dict):
             continue
         for name, value in flatten(values, f'{sec}.').items():
             defaults[name] = value

@@ -96,7 +96,7 @@ def test_without_rotor_drag_tilt_is_unobservable(gains):
     """The thesis model: same run, seed 0, the true tilt leaves the bound and the drift grows."""
     from trt_sim.params import load_params
 
-    tr, tilt, v, _ = _run(gains, load_params(), 0)
+    _tr, tilt, v, _ = _run(gains, load_params(), 0)
     assert np.max(tilt) > math.radians(3.0)
     speed = np.hypot(v[:, 0], v[:, 1])
     assert speed[-1] > 5.0 and speed[-1] > 2.0 * speed[len(speed) // 2]

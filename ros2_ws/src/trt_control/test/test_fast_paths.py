@@ -32,7 +32,7 @@ def test_estimator_float_step_equals_array_step(filt):
         est.update(rng.normal(0, 0.01, 3), [0.0, 0.0, 9.81])
     for _ in range(20000):
         g = rng.normal(0, 1.0, 3)
-        a = rng.normal(0, 1, 3) + [0, 0, 9.81 * rng.uniform(0.3, 1.7)]
+        a = rng.normal(0, 1, 3) + np.array([0, 0, 9.81 * rng.uniform(0.3, 1.7)])
         ref = copy.deepcopy(est)
         ref._filter_step_arrays(g, a, 1 / 300)
         est._filter_step(g.tolist(), a.tolist(), 1 / 300)

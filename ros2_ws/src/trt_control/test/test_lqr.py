@@ -124,7 +124,7 @@ def test_unstabilisable_pair_rejected(model):
 
 
 def test_bad_integrate_and_shapes(model):
-    A, B, u0 = model
+    A, B, _u0 = model
     with pytest.raises(ValueError, match='cannot integrate'):
         lqr.augment(A, B, ('phi', 'r'))
     with pytest.raises(ValueError, match='A must be'):

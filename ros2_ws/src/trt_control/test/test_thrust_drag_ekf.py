@@ -178,7 +178,7 @@ def test_error_dynamics_match_the_mechanisation():
     k = f.k.copy()
     for name in ('K_QG', 'K_QA', 'K_QBG', 'K_QBA', 'K_QMU', 'K_QW'):
         k[getattr(ekf_mod, name)] = 0.0
-    gyro, acc = rng.normal(0, 0.5, 3), rng.normal(0, 3.0, 3) + [0, 0, G]
+    gyro, acc = rng.normal(0, 0.5, 3), rng.normal(0, 3.0, 3) + np.array([0, 0, G])
     dt = 0.01
 
     def propagate(g):

@@ -51,7 +51,7 @@ def test_beyond_the_tilt_limit_the_body_attitude_takes_the_rest():
     assert out[SP_ROLL] == pytest.approx(min(-rest / 10.0, math.radians(2.0)))
     assert out[SP_ROLL] > 0
     _, out, _ = _hold([-3.0, 0.0, 0.0])                    # pitch saturates too
-    assert out[SP_FORWARD] == pytest.approx(1.5 / 8.0 if 1.5 / 8.0 < math.radians(5) else
+    assert out[SP_FORWARD] == pytest.approx(1.5 / 8.0 if math.radians(5) > 1.5 / 8.0 else
                                             math.radians(5.0))
     assert out[SP_PITCH] == pytest.approx(math.radians(2.0))
 
@@ -78,7 +78,7 @@ def test_moved_stick_or_no_velocity_hands_back_and_clears_the_integral():
 
 
 def test_config_validation_and_yaml():
-    with pytest.raises(ValueError, match='velocity_hold.kp'):
+    with pytest.raises(ValueError, match=r'velocity_hold\.kp'):
         VelocityHoldConfig(kp=-1.0)
     with pytest.raises(ValueError, match='tilt_limit'):
         VelocityHoldConfig(tilt_limit=1.0)

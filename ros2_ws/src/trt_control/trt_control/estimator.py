@@ -48,7 +48,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from trt_common.jit import njit
-from trt_sim.rotations import euler_from_quat, quat_from_euler  # noqa: F401 (re-exported)
+from trt_sim.rotations import euler_from_quat, quat_from_euler  # re-exported
 from trt_sim.rotations import quat_mul as _qmul
 
 FILTERS = ('complementary', 'mahony', 'madgwick')

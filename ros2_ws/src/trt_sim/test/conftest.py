@@ -6,7 +6,7 @@ import pytest
 
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1]))
 
-from trt_sim.params import load_params  # noqa: E402
+from trt_sim.params import load_params
 
 
 @pytest.fixture(scope='session')

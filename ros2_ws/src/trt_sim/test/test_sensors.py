@@ -215,7 +215,7 @@ def test_measure_state_is_measure_of_the_specific_force(params):
 def test_normal_stream_is_the_generator_stream_in_order():
     """take(n) calls give the values of standard_normal(n) calls, across block refills."""
     from trt_sim.sensors import NormalStream
-    sizes = np.random.default_rng(1).integers(1, 30, 400).tolist() + [100, 1, 250]
+    sizes = [*np.random.default_rng(1).integers(1, 30, 400).tolist(), 100, 1, 250]
     for block in (1, 7, 64, 1200):
         stream, ref = NormalStream(np.random.default_rng(8), block), np.random.default_rng(8)
         for n in sizes:
