@@ -33,10 +33,15 @@ offsets (:meth:`Codec.byte_offsets`, :mod:`trt_common.cdr_jit`) and the bag read
 Pure Python (stdlib ``struct``/``importlib``): the message classes are only introspected.
 """
 
+from __future__ import annotations
+
 import importlib
 import re
 import struct
-from typing import NamedTuple
+from typing import TYPE_CHECKING, Any, NamedTuple
+
+if TYPE_CHECKING:
+    from collections.abc import Callable
 
 ENCAPSULATION_LE = b'\x00\x01\x00\x00'
 ENCAPSULATION_BE = b'\x00\x00\x00\x00'
@@ -54,7 +59,7 @@ MAX_LAYOUTS = 256   # cached layouts per type (one per string/sequence length co
 _TIME = (struct.Struct('>iI'), struct.Struct('<iI'))     # builtin_interfaces/Time, BE / LE
 
 
-def time_ns_at(data, offset):
+def time_ns_at(data: bytes, offset: int) -> int | None:
     """``builtin_interfaces/Time`` [ns] at byte ``offset`` of plain CDR ``data``, or None.
 
     Either byte order, in one ``struct`` call (``/clock`` is read this way by four nodes per
@@ -96,7 +101,7 @@ class Item(NamedTuple):
     element: tuple = ()
 
 
-def _primitive(name, path, n=None, kind=PRIMITIVE):
+def _primitive(name: str, path: tuple, n: int | None = None, kind: int = PRIMITIVE) -> Item:
     """The item of a primitive (``n``: a fixed array's length) or a sequence of primitives."""
     code = _PRIMITIVES[name]
     return Item(path, kind, code, struct.calcsize(code), 1 if n is None else n, n is not None)
@@ -106,7 +111,7 @@ def _primitive(name, path, n=None, kind=PRIMITIVE):
 _NODE_BASE, _NODE_NAME, _NODE_ARRAY, _NODE_SEQUENCE = 1, 2, 3, 4
 
 
-def fielddefs_items(fielddefs, msgtype, prefix=()):
+def fielddefs_items(fielddefs: dict, msgtype: str, prefix: tuple = ()) -> list:
     """The :class:`Item` list of ``msgtype`` in a rosbags typestore's ``fielddefs``.
 
     Every ROS 2 field kind but ``char``, ``wchar`` and ``wstring``: ``TypeError`` for those and
@@ -142,7 +147,7 @@ def fielddefs_items(fielddefs, msgtype, prefix=()):
     return items
 
 
-def _base_item(name, path):
+def _base_item(name: str, path: tuple) -> Item:
     if name == 'string':
         return Item(path, STRING)
     if name not in _PRIMITIVES:
@@ -150,7 +155,7 @@ def _base_item(name, path):
     return _primitive(name, path)
 
 
-def _node(ftype):
+def _node(ftype: str) -> tuple:
     """An rclpy field type (``'double[3]'``, ``'sequence<string>'``) as a rosbags field node."""
     array, sequence = _ARRAY.match(ftype), _SEQUENCE.match(ftype)
     if array:
@@ -165,22 +170,22 @@ def _node(ftype):
 class _ClassDefs(dict):
     """rclpy message classes as a rosbags ``fielddefs`` (``pkg/Name`` -> fields), on demand."""
 
-    def __missing__(self, name):
+    def __missing__(self, name: str) -> tuple:
         value = self[name] = self.fields_of(_message_class(name))
         return value
 
     @staticmethod
-    def fields_of(msg_class):
+    def fields_of(msg_class: type) -> tuple:
         return [], [(name, _node(ftype))
                     for name, ftype in msg_class.get_fields_and_field_types().items()]
 
 
-def class_items(msg_class):
+def class_items(msg_class: type) -> list:
     """The :class:`Item` list of an rclpy message class (read as :func:`fielddefs_items`)."""
     return fielddefs_items(_ClassDefs({'': _ClassDefs.fields_of(msg_class)}), '')
 
 
-def place(items, length, limit=None):
+def place(items: list, length: Callable, limit: int | None = None) -> tuple:
     """Where ``items`` lie in one message (byte offsets after the encapsulation header).
 
     ``length(pos)``: the uint32 length word at offset ``pos`` (a string's bytes with its NUL,
@@ -197,7 +202,7 @@ def place(items, length, limit=None):
     """
     words = []
 
-    def lay(items, pos, spots):
+    def lay(items: list[Item], pos: int, spots: list) -> int:
         for it in items:
             word, kind = None, it.kind
             if kind == PRIMITIVE:
@@ -231,7 +236,7 @@ def place(items, length, limit=None):
     return spots, words, end
 
 
-def _message_class(type_name):
+def _message_class(type_name: str) -> type:
     """``pkg/Name`` -> the Python message class ``pkg.msg.Name``."""
     pkg, name = type_name.split('/')
     return getattr(importlib.import_module(f'{pkg}.msg'), name)
@@ -240,7 +245,7 @@ def _message_class(type_name):
 class Codec:
     """CDR encoder/decoder of one message type over flat slot lists (module docstring)."""
 
-    def __init__(self, msg_class):
+    def __init__(self, msg_class: type) -> None:
         self.msg_class = msg_class
         self.type_name = getattr(msg_class, '__name__', str(msg_class))
         try:
@@ -275,32 +280,32 @@ class Codec:
 
     # ------------------------------------------------------------------ structure
 
-    def has_field(self, path):
+    def has_field(self, path: str) -> bool:
         """True if the type has the field ``path`` (dotted, e.g. ``'header.stamp'``)."""
         return path in self._paths
 
-    def slot(self, path):
+    def slot(self, path: str) -> slice:
         """The ``slice`` of slots of field ``path`` (dotted, e.g. ``'header.stamp'``)."""
         try:
             return self._paths[path]
         except KeyError:
             raise KeyError(f'{self.type_name} has no field {path!r}') from None
 
-    def spans(self, path):
+    def spans(self, path: str) -> bool:
         """True if field ``path`` is a fixed array or a nested message (several slots)."""
         self.slot(path)
         return path in self._multi
 
     # ------------------------------------------------------------------ layouts
 
-    def _compile(self, endian, shape):
+    def _compile(self, endian: str, shape: tuple) -> tuple:
         """Struct and rebuild plan for one shape (the lengths of the variable slots)."""
         lengths = iter(shape)
         spots = place(self.items, lambda _pos: next(lengths))[0]
         fmt, plan = [endian], []    # plan: (kind, raw index, count) per variable slot
         at = raw = 0                # byte offset, index in the struct's value tuple
 
-        def pad(to):
+        def pad(to: int) -> None:
             nonlocal at
             if to > at:
                 fmt.append(f'{to - at}x')
@@ -330,7 +335,7 @@ class Codec:
         self._structs[(endian, shape)] = entry
         return entry
 
-    def _length_offset(self, prefix):
+    def _length_offset(self, prefix: tuple) -> int:
         """Offset (after the header) of the length field of variable slot ``len(prefix)``."""
         off = self._next_len.get(prefix)
         if off is None:
@@ -339,7 +344,7 @@ class Codec:
                 self.items, lambda _pos: next(lengths, 0))[1][len(prefix)]
         return off
 
-    def byte_offsets(self, values):
+    def byte_offsets(self, values: list) -> list[int]:
         """Byte offset of each slot in the CDR bytes of ``values`` (header included).
 
         ``values`` is a flat slot list (it fixes the string and sequence lengths). A scalar slot
@@ -360,14 +365,14 @@ class Codec:
 
     # ------------------------------------------------------------------ encode / decode
 
-    def pack(self, values):
+    def pack(self, values: list) -> bytes:
         """CDR bytes (little endian, with the encapsulation header) of the flat ``values``."""
         if not self._var_slots:
             return ENCAPSULATION_LE + self._structs[('<', ())][0].pack(*values)
         st, args, _positions = self.pack_args(values)
         return ENCAPSULATION_LE + st.pack(*args)
 
-    def pack_args(self, values):
+    def pack_args(self, values: list) -> tuple:
         """What :meth:`pack` packs: ``(struct, args, positions)`` for the flat ``values``.
 
         ``st.pack(*args)`` is the CDR after the encapsulation header; ``positions[i]`` is the
@@ -399,7 +404,7 @@ class Codec:
         entry = self._structs.get(('<', shape)) or self._compile('<', shape)
         return entry[0], args, positions
 
-    def unpack(self, data):
+    def unpack(self, data: bytes) -> list:
         """Flat slot list of CDR ``data`` (as a raw subscription delivers it).
 
         Strings come back as ``str``, sequences as tuples. :class:`EncodingError` for an
@@ -438,7 +443,7 @@ class Codec:
 
     # ------------------------------------------------------------------ message objects
 
-    def flatten(self, msg):
+    def flatten(self, msg: Any) -> list:
         """Flat slot list of a message object (the reference for :meth:`pack`)."""
         out = []
         for it in self.items:
@@ -453,7 +458,7 @@ class Codec:
                 out.append(v)
         return out
 
-    def build(self, values):
+    def build(self, values: list) -> Any:
         """A message object from a flat slot list (the inverse of :meth:`flatten`)."""
         msg = self.msg_class()
         for it, slot in zip(self.items, self._starts):
@@ -487,7 +492,7 @@ class Writer:
     (the slower path), and later writes of the new lengths are fast again.
     """
 
-    def __init__(self, codec, template, fields=()):
+    def __init__(self, codec: Codec, template: Any, fields: list[str] | tuple = ()) -> None:
         self.codec = codec
         self._stamp = (codec.slot('header.stamp').start
                        if codec.has_field('header.stamp') else None)
@@ -499,7 +504,7 @@ class Writer:
                                 'sequence in it cannot be written (write its fields)')
         self._layout(codec.flatten(template))
 
-    def _layout(self, values):
+    def _layout(self, values: list) -> None:
         """Set the struct, its arguments and the fields' places from the flat ``values``.
 
         Packs first: values the struct refuses raise here and leave the writer as it was.
@@ -521,7 +526,7 @@ class Writer:
         self._stamp_pos = None if self._stamp is None else pos[self._stamp]
         self._last = last
 
-    def _values(self):
+    def _values(self) -> list:
         """The flat slot list of the last message, from its struct arguments.
 
         Strings come back as the bytes written (not decoded: any bytes round-trip), sequences
@@ -536,7 +541,7 @@ class Writer:
                 out.append(args[p])
         return out
 
-    def write(self, t_ns, *values):
+    def write(self, t_ns: int, *values: Any) -> bytes:
         """Bytes of the template with the stamp ``t_ns`` [ns] and ``values`` for the fields.
 
         A fixed array or nested field takes any sequence of its length (``ValueError``
@@ -572,7 +577,7 @@ class Writer:
         self._last = data
         return data
 
-    def _relayout(self, t_ns, values):
+    def _relayout(self, t_ns: int, values: tuple) -> bytes:
         """A write that changes a string's or sequence's length (see the class docstring)."""
         v = self._values()
         if self._stamp is not None:

@@ -19,8 +19,11 @@ cannot be decoded this way (another layout per message, types the definitions la
 buffer) raises :class:`Unsupported`: decode those messages one by one instead.
 """
 
+from __future__ import annotations
+
 import dataclasses
 import struct
+from typing import Any
 
 import numpy as np
 
@@ -33,12 +36,12 @@ class Unsupported(ValueError):
     """These messages cannot be decoded as columns (decode them one by one)."""
 
 
-def skipped(name):
+def skipped(name: str) -> bool:
     """True for names that are not message fields (rosbags' type name and constants)."""
     return name.startswith('__') or name.isupper()
 
 
-def layout(fielddefs, msgtype, raw):
+def layout(fielddefs: dict, msgtype: str, raw: bytes) -> tuple:
     """Byte layout of one serialised message ``raw`` of ``msgtype``.
 
     Returns ``(order, leaves, words)``: the byte order (``'<'`` or ``'>'``), the numeric
@@ -57,7 +60,7 @@ def layout(fielddefs, msgtype, raw):
     data = memoryview(raw)[4:]
     u32 = struct.Struct(order + 'I').unpack_from
 
-    def length(pos):
+    def length(pos: int) -> int:
         if pos + 4 > len(data):
             raise ValueError('buffer too short')
         return u32(data, pos)[0]
@@ -73,7 +76,7 @@ def layout(fielddefs, msgtype, raw):
     return order, leaves, words
 
 
-def decode(fielddefs, msgtype, raws):
+def decode(fielddefs: dict, msgtype: str, raws: list) -> dict[str, np.ndarray]:
     """Columns ``{key: array}`` (first axis ``len(raws)``) of the serialised messages ``raws``.
 
     ``Unsupported`` unless every message has the first one's layout (see the module docstring).
@@ -107,7 +110,7 @@ def decode(fielddefs, msgtype, raws):
     return cols
 
 
-def flatten(msg, prefix, out):
+def flatten(msg: Any, prefix: str, out: dict) -> None:
     """Append the numeric leaves of a message rosbags decoded to ``out`` (path -> values)."""
     for field in dataclasses.fields(msg):
         name = field.name
@@ -124,7 +127,7 @@ def flatten(msg, prefix, out):
             out.setdefault(key, []).append(value)
 
 
-def stack(values):
+def stack(values: list) -> np.ndarray:
     """List of scalars or equal-shape arrays -> ndarray; None if the shapes differ.
 
     Integers stack as int64, or as uint64 when some are beyond int64 (uint64 fields).

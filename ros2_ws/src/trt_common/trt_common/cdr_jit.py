@@ -17,9 +17,16 @@ Little endian only: :meth:`TailReader.read` refuses other bytes (a big-endian or
 and the caller falls back to the :mod:`trt_common.cdr` path, which handles them.
 """
 
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, Any
+
 import numpy as np
 
 from .jit import njit
+
+if TYPE_CHECKING:
+    from trt_common.cdr import Codec
 
 PAD = 4          # bytes of mem before the CDR bytes (so CDR's alignment is mem's alignment)
 
@@ -33,7 +40,7 @@ class Buffer:
     (:class:`TailReader`).
     """
 
-    def __init__(self, codec, template=None, capacity=1024):
+    def __init__(self, codec: Codec, template: Any | None = None, capacity: int = 1024) -> None:
         self.codec = codec
         if template is None:
             self._offsets = None
@@ -49,23 +56,23 @@ class Buffer:
         self.use_memory(words.view(np.uint8))    # length a multiple of 8: every view works
         self.mem[PAD:PAD + len(data)] = np.frombuffer(data, np.uint8)
 
-    def use_memory(self, mem):
+    def use_memory(self, mem: np.ndarray) -> None:
         """Make ``mem`` (uint8, 8-byte aligned, the buffer's length) the buffer's memory."""
         self.mem = mem
         self._bytes = mem[PAD:PAD + self.size]   # the view tobytes copies (no slice per call)
 
-    def offset(self, path):
+    def offset(self, path: str) -> int:
         """Offset in ``mem`` of field ``path``'s first slot (a template buffer only)."""
         if self._offsets is None:
             raise ValueError('a receive buffer has no fixed layout')
         return PAD + self._offsets[self.codec.slot(path).start]
 
-    def tobytes(self):
+    def tobytes(self) -> bytes:
         """The message's CDR bytes (what a raw publisher sends)."""
         return self._bytes.tobytes()
 
 
-def share_memory(buffers):
+def share_memory(buffers: tuple) -> tuple:
     """Move ``buffers`` into one array; returns it and each buffer's start in it.
 
     Each buffer's ``mem`` becomes a view of the shared array (same bytes, same alignment: the
@@ -84,19 +91,19 @@ def share_memory(buffers):
 
 
 @njit(cache=True)
-def string_end(mem, o):
+def string_end(mem: np.ndarray, o: int) -> int:
     """Offset in ``mem`` just past the CDR string whose length field is at ``o``."""
     return o + 4 + mem[o:o + 4].view(np.uint32)[0]
 
 
 @njit(cache=True)
-def align(o, size):
+def align(o: int, size: int) -> int:
     """``o`` rounded up to a multiple of ``size`` (offsets in ``mem`` keep CDR's alignment)."""
     return o + (-o % size)
 
 
 @njit(cache=True)
-def put_stamp(mem, o, t_ns):
+def put_stamp(mem: np.ndarray, o: int, t_ns: int) -> None:
     """Write ``builtin_interfaces/Time`` of ``t_ns`` [ns] at offset ``o``.
 
     Floor division, as ``divmod`` in :class:`trt_common.cdr.Writer`; seconds beyond int32 wrap
@@ -107,7 +114,8 @@ def put_stamp(mem, o, t_ns):
 
 
 @njit(cache=True)
-def put_stamp_and_vectors(mem, offs, t_ns, a, b):
+def put_stamp_and_vectors(mem: np.ndarray, offs: np.ndarray, t_ns: int, a: np.ndarray,
+                          b: np.ndarray) -> None:
     """Stamp ``t_ns`` at ``offs[0]``, 3 doubles of ``a`` at ``offs[1]`` and of ``b`` at offs[2]."""
     put_stamp(mem, offs[0], t_ns)
     f = mem.view(np.float64)
@@ -117,7 +125,7 @@ def put_stamp_and_vectors(mem, offs, t_ns, a, b):
 
 
 @njit(cache=True)
-def put_doubles(mem, o, values):
+def put_doubles(mem: np.ndarray, o: int, values: np.ndarray) -> None:
     """Write ``values`` (float64) as consecutive doubles from offset ``o`` (a multiple of 8)."""
     f = mem.view(np.float64)
     for i in range(len(values)):
@@ -125,7 +133,7 @@ def put_doubles(mem, o, values):
 
 
 @njit(cache=True)
-def get_stamp(mem, o):
+def get_stamp(mem: np.ndarray, o: int) -> int:
     """``builtin_interfaces/Time`` at offset ``o`` as ns."""
     return (np.int64(mem.view(np.int32)[o // 4]) * 1_000_000_000
             + np.int64(mem.view(np.uint32)[o // 4 + 1]))
@@ -148,7 +156,7 @@ class TailReader:
     of the string are fixed whatever its length.
     """
 
-    def __init__(self, codec, fields, capacity=4096):
+    def __init__(self, codec: Codec, fields: tuple, capacity: int = 4096) -> None:
         from std_msgs.msg import Header
 
         template = codec.msg_class(header=Header(frame_id='base_link'))
@@ -183,7 +191,7 @@ class TailReader:
         for src in (data, bytearray(data), memoryview(data)):    # bytes, writable, read-only
             self.read(src, np.zeros(self.n_slots))
 
-    def read(self, data, out):
+    def read(self, data: bytes | bytearray | memoryview, out: np.ndarray) -> int:
         """Stamp [ns] and ``out`` filled, or -1 (class docstring).
 
         ``bytes`` (what a raw subscription delivers) go to the kernel as they are: wrapping
@@ -194,7 +202,7 @@ class TailReader:
 
 
 @njit(cache=True)
-def load_kernel(mem, src):
+def load_kernel(mem: np.ndarray, src: bytes | np.ndarray) -> int:
     """Copy CDR bytes ``src`` into ``mem``; their length, or -1 (not LE plain CDR, too long).
 
     ``src``: ``bytes`` or a uint8 array (numba cannot slice-assign from ``bytes``, hence the
@@ -209,7 +217,7 @@ def load_kernel(mem, src):
 
 
 @njit(cache=True)
-def read_tail(mem, src, plan, out):
+def read_tail(mem: np.ndarray, src: bytes | np.ndarray, plan: np.ndarray, out: np.ndarray) -> int:
     """The kernel of :meth:`TailReader.read` (``plan``: stamp, frame id, count, offsets, kinds)."""
     n = load_kernel(mem, src)
     if n < 0:

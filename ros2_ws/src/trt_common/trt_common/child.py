@@ -14,6 +14,8 @@ terminal's Ctrl-C either: the parent stops its children itself, in order.
 On other systems (no ``prctl``) the launcher only ``exec``s the command.
 """
 
+from __future__ import annotations
+
 import ctypes
 import os
 import signal
@@ -22,7 +24,7 @@ import sys
 PR_SET_PDEATHSIG = 1
 
 
-def set_parent_death_signal(sig=signal.SIGTERM):
+def set_parent_death_signal(sig: int = signal.SIGTERM) -> bool:
     """Ask the kernel for ``sig`` when this process's parent ends; False where not supported."""
     if not sys.platform.startswith('linux'):
         return False
@@ -32,13 +34,14 @@ def set_parent_death_signal(sig=signal.SIGTERM):
     return True
 
 
-def command(argv, parent_pid=None, sig=signal.SIGTERM):
+def command(argv: list[str], parent_pid: int | None = None,
+            sig: int = signal.SIGTERM) -> list[str]:
     """``argv`` wrapped so that the process ends (``sig``) when ``parent_pid`` (this one) does."""
     parent = os.getpid() if parent_pid is None else int(parent_pid)
     return [sys.executable, '-m', 'trt_common.child', str(parent), str(int(sig)), *argv]
 
 
-def main(argv=None):
+def main(argv: list[str] | None = None) -> int:
     """``python -m trt_common.child PARENT_PID SIGNAL CMD [ARG ...]``: see the module docstring."""
     args = list(sys.argv[1:] if argv is None else argv)
     if len(args) < 3:

@@ -5,6 +5,8 @@
 the standard sea-level values by default; a barometer model passes its own.
 """
 
+from __future__ import annotations
+
 import math
 
 import numpy as np
@@ -17,19 +19,21 @@ ISA_T0_K = 288.15           # K, sea-level temperature
 ISA_LAPSE_K_M = 0.0065      # K/m, troposphere lapse rate
 
 
-def isa_exponent(lapse=ISA_LAPSE_K_M):
+def isa_exponent(lapse: float = ISA_LAPSE_K_M) -> float:
     """``g0 M / (R L)`` (5.2559 for the standard lapse rate)."""
     return G0 * M_AIR / (R_GAS * lapse)
 
 
-def isa_pressure(h, p0=ISA_P0_PA, t0=ISA_T0_K, lapse=ISA_LAPSE_K_M):
+def isa_pressure(h: float | np.ndarray, p0: float = ISA_P0_PA, t0: float = ISA_T0_K,
+                 lapse: float = ISA_LAPSE_K_M) -> float | np.ndarray:
     """Pressure [Pa] at altitude ``h`` [m] (a float gives a float; arrays give arrays)."""
     if not isinstance(h, float):
         h = np.asarray(h, float)
     return p0 * (1.0 - lapse * h / t0) ** isa_exponent(lapse)
 
 
-def isa_altitude(pressure, p0=ISA_P0_PA, t0=ISA_T0_K, lapse=ISA_LAPSE_K_M):
+def isa_altitude(pressure: float, p0: float = ISA_P0_PA, t0: float = ISA_T0_K,
+                 lapse: float = ISA_LAPSE_K_M) -> float:
     """Altitude [m] of ``pressure`` [Pa]; inverse of :func:`isa_pressure` (NaN below 0 Pa).
 
     A float gives a float, in scalar arithmetic (nodes call it per barometer sample).

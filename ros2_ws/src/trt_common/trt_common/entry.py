@@ -12,9 +12,16 @@ is back (``trt fly`` stops on Ctrl-C; a node's :func:`trt_common.node_params.run
 it with status 0 once it spins).
 """
 
+from __future__ import annotations
+
 import importlib
 import signal
 import sys
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from collections.abc import Callable
+    from types import FrameType
 
 
 class DeferredInterrupt:
@@ -25,30 +32,30 @@ class DeferredInterrupt:
     kernels: an interrupt inside its compiler's callbacks would be printed and lost).
     """
 
-    def __init__(self):
+    def __init__(self) -> None:
         self.count = 0
         self._previous = None
 
-    def _handler(self, signum, frame):
+    def _handler(self, signum: int, frame: FrameType | None) -> None:
         self.count += 1
         if self.count > 1:
             raise KeyboardInterrupt
 
-    def __enter__(self):
+    def __enter__(self) -> DeferredInterrupt:
         previous = signal.getsignal(signal.SIGINT)
         if previous is signal.default_int_handler:
             self._previous = previous
             signal.signal(signal.SIGINT, self._handler)
         return self
 
-    def __exit__(self, *exc):
+    def __exit__(self, *exc: object) -> bool:
         if self._previous is not None:
             signal.signal(signal.SIGINT, self._previous)
             self._previous = None
         return False
 
 
-def quiet_main(target):
+def quiet_main(target: str) -> Callable:
     """A ``main()`` that imports ``target`` (``'package.module:function'``) and calls it.
 
     Returns the function's exit status, or 130 for a Ctrl-C during the import or a
@@ -57,7 +64,7 @@ def quiet_main(target):
     """
     module_name, _, func_name = target.partition(':')
 
-    def main():
+    def main() -> int:
         try:
             with DeferredInterrupt() as held:
                 func = getattr(importlib.import_module(module_name), func_name)
@@ -72,7 +79,7 @@ def quiet_main(target):
     return main
 
 
-def _interrupted():
+def _interrupted() -> int:
     if sys.stderr is not None and sys.stderr.isatty():
         print(file=sys.stderr)
     return 130

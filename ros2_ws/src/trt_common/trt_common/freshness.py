@@ -25,6 +25,8 @@ Pure Python, no ROS: nodes feed it integer nanosecond stamps and their clock; th
 the same rule in C (``firmware/src/core``) with its own tests.
 """
 
+from __future__ import annotations
+
 from dataclasses import dataclass
 
 USE, REPEAT, OLD, FUTURE, INVALID = 'use', 'repeat', 'old', 'future', 'invalid'
@@ -43,7 +45,7 @@ class StreamCounts:
     stale_episodes: int = 0
 
     @property
-    def rejected(self):
+    def rejected(self) -> int:
         """Samples not used and not repeats: old, future or invalid."""
         return self.old + self.future + self.invalid
 
@@ -59,7 +61,8 @@ class InputStream:
             ``1.5 * period_ns``.
     """
 
-    def __init__(self, name, period_ns, timeout_ns, ahead_ns=None):
+    def __init__(self, name: str, period_ns: float, timeout_ns: float,
+                 ahead_ns: int | None = None) -> None:
         period_ns, timeout_ns = int(period_ns), int(timeout_ns)
         if period_ns <= 0:
             raise ValueError(f'{name}: period must be > 0 ns, got {period_ns}')
@@ -75,7 +78,7 @@ class InputStream:
         self.last_used_ns = None        # stamp of the last sample used (the stream's clock)
         self._stale = True              # (no sample yet: stale, but not an episode)
 
-    def check(self, t_ns, now_ns, valid=True):
+    def check(self, t_ns: int, now_ns: int, valid: bool = True) -> str:
         """The verdict for a sample stamped ``t_ns`` [ns] arriving at consumer time ``now_ns``.
 
         One of ``USE``, ``REPEAT``, ``OLD``, ``FUTURE``, ``INVALID``; counted. Only ``USE``
@@ -100,11 +103,11 @@ class InputStream:
         self._stale = False
         return USE
 
-    def age_ns(self, now_ns):
+    def age_ns(self, now_ns: int) -> int:
         """Consumer time since the last used sample [ns]; None before the first."""
         return None if self.last_used_ns is None else now_ns - self.last_used_ns
 
-    def stale(self, now_ns):
+    def stale(self, now_ns: int) -> bool:
         """True when nothing has been used for more than ``timeout_ns`` (or nothing yet).
 
         The first call that finds the stream stale after it was fresh counts an episode.
@@ -115,7 +118,7 @@ class InputStream:
         self._stale = stale
         return stale
 
-    def reset(self):
+    def reset(self) -> None:
         """Forget the stream's clock (counts are kept): the next valid sample is used."""
         self.last_used_ns = None
         self._stale = True

@@ -57,14 +57,23 @@ Subscriptions and publishers made or destroyed after :meth:`IntraProcess.attach`
 nodes' ``create_*``/``destroy_*`` are wrapped to refresh the routes.
 """
 
+from __future__ import annotations
+
 import collections
 import math
 import threading
 from time import monotonic
+from typing import TYPE_CHECKING, Any
 
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSCompatibility, qos_check_compatible
 from rclpy.serialization import deserialize_message, serialize_message
 from rclpy.subscription import Subscription
+
+if TYPE_CHECKING:
+    from collections.abc import Callable
+
+    from rclpy.executors import Executor
+    from rclpy.publisher import Publisher
 
 #: How often [s, wall] a publisher asks the middleware for its matched readers.
 MATCH_CHECK_S = 0.1
@@ -77,7 +86,7 @@ class _Reader:
 
     __slots__ = ('alive', 'callback', 'depth', 'msg_type', 'raw', 'seq', 'subscription')
 
-    def __init__(self, subscription):
+    def __init__(self, subscription: Subscription) -> None:
         qos = subscription.qos_profile
         self.depth = None if qos.history == HistoryPolicy.KEEP_ALL else max(1, int(qos.depth))
         self.seq = 0                   # number of the last sample queued for it
@@ -93,7 +102,7 @@ class _Route:
 
     __slots__ = ('calls', 'external', 'matched', 'next_check', 'readers')
 
-    def __init__(self):
+    def __init__(self) -> None:
         self.calls = 0                     # publish calls (either path), for publish_calls()
         self.readers = ()
         self.matched = -1
@@ -112,7 +121,7 @@ class IntraProcess:
     through DDS instead.
     """
 
-    def __init__(self, executor):
+    def __init__(self, executor: Executor) -> None:
         if not self.supports(executor):
             raise ValueError(f"intra-process delivery needs rclpy's EventsExecutor (one queue "
                              f'for tasks and messages, one thread), not {type(executor).__name__}')
@@ -130,7 +139,7 @@ class IntraProcess:
         self.published_dds = 0
 
     @staticmethod
-    def supports(executor):
+    def supports(executor: Executor) -> bool:
         """True for an executor this bus keeps the middleware's order on (the EventsExecutor).
 
         The EventsExecutor runs tasks and message events from one FIFO queue in one thread, so
@@ -141,7 +150,7 @@ class IntraProcess:
         """
         return type(executor).__name__ == 'EventsExecutor'
 
-    def attach(self, nodes):
+    def attach(self, nodes: list) -> None:
         """Route the publishers of ``nodes`` (and those they make later) through this bus.
 
         Every node must already be added to this bus's executor (``ValueError`` otherwise).
@@ -158,7 +167,7 @@ class IntraProcess:
             self._wrap_node(node)
         self._invalidate()
 
-    def close(self):
+    def close(self) -> None:
         """Give the nodes back their methods as before :meth:`attach`; drop every reference.
 
         Idempotent; may be called from a callback, or while another thread publishes.
@@ -188,7 +197,7 @@ class IntraProcess:
                 route.readers = ()         # (publish_calls functions outlive the bus)
             self._routes.clear()
 
-    def publish_calls(self, pub):
+    def publish_calls(self, pub: Publisher) -> Callable:
         """A zero-argument function giving the number of ``pub.publish`` calls this bus has seen.
 
         None for a publisher the bus does not route (transient local, or not attached). Every
@@ -202,35 +211,35 @@ class IntraProcess:
 
     # -- internals
 
-    def _set(self, obj, name, value):
+    def _set(self, obj: Any, name: str, value: Callable) -> None:
         """Set ``obj.name = value``, remembering what :meth:`close` restores."""
         had = name in obj.__dict__
         self._wrapped.append((obj, name, had, obj.__dict__.get(name)))
         setattr(obj, name, value)
 
-    def _wrap_node(self, node):
+    def _wrap_node(self, node: Any) -> None:
         """Refresh the routes whenever ``node`` makes or destroys an endpoint."""
         create_pub, create_sub = node.create_publisher, node.create_subscription
         destroy_pub, destroy_sub = node.destroy_publisher, node.destroy_subscription
 
-        def create_publisher(*args, **kwargs):
+        def create_publisher(*args: Any, **kwargs: Any) -> Publisher:
             pub = create_pub(*args, **kwargs)
             self._wrap_publisher(pub)
             return pub
 
-        def create_subscription(*args, **kwargs):
+        def create_subscription(*args: Any, **kwargs: Any) -> Subscription:
             sub = create_sub(*args, **kwargs)
             self._invalidate()
             return sub
 
-        def destroy_publisher(pub):
+        def destroy_publisher(pub: Publisher) -> bool:
             with self._route_lock:
                 route = self._routes.pop(id(pub), None)
                 if route is not None:          # its publish goes to rclpy, which raises
                     route.external, route.next_check = True, math.inf
             return destroy_pub(pub)
 
-        def destroy_subscription(sub):
+        def destroy_subscription(sub: Subscription) -> bool:
             if sub not in node.subscriptions:  # another node's: rclpy refuses, the bus too
                 return destroy_sub(sub)
             with self._route_lock:             # (no refresh may see it half destroyed)
@@ -245,16 +254,16 @@ class IntraProcess:
         self._set(node, 'destroy_publisher', destroy_publisher)
         self._set(node, 'destroy_subscription', destroy_subscription)
 
-    def _invalidate(self):
+    def _invalidate(self) -> None:
         with self._route_lock:
             self._invalidate_locked()
 
-    def _invalidate_locked(self):
+    def _invalidate_locked(self) -> None:
         for route in self._routes.values():
             route.matched = -1
             route.next_check = -math.inf
 
-    def _wrap_publisher(self, pub):
+    def _wrap_publisher(self, pub: Publisher) -> None:
         """Replace ``pub.publish`` by the intra-process path (volatile publishers only)."""
         if pub.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL:
             return
@@ -265,7 +274,7 @@ class IntraProcess:
         msg_type = pub.msg_type
         append, lock = self._ready.append, self._lock
 
-        def publish(msg):
+        def publish(msg: Any) -> None:
             route.calls += 1
             if monotonic() >= route.next_check:
                 with self._route_lock:
@@ -293,7 +302,7 @@ class IntraProcess:
         with self._route_lock:
             self._routes[id(pub)] = route
 
-    def _schedule(self):
+    def _schedule(self) -> None:
         """Queue a drain task (``_lock`` held); if that raises, the next publish tries again."""
         self._scheduled = True                 # (first: a publish made inside create_task,
         #                                        by a finalizer say, does not lock again)
@@ -303,7 +312,7 @@ class IntraProcess:
             self._scheduled = False
             raise
 
-    def _refresh(self, route, pub, topic, matched):
+    def _refresh(self, route: _Route, pub: Publisher, topic: str, matched: int) -> None:
         """Recompute ``route`` for a publisher whose matched-reader count is ``matched``."""
         readers, external = [], False
         for node in self._nodes:
@@ -323,7 +332,7 @@ class IntraProcess:
         route.external = external or matched > len(readers)
         route.matched = matched
 
-    def _drain(self):
+    def _drain(self) -> None:
         """Deliver round after round for up to :data:`TASK_BUDGET_S`; the rest in a new task.
 
         A round is what was queued when it began; what its callbacks publish is the next
@@ -362,7 +371,7 @@ class IntraProcess:
                     self._schedule()
 
 
-def _compatible(pub, sub):
+def _compatible(pub: Publisher, sub: Subscription) -> bool:
     """Same type and QoS the middleware would match."""
     if sub.msg_type is not pub.msg_type:
         return False

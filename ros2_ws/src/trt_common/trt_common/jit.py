@@ -18,12 +18,18 @@ The stamp is numba's own mechanism (a cache locator's ``get_source_stamp``); the
 registered in front of numba's for these packages' files only.
 """
 
+from __future__ import annotations
+
 import hashlib
 import importlib.util
 import pathlib
+from typing import TYPE_CHECKING, Any
 
 import numba
 from numba.core import caching
+
+if TYPE_CHECKING:
+    from collections.abc import Callable
 
 RESOURCE_TYPE = 'trt_jit_packages'
 _packages = None
@@ -31,7 +37,7 @@ _stamp = None
 _files = None
 
 
-def registered_packages():
+def registered_packages() -> tuple:
     """Names of the packages whose files make the stamp (ament index ``trt_jit_packages``).
 
     Sorted; ``trt_common`` always. Without an ament index on ``AMENT_PREFIX_PATH`` (a bare
@@ -51,7 +57,7 @@ def registered_packages():
     return _packages
 
 
-def package_files():
+def package_files() -> list:
     """The ``.py`` files (resolved paths, sorted) whose contents make the stamp."""
     global _files
     if _files is None:
@@ -59,7 +65,7 @@ def package_files():
     return _files
 
 
-def _find_files():
+def _find_files() -> list:
     files = []
     for name in registered_packages():
         if name == __package__:
@@ -73,7 +79,7 @@ def _find_files():
     return sorted(set(files))
 
 
-def sources_stamp(files=None):
+def sources_stamp(files: list | None = None) -> str:
     """SHA-1 (hex) of the names and contents of ``files`` (default :func:`package_files`)."""
     h = hashlib.sha1()
     for path in (package_files() if files is None else files):
@@ -85,13 +91,13 @@ class PackageCacheLocator(caching.InTreeCacheLocator):
     """numba's in-tree cache for these packages' kernels, stamped with :func:`sources_stamp`."""
 
     @classmethod
-    def from_function(cls, py_func, py_file):
+    def from_function(cls, py_func: Callable, py_file: str) -> PackageCacheLocator | None:
         """This locator for a function defined in a registered package, else None."""
         if pathlib.Path(py_file).resolve() not in package_files():
             return None
         return super().from_function(py_func, py_file)
 
-    def get_source_stamp(self):
+    def get_source_stamp(self) -> str:
         """The packages' stamp (numba compares it with the one saved beside the cache)."""
         global _stamp
         if _stamp is None:
@@ -99,14 +105,14 @@ class PackageCacheLocator(caching.InTreeCacheLocator):
         return _stamp
 
 
-def _register():
+def _register() -> None:
     impl = getattr(caching, 'CacheImpl', None) or caching._CacheImpl     # numba >= 0.61 / older
     classes = impl._locator_classes
     if PackageCacheLocator not in classes:
         classes.insert(0, PackageCacheLocator)
 
 
-def njit(*args, **kwargs):
+def njit(*args: Any, **kwargs: Any) -> Callable:
     """``numba.njit(cache=True)`` with the :class:`PackageCacheLocator` (same arguments)."""
     _register()
     kwargs.setdefault('cache', True)

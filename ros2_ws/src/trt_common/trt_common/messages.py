@@ -7,7 +7,10 @@ object or its CDR bytes), :class:`FieldReader` (a node's per-period read, filled
 (``trt_common.cdr``); no package of the vehicle is imported here.
 """
 
+from __future__ import annotations
+
 import math
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from builtin_interfaces.msg import Time
@@ -17,6 +20,11 @@ from std_msgs.msg import Header
 
 from trt_common import cdr, cdr_jit
 
+if TYPE_CHECKING:
+    from collections.abc import Iterable
+
+    from trt_common.cdr import Codec, Writer
+
 WORLD_FRAME = 'world'
 BODY_FRAME = 'base_link'
 NS_PER_S = 1_000_000_000
@@ -24,7 +32,7 @@ RAW = (bytes, bytearray, memoryview)
 _CODECS = {}
 
 
-def codec(msg_class):
+def codec(msg_class: type) -> Codec:
     """The (cached) :class:`trt_common.cdr.Codec` of a message class."""
     c = _CODECS.get(msg_class)
     if c is None:
@@ -32,7 +40,7 @@ def codec(msg_class):
     return c
 
 
-def writer(template, fields=()):
+def writer(template: Any, fields: tuple = ()) -> Writer:
     """A :class:`trt_common.cdr.Writer` for ``template``'s type (fields set per ``write`` call)."""
     return cdr.Writer(codec(type(template)), template, fields)
 
@@ -44,16 +52,16 @@ class Reader:
     message object or of its CDR bytes; ``reader['angular_velocity']`` the slice of a field.
     """
 
-    def __init__(self, msg_class, *fields):
+    def __init__(self, msg_class: type, *fields: str) -> None:
         self.codec = codec(msg_class)
         if self.codec.has_field('header.stamp'):
             fields = ('header.stamp', *fields)
         self._slices = {f: self.codec.slot(f) for f in fields}
 
-    def __getitem__(self, field):
+    def __getitem__(self, field: str) -> slice:
         return self._slices[field]
 
-    def slots(self, msg):
+    def slots(self, msg: bytes | Clock) -> list:
         """Flat slot list of ``msg`` (a message object or CDR bytes).
 
         Bytes in an encapsulation other than plain CDR (another middleware's XCDR2, say) are
@@ -67,19 +75,19 @@ class Reader:
                 msg = deserialize_message(bytes(msg), self.codec.msg_class)
         return self.codec.flatten(msg)
 
-    def stamp_ns(self, values):
+    def stamp_ns(self, values: list) -> int:
         """``header.stamp`` [ns] from a slot list."""
         i = self._slices['header.stamp'].start
         return values[i] * NS_PER_S + values[i + 1]
 
 
-def time_msg(t_ns):
+def time_msg(t_ns: int) -> Time:
     """``builtin_interfaces/Time`` from an integer time in nanoseconds (>= 0)."""
     t_ns = int(t_ns)
     return Time(sec=t_ns // 1_000_000_000, nanosec=t_ns % 1_000_000_000)
 
 
-def stamp_ns(stamp):
+def stamp_ns(stamp: Time) -> int:
     """Integer nanoseconds from a ``builtin_interfaces/Time``."""
     return int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
 
@@ -87,22 +95,22 @@ def stamp_ns(stamp):
 _CLOCK = Reader(Clock, 'clock')
 
 
-def header(t_ns, frame_id):
+def header(t_ns: int, frame_id: str) -> Header:
     """``std_msgs/Header`` at ``t_ns`` nanoseconds in ``frame_id``."""
     return Header(stamp=time_msg(t_ns), frame_id=frame_id)
 
 
-def clock_msg(t_ns):
+def clock_msg(t_ns: int) -> Clock:
     """``rosgraph_msgs/Clock`` for sim time ``t_ns`` [ns]."""
     return Clock(clock=time_msg(t_ns))
 
 
-def vector3(v):
+def vector3(v: tuple) -> Vector3:
     """``geometry_msgs/Vector3`` from a length-3 array."""
     return Vector3(x=float(v[0]), y=float(v[1]), z=float(v[2]))
 
 
-def quaternion(q_wxyz):
+def quaternion(q_wxyz: tuple) -> Quaternion:
     """``geometry_msgs/Quaternion`` from ``[w, x, y, z]``."""
     return Quaternion(w=float(q_wxyz[0]), x=float(q_wxyz[1]), y=float(q_wxyz[2]),
                       z=float(q_wxyz[3]))
@@ -117,13 +125,13 @@ class FieldReader:
     truncated bytes. What the nodes read each period with.
     """
 
-    def __init__(self, msg_class, *fields):
+    def __init__(self, msg_class: type, *fields: str) -> None:
         self._reader = cdr_jit.TailReader(codec(msg_class), fields)
         self._ref = Reader(msg_class, *fields)
         self._index = [i for f in fields for i in range(self._ref[f].start, self._ref[f].stop)]
         self.sample = np.zeros(len(self._index))
 
-    def read(self, data):
+    def read(self, data: bytes) -> int:
         """Stamp [ns] of ``data`` (CDR bytes or a message object); fills ``sample``."""
         t_ns = -1 if not isinstance(data, RAW) else self._reader.read(data, self.sample)
         if t_ns < 0:
@@ -133,7 +141,7 @@ class FieldReader:
         return t_ns
 
 
-def clock_to_ns(msg):
+def clock_to_ns(msg: bytes | Clock) -> int:
     """``rosgraph_msgs/Clock`` (object or CDR) -> time [ns].
 
     Plain CDR bytes (either byte order) are read with one ``struct`` call
@@ -148,7 +156,7 @@ def clock_to_ns(msg):
     return sec * NS_PER_S + nanosec
 
 
-def is_finite_vector(values):
+def is_finite_vector(values: Iterable[float]) -> bool:
     """True if every entry is a finite float (no NaN, no Inf)."""
     return all(math.isfinite(float(v)) for v in values)
 
@@ -156,7 +164,7 @@ def is_finite_vector(values):
 STICK_CHANNELS = (0, 1, 3, 4, 5)  # RC channels centred at 0: [-1, 1]; the others are [0, 1]
 
 
-def rc_pulses_from_normalized(normalized):
+def rc_pulses_from_normalized(normalized: list[float]) -> list[int]:
     """Pulse widths [us] for normalized channels (sticks [-1, 1], others [0, 1] -> 1000..2000)."""
     out = []
     for i, v in enumerate(normalized):

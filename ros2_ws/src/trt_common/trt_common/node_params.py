@@ -6,8 +6,11 @@ Nested YAML keys become dotted parameter names (``effects.drag``). Parameters pa
 (``--ros-args -p``, a params file, or ``parameter_overrides``) override the YAML defaults.
 """
 
+from __future__ import annotations
+
 import pathlib
 from time import monotonic
+from typing import TYPE_CHECKING, Any
 
 import yaml
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
@@ -17,12 +20,20 @@ from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from trt_common.start_timing import START_LOG_S as START_LOG_S
 from trt_common.start_timing import START_SETTLE_S
 
+if TYPE_CHECKING:
+    from collections.abc import Callable
+    from types import ModuleType
+
+    from rclpy.context import Context
+    from rclpy.executors import Executor
+    from rclpy.node import Node
+
 #: Reliable, keep-last QoS for the graph's topics (lockstep must not lose a sample).
 GRAPH_QOS = QoSProfile(depth=20, reliability=ReliabilityPolicy.RELIABLE,
                        history=HistoryPolicy.KEEP_LAST)
 
 
-def node_names(text):
+def node_names(text: str) -> tuple:
     """A ``wait_for_nodes`` parameter -> tuple of node names (split at spaces and commas).
 
     Names without a namespace: a node counts as there when a node of that name is discovered.
@@ -32,7 +43,7 @@ def node_names(text):
     return tuple(n for n in text.replace(',', ' ').split() if n)
 
 
-def start_blockers(wanted, discovered, endpoints):
+def start_blockers(wanted: tuple, discovered: list[str], endpoints: list) -> list:
     """What still keeps a :class:`StartGate` closed (an empty list: nothing).
 
     ``wanted``: node names to wait for; ``discovered``: node names in the graph;
@@ -66,7 +77,8 @@ class StartGate:
     wall-time timer.
     """
 
-    def __init__(self, node, wanted, endpoints, peers, settle_s=START_SETTLE_S):
+    def __init__(self, node: Node, wanted: list, endpoints: Callable | type, peers: str,
+                 settle_s: float = START_SETTLE_S) -> None:
         if peers not in ('subscriptions', 'publishers'):
             raise ValueError(f"peers: expected 'subscriptions' or 'publishers', got {peers!r}")
         self.node, self.wanted, self.endpoints = node, tuple(wanted), endpoints
@@ -76,12 +88,12 @@ class StartGate:
         self._since = None          # monotonic [s] since the condition and graph have held
         self._graph = None          # (node names, endpoints) when _since was set
 
-    def required(self, topic):
+    def required(self, topic: str) -> int:
         """Endpoints [count] of the ``wanted`` nodes on ``topic`` that the graph shows."""
         wanted = set(self.wanted)
         return sum(1 for info in self._info(topic) if info.node_name in wanted)
 
-    def blockers(self):
+    def blockers(self) -> list:
         """Check now: what keeps the gate closed (empty once it is open; it stays open)."""
         if self.is_open:
             return []
@@ -98,7 +110,7 @@ class StartGate:
         return [] if self.is_open else [f'the graph settling ({self.settle_s:g} s unchanged)']
 
 
-def flatten(mapping, prefix=''):
+def flatten(mapping: dict, prefix: str = '') -> dict:
     """Nested dict -> ``{'a.b': value}``."""
     out = {}
     for key, value in mapping.items():
@@ -110,7 +122,7 @@ def flatten(mapping, prefix=''):
     return out
 
 
-def load_defaults(config_path, node_name):
+def load_defaults(config_path: pathlib.Path, node_name: str) -> dict:
     """Defaults for ``node_name`` from a ROS 2 parameter file, flattened to dotted names."""
     with open(pathlib.Path(config_path), encoding='utf-8') as fh:
         data = yaml.safe_load(fh) or {}
@@ -121,7 +133,7 @@ def load_defaults(config_path, node_name):
     return flatten(params)
 
 
-def load_commented_yaml(path, sections=None):
+def load_commented_yaml(path: pathlib.Path, sections: set[str] | None = None) -> tuple:
     """Defaults and specs from a plain YAML whose lines read ``key: value  # [unit] text``.
 
     Returns ``(defaults, specs)`` with dotted names ``section.key``; ``sections`` limits which
@@ -157,7 +169,7 @@ def load_commented_yaml(path, sections=None):
     return defaults, specs
 
 
-def unflatten(values):
+def unflatten(values: dict) -> dict:
     """``{'a.b': v}`` -> ``{'a': {'b': v}}`` (inverse of :func:`flatten`)."""
     out = {}
     for name, value in values.items():
@@ -169,7 +181,8 @@ def unflatten(values):
     return out
 
 
-def descriptor(name, unit, description, value_range=None, read_only=False):
+def descriptor(name: str, unit: str, description: str, value_range: tuple | None = None,
+               read_only: bool = False) -> ParameterDescriptor:
     """``ParameterDescriptor`` with the unit in the description and an optional range."""
     desc = ParameterDescriptor(name=name, description=f'{description} [{unit}]',
                                read_only=read_only)
@@ -183,7 +196,7 @@ def descriptor(name, unit, description, value_range=None, read_only=False):
     return desc
 
 
-def declare_all(node, specs, defaults, read_only=False):
+def declare_all(node: Any, specs: dict, defaults: dict, read_only: bool = False) -> dict:
     """Declare every parameter of ``specs`` on ``node`` with its YAML default; return values.
 
     ``specs`` maps name -> ``(unit, description, range_or_None)``. A YAML default without a
@@ -198,7 +211,7 @@ def declare_all(node, specs, defaults, read_only=False):
     return {name: node.get_parameter(name).value for name in specs}
 
 
-def warm_logging():
+def warm_logging() -> None:
     """Fill ``inspect``'s module cache now, so the first rclpy log call does not stall the loop.
 
     rclpy's logger finds its caller with ``inspect.getframeinfo`` on every call; the first such
@@ -212,7 +225,7 @@ def warm_logging():
     inspect.getframeinfo(inspect.currentframe())
 
 
-def make_executor(context=None):
+def make_executor(context: Context | None = None) -> Executor:
     """The EventsExecutor of rclpy (about 6 times faster here), else the single-threaded one.
 
     The fallback is for an rclpy without ``rclpy.experimental``.
@@ -227,7 +240,7 @@ def make_executor(context=None):
         return SingleThreadedExecutor(context=context)
 
 
-def spin(node, slice_s=1.0):
+def spin(node: Node, slice_s: float = 1.0) -> None:
     """Spin ``node`` on :func:`make_executor` until its context shuts down (Ctrl-C).
 
     The executor waits in slices of ``slice_s`` seconds: rclpy 7.1's EventsExecutor, waiting
@@ -258,7 +271,7 @@ def spin(node, slice_s=1.0):
         executor.remove_node(node)
 
 
-def _init_with_signals_held(rclpy, args):
+def _init_with_signals_held(rclpy: ModuleType, args: list[str] | None) -> None:
     """``rclpy.init`` with SIGINT and SIGTERM held until it returns, then delivered.
 
     rclpy installs its signal handlers during ``init`` and shuts down the contexts it knows
@@ -276,7 +289,7 @@ def _init_with_signals_held(rclpy, args):
         signal.pthread_sigmask(signal.SIG_SETMASK, old)
 
 
-def run_node(node_class, prog, args=None):
+def run_node(node_class: type[Node], prog: str, args: list[str] | None = None) -> int:
     """``main()`` of every TRT node: init, build, spin until Ctrl-C, shut down; exit status.
 
     A ``ValueError`` from the constructor (a bad parameter) is printed as ``prog: error: ...``

@@ -18,10 +18,17 @@ in error messages go through :func:`short`, which never builds more than a few d
 characters, whatever the value. No rclpy: any package may use this.
 """
 
+from __future__ import annotations
+
 import pathlib
 import reprlib
+from typing import TYPE_CHECKING
 
 import yaml
+
+if TYPE_CHECKING:
+    from yaml.composer import ComposerError
+    from yaml.nodes import MappingNode, ScalarNode, SequenceNode
 
 #: Largest configuration file read [bytes].
 MAX_BYTES = 1_000_000
@@ -39,7 +46,7 @@ _REPR.maxstring = _REPR.maxother = 40
 _REPR.maxlong = 24
 
 
-def short(value, limit=MAX_QUOTE):
+def short(value: object, limit: int = MAX_QUOTE) -> str:
     """A bounded ``repr`` of ``value`` for an error message (at most ``limit`` characters).
 
     Containers show their first few items and nesting stops at two levels (``reprlib``), so a
@@ -62,12 +69,13 @@ class LimitedLoader(yaml.SafeLoader):
 
     max_aliases = MAX_ALIASES
 
-    def compose_document(self):
+    def compose_document(self) -> MappingNode:
         """Compose one document; reset the alias count first."""
         self._aliases = 0
         return super().compose_document()
 
-    def compose_node(self, parent, index):
+    def compose_node(self, parent: MappingNode | SequenceNode | None,
+                     index: int | ScalarNode | None) -> MappingNode | ScalarNode | SequenceNode:
         """Compose a node; an alias beyond ``max_aliases`` is a ``ComposerError``."""
         if self.check_event(yaml.AliasEvent):
             self._aliases += 1
@@ -77,7 +85,7 @@ class LimitedLoader(yaml.SafeLoader):
                     None, None, f'more than {self.max_aliases} aliases', mark)
         return super().compose_node(parent, index)
 
-    def construct_yaml_int(self, node):
+    def construct_yaml_int(self, node: ScalarNode) -> int:
         """An integer; one Python cannot convert (too many digits) is a ``ConstructorError``."""
         try:
             return super().construct_yaml_int(node)
@@ -90,7 +98,7 @@ class LimitedLoader(yaml.SafeLoader):
 LimitedLoader.add_constructor('tag:yaml.org,2002:int', LimitedLoader.construct_yaml_int)
 
 
-def expanded_size(node, limit=MAX_NODES):
+def expanded_size(node: MappingNode, limit: int = MAX_NODES) -> int:
     """Nodes in the tree under ``node`` with every alias expanded; ``ValueError`` past ``limit``.
 
     Shared nodes are counted once per use (as a walk of the loaded value would visit them),
@@ -120,7 +128,7 @@ def expanded_size(node, limit=MAX_NODES):
     return sizes[id(node)]
 
 
-def _children(node):
+def _children(node: MappingNode | ScalarNode | SequenceNode) -> list:
     if isinstance(node, yaml.SequenceNode):
         return node.value
     if isinstance(node, yaml.MappingNode):
@@ -128,12 +136,13 @@ def _children(node):
     return []
 
 
-def _at(node, text):
+def _at(node: SequenceNode, text: str) -> str:
     mark = node.start_mark
     return f'line {mark.line + 1}: {text}'
 
 
-def load_text(text, name='<string>', loader=LimitedLoader, max_nodes=MAX_NODES):
+def load_text(text: str, name: str = '<string>', loader: type = LimitedLoader,
+              max_nodes: int = MAX_NODES) -> dict:
     """Parse one YAML document from ``text`` (``name`` for messages) within the limits.
 
     ``loader``: :class:`LimitedLoader` or a subclass. Returns the value (None for an empty
@@ -159,7 +168,7 @@ def load_text(text, name='<string>', loader=LimitedLoader, max_nodes=MAX_NODES):
         ldr.dispose()
 
 
-def _where(exc):
+def _where(exc: ComposerError) -> str:
     """``line:column: problem (context)`` of a PyYAML error, on one line."""
     mark = exc.problem_mark or exc.context_mark
     where = f'{mark.line + 1}:{mark.column + 1}: ' if mark is not None else ' '
@@ -171,12 +180,12 @@ def _where(exc):
     return where + _one_line(text)
 
 
-def _one_line(text):
+def _one_line(text: str) -> str:
     return ' '.join(str(text).split())[:200]
 
 
-def load_file(path, what='file', loader=LimitedLoader, max_bytes=MAX_BYTES,
-              max_nodes=MAX_NODES):
+def load_file(path: pathlib.Path, what: str = 'file', loader: type = LimitedLoader,
+              max_bytes: int = MAX_BYTES, max_nodes: int = MAX_NODES) -> dict:
     """Read and parse the YAML file ``path`` within the limits (see the module docstring).
 
     ``what`` names the file's role in messages (``'scenario'``, ``'vehicle file'``). A

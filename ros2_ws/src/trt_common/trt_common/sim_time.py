@@ -11,7 +11,16 @@ and :func:`raw_clock_source` leaves a source as it is when they are missing.
 """
 
 
-def share_time_source(nodes):
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from rclpy.time_source import TimeSource
+    from rosgraph_msgs.msg import Clock
+
+
+def share_time_source(nodes: list) -> None:
     """One ``/clock`` subscription drives the sim-time clocks of all composed nodes.
 
     Every node with ``use_sim_time`` has its own rclpy TimeSource, each a ``/clock``
@@ -46,7 +55,7 @@ def share_time_source(nodes):
     raw_clock_source(master)
 
 
-def raw_clock_source(source):
+def raw_clock_source(source: TimeSource) -> None:
     """Give an rclpy ``TimeSource`` a raw ``/clock`` subscription (same QoS, same clock values).
 
     rclpy's own callback takes a ``rosgraph_msgs/Clock`` object (a message and a ``Time`` built
@@ -74,7 +83,7 @@ def raw_clock_source(source):
         return
     ros_time = ClockType.ROS_TIME
 
-    def on_clock(data):
+    def on_clock(data: Clock) -> None:
         t = Time.__new__(Time)                # Time(nanoseconds=..., ROS_TIME) without checks
         t._time_handle = handle = _rclpy.rcl_time_point_t(clock_to_ns(data), ros_time)
         source._last_time_set = t             # what the TimeSource gives clocks attached later
