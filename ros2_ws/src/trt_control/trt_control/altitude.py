@@ -15,6 +15,8 @@ output is saturated in the direction of the error (conditional integration). Wit
 ``wn = 2 rad/s``, ``zeta = 0.8``.
 """
 
+from __future__ import annotations
+
 import math
 
 from trt_control.controller import clamp
@@ -29,8 +31,9 @@ class AltitudeController:
         tilt_compensation: divide by cos(phi) cos(theta).
     """
 
-    def __init__(self, kp=0.41, ki=0.10, kd=0.33, d_filter_hz=5.0, integral_limit=0.2,
-                 scale_min=0.5, scale_max=1.5, tilt_compensation=True):
+    def __init__(self, kp: float = 0.41, ki: float = 0.10, kd: float = 0.33,
+                 d_filter_hz: float = 5.0, integral_limit: float = 0.2, scale_min: float = 0.5,
+                 scale_max: float = 1.5, tilt_compensation: bool = True) -> None:
         for name, v in (('kp', kp), ('ki', ki), ('kd', kd), ('integral_limit', integral_limit)):
             if not (math.isfinite(v) and v >= 0):
                 raise ValueError(f'altitude {name} must be finite and >= 0, got {v!r}')
@@ -45,7 +48,7 @@ class AltitudeController:
         self.tilt_compensation = bool(tilt_compensation)
         self.reset()
 
-    def reset(self):
+    def reset(self) -> None:
         """Clear the integral and derivative memory."""
         self.integral = 0.0
         self.velocity = 0.0
@@ -53,7 +56,8 @@ class AltitudeController:
         self.saturated = False
         self.error = 0.0
 
-    def update(self, dt, z_ref, z, phi=0.0, theta=0.0):
+    def update(self, dt: float, z_ref: float, z: float, phi: float = 0.0,
+               theta: float = 0.0) -> float:
         """One step: returns ``thrust_scale`` [-]. dt [s], z_ref, z [m], phi, theta [rad]."""
         if not all(math.isfinite(v) for v in (dt, z_ref, z, phi, theta)) or dt <= 0:
             raise ValueError('altitude update needs finite inputs and dt > 0')
@@ -77,7 +81,7 @@ class AltitudeController:
         return out
 
 
-def altitude_from_config(cfg=None):
+def altitude_from_config(cfg: dict | None = None) -> AltitudeController:
     """Build an :class:`AltitudeController` from the ``altitude`` block of controller.yaml."""
     from trt_control.config import load_controller_config
 

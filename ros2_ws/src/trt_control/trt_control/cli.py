@@ -6,14 +6,23 @@ returns ``{"K": 6x9, "poles": [[re, im], ...], "u0": [...], "margins": {...}, ..
 vehicle constants (trt_sim params) and the controller constants (controller.yaml).
 """
 
+from __future__ import annotations
+
 import datetime
 import math
 import pathlib
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from trt_control import lqr
 from trt_control.config import load_controller_config
+
+if TYPE_CHECKING:
+    import argparse
+
+    from trt_control.lqr import GainSet
+    from trt_sim.params import VehicleParams
 
 C_NAMES = ('TRT_NX', 'TRT_NU', 'TRT_K', 'TRT_U0', 'TRT_PE_P0', 'TRT_PE_P1', 'TRT_PE_P2',
            'TRT_PE_P3', 'TRT_PE_MAX', 'TRT_SERVO_COUNTS_PER_RAD', 'TRT_TILT_LIMIT_RAD',
@@ -22,7 +31,7 @@ C_NAMES = ('TRT_NX', 'TRT_NU', 'TRT_K', 'TRT_U0', 'TRT_PE_P0', 'TRT_PE_P1', 'TRT
            'TRT_MASS_KG', 'TRT_G')
 
 
-def _cf(x):
+def _cf(x: float) -> str:
     """Format a float as a C float literal with 9 significant digits."""
     x = float(x)
     if not math.isfinite(x):
@@ -33,7 +42,7 @@ def _cf(x):
     return s + 'f'
 
 
-def header_constants(params, ctrl_cfg):
+def header_constants(params: VehicleParams, ctrl_cfg: dict) -> dict[str, tuple]:
     """Scalar constants for the header: name -> (value, is_int, comment)."""
     a = params.actuators
     c = ctrl_cfg['controller']
@@ -70,7 +79,7 @@ def header_constants(params, ctrl_cfg):
     return out
 
 
-def render_header(gains, params, ctrl_cfg, source):
+def render_header(gains: GainSet, params: VehicleParams, ctrl_cfg: dict, source: str) -> str:
     """Text of the firmware header (names in :data:`C_NAMES`)."""
     K = np.asarray(gains.K, dtype=float)
     u0 = np.asarray(gains.u0, dtype=float)
@@ -107,7 +116,8 @@ def render_header(gains, params, ctrl_cfg, source):
     return '\n'.join(lines)
 
 
-def run_lqr(config=None, controller_config=None, vehicle=None, emit_c=None):
+def run_lqr(config: str | None = None, controller_config: str | None = None,
+            vehicle: str | None = None, emit_c: str | None = None) -> dict:
     """Design the LQR (and write the header); returns the JSON-able result dict."""
     from trt_sim.params import load_params
 
@@ -142,12 +152,12 @@ def run_lqr(config=None, controller_config=None, vehicle=None, emit_c=None):
     return result
 
 
-def _cmd_lqr(args):
+def _cmd_lqr(args: argparse.Namespace) -> dict:
     """Entry for ``trt lqr``."""
     return run_lqr(args.config, args.controller_config, args.vehicle, args.emit_c)
 
 
-def register(subparsers):
+def register(subparsers: argparse._SubParsersAction) -> None:
     """Add ``trt lqr`` to the ``trt`` dispatcher."""
     p = subparsers.add_parser('lqr', help='design the LQR with integral action (thesis 5.8)')
     p.add_argument('--config', default=None,

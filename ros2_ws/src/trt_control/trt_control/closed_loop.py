@@ -5,12 +5,22 @@ Used by the tests (hover recovery, sec. 5.8 pitch tracking) and by
 the controller runs at its ``loop_hz`` (300 Hz) with zero-order hold between periods.
 """
 
+from __future__ import annotations
+
 import math
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from trt_control.controller import Controller, ControllerConfig, Setpoint
+
+if TYPE_CHECKING:
+    from collections.abc import Callable
+
+    from trt_control.estimator import AttitudeEstimator
+    from trt_control.lqr import GainSet
+    from trt_sim.params import VehicleParams
 
 
 @dataclass
@@ -32,9 +42,13 @@ class Trace:
     mode: np.ndarray
 
 
-def run_closed_loop(gains, duration, params=None, euler0=(0.0, 0.0, 0.0), setpoint_fn=None,
-                    controller_config=None, estimator=None, sensor_seed=0, physics_dt=1e-3,
-                    position0=(0.0, 0.0, 10.0), true_params=None):
+def run_closed_loop(gains: GainSet, duration: float, params: VehicleParams | None = None,
+                    euler0: tuple = (0.0, 0.0, 0.0),
+                    setpoint_fn: Callable[[float], Setpoint] | None = None,
+                    controller_config: ControllerConfig | None = None,
+                    estimator: AttitudeEstimator | None = None, sensor_seed: int = 0,
+                    physics_dt: float = 1e-3, position0: tuple = (0.0, 0.0, 10.0),
+                    true_params: VehicleParams | None = None) -> Trace:
     """Fly the nonlinear model under the controller for ``duration`` s.
 
     Args:
@@ -104,7 +118,8 @@ def run_closed_loop(gains, duration, params=None, euler0=(0.0, 0.0, 0.0), setpoi
     return Trace(**{k: np.array(v, dtype=float) for k, v in rec.items()})
 
 
-def pitch_test_reference(t, amplitude=0.1, period=4.0, t0=1.0, pause=2.0, points=9):
+def pitch_test_reference(t: float, amplitude: float = 0.1, period: float = 4.0, t0: float = 1.0,
+                         pause: float = 2.0, points: int = 9) -> float:
     """Sec. 5.8 reference: two periods of a 9-point sampled sine, split by a 2 s pause [rad].
 
     The sine ``A sin(2 pi (t - t_s) / period)`` is sampled at ``points`` per period (zero-order
@@ -117,7 +132,7 @@ def pitch_test_reference(t, amplitude=0.1, period=4.0, t0=1.0, pause=2.0, points
     return 0.0
 
 
-def phase_lag(t, ref, y, period):
+def phase_lag(t: np.ndarray, ref: np.ndarray, y: np.ndarray, period: float) -> tuple[float, float]:
     """Phase lag [deg] and gain of ``y`` behind ``ref`` at frequency 1/period (Fourier fit).
 
     Both signals are projected on ``sin`` and ``cos`` of ``2 pi t / period`` over the samples

@@ -7,16 +7,23 @@ section: the vehicle model the EKF *assumes* (mass, thrust scale, drag, actuator
 limits) is its own, as a real vehicle differs from any model of it.
 """
 
+from __future__ import annotations
+
 import copy
 import pathlib
+from typing import TYPE_CHECKING
 
 from trt_control.lqr import read_yaml_mapping
+
+if TYPE_CHECKING:
+    import os
 
 DEFAULT_CONTROLLER_CONFIG = pathlib.Path(__file__).resolve().parent / 'config' / 'controller.yaml'
 SECTIONS = ('controller', 'estimator', 'ekf', 'velocity_hold', 'receiver', 'altitude')
 
 
-def load_controller_config(path=None, overrides=None):
+def load_controller_config(path: str | os.PathLike | dict | None = None,
+                           overrides: dict | None = None) -> dict:
     """Read controller.yaml (or ``path``; a dict is taken as already loaded) as a dict of sections.
 
     ``overrides``: ``{'section': {'key': value}}`` merged on top; unknown keys raise ValueError.

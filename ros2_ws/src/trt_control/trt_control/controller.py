@@ -49,13 +49,21 @@ above; test_fast_paths.py holds the two bit-identical), and :meth:`Controller.ru
 its results in arrays, so a node's period makes no Python objects.
 """
 
+from __future__ import annotations
+
 import math
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from trt_common.jit import njit
 from trt_control.lqr import NU, NX_FULL, GainSet
+
+if TYPE_CHECKING:
+    from trt_control.altitude import AltitudeController
+    from trt_control.velocity_hold import VelocityHold
+    from trt_sim.params import VehicleParams
 
 MODE_DISARMED = 0
 MODE_ACTIVE = 1
@@ -69,7 +77,7 @@ FAILSAFE_REASONS = {FAILSAFE_ATTITUDE: 'attitude', FAILSAFE_SETPOINT: 'setpoint'
                     FAILSAFE_OUTPUT: 'output'}
 
 
-def reason_names(bits):
+def reason_names(bits: int) -> list[str]:
     """Names of the failsafe reasons set in ``bits`` (``['attitude', 'setpoint']``)."""
     return [name for bit, name in FAILSAFE_REASONS.items() if int(bits) & bit]
 
@@ -97,7 +105,7 @@ class Setpoint:
     #: Altitude beyond which a setpoint is not believed [m].
     ALTITUDE_RANGE = 1e4
 
-    def in_range(self):
+    def in_range(self) -> bool:
         """True if every field is finite and within its range; the node rejects any other.
 
         Ranges: ``RANGES``, thrust_scale [0, 2], altitude +-``ALTITUDE_RANGE`` (NaN fails).
@@ -109,7 +117,7 @@ class Setpoint:
         return (0.0 <= float(self.thrust_scale) <= 2.0 * tol
                 and abs(float(self.altitude)) <= self.ALTITUDE_RANGE)
 
-    def sanitized(self, fallback=None):
+    def sanitized(self, fallback: Setpoint | None = None) -> Setpoint:
         """Copy with each field clipped to its range; a non-finite field takes ``fallback``'s."""
         fb = fallback if fallback is not None else Setpoint()
         out = {}
@@ -148,7 +156,7 @@ class ControllerConfig:
     yaw_error_limit: float = 0.5
     max_rate: float = 34.91
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         """Validate ranges (ValueError)."""
         if not (self.loop_hz > 0 and math.isfinite(self.loop_hz)):
             raise ValueError('loop_hz must be > 0')
@@ -166,7 +174,7 @@ class ControllerConfig:
             raise ValueError('max_rate must be finite and > 0')
 
     @property
-    def dt(self):
+    def dt(self) -> float:
         """Control period [s]."""
         return 1.0 / self.loop_hz
 
@@ -192,7 +200,7 @@ class ControllerStatus:
     extra: dict = field(default_factory=dict)
 
     @property
-    def mode_name(self):
+    def mode_name(self) -> str:
         """``'disarmed'``, ``'active'`` or ``'failsafe'``."""
         return MODE_NAMES[self.mode]
 
@@ -211,7 +219,9 @@ class Controller:
             pilot's setpoint into one that holds zero horizontal velocity.
     """
 
-    def __init__(self, gains, config=None, altitude=None, armed=True, velocity_hold=None):
+    def __init__(self, gains: GainSet, config: ControllerConfig | None = None,
+                 altitude: AltitudeController | None = None, armed: bool = True,
+                 velocity_hold: VelocityHold | None = None) -> None:
         if not isinstance(gains, GainSet):
             raise ValueError('gains must be a GainSet')
         self.config = config if config is not None else ControllerConfig()
@@ -235,11 +245,11 @@ class Controller:
 
     # ----------------------------------------------------------------- gains and state
     @property
-    def gains(self):
+    def gains(self) -> GainSet:
         """The active gain set."""
         return self._gains
 
-    def set_gains(self, gains):
+    def set_gains(self, gains: GainSet) -> None:
         """Queue ``gains`` (a GainSet); it replaces the active set at the start of the next cycle.
 
         A single reference assignment, so a node may call this from another thread: the next
@@ -249,7 +259,7 @@ class Controller:
             raise ValueError('set_gains needs a GainSet')
         self._pending = gains
 
-    def reset(self):
+    def reset(self) -> None:
         """Clear integrators, yaw error, failsafe and staleness memory."""
         self.z = np.zeros(3)
         self._z_saved = np.zeros(3)
@@ -273,17 +283,19 @@ class Controller:
         if self.velocity_hold is not None:
             self.velocity_hold.reset()
 
-    def arm(self):
+    def arm(self) -> None:
         """Arm: the next update computes the control law."""
         self.armed = True
 
-    def disarm(self):
+    def disarm(self) -> None:
         """Disarm: outputs zero thrust and zero tilt, integrators reset."""
         self.armed = False
         self.reset()
 
     # ----------------------------------------------------------------- one period
-    def update(self, t, attitude_euler, rates, setpoint=None, altitude=None, attitude_time=None):
+    def update(self, t: float, attitude_euler: np.ndarray, rates: np.ndarray,
+               setpoint: Setpoint | None = None, altitude: float | None = None,
+               attitude_time: float | None = None) -> tuple[np.ndarray, ControllerStatus]:
         """Run one control period (see the module docstring for the exact steps).
 
         Args:
@@ -308,8 +320,9 @@ class Controller:
         self.run_period(t, att, setpoint, altitude, attitude_time)
         return self.u.copy(), self.status()
 
-    def run_period(self, t, attitude, setpoint=None, altitude=None, attitude_time=None,
-                   setpoint_fresh=True, velocity=None):
+    def run_period(self, t: float, attitude: np.ndarray | None, setpoint: Setpoint | None = None,
+                   altitude: float | None = None, attitude_time: float | None = None,
+                   setpoint_fresh: bool = True, velocity: np.ndarray | None = None) -> int:
         """:meth:`update` without making objects; returns the mode.
 
         ``velocity``: world velocity estimate [m/s] (3,) of this period's attitude, or None;
@@ -403,7 +416,7 @@ class Controller:
         self._period = (mode, alt_err, float(scale), float(t))
         return mode
 
-    def _failsafe(self, t, out):
+    def _failsafe(self, t: float, out: np.ndarray) -> float:
         """Step 5 into ``out``: the failsafe output (frozen integrators, ramped thrust scale)."""
         cfg, g = self.config, self._gains
         self.stale_inputs += 1
@@ -420,7 +433,7 @@ class Controller:
         out[O_SAT:O_SAT + NU] = sat
         return scale
 
-    def status(self):
+    def status(self) -> ControllerStatus:
         """:class:`ControllerStatus` of the last period (None before the first)."""
         if self._period is None:
             return None
@@ -435,7 +448,7 @@ class Controller:
             failsafe_reason=self.failsafe_reason, rejected_inputs=self.rejected_inputs,
             altitude_stale=self.altitude_stale)
 
-    def period_fields(self):
+    def period_fields(self) -> tuple:
         """The last period's fields, for writing its status without building one.
 
         ``(mode, out, z, gain set name, gain_version, altitude error, stale_inputs,
@@ -447,7 +460,7 @@ class Controller:
                 self.stale_inputs, self.failsafe_reason, self.rejected_inputs,
                 self.altitude_stale)
 
-    def _shape(self, v, scale, forward, sideways):
+    def _shape(self, v: np.ndarray, scale: float, forward: float, sideways: float) -> tuple:
         """SP_u and limits: thrust scale, feed-forward tilts, clipping; returns (u, saturated)."""
         cfg = self.config
         v0, v1, v2, v3, v4, v5 = v.tolist()
@@ -465,7 +478,7 @@ P_K, P_U0, P_MASK = 0, NU * NX_FULL, NU * NX_FULL + NU
 P_CFG = P_MASK + 3          # dt, integral_limit, yaw_error_limit, thrust_min, thrust_max, tilt
 
 
-def pack_gains(gains, config):
+def pack_gains(gains: GainSet, config: ControllerConfig) -> np.ndarray:
     """One float64 array of a gain set and the config for :func:`active_kernel`."""
     mask = np.zeros(3)
     mask[list(gains.integrate)] = 1.0
@@ -476,7 +489,7 @@ def pack_gains(gains, config):
 
 
 @njit(cache=True)
-def finite6(x):
+def finite6(x: np.ndarray) -> bool:
     """True if all six entries are finite."""
     for i in range(6):
         if not math.isfinite(x[i]):
@@ -485,7 +498,7 @@ def finite6(x):
 
 
 @njit(cache=True)
-def usable6(att, max_rate):
+def usable6(att: np.ndarray, max_rate: float) -> bool:
     """Step 2: ``[phi, theta, psi, p, q, r]`` finite, angles within +-pi, rates within +-max_rate.
 
     (NaN fails every comparison, so it is not usable either.)
@@ -497,7 +510,8 @@ def usable6(att, max_rate):
 
 
 @njit(cache=True)
-def active_kernel(z, att, sp, packed, e_psi, scale, out):
+def active_kernel(z: np.ndarray, att: np.ndarray, sp: np.ndarray, packed: np.ndarray, e_psi: float,
+                  scale: float, out: np.ndarray) -> float:
     """Steps 3 and 4 of the module docstring (active mode); returns the new ``e_psi``.
 
     ``z`` (3,) is updated in place unless an actuator saturated (anti-windup); ``att``
@@ -535,7 +549,7 @@ def active_kernel(z, att, sp, packed, e_psi, scale, out):
     return e_psi
 
 
-def clamp(x, lo, hi):
+def clamp(x: float, lo: float, hi: float) -> float:
     """``numpy.clip`` of one float: the same value, NaN passes, a bound equal to x keeps x.
 
     Also what ``min(max(x, lo), hi)`` gives, at a fifth of its cost here (Python 3.11's
@@ -551,7 +565,8 @@ def clamp(x, lo, hi):
 _clip_k = njit(cache=True)(clamp)      # the same function in numba (for active_kernel)
 
 
-def controller_config_from(cfg=None, params=None):
+def controller_config_from(cfg: dict | None = None,
+                           params: VehicleParams | None = None) -> ControllerConfig:
     """:class:`ControllerConfig` from controller.yaml plus trt_sim params (thrust_max).
 
     The tilt limit is the smaller of the config's and the vehicle's (sec. 2.1).

@@ -24,9 +24,12 @@ start the ``lqr.config`` design unless the parameter file sets them; ``[0.0]`` i
 "from ``lqr.config``"). After a direct ``gains.k`` the weights read ``[0.0]``: no design.
 """
 
+from __future__ import annotations
+
 import sys
 import threading
 import time
+from typing import TYPE_CHECKING
 
 import numpy as np
 from rcl_interfaces.msg import SetParametersResult
@@ -52,8 +55,18 @@ from trt_control.period_schedule import RESEND, PeriodSchedule
 from trt_control.velocity_hold import VelocityHold, velocity_hold_from_config
 from trt_msgs.msg import ActuatorCommand, Attitude, ControllerStatus, Setpoint, VehicleState
 
+if TYPE_CHECKING:
+    from collections.abc import Callable
+    from typing import Any
 
-def gains_from_values(values, base, changed=None, design=None):
+    from rclpy.parameter import Parameter
+
+    from trt_control.lqr import GainSet
+    from trt_control.period_schedule import Serve
+
+
+def gains_from_values(values: dict, base: GainSet, changed: set | None = None,
+                      design: Callable | None = None) -> GainSet:
     """The GainSet the tuning parameters ask for, or ``base`` when they ask for the default.
 
     ``values``: the node's ``lqr.*`` / ``gains.k`` parameter values; ``base``: the GainSet of
@@ -76,14 +89,14 @@ def gains_from_values(values, base, changed=None, design=None):
     return lqr.lqr_design(A, B, Q, R, u0, base.integrate, name=f'{base.name}-tuned')
 
 
-def _weights(values, fill):
+def _weights(values: dict, fill: GainSet) -> tuple:
     """(Q, R) of the ``lqr.q_diag`` / ``lqr.r_diag`` values; ``[0.0]`` takes ``fill``'s."""
     q = [float(v) for v in values['lqr.q_diag']]
     r = [float(v) for v in values['lqr.r_diag']]
     return (np.diag(q) if q != [0.0] else fill.Q), (np.diag(r) if r != [0.0] else fill.R)
 
 
-def read_back(gains):
+def read_back(gains: GainSet) -> dict:
     """The ``lqr.q_diag``, ``lqr.r_diag`` and ``gains.k`` values of ``gains`` (in force)."""
     q = np.diag(gains.Q).tolist() if gains.Q.size else [0.0]
     r = np.diag(gains.R).tolist() if gains.R.size else [0.0]
@@ -93,7 +106,7 @@ def read_back(gains):
 class ControllerNode(Node):
     """ROS shell around :class:`~trt_control.controller.Controller`."""
 
-    def __init__(self, name='controller', **kwargs):
+    def __init__(self, name: str = 'controller', **kwargs: Any) -> None:
         super().__init__(name, **kwargs)
         self.values = declare_node_params(self, 'controller',
                                           ('controller', 'altitude', 'velocity_hold'))
@@ -146,7 +159,7 @@ class ControllerNode(Node):
         self.add_on_set_parameters_callback(self._on_set_parameters)
 
     # ------------------------------------------------------------------ inputs
-    def _on_setpoint(self, msg):
+    def _on_setpoint(self, msg: bytes) -> None:
         t_ns, sp = cv.setpoint_stamped(msg)
         verdict = self.schedule.on_setpoint(t_ns, sp.in_range())
         if verdict is USE:
@@ -156,11 +169,11 @@ class ControllerNode(Node):
             self._rejected('setpoint', verdict, t_ns)
 
     @property
-    def last_status(self):
+    def last_status(self) -> ControllerStatus:
         """The core's ``ControllerStatus`` of the last period served (None before one)."""
         return self.core.status() if self.periods else None
 
-    def _on_attitude(self, msg):
+    def _on_attitude(self, msg: bytes) -> None:
         t_ns = self._att_reader.read(msg)
         s = self._att_reader.sample
         velocity = None
@@ -168,12 +181,13 @@ class ControllerNode(Node):
             velocity = s[cv.A_VELOCITY:cv.A_VELOCITY + 3].copy()
         self._attitude_arrived(t_ns, s, s[cv.A_VALID] != 0.0, velocity)
 
-    def _on_truth(self, msg):
+    def _on_truth(self, msg: bytes) -> None:
         g = cv.vehicle_state_to_arrays(msg)
         self._attitude_arrived(g['t_ns'], np.concatenate([g['euler'], g['omega']]), True,
                                g['velocity'])
 
-    def _attitude_arrived(self, t_ns, attitude, valid, velocity=None):
+    def _attitude_arrived(self, t_ns: int, attitude: np.ndarray, valid: bool,
+                          velocity: np.ndarray | None = None) -> None:
         """Check an attitude, keep it if usable, serve what the schedule says.
 
         ``attitude``: ``[phi, theta, psi, p, q, r]`` [rad, rad/s] (the first six entries are
@@ -196,11 +210,11 @@ class ControllerNode(Node):
         for serve in serves:
             self._serve(serve)
 
-    def _on_clock(self, msg):
+    def _on_clock(self, msg: bytes) -> None:
         for serve in self.schedule.on_clock(cv.clock_to_ns(msg), time.monotonic()):
             self._serve(serve)
 
-    def _on_wall_timer(self):
+    def _on_wall_timer(self) -> None:
         """Lockstep: serve a period whose attitude has not come within ``input_timeout_s``."""
         for serve in self.schedule.on_wall_timer(time.monotonic()):
             self.get_logger().warning(
@@ -210,7 +224,7 @@ class ControllerNode(Node):
                 throttle_duration_sec=1.0)
             self._serve(serve)
 
-    def _rejected(self, what, verdict, t_ns):
+    def _rejected(self, what: str, verdict: str, t_ns: int) -> None:
         self.core.rejected_inputs += 1
         why = 'stamped in the future' if verdict is FUTURE else 'not newer than the last one'
         self.get_logger().warning(
@@ -219,7 +233,7 @@ class ControllerNode(Node):
             'rejected so far', throttle_duration_sec=1.0)
 
     # ------------------------------------------------------------------ the period
-    def _serve(self, serve):
+    def _serve(self, serve: Serve) -> None:
         """One control period: unpack, call the core, publish command and status."""
         t_ns = serve.t_ns
         if serve.fresh and self.attitude is not None:
@@ -239,7 +253,7 @@ class ControllerNode(Node):
         if (mode, core.failsafe_reason) != self._mode:
             self._log_mode(t_ns, mode, core.failsafe_reason)
 
-    def _log_mode(self, t_ns, mode, reason):
+    def _log_mode(self, t_ns: int, mode: int, reason: int) -> None:
         """Log entering and leaving the failsafe (not every period)."""
         previous, self._mode = self._mode, (mode, reason)
         t = t_ns * 1e-9
@@ -250,7 +264,7 @@ class ControllerNode(Node):
             self.get_logger().info(f'failsafe ended at t = {t:.3f} s: inputs fresh again')
 
     # ------------------------------------------------------------------ live tuning
-    def _on_set_parameters(self, params):
+    def _on_set_parameters(self, params: list[Parameter]) -> SetParametersResult:
         """Validate tuning changes now; re-solve in a worker thread; refuse the rest."""
         if self._writing_back:
             return SetParametersResult(successful=True)    # (the node's own read-back)
@@ -269,7 +283,7 @@ class ControllerNode(Node):
         threading.Thread(target=self._retune, args=(values, set(tuning)), daemon=True).start()
         return SetParametersResult(successful=True)
 
-    def _check_tuning(self, values, changed):
+    def _check_tuning(self, values: dict, changed: set) -> None:
         """Cheap checks before accepting: sizes, symmetry/definiteness, finiteness."""
         n_aug = lqr.NX + len(self.base_gains.integrate)
         if 'gains.k' in changed:
@@ -281,7 +295,7 @@ class ControllerNode(Node):
         Q, R = _weights(values, design)
         lqr.validate_weights(Q, R, n_aug)
 
-    def _retune(self, values, changed):
+    def _retune(self, values: dict, changed: set) -> None:
         """Worker thread: design the new gain set, hand it to the core for the next period."""
         with self._tuning_lock:
             if self._closed:
@@ -296,7 +310,7 @@ class ControllerNode(Node):
             self._read_back(gains)
             self.get_logger().info(f'new gain set {gains.name!r} queued')
 
-    def _read_back(self, gains):
+    def _read_back(self, gains: GainSet) -> None:
         """Make the tuning parameters read ``gains`` (the set in force, or about to be)."""
         from rclpy.parameter import Parameter
 
@@ -308,14 +322,14 @@ class ControllerNode(Node):
             self._writing_back = False
         self.values.update(values)
 
-    def destroy_node(self):
+    def destroy_node(self) -> None:
         """Wait for a gain design in progress, then destroy; later ones do nothing."""
         with self._tuning_lock:
             self._closed = True
         return super().destroy_node()
 
 
-def main(args=None):
+def main(args: list[str] | None = None) -> int:
     """Run the controller node until Ctrl-C (``ros2 run`` entry point)."""
     return run_node(ControllerNode, 'controller', args)
 

@@ -8,6 +8,10 @@ publish through the ``*Writer`` classes, which give the CDR bytes of the message
 of the same name builds (``trt_sim.conversions`` explains why).
 """
 
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
 import numpy as np
 from sensor_msgs.msg import FluidPressure, MagneticField
 
@@ -37,6 +41,14 @@ from trt_sim.conversions import (
 )
 from trt_sim.rotations import euler_into
 
+if TYPE_CHECKING:
+    from collections.abc import Sequence
+
+    from geometry_msgs.msg import Vector3
+
+    from trt_control.controller import Controller
+    from trt_control.controller import ControllerStatus as CoreStatus
+
 __all__ = ['A_EULER', 'A_RATES', 'A_VALID', 'A_VELOCITY', 'A_VEL_VAR', 'ESTIMATOR_CODES',
            'AttitudeReader', 'AttitudeWriter', 'BaroReader', 'CommandReader', 'CommandWriter',
            'ImuReader', 'MagReader', 'RcWriter', 'SetpointWriter', 'StatusWriter',
@@ -57,9 +69,10 @@ _SETPOINT = Reader(SetpointMsg, *SETPOINT_FIELDS)
 _RC = Reader(RcInput, 'normalized', 'valid')
 
 
-def attitude_msg(t_ns, q_wxyz, euler, rates, calibrated, dropped, valid=None,
-                 velocity=(0.0, 0.0, 0.0), orientation_cov=_NO_COV, velocity_cov=_NO_COV,
-                 estimator=0, resets=0):
+def attitude_msg(t_ns: int, q_wxyz: tuple, euler: tuple, rates: tuple, calibrated: bool,
+                 dropped: int, valid: bool | None = None, velocity: tuple = (0.0, 0.0, 0.0),
+                 orientation_cov: tuple = _NO_COV, velocity_cov: tuple = _NO_COV,
+                 estimator: int = 0, resets: int = 0) -> Attitude:
     """``trt_msgs/Attitude`` (frame ``base_link``) from the estimator's arrays.
 
     ``valid`` defaults to ``calibrated``. An invalid estimate carries NaN in its orientation,
@@ -78,7 +91,7 @@ def attitude_msg(t_ns, q_wxyz, euler, rates, calibrated, dropped, valid=None,
                     estimator=int(estimator), resets=int(resets))
 
 
-def attitude_to_arrays(msg):
+def attitude_to_arrays(msg: Attitude | bytes) -> tuple[int, np.ndarray, np.ndarray, bool]:
     """``trt_msgs/Attitude`` (object or CDR) -> (t [ns], euler, rates [rad/s], valid)."""
     r = _ATTITUDE
     v = r.slots(msg)
@@ -93,7 +106,7 @@ class AttitudeReader(FieldReader):
     velocity_covariance (9, the first is the x variance [m^2/s^2]).
     """
 
-    def __init__(self):
+    def __init__(self) -> None:
         super().__init__(Attitude, 'euler', 'angular_velocity', 'valid', 'velocity',
                          'velocity_covariance')
 
@@ -105,23 +118,23 @@ A_EULER, A_RATES, A_VALID, A_VELOCITY, A_VEL_VAR = 0, 3, 6, 7, 10
 class BaroReader(FieldReader):
     """``/trt/baro``: ``sample`` = pressure [Pa] (1)."""
 
-    def __init__(self):
+    def __init__(self) -> None:
         super().__init__(FluidPressure, 'fluid_pressure')
 
 
 class MagReader(FieldReader):
     """``/trt/mag``: ``sample`` = field [T] (3), body frame."""
 
-    def __init__(self):
+    def __init__(self) -> None:
         super().__init__(MagneticField, 'magnetic_field')
 
 
-def setpoint_from_msg(msg):
+def setpoint_from_msg(msg: SetpointMsg | bytes) -> Setpoint:
     """``trt_msgs/Setpoint`` (object or CDR) -> core :class:`~trt_control.controller.Setpoint`."""
     return setpoint_stamped(msg)[1]
 
 
-def setpoint_stamped(msg):
+def setpoint_stamped(msg: bytes) -> tuple:
     """``trt_msgs/Setpoint`` (object or CDR) -> (stamp [ns], core ``Setpoint``)."""
     r = _SETPOINT
     v = r.slots(msg)
@@ -130,7 +143,7 @@ def setpoint_stamped(msg):
     return r.stamp_ns(v), Setpoint(**sp)
 
 
-def setpoint_msg(t_ns, sp, rc_lost=False):
+def setpoint_msg(t_ns: int, sp: Setpoint, rc_lost: bool = False) -> SetpointMsg:
     """Core :class:`~trt_control.controller.Setpoint` -> ``trt_msgs/Setpoint``."""
     return SetpointMsg(header=header(t_ns, 'base_link'), roll=float(sp.roll),
                        pitch=float(sp.pitch), yaw_rate=float(sp.yaw_rate),
@@ -139,13 +152,13 @@ def setpoint_msg(t_ns, sp, rc_lost=False):
                        altitude=float(sp.altitude), rc_lost=bool(rc_lost))
 
 
-def rc_to_arrays(msg):
+def rc_to_arrays(msg: RcInput | bytes) -> tuple[int, bool, np.ndarray]:
     """``trt_msgs/RcInput`` (object or CDR) -> (t [ns], valid, normalized channels (n,))."""
     t_ns, valid, normalized = rc_frame(msg)
     return t_ns, valid, np.asarray(normalized, dtype=float)
 
 
-def rc_frame(msg):
+def rc_frame(msg: bytes) -> tuple:
     """``trt_msgs/RcInput`` (object or CDR) -> (t [ns], valid, normalized channels (tuple)).
 
     What the setpoint mapper takes: the channels as Python floats (the mapper's per-channel
@@ -156,7 +169,8 @@ def rc_frame(msg):
     return r.stamp_ns(v), bool(v[r['valid'].start]), tuple(v[r['normalized'].start])
 
 
-def rc_msg(t_ns, normalized, valid=True, frame_count=0):
+def rc_msg(t_ns: int, normalized: Sequence[float], valid: bool = True,
+           frame_count: int = 0) -> RcInput:
     """``trt_msgs/RcInput`` from normalized channels; raw pulses 1000..2000 us derived from them.
 
     Sticks (channels 0, 1, 3, 4, 5) map [-1, 1] -> [1000, 2000] us; throttle and switches
@@ -167,13 +181,13 @@ def rc_msg(t_ns, normalized, valid=True, frame_count=0):
                    frame_count=frames)
 
 
-def _rc_fields(normalized, valid, frame_count):
+def _rc_fields(normalized: list[float], valid: bool, frame_count: int) -> tuple:
     """``(raw, normalized, valid, frame_count)`` of an RcInput, as :func:`rc_msg` sets them."""
     n = [float(v) for v in normalized]
     return rc_pulses_from_normalized(n), n, bool(valid), int(frame_count) % 2**32
 
 
-def status_msg(t_ns, status):
+def status_msg(t_ns: int, status: CoreStatus) -> ControllerStatus:
     """Core ``ControllerStatus`` -> ``trt_msgs/ControllerStatus``."""
     return ControllerStatus(
         header=header(t_ns, 'base_link'), mode=int(status.mode),
@@ -193,7 +207,7 @@ class AttitudeWriter:
               'dropped_samples', 'velocity', 'orientation_covariance', 'velocity_covariance',
               'estimator', 'resets')
 
-    def __init__(self, estimator=0):
+    def __init__(self, estimator: int = 0) -> None:
         template = attitude_msg(0, (1.0, 0.0, 0.0, 0.0), (0.0,) * 3, (0.0,) * 3, False, 0)
         self._w = writer(template, self.FIELDS)
         self._buf = cdr_jit.Buffer(self._w.codec, template)
@@ -207,9 +221,11 @@ class AttitudeWriter:
         st[ekf.X_Q] = 1.0
         self.write_ekf(0, st, np.zeros((ekf.NE, ekf.NE)), False)
 
-    def write(self, t_ns, q_wxyz, euler, rates, calibrated, dropped, valid=None,
-              velocity=(0.0, 0.0, 0.0), orientation_cov=_NO_COV, velocity_cov=_NO_COV,
-              estimator=0, resets=0):
+    def write(self, t_ns: int, q_wxyz: tuple, euler: Sequence[float], rates: Sequence[float],
+              calibrated: bool, dropped: int, valid: bool | None = None,
+              velocity: Sequence[float] = (0.0, 0.0, 0.0),
+              orientation_cov: Sequence[float] = _NO_COV, velocity_cov: Sequence[float] = _NO_COV,
+              estimator: int = 0, resets: int = 0) -> bytes:
         """Bytes of ``attitude_msg`` of the same arguments."""
         msg = attitude_msg(t_ns, q_wxyz, euler, rates, calibrated, dropped, valid, velocity,
                            orientation_cov, velocity_cov, estimator, resets)
@@ -220,7 +236,8 @@ class AttitudeWriter:
                              list(msg.orientation_covariance), list(msg.velocity_covariance),
                              msg.estimator, msg.resets)
 
-    def write_state(self, t_ns, state, calibrated, dropped, valid=None):
+    def write_state(self, t_ns: int, state: np.ndarray, calibrated: bool, dropped: int,
+                    valid: bool | None = None) -> bytes:
         """:meth:`write` of an attitude filter's ``state``, in one numba call.
 
         ``state``: ``AttitudeEstimator.state`` (q, bias, bias integral, rates); the Euler
@@ -233,7 +250,7 @@ class AttitudeWriter:
                         int(dropped), self.estimator)
         return self._buf.tobytes()
 
-    def write_ekf(self, t_ns, st, P, used):
+    def write_ekf(self, t_ns: int, st: np.ndarray, P: np.ndarray, used: bool) -> bytes:
         """:meth:`write` of a ``ThrustDragEkf``'s arrays ``st`` and ``P``, one numba call.
 
         ``used``: the sample was taken; a rejected one (or a filter not valid) publishes the
@@ -243,7 +260,7 @@ class AttitudeWriter:
         return self._buf.tobytes()
 
 
-def _xyz(v):
+def _xyz(v: Vector3) -> tuple[float, float, float]:
     return (v.x, v.y, v.z)
 
 
@@ -251,7 +268,9 @@ NAN = float('nan')
 
 
 @njit(cache=True)
-def _put_attitude(mem, offs, t_ns, q, rates, calibrated, valid, dropped, estimator, resets):
+def _put_attitude(mem: np.ndarray, offs: np.ndarray, t_ns: int, q: np.ndarray, rates: np.ndarray,
+                  calibrated: bool, valid: bool, dropped: int, estimator: int,
+                  resets: int) -> None:
     """The fields of every estimate (``offs``: stamp and ``AttitudeWriter.FIELDS`` offsets).
 
     Invalid: NaN orientation, Euler angles and rates.
@@ -279,7 +298,8 @@ def _put_attitude(mem, offs, t_ns, q, rates, calibrated, valid, dropped, estimat
 
 
 @njit(cache=True)
-def _write_attitude(mem, offs, t_ns, s, calibrated, valid, dropped, estimator):
+def _write_attitude(mem: np.ndarray, offs: np.ndarray, t_ns: int, s: np.ndarray, calibrated: bool,
+                    valid: bool, dropped: int, estimator: int) -> None:
     """Kernel of :meth:`AttitudeWriter.write_state`: no velocity, no covariance."""
     _put_attitude(mem, offs, t_ns, s[0:4], s[10:13], calibrated, valid, dropped, estimator, 0)
     f = mem.view(np.float64)
@@ -292,7 +312,8 @@ def _write_attitude(mem, offs, t_ns, s, calibrated, valid, dropped, estimator):
 
 
 @njit(cache=True)
-def _write_ekf(mem, offs, t_ns, st, P, code):
+def _write_ekf(mem: np.ndarray, offs: np.ndarray, t_ns: int, st: np.ndarray, P: np.ndarray,
+               code: int) -> None:
     """Kernel of :meth:`AttitudeWriter.write_ekf` (``thrust_drag_ekf``'s ``st`` layout).
 
     ``code``: the estimator's number plus 256 if the sample was used (one argument fewer
@@ -317,15 +338,17 @@ def _write_ekf(mem, offs, t_ns, st, P, code):
 
 
 @njit(cache=True)
-def _write_command(mem, offs, t_ns, u, armed):
+def _write_command(mem: np.ndarray, offs: np.ndarray, t_ns: int, u: np.ndarray,
+                   armed: bool) -> None:
     """Kernel of :meth:`CommandWriter.write_u`."""
     cdr_jit.put_stamp_and_vectors(mem, offs, t_ns, u[:3], u[3:])
     mem[offs[3]] = 1 if armed else 0
 
 
 @njit(cache=True)
-def _write_status(mem, offs, t_ns, mode, out, z, version, alt_err, stale, reason, rejected,
-                  alt_stale):
+def _write_status(mem: np.ndarray, offs: np.ndarray, t_ns: int, mode: int, out: np.ndarray,
+                  z: np.ndarray, version: int, alt_err: float, stale: int, reason: int,
+                  rejected: int, alt_stale: bool) -> None:
     """Kernel of :meth:`StatusWriter.write_period` (``out``: the controller's output array)."""
     cdr_jit.put_stamp(mem, offs[0], t_ns)
     mem[offs[1]] = mode
@@ -352,7 +375,7 @@ def _write_status(mem, offs, t_ns, mode, out, z, version, alt_err, stale, reason
 class CommandWriter:
     """CDR bytes of :func:`~trt_sim.conversions.actuator_command_msg` (the controller's output)."""
 
-    def __init__(self):
+    def __init__(self) -> None:
         self._w = writer(actuator_command_msg(0, (0.0,) * 3, (0.0,) * 3),
                          ('thrust', 'tilt', 'armed'))
         self._buf = cdr_jit.Buffer(self._w.codec, actuator_command_msg(0, (0.0,) * 3,
@@ -362,11 +385,12 @@ class CommandWriter:
                                b.offset('armed')], np.int64)
         self.write_u(0, np.zeros(6))                 # load the kernel now (cdr_jit.TailReader)
 
-    def write(self, t_ns, thrust, tilt, armed=True):
+    def write(self, t_ns: int, thrust: Sequence[float], tilt: Sequence[float],
+              armed: bool = True) -> bytes:
         """Bytes of ``actuator_command_msg(t_ns, thrust, tilt, armed)``."""
         return self._w.write(t_ns, thrust, tilt, bool(armed))
 
-    def write_u(self, t_ns, u, armed=True):
+    def write_u(self, t_ns: int, u: np.ndarray, armed: bool = True) -> bytes:
         """:meth:`write` of ``u = [F1 F2 F3 a1 a2 a3]`` (float64 (6,)) in one numba call."""
         _write_command(self._buf.mem, self._offs, int(t_ns), u, bool(armed))
         return self._buf.tobytes()
@@ -379,12 +403,12 @@ class StatusWriter:
               'anti_windup_active', 'gain_set', 'gain_version', 'altitude_error', 'stale_inputs',
               'rejected_inputs', 'altitude_stale')
 
-    def __init__(self):
+    def __init__(self) -> None:
         self._w = writer(ControllerStatus(header=header(0, 'base_link')), self.FIELDS)
         self._layouts = {}      # gain set name -> (Buffer, offsets) for write_period
         self._layout('')        # load the kernel now (cdr_jit.TailReader)
 
-    def write_period(self, t_ns, controller):
+    def write_period(self, t_ns: int, controller: Controller) -> bytes:
         """:meth:`write` of a ``Controller``'s last period (``period_fields``), one numba call.
 
         The layout depends on the gain set's name (a string in the message): one buffer per
@@ -397,7 +421,7 @@ class StatusWriter:
                       float(alt_err), int(stale), int(reason), int(rejected), bool(alt_stale))
         return buf.tobytes()
 
-    def _layout(self, name, n_e=9, n_z=3):
+    def _layout(self, name: str, n_e: int = 9, n_z: int = 3) -> tuple:
         """The buffer and field offsets for gain set ``name`` (the kernel run once on it)."""
         if len(self._layouts) >= 64:
             self._layouts.clear()
@@ -413,7 +437,7 @@ class StatusWriter:
         self._layouts[name] = (buf, offs)
         return buf, offs
 
-    def write(self, t_ns, status):
+    def write(self, t_ns: int, status: CoreStatus) -> bytes:
         """Bytes of ``status_msg(t_ns, status)``."""
         return self._w.write(
             t_ns, int(status.mode), int(status.failsafe_reason),
@@ -427,11 +451,12 @@ class StatusWriter:
 class RcWriter:
     """CDR bytes of :func:`rc_msg` (what the scripted pilot publishes)."""
 
-    def __init__(self):
+    def __init__(self) -> None:
         self._w = writer(RcInput(header=header(0, '')),
                          ('raw', 'normalized', 'valid', 'frame_count'))
 
-    def write(self, t_ns, normalized, valid=True, frame_count=0):
+    def write(self, t_ns: int, normalized: list[float], valid: bool = True,
+              frame_count: int = 0) -> bytes:
         """Bytes of ``rc_msg(t_ns, normalized, valid, frame_count)``."""
         return self._w.write(t_ns, *_rc_fields(normalized, valid, frame_count))
 
@@ -439,11 +464,11 @@ class RcWriter:
 class SetpointWriter:
     """CDR bytes of :func:`setpoint_msg` (the setpoint mapper's output)."""
 
-    def __init__(self):
+    def __init__(self) -> None:
         self._w = writer(SetpointMsg(header=header(0, 'base_link')),
                          (*SETPOINT_FIELDS, 'rc_lost'))
 
-    def write(self, t_ns, sp, rc_lost=False):
+    def write(self, t_ns: int, sp: Setpoint, rc_lost: bool = False) -> bytes:
         """Bytes of ``setpoint_msg(t_ns, sp, rc_lost)``."""
         # (in SETPOINT_FIELDS order, written out: a generator per message cost more)
         return self._w.write(t_ns, float(sp.roll), float(sp.pitch), float(sp.yaw_rate),

@@ -42,8 +42,11 @@ Madgwick filter (IMU gradient descent, Madgwick 2010): gradient of
 ``f(q) = v_p(q) - a/|a|`` with step ``beta``; ``q_dot = 0.5 q (x) [0, w_c] - beta grad/|grad|``.
 """
 
+from __future__ import annotations
+
 import math
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -51,11 +54,14 @@ from trt_common.jit import njit
 from trt_sim.rotations import euler_from_quat, quat_from_euler  # re-exported
 from trt_sim.rotations import quat_mul as _qmul
 
+if TYPE_CHECKING:
+    from typing import Any
+
 FILTERS = ('complementary', 'mahony', 'madgwick')
 G = 9.81
 
 
-def up_in_body(q):
+def up_in_body(q: np.ndarray) -> np.ndarray:
     """Predicted world 'up' direction in the body frame, ``C_b^n^T e_z`` of the quaternion."""
     w, x, y, z = q
     return np.array([2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)])
@@ -67,7 +73,8 @@ N_STATE = 13
 
 
 @njit(cache=True)
-def filter_kernel(s, gx, gy, gz, ax, ay, az, dt, mahony, k, kp, ki, g):
+def filter_kernel(s: np.ndarray, gx: float, gy: float, gz: float, ax: float, ay: float, az: float,
+                  dt: float, mahony: bool, k: float, kp: float, ki: float, g: float) -> None:
     """One complementary (``mahony`` False) or Mahony step on ``state`` ``s`` (in place).
 
     The module docstring's equations with the operations in the order of
@@ -111,7 +118,7 @@ def filter_kernel(s, gx, gy, gz, ax, ay, az, dt, mahony, k, kp, ki, g):
 
 
 @njit(cache=True)
-def in_range_kernel(sample, gyro_range, acc_range):
+def in_range_kernel(sample: np.ndarray, gyro_range: float, acc_range: float) -> bool:
     """True if gyro ``sample[:3]`` and accel ``sample[3:6]`` are within range (NaN, Inf fail)."""
     for i in range(3):
         if not (abs(sample[i]) <= gyro_range and abs(sample[3 + i]) <= acc_range):
@@ -120,7 +127,8 @@ def in_range_kernel(sample, gyro_range, acc_range):
 
 
 @njit(cache=True)
-def step_kernel(s, sample, dt, mahony, k, kp, ki, g, gyro_range, acc_range):
+def step_kernel(s: np.ndarray, sample: np.ndarray, dt: float, mahony: bool, k: float, kp: float,
+                ki: float, g: float, gyro_range: float, acc_range: float) -> bool:
     """Range test (NaN and Inf fail it) then :func:`filter_kernel`; False: sample dropped."""
     if not in_range_kernel(sample, gyro_range, acc_range):
         return False
@@ -153,9 +161,10 @@ class AttitudeEstimator:
         g: gravity [m/s^2] for the accelerometer-plausibility window.
     """
 
-    def __init__(self, filter='complementary', acc_gain=0.005, calibrate_samples=100,
-                 dt=1.0 / 300.0, mahony_kp=1.0, mahony_ki=0.05, madgwick_beta=0.05,
-                 gyro_range=34.91, acc_range=78.46, g=G):
+    def __init__(self, filter: str = 'complementary', acc_gain: float = 0.005,
+                 calibrate_samples: int = 100, dt: float = 1.0 / 300.0, mahony_kp: float = 1.0,
+                 mahony_ki: float = 0.05, madgwick_beta: float = 0.05, gyro_range: float = 34.91,
+                 acc_range: float = 78.46, g: float = G) -> None:
         if filter not in FILTERS:
             raise ValueError(f'unknown filter {filter!r}: choose from {FILTERS}')
         for name, val in (('acc_gain', acc_gain), ('dt', dt), ('gyro_range', gyro_range),
@@ -183,7 +192,7 @@ class AttitudeEstimator:
                     self.acc_gain, self.kp, self.ki, self.g, self.gyro_range, self.acc_range)
         self.sample_valid(np.zeros(6))
 
-    def reset(self):
+    def reset(self) -> None:
         """Forget calibration and attitude (back to the start-up state)."""
         self.state = np.zeros(N_STATE)
         self.state[0] = 1.0              # q = [1, 0, 0, 0]: level, yaw 0
@@ -209,11 +218,11 @@ class AttitudeEstimator:
                      doc='Bias-corrected body rates [rad/s] (3,) of the last step (a view).')
 
     @property
-    def euler(self):
+    def euler(self) -> np.ndarray:
         """Current Euler angles ``[phi, theta, psi]`` [rad] (eq. 3.2)."""
         return euler_from_quat(self.q)
 
-    def valid(self, gyro, accel):
+    def valid(self, gyro: np.ndarray, accel: np.ndarray) -> bool:
         """True if the sample is finite and within the sensor ranges."""
         if gyro.shape != (3,) or accel.shape != (3,):
             return False
@@ -222,11 +231,12 @@ class AttitudeEstimator:
         return (all(abs(v) <= rg for v in gyro.tolist())
                 and all(abs(v) <= ra for v in accel.tolist()))
 
-    def sample_valid(self, sample):
+    def sample_valid(self, sample: np.ndarray) -> bool:
         """:meth:`valid` of a node's ``sample`` (gyro [rad/s] then accel [m/s^2], (6,) float64)."""
         return bool(in_range_kernel(sample, self.gyro_range, self.acc_range))
 
-    def update(self, gyro, accel, dt=None):
+    def update(self, gyro: np.ndarray, accel: np.ndarray,
+               dt: float | None = None) -> EstimatorOutput | None:
         """Process one IMU sample; returns :class:`EstimatorOutput` or None.
 
         Args:
@@ -267,7 +277,7 @@ class AttitudeEstimator:
         self.rates = w_c
         return self.output()
 
-    def _filter_step(self, gyro, accel, dt):
+    def _filter_step(self, gyro: np.ndarray, accel: np.ndarray, dt: float) -> None:
         """Complementary / Mahony step (module docstring) by :func:`filter_kernel` on ``state``.
 
         Bit for bit the array formulation :meth:`_filter_step_arrays` (test_estimator.py).
@@ -277,7 +287,7 @@ class AttitudeEstimator:
         filter_kernel(self.state, gx, gy, gz, ax, ay, az, dt, self.filter == 'mahony',
                       self.acc_gain, self.kp, self.ki, self.g)
 
-    def step(self, sample, dt):
+    def step(self, sample: np.ndarray, dt: float) -> bool:
         """:meth:`update` for a node: ``sample`` = gyro [rad/s] then accel [m/s^2] (6,) float64.
 
         Returns True when there is a new estimate (read it from ``state``; :meth:`output`
@@ -295,7 +305,7 @@ class AttitudeEstimator:
             return False
         return self.update(sample[:3], sample[3:], dt) is not None
 
-    def _filter_step_arrays(self, gyro, accel, dt):
+    def _filter_step_arrays(self, gyro: np.ndarray, accel: np.ndarray, dt: float) -> None:
         """Reference array formulation of :meth:`_filter_step` (kept for the equivalence test)."""
         w_c = gyro - self.bias
         v_p = up_in_body(self.q)
@@ -315,7 +325,7 @@ class AttitudeEstimator:
         q = self.q + 0.5 * _qmul(self.q, np.array([0.0, *theta]))
         self.q = q / np.linalg.norm(q)
 
-    def _madgwick(self, w, a, dt):
+    def _madgwick(self, w: np.ndarray, a: np.ndarray, dt: float) -> None:
         """Madgwick IMU step (gradient descent on the gravity direction)."""
         q0, q1, q2, q3 = self.q
         qdot = 0.5 * _qmul(self.q, np.array([0.0, *w]))
@@ -335,14 +345,14 @@ class AttitudeEstimator:
         q = self.q + qdot * dt
         self.q = q / np.linalg.norm(q)
 
-    def output(self):
+    def output(self) -> EstimatorOutput:
         """Current estimate as :class:`EstimatorOutput`."""
         return EstimatorOutput(q=self.q.copy(), euler=self.euler, rates=self.rates.copy(),
                                calibrated=self.calibrated,
                                dropped_samples=self.dropped_samples)
 
 
-def estimator_from_config(cfg=None, **overrides):
+def estimator_from_config(cfg: dict | None = None, **overrides: Any) -> AttitudeEstimator:
     """Build an :class:`AttitudeEstimator` from the ``estimator`` block of controller.yaml."""
     from trt_control.config import load_controller_config
 

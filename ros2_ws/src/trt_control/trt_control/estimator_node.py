@@ -30,7 +30,10 @@ streams) and a throttled warning say what was rejected and why. Raw subscription
 CDR-bytes publishing (``trt_common.cdr``).
 """
 
+from __future__ import annotations
+
 import sys
+from typing import TYPE_CHECKING
 
 from rclpy.node import Node
 from sensor_msgs.msg import FluidPressure, Imu, MagneticField
@@ -45,6 +48,12 @@ from trt_msgs.msg import ActuatorCommand, Attitude
 from trt_sim.params import default_params
 from trt_sim.sensors import altitude_from_pressure
 
+if TYPE_CHECKING:
+    from collections.abc import Callable
+    from typing import Any
+
+    import numpy as np
+
 #: Nominal periods [s] of the EKF's other inputs (plant.yaml: 75 Hz magnetometer, 50 Hz
 #: barometer) for their freshness rule; stale after 10 of them (not used for now).
 MAG_PERIOD_S, BARO_PERIOD_S = 1.0 / 75.0, 1.0 / 50.0
@@ -53,7 +62,7 @@ MAG_PERIOD_S, BARO_PERIOD_S = 1.0 / 75.0, 1.0 / 50.0
 class EstimatorNode(Node):
     """ROS shell around the EKF or an :class:`~trt_control.estimator.AttitudeEstimator`."""
 
-    def __init__(self, name='estimator', **kwargs):
+    def __init__(self, name: str = 'estimator', **kwargs: Any) -> None:
         super().__init__(name, **kwargs)
         self.values = declare_node_params(self, 'estimator',
                                           ('controller.loop_hz', 'estimator', 'ekf'))
@@ -89,7 +98,7 @@ class EstimatorNode(Node):
             self.core = estimator_from_config(cfg)
         self.create_subscription(Imu, '/trt/imu', self._on_imu, GRAPH_QOS, raw=True)
 
-    def _now_ns(self):
+    def _now_ns(self) -> int:
         """The node's clock [ns] (sim time in the graph).
 
         ``Clock.now()`` without its ``Time`` object and handle guard (7 us against 2 us
@@ -98,14 +107,14 @@ class EstimatorNode(Node):
         """
         return self.get_clock().handle.get_now().nanoseconds
 
-    def _on_imu(self, data):
+    def _on_imu(self, data: bytes) -> None:
         """One IMU sample (CDR bytes): the EKF's path or the attitude filter's."""
         if self.filter == 'ekf':
             self._on_imu_ekf(data)
         else:
             self._on_imu_filter(data)
 
-    def _on_imu_filter(self, data):
+    def _on_imu_filter(self, data: bytes) -> None:
         """Attitude filter: unpack the sample (CDR bytes), check it, step, publish the answer."""
         t_ns = self._imu.read(data)
         core = self.core
@@ -126,7 +135,7 @@ class EstimatorNode(Node):
         else:
             self._not_used(verdict, t_ns)
 
-    def _on_imu_ekf(self, data):
+    def _on_imu_ekf(self, data: bytes) -> None:
         """EKF: the sample through the rule and the filter, publish the answer."""
         t_ns = self._imu.read(data)
         core = self.core
@@ -152,7 +161,7 @@ class EstimatorNode(Node):
         self._last_msg_ns = t_ns
         self._pub.publish(msg)
 
-    def _not_used(self, verdict, t_ns):
+    def _not_used(self, verdict: str, t_ns: int) -> None:
         """A repeat gets the last answer again; an old or future sample is counted."""
         if verdict is REPEAT:
             if self._last_msg_ns == t_ns:
@@ -164,7 +173,7 @@ class EstimatorNode(Node):
             self.core.dropped_samples += 1
         self._warn_rejected(verdict, t_ns)
 
-    def _answer(self, t_ns, valid):
+    def _answer(self, t_ns: int, valid: bool) -> None:
         """Publish the estimate at ``t_ns`` (``valid``) or an invalid one; keep it for repeats."""
         core = self.core
         self._last_msg = msg = self._writer.write_state(t_ns, core.state, core.calibrated,
@@ -173,7 +182,7 @@ class EstimatorNode(Node):
         self._pub.publish(msg)
 
 
-    def _warn_rejected(self, verdict, t_ns):
+    def _warn_rejected(self, verdict: str, t_ns: int) -> None:
         why = {FUTURE: 'stamped in the future', OLD: 'not newer than the last one used'}
         c = self.imu.counts
         self.get_logger().warning(
@@ -181,7 +190,7 @@ class EstimatorNode(Node):
             f'{c.future} future, {c.old} old, {c.invalid} invalid so far',
             throttle_duration_sec=1.0)
 
-    def _on_command(self, data):
+    def _on_command(self, data: bytes) -> None:
         """The command sent, for the EKF's actuator model (disarmed: the motors stop)."""
         t_ns = self._cmd.read(data)
         u, core = self._u, self.core
@@ -194,17 +203,18 @@ class EstimatorNode(Node):
         elif verdict is not REPEAT:
             core.count_rejected('command')
 
-    def _on_baro(self, data):
+    def _on_baro(self, data: bytes) -> None:
         t_ns = self._baro.read(data)
         z = altitude_from_pressure(float(self._baro.sample[0]), self._baro_params)
         self._offer(self.baro, t_ns, self.core.baro_valid(z), self.core.baro, z, 'baro')
 
-    def _on_mag(self, data):
+    def _on_mag(self, data: bytes) -> None:
         t_ns = self._mag.read(data)
         m = self._mag.sample
         self._offer(self.mag, t_ns, self.core.mag_valid(m), self.core.take_mag, m, 'mag')
 
-    def _offer(self, stream, t_ns, valid, take, value, name):
+    def _offer(self, stream: InputStream, t_ns: int, valid: bool, take: Callable,
+               value: np.ndarray | float, name: str) -> None:
         """A sample of one of the EKF's aiding streams through the rule, then ``take`` it."""
         verdict = stream.check(t_ns, self._now_ns(), valid)
         if verdict is USE:
@@ -213,7 +223,7 @@ class EstimatorNode(Node):
             self.core.count_rejected(name)
 
 
-def main(args=None):
+def main(args: list[str] | None = None) -> int:
     """Run the estimator node until Ctrl-C (``ros2 run`` entry point)."""
     return run_node(EstimatorNode, 'estimator', args)
 

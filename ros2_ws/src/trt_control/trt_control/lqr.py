@@ -22,12 +22,21 @@ integrated has a zero column there (the thesis text integrates roll and pitch on
 firmware carries yaw too).
 """
 
+from __future__ import annotations
+
 import math
 import pathlib
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 import yaml
+
+if TYPE_CHECKING:
+    import os
+    from collections.abc import Sequence
+
+    from trt_sim.params import VehicleParams
 
 #: Names of the attitude angles that may be integrated, in state order.
 ANGLES = ('phi', 'theta', 'psi')
@@ -65,7 +74,7 @@ class GainSet:
     R: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
     integrate: tuple = (0, 1, 2)
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         """Check shapes and finiteness; arrays are copied read-only so the set is immutable."""
         K = np.array(self.K, dtype=float)
         u0 = np.array(self.u0, dtype=float).reshape(-1)
@@ -83,7 +92,7 @@ class GainSet:
         object.__setattr__(self, 'integrate', tuple(int(i) for i in self.integrate))
 
 
-def integrate_indices(integrate):
+def integrate_indices(integrate: list[str] | tuple) -> tuple:
     """Normalise an integral selection (names like ``'phi'`` or indices 0..2) to sorted indices."""
     out = []
     for item in integrate:
@@ -101,7 +110,7 @@ def integrate_indices(integrate):
     return tuple(sorted(out))
 
 
-def augment(A, B, integrate=(0, 1, 2)):
+def augment(A: np.ndarray, B: np.ndarray, integrate: tuple = (0, 1, 2)) -> tuple:
     """Build the integral-augmented model of eq. 5.10.
 
     Args:
@@ -129,7 +138,7 @@ def augment(A, B, integrate=(0, 1, 2)):
     return Aa, Ba
 
 
-def expand_gain(K_design, integrate):
+def expand_gain(K_design: np.ndarray, integrate: tuple) -> np.ndarray:
     """Place a (6, 6 + n_i) design gain into the firmware's 9-column layout (zeros elsewhere)."""
     idx = integrate_indices(integrate)
     K_design = np.asarray(K_design, dtype=float)
@@ -142,13 +151,14 @@ def expand_gain(K_design, integrate):
     return K
 
 
-def design_columns(integrate):
+def design_columns(integrate: Sequence[int]) -> list[int]:
     """Indices of the 9 firmware columns that the design with ``integrate`` uses, in order."""
     idx = integrate_indices(integrate)
     return list(idx) + list(range(3, NX_FULL))
 
 
-def validate_weights(Q, R, n, m=NU, tol=1e-10):
+def validate_weights(Q: np.ndarray, R: np.ndarray, n: int, m: int = NU,
+                     tol: float = 1e-10) -> tuple:
     """Check LQR weights; raise ``ValueError`` with the reason.
 
     Q must be (n, n), finite, symmetric and positive semi-definite; R (m, m), finite, symmetric
@@ -174,7 +184,7 @@ def validate_weights(Q, R, n, m=NU, tol=1e-10):
     return Q, R
 
 
-def check_stabilisable(A, B, tol=1e-9):
+def check_stabilisable(A: np.ndarray, B: np.ndarray, tol: float = 1e-9) -> None:
     """PBH test: for every eigenvalue with Re >= 0, ``rank [lambda I - A, B] = n``.
 
     Raises ``ValueError`` naming the uncontrollable unstable mode.
@@ -193,7 +203,7 @@ def check_stabilisable(A, B, tol=1e-9):
                              f'(PBH rank {rank} < {n})')
 
 
-def bryson(max_x, max_u):
+def bryson(max_x: np.ndarray, max_u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Bryson's rule (eq. 5.8): ``Q_ii = 1 / max x_i^2``, ``R_jj = 1 / max u_j^2``.
 
     Args:
@@ -213,7 +223,8 @@ def bryson(max_x, max_u):
     return np.diag(1.0 / max_x ** 2), np.diag(1.0 / max_u ** 2)
 
 
-def lqr_design(A, B, Q, R, u0, integrate=(0, 1, 2), name='unnamed'):
+def lqr_design(A: np.ndarray, B: np.ndarray, Q: np.ndarray, R: np.ndarray, u0: np.ndarray,
+               integrate: tuple = (0, 1, 2), name: str = 'unnamed') -> GainSet:
     """Solve the integral-augmented LQR (eq. 5.7, 5.10) and return a :class:`GainSet`.
 
     Args:
@@ -246,14 +257,14 @@ def lqr_design(A, B, Q, R, u0, integrate=(0, 1, 2), name='unnamed'):
                    name=name, Q=Q, R=R, integrate=idx)
 
 
-def closed_loop_poles(A, B, gains):
+def closed_loop_poles(A: np.ndarray, B: np.ndarray, gains: GainSet) -> np.ndarray:
     """Eigenvalues of ``A_a - B_a K`` [1/s] for ``gains`` on the model (A, B)."""
     Aa, Ba = augment(A, B, gains.integrate)
     Kd = gains.K[:, design_columns(gains.integrate)]
     return np.sort_complex(np.linalg.eigvals(Aa - Ba @ Kd))
 
 
-def loop_margins(A, B, gains):
+def loop_margins(A: np.ndarray, B: np.ndarray, gains: GainSet) -> list[dict]:
     """Gain and phase margins per loop at the plant input, one loop broken, the others closed.
 
     For input j the loop transfer function is ``L_j(s) = k_j (sI - A_j)^-1 b_j`` with
@@ -289,7 +300,7 @@ def loop_margins(A, B, gains):
 
 # ----------------------------------------------------------------------------- configuration
 
-def load_config(path=None):
+def load_config(path: str | os.PathLike | None = None) -> dict:
     """Read the LQR design YAML (default: the package's ``config/lqr.yaml``, sec. 5.8 tuning).
 
     Expected keys: ``name`` (str), ``integrate`` (list of angle names), ``q_diag`` (list, augmented
@@ -302,7 +313,7 @@ def load_config(path=None):
     return data
 
 
-def read_yaml_mapping(path, what):
+def read_yaml_mapping(path: pathlib.Path, what: str) -> dict:
     """Read a YAML file with a mapping at the top; ``ValueError`` names ``what`` and ``path``."""
     path = pathlib.Path(path)
     if not path.is_file():
@@ -316,7 +327,7 @@ def read_yaml_mapping(path, what):
     return dict(data)
 
 
-def weights_from_config(cfg):
+def weights_from_config(cfg: dict) -> tuple:
     """Return (Q, R, integrate, name) from a config mapping (see :func:`load_config`)."""
     try:
         integrate = integrate_indices(cfg.get('integrate', list(ANGLES)))
@@ -346,7 +357,7 @@ def weights_from_config(cfg):
     return Q, R, integrate, str(cfg.get('name', 'unnamed'))
 
 
-def plant(params=None, linearization='thesis_u2'):
+def plant(params: VehicleParams | None = None, linearization: str = 'thesis_u2') -> tuple:
     """Linearised model from trt_sim: ``(A, B, u0)`` about x0 = 0 (eq. 5.4, Appendix A).
 
     Args:
@@ -371,7 +382,8 @@ def plant(params=None, linearization='thesis_u2'):
     return np.asarray(A, dtype=float), np.asarray(B, dtype=float), u0
 
 
-def design_from_config(path=None, params=None, model=None):
+def design_from_config(path: str | os.PathLike | None = None, params: VehicleParams | None = None,
+                       model: tuple | None = None) -> GainSet:
     """Design the gain set the config file describes on trt_sim's model.
 
     Args:
@@ -405,7 +417,9 @@ ROLL_PITCH_COLUMNS = (0, 1, 3, 4, 6, 7)
 YAW_COLUMNS = (2, 5, 8)
 
 
-def fit_q_entry(A, B, u0, q_diag, r_diag, index, entries, bounds=(1e-3, 1e4)):
+def fit_q_entry(A: np.ndarray, B: np.ndarray, u0: np.ndarray, q_diag: np.ndarray,
+                r_diag: np.ndarray, index: int, entries: Sequence[tuple[int, int, float]],
+                bounds: tuple[float, float] = (1e-3, 1e4)) -> tuple[float, float]:
     """Fit one diagonal Q entry so the LQR gain matches given gain entries (least squares).
 
     Minimises ``sum ((K_ij(q) - k_ij) / k_ij)^2`` over the listed entries, in ``log q``
@@ -421,7 +435,7 @@ def fit_q_entry(A, B, u0, q_diag, r_diag, index, entries, bounds=(1e-3, 1e4)):
     R = np.diag(np.asarray(r_diag, dtype=float))
     entries = list(entries)
 
-    def cost(logq):
+    def cost(logq: float) -> float:
         q = q_diag.copy()
         q[index] = math.exp(logq)
         K = lqr_design(A, B, np.diag(q), R, u0, (0, 1, 2)).K
@@ -432,7 +446,9 @@ def fit_q_entry(A, B, u0, q_diag, r_diag, index, entries, bounds=(1e-3, 1e4)):
     return math.exp(res.x), math.sqrt(res.fun / len(entries))
 
 
-def gains_from_matrix(K, u0, name='manual', integrate=(0, 1, 2), model=None, params=None):
+def gains_from_matrix(K: np.ndarray, u0: np.ndarray, name: str = 'manual',
+                      integrate: Sequence[int] = (0, 1, 2), model: tuple | None = None,
+                      params: VehicleParams | None = None) -> GainSet:
     """A :class:`GainSet` from a directly given gain (for 'gains can be set directly').
 
     Args:

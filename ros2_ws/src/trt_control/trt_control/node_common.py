@@ -6,8 +6,11 @@ meaning taken from the YAML comment. ``core_config`` turns the declared values b
 mapping the core's ``*_from_config`` builders take, the one place parameters reach the core.
 """
 
+from __future__ import annotations
+
 import math
 import pathlib
+from typing import TYPE_CHECKING
 
 from sensor_msgs.msg import FluidPressure
 
@@ -22,6 +25,13 @@ from trt_common.node_params import (
 from trt_msgs.msg import VehicleState
 from trt_sim.params import default_params
 from trt_sim.sensors import altitude_from_pressure
+
+if TYPE_CHECKING:
+    from rclpy.qos import QoSProfile
+
+    from trt_control.controller_node import ControllerNode
+    from trt_control.estimator_node import EstimatorNode
+    from trt_control.setpoint_mapper_node import SetpointMapperNode
 
 CONFIG_DIR = pathlib.Path(__file__).resolve().parent / 'config'
 
@@ -49,7 +59,8 @@ NODE_SPECS = {
 }
 
 
-def declare_node_params(node, node_name, sections):
+def declare_node_params(node: ControllerNode | EstimatorNode | SetpointMapperNode, node_name: str,
+                        sections: tuple) -> dict:
     """Declare ``node_name``'s parameters (nodes.yaml) and controller.yaml ``sections``.
 
     A section is a whole top-level block (``'ekf'``) or one key of a block
@@ -81,7 +92,7 @@ def declare_node_params(node, node_name, sections):
     return declare_all(node, specs, {**node_defaults, **core_defaults})
 
 
-def core_config(values):
+def core_config(values: dict) -> dict:
     """The controller.yaml-shaped mapping of the declared core sections (for ``*_from_config``).
 
     Every section of controller.yaml is present (the core's loader wants all of them); the
@@ -107,7 +118,8 @@ class AltitudeInput:
     most ``timeout_s`` old (``trt_common.freshness``). A non-finite altitude is not kept.
     """
 
-    def __init__(self, node, source, qos=GRAPH_QOS, timeout_s=0.2):
+    def __init__(self, node: ControllerNode | SetpointMapperNode, source: str,
+                 qos: QoSProfile = GRAPH_QOS, timeout_s: float = 0.2) -> None:
         if source not in ('baro', 'ground_truth', 'none'):
             raise ValueError(f'altitude_source: expected baro, ground_truth or none, got '
                              f'{source!r}')
@@ -123,22 +135,22 @@ class AltitudeInput:
             node.create_subscription(VehicleState, '/trt/ground_truth', self._on_truth, qos,
                                      raw=True)
 
-    def value_at(self, t_ns):
+    def value_at(self, t_ns: int) -> float:
         """The altitude [m] if fresh at consumer time ``t_ns`` [ns], else None."""
         if self.t_ns is None or not (0 <= t_ns - self.t_ns <= self._timeout_ns):
             return None
         return self.value
 
-    def _keep(self, t_ns, value):
+    def _keep(self, t_ns: int, value: float) -> None:
         if math.isfinite(value) and (self.t_ns is None or t_ns > self.t_ns):
             self.value, self.t_ns = value, t_ns
         else:
             self.rejected += 1
 
-    def _on_baro(self, msg):
+    def _on_baro(self, msg: bytes) -> None:
         t_ns = self._baro.read(msg)
         self._keep(t_ns, altitude_from_pressure(float(self._baro.sample[0]), self._baro_params))
 
-    def _on_truth(self, msg):
+    def _on_truth(self, msg: bytes) -> None:
         values = _TRUTH_Z.slots(msg)
         self._keep(_TRUTH_Z.stamp_ns(values), float(values[_TRUTH_Z['position.z'].start]))

@@ -23,6 +23,8 @@ Each method returns the periods to serve now, in order, as :class:`Serve` record
 them and publishes.
 """
 
+from __future__ import annotations
+
 from dataclasses import dataclass
 
 from trt_common.freshness import INVALID, REPEAT, USE, InputStream
@@ -52,7 +54,8 @@ class PeriodSchedule:
             this much wall time [s].
     """
 
-    def __init__(self, period_ns, stale_ns, setpoint_timeout_ns, wall_timeout_s):
+    def __init__(self, period_ns: float, stale_ns: float, setpoint_timeout_ns: float,
+                 wall_timeout_s: float) -> None:
         if not wall_timeout_s > 0:
             raise ValueError(f'wall_timeout_s must be > 0, got {wall_timeout_s!r}')
         self.period_ns = int(period_ns)
@@ -67,13 +70,13 @@ class PeriodSchedule:
         self.timeout_serves = 0
         self.source_lost = False    # served by the wall timeout; no attitude since
 
-    def now_ns(self):
+    def now_ns(self) -> int:
         """The controller's clock [ns]: the newest tick (or period served); 0 before any."""
         candidates = [t for t in (self.clock_ns, self.served_ns) if t is not None]
         return max(candidates) if candidates else 0
 
     # ------------------------------------------------------------------ events
-    def on_clock(self, t_ns, wall_s):
+    def on_clock(self, t_ns: int, wall_s: float) -> list:
         """A ``/clock`` tick at ``t_ns``: serves the pending period if it was missed."""
         out = self._missed(t_ns)
         if self.clock_ns is None or t_ns > self.clock_ns:
@@ -85,7 +88,7 @@ class PeriodSchedule:
                 out.append(self._serve(t_ns, fresh=False))
         return out
 
-    def on_attitude(self, t_ns, usable):
+    def on_attitude(self, t_ns: int, usable: bool) -> tuple:
         """An attitude stamped ``t_ns`` (``usable``: valid flag and values).
 
         Returns ``(verdict, serves)``; ``serves`` is ``RESEND`` for a repeat of the period
@@ -105,11 +108,11 @@ class PeriodSchedule:
             out.append(self._serve(t_ns, fresh=verdict is USE))
         return verdict, out
 
-    def on_setpoint(self, t_ns, valid):
+    def on_setpoint(self, t_ns: int, valid: bool) -> str:
         """A setpoint stamped ``t_ns``; returns the verdict (use it only on ``USE``)."""
         return self.setpoint.check(t_ns, self.now_ns(), valid)
 
-    def on_wall_timer(self, wall_s):
+    def on_wall_timer(self, wall_s: float) -> list:
         """Lockstep fallback: the pending period, if unserved for ``wall_timeout_s``."""
         if self.pending_ns is None or self.pending_wall is None:
             return []
@@ -121,7 +124,7 @@ class PeriodSchedule:
             return [self._serve(self.pending_ns, fresh=False, by_timeout=True)]
         return []
 
-    def setpoint_fresh(self, t_ns):
+    def setpoint_fresh(self, t_ns: int) -> bool:
         """Whether the setpoint counts as fresh at period ``t_ns`` (module docstring)."""
         if self.setpoint.last_used_ns is None:
             first = self.first_ns if self.first_ns is not None else t_ns
@@ -129,14 +132,14 @@ class PeriodSchedule:
         return not self.setpoint.stale(t_ns)
 
     # ------------------------------------------------------------------ helpers
-    def _missed(self, t_ns):
+    def _missed(self, t_ns: int) -> list:
         """The pending period without an attitude, if ``t_ns`` is past it and it is unserved."""
         if (self.pending_ns is not None and t_ns > self.pending_ns
                 and (self.served_ns is None or self.served_ns < self.pending_ns)):
             return [self._serve(self.pending_ns, fresh=False)]
         return []
 
-    def _serve(self, t_ns, fresh, by_timeout=False):
+    def _serve(self, t_ns: int, fresh: bool, by_timeout: bool = False) -> Serve:
         self.served_ns = t_ns
         if self.first_ns is None:
             self.first_ns = t_ns

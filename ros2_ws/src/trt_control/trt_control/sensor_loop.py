@@ -10,8 +10,11 @@ minutes. The scripted pilot's RC frames and the setpoint mapper are left out: th
 reaches the controller each period as the pilot's 50 Hz frames would (``setpoint_hz``).
 """
 
+from __future__ import annotations
+
 import math
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -19,6 +22,15 @@ from trt_control.controller import Controller, ControllerConfig, Setpoint
 from trt_control.thrust_drag_ekf import NE
 from trt_control.velocity_hold import VelocityHold
 from trt_sim.sensors import DUE_BARO, DUE_IMU, DUE_MAG, altitude_from_pressure
+
+if TYPE_CHECKING:
+    from collections.abc import Callable
+
+    from trt_control.estimator import AttitudeEstimator
+    from trt_control.lqr import GainSet
+    from trt_control.thrust_drag_ekf import ThrustDragEkf
+    from trt_control.velocity_hold import VelocityHoldConfig
+    from trt_sim.params import VehicleParams
 
 
 @dataclass
@@ -45,7 +57,7 @@ class LoopTrace:
     mode: np.ndarray
 
 
-def attitude_error(q_true, q_est):
+def attitude_error(q_true: np.ndarray, q_est: np.ndarray) -> np.ndarray:
     """Attitude error [rad] (n, 3): the rotation vector of ``q_true^-1 (x) q_est`` (body)."""
     qt = np.asarray(q_true, float)
     qe = np.asarray(q_est, float)
@@ -66,10 +78,10 @@ def attitude_error(q_true, q_est):
 class _Ekf:
     """Adapter: the EKF as the loop's estimator."""
 
-    def __init__(self, ekf):
+    def __init__(self, ekf: ThrustDragEkf) -> None:
         self.f = ekf
 
-    def feed(self, t_ns, due, r):
+    def feed(self, t_ns: int, due: int, r: np.ndarray) -> None:
         f = self.f
         if due & DUE_IMU:
             f.imu(t_ns, r[0:6])
@@ -78,10 +90,10 @@ class _Ekf:
         if due & DUE_BARO:
             f.baro(t_ns, altitude_from_pressure(float(r[9])))
 
-    def command(self, t_ns, u):
+    def command(self, t_ns: int, u: np.ndarray) -> None:
         self.f.command(t_ns, u)
 
-    def estimate(self):
+    def estimate(self) -> tuple:
         f = self.f
         return (f.valid, f.euler(), f.rates, f.velocity, f.position, f.q, f.std())
 
@@ -89,24 +101,25 @@ class _Ekf:
 class _Attitude:
     """Adapter: a complementary, Mahony or Madgwick ``AttitudeEstimator``."""
 
-    def __init__(self, est, dt):
+    def __init__(self, est: AttitudeEstimator, dt: float) -> None:
         self.e, self.dt = est, dt
         self._nan = np.full(3, math.nan)
 
-    def feed(self, t_ns, due, r):
+    def feed(self, t_ns: int, due: int, r: np.ndarray) -> None:
         if due & DUE_IMU:
             self.e.step(np.array(r[0:6]), self.dt)
 
-    def command(self, t_ns, u):
+    def command(self, t_ns: int, u: np.ndarray) -> None:
         pass
 
-    def estimate(self):
+    def estimate(self) -> tuple:
         e = self.e
         return (e.calibrated, e.euler, e.rates, self._nan, self._nan, e.q,
                 np.full(NE, math.nan))
 
 
-def make_estimator(estimator, dt=1.0 / 300.0):
+def make_estimator(estimator: AttitudeEstimator | ThrustDragEkf,
+                   dt: float = 1.0 / 300.0) -> _Attitude | _Ekf:
     """The loop's adapter for an ``AttitudeEstimator`` or a ``ThrustDragEkf``."""
     from trt_control.thrust_drag_ekf import ThrustDragEkf
 
@@ -115,9 +128,14 @@ def make_estimator(estimator, dt=1.0 / 300.0):
     return _Attitude(estimator, dt)
 
 
-def run_sensor_loop(duration, estimator=None, params=None, seed=0, setpoint_fn=None,
-                    gains=None, hold_s=0.5, position0=(0.0, 0.0, 1.0), euler0=(0.0, 0.0, 0.0),
-                    ideal_sensors=False, velocity_hold=None, fault=None, sensor_fault=None):
+def run_sensor_loop(duration: float, estimator: AttitudeEstimator | ThrustDragEkf | None = None,
+                    params: VehicleParams | None = None, seed: int = 0,
+                    setpoint_fn: Callable[[float], Setpoint] | None = None,
+                    gains: GainSet | None = None, hold_s: float = 0.5,
+                    position0: tuple = (0.0, 0.0, 1.0), euler0: tuple = (0.0, 0.0, 0.0),
+                    ideal_sensors: bool = False, velocity_hold: VelocityHoldConfig | None = None,
+                    fault: Callable | None = None,
+                    sensor_fault: Callable | None = None) -> LoopTrace:
     """Fly ``duration`` s of sim time (after ``hold_s``'s start hold is part of it).
 
     ``estimator``: a ``ThrustDragEkf`` or ``AttitudeEstimator`` (None: the controller flies on

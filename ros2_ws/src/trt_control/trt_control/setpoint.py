@@ -26,10 +26,16 @@ descent: with an altitude estimate, altitude hold with the setpoint ramping down
 ``thrust_scale = loss_thrust_scale``. ``rc_lost`` is reported; a valid frame ends it.
 """
 
+from __future__ import annotations
+
 import math
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 from trt_control.controller import Setpoint, clamp
+
+if TYPE_CHECKING:
+    from typing import Any
 
 CH_ROLL, CH_PITCH, CH_THROTTLE, CH_YAW, CH_FORWARD, CH_SIDEWAYS, CH_ALT_HOLD, CH_ARM = range(8)
 CH_ALT_KNOB = 8          # optional altitude knob [0, 1] -> [0, altitude_range] m while holding
@@ -37,7 +43,7 @@ MIN_CHANNELS = 7
 RC_RANGE = 1.1           # |normalized| beyond this: a broken frame (rejected)
 
 
-def unshape_stick(y, deadband=0.0, expo=0.0):
+def unshape_stick(y: float, deadband: float = 0.0, expo: float = 0.0) -> float:
     """Inverse of :func:`shape_stick`: the stick value in [-1, 1] that gives ``y`` in [-1, 1].
 
     Solves ``(1 - expo) d + expo d^3 = |y|`` for d in [0, 1] by Newton's method from an upper
@@ -68,7 +74,8 @@ def unshape_stick(y, deadband=0.0, expo=0.0):
     return math.copysign(deadband + d * (1.0 - deadband), y)
 
 
-def rc_from_setpoint(sp, config, armed=True):
+def rc_from_setpoint(sp: dict[str, float], config: MapperConfig,
+                     armed: bool = True) -> list[float]:
     """Normalised RC channels (9, see module docstring) that the mapper turns into ``sp``.
 
     ``sp``: mapping with roll, pitch [rad], yaw_rate [rad/s], thrust_scale [-], forward,
@@ -77,7 +84,7 @@ def rc_from_setpoint(sp, config, armed=True):
     """
     c = config
 
-    def stick(value, gain):
+    def stick(value: float, gain: float) -> float:
         return unshape_stick(float(value) / gain, c.deadband, c.expo) if gain > 0 else 0.0
 
     n = [0.0] * 9
@@ -93,7 +100,7 @@ def rc_from_setpoint(sp, config, armed=True):
     return n
 
 
-def shape_stick(x, deadband=0.0, expo=0.0):
+def shape_stick(x: float, deadband: float = 0.0, expo: float = 0.0) -> float:
     """Deadband then expo on a stick value in [-1, 1] (see module docstring); returns [-1, 1]."""
     x = clamp(float(x), -1.0, 1.0)
     a = abs(x)
@@ -127,7 +134,7 @@ class MapperConfig:
     default_altitude: float = 1.0
     altitude_range: float = 10.0
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         """Validate (ValueError)."""
         for name in ('roll_gain', 'pitch_gain', 'yaw_gain', 'thrust_gain', 'forward_gain',
                      'sideways_gain', 'rc_timeout', 'loss_descent_rate', 'loss_thrust_scale',
@@ -148,11 +155,11 @@ class MapperConfig:
 class SetpointMapper:
     """Map RC frames to :class:`~trt_control.controller.Setpoint` (module docstring)."""
 
-    def __init__(self, config=None):
+    def __init__(self, config: MapperConfig | None = None) -> None:
         self.config = config if config is not None else MapperConfig()
         self.reset()
 
-    def reset(self):
+    def reset(self) -> None:
         """Forget the last frame (RC counts as lost until a valid frame arrives)."""
         self._t_valid = None
         self._last = Setpoint(thrust_scale=0.0)
@@ -165,7 +172,7 @@ class SetpointMapper:
         self.invalid_frames = 0
 
     @staticmethod
-    def frame_valid(valid, normalized):
+    def frame_valid(valid: bool, normalized: tuple) -> bool:
         """True for a frame flagged valid with at least 7 channels, each within +-RC_RANGE.
 
         (NaN fails the range test too.) Channels are [-1, 1] or [0, 1]; a receiver's end
@@ -175,7 +182,8 @@ class SetpointMapper:
             return False
         return all(-RC_RANGE <= v <= RC_RANGE for v in normalized)
 
-    def update(self, t, valid=None, normalized=None, altitude=None):
+    def update(self, t: float, valid: bool | None = None, normalized: tuple | None = None,
+               altitude: float | None = None) -> Setpoint:
         """Process an RC frame at time ``t`` [s] (or just a clock tick with ``normalized=None``).
 
         Args:
@@ -208,11 +216,11 @@ class SetpointMapper:
             return Setpoint(thrust_scale=1.0, altitude_hold=True, altitude=z_ref)
         return Setpoint(thrust_scale=c.loss_thrust_scale)
 
-    def _map(self, n, altitude):
+    def _map(self, n: tuple, altitude: float) -> Setpoint:
         """Map one valid frame's normalized channels."""
         c = self.config
 
-        def stick(i):
+        def stick(i: int) -> float:
             return shape_stick(n[i], c.deadband, c.expo) if len(n) > i else 0.0
 
         throttle = clamp(float(n[CH_THROTTLE]), 0.0, 1.0)
@@ -232,7 +240,7 @@ class SetpointMapper:
                         altitude_hold=hold, altitude=self._hold_alt)
 
 
-def mapper_config_from(cfg=None, **overrides):
+def mapper_config_from(cfg: dict | None = None, **overrides: Any) -> MapperConfig:
     """:class:`MapperConfig` from the ``receiver`` block of controller.yaml (plus overrides)."""
     from trt_control.config import load_controller_config
 

@@ -19,7 +19,10 @@ of a working link either. The altitude is used only while fresh (``altitude_time
 subscription and CDR-bytes publishing (``trt_common.cdr``).
 """
 
+from __future__ import annotations
+
 import sys
+from typing import TYPE_CHECKING
 
 from rclpy.node import Node
 
@@ -30,11 +33,14 @@ from trt_control.node_common import GRAPH_QOS, AltitudeInput, core_config, decla
 from trt_control.setpoint import SetpointMapper, mapper_config_from
 from trt_msgs.msg import RcInput, Setpoint
 
+if TYPE_CHECKING:
+    from typing import Any
+
 
 class SetpointMapperNode(Node):
     """ROS shell around :class:`~trt_control.setpoint.SetpointMapper`."""
 
-    def __init__(self, name='setpoint_mapper', **kwargs):
+    def __init__(self, name: str = 'setpoint_mapper', **kwargs: Any) -> None:
         super().__init__(name, **kwargs)
         self.values = declare_node_params(self, 'setpoint_mapper', ('receiver',))
         config = mapper_config_from(core_config(self.values))
@@ -52,10 +58,10 @@ class SetpointMapperNode(Node):
         self.create_subscription(RcInput, '/trt/rc', self._on_rc, GRAPH_QOS, raw=True)
         self.create_timer(1.0 / float(self.values['publish_rate_hz']), self._on_timer)
 
-    def _now_ns(self):
+    def _now_ns(self) -> int:
         return self.get_clock().now().nanoseconds
 
-    def _on_rc(self, msg):
+    def _on_rc(self, msg: bytes) -> None:
         """Check and map one RC frame and publish the setpoint."""
         t_frame, valid, normalized = cv.rc_frame(msg)
         self.frames += 1
@@ -66,7 +72,7 @@ class SetpointMapperNode(Node):
         sp = self.core.update(t_ns * 1e-9, valid, normalized, self.altitude.value_at(t_ns))
         self._pub.publish(self._writer.write(t_ns, sp, self.core.rc_lost))
 
-    def _on_timer(self):
+    def _on_timer(self) -> None:
         """Periodic setpoint when frames have stopped (and RC-loss detection then)."""
         t_ns = self._now_ns()
         if t_ns == self._last_tick_ns:
@@ -79,7 +85,7 @@ class SetpointMapperNode(Node):
         self._pub.publish(self._writer.write(t_ns, sp, self.core.rc_lost))
 
 
-def main(args=None):
+def main(args: list[str] | None = None) -> int:
     """Run the setpoint_mapper node until Ctrl-C (``ros2 run`` entry point)."""
     return run_node(SetpointMapperNode, 'setpoint_mapper', args)
 

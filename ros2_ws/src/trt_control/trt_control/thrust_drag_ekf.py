@@ -87,14 +87,20 @@ actuator model, command, counters; ``W``: ``P`` and scratch), one call per sampl
 calibration and the validity in Python.
 """
 
+from __future__ import annotations
+
 import math
 from dataclasses import dataclass, fields
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from trt_common.constants import G0
 from trt_common.jit import njit
 from trt_sim.rotations import euler_from_quat, quat_from_euler
+
+if TYPE_CHECKING:
+    from typing import Any
 
 # Nominal state layout (st[0:NX]).
 X_Q, X_V, X_P, X_BG, X_BA, X_MU, X_W, NX = 0, 4, 7, 10, 13, 16, 17, 19
@@ -218,7 +224,7 @@ class EkfConfig:
     max_dt_s: float = 0.1
     imu_rate_hz: float = 300.0
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         """Validate every field against :data:`FIELDS` (ValueError naming the field)."""
         for f in fields(self):
             unit, lo, hi, _what = FIELDS[f.name]
@@ -245,7 +251,7 @@ class EkfConfig:
             raise ValueError('ekf.initial_attitude_std_deg: above ekf.valid_tilt_std_deg '
                              '(the estimate would never be valid)')
 
-    def pack(self):
+    def pack(self) -> np.ndarray:
         """The float64 parameter array the kernels read (layout ``K_*``)."""
         k = np.zeros(N_K)
         k[K_G] = G0
@@ -276,7 +282,7 @@ class EkfConfig:
         return k
 
 
-def ekf_config_from(cfg=None, **overrides):
+def ekf_config_from(cfg: dict | None = None, **overrides: Any) -> EkfConfig:
     """:class:`EkfConfig` from the ``ekf`` section of controller.yaml (plus overrides)."""
     from trt_control.config import load_controller_config
 
@@ -292,7 +298,7 @@ def ekf_config_from(cfg=None, **overrides):
 
 # ---------------------------------------------------------------------- kernels
 @njit(cache=True)
-def dcm_k(q, c):
+def dcm_k(q: np.ndarray, c: np.ndarray) -> None:
     """``C_b^n`` (3, 3) of the unit quaternion ``q`` into ``c``."""
     w, x, y, z = q[0], q[1], q[2], q[3]
     c[0, 0] = 1 - 2 * (y * y + z * z)
@@ -307,7 +313,7 @@ def dcm_k(q, c):
 
 
 @njit(cache=True)
-def rotate_by_k(q, tx, ty, tz):
+def rotate_by_k(q: np.ndarray, tx: float, ty: float, tz: float) -> None:
     """``q <- q (x) Exp([tx, ty, tz])`` (a body-frame rotation vector [rad]), normalised."""
     a = math.sqrt(tx * tx + ty * ty + tz * tz)
     if a < 1e-12:
@@ -325,7 +331,7 @@ def rotate_by_k(q, tx, ty, tz):
 
 
 @njit(cache=True)
-def actuator_kernel(st, dt, k):
+def actuator_kernel(st: np.ndarray, dt: float, k: np.ndarray) -> None:
     """The estimator's actuator model: ``st``'s actuator state one step ``dt`` [s] on.
 
     Toward the command in ``st``: thrust clipped to ``[0, thrust_max]`` then the first-order
@@ -344,7 +350,7 @@ def actuator_kernel(st, dt, k):
 
 
 @njit(cache=True)
-def thrust_model_k(act, k, t, d):
+def thrust_model_k(act: np.ndarray, k: np.ndarray, t: np.ndarray, d: np.ndarray) -> float:
     """Thrust specific force ``t`` (3,) [m/s^2] and drag matrix ``d`` (3, 3) [1/s] of ``act``.
 
     ``t = k sum F_i e_i``; ``d = -c k sum F_i (I - e_i e_i^T)`` (module docstring). Returns the
@@ -379,7 +385,7 @@ def thrust_model_k(act, k, t, d):
 
 
 @njit(cache=True)
-def _apply_f(fb, dt, M, out, n):
+def _apply_f(fb: np.ndarray, dt: float, M: np.ndarray, out: np.ndarray, n: int) -> None:
     """``out = F M`` (first ``n`` rows and columns) for the sparse ``F = I + A dt``.
 
     ``fb[0]`` is the attitude block ``I - [w]x dt``, ``fb[1]`` the velocity-attitude block
@@ -400,7 +406,8 @@ def _apply_f(fb, dt, M, out, n):
 
 
 @njit(cache=True)
-def predict_kernel(st, W, gyro, acc, dt, k):
+def predict_kernel(st: np.ndarray, W: np.ndarray, gyro: np.ndarray, acc: np.ndarray, dt: float,
+                   k: np.ndarray) -> None:
     """Mechanise one IMU sample and propagate ``P`` (module docstring).
 
     ``P <- F P F^T + Q dt`` as ``F (F P)^T`` (``P`` is symmetric), the sparse ``F`` applied
@@ -449,7 +456,7 @@ def predict_kernel(st, W, gyro, acc, dt, k):
 
 
 @njit(cache=True)
-def scalar_update_k(W, r, R, gate2, n):
+def scalar_update_k(W: np.ndarray, r: float, R: float, gate2: float, n: int) -> bool:
     """One scalar update with the row ``h`` in ``W``, at the linearisation point of ``dx``.
 
     ``r`` the innovation at the nominal state, ``R`` its noise variance. The innovation of the
@@ -479,7 +486,7 @@ def scalar_update_k(W, r, R, gate2, n):
 
 
 @njit(cache=True)
-def inject_k(st, W):
+def inject_k(st: np.ndarray, W: np.ndarray) -> None:
     """Add the error estimate ``dx`` (a row of ``W``) to the nominal state and zero it."""
     dx = W[W_DX]
     rotate_by_k(st[X_Q:X_Q + 4], dx[0], dx[1], dx[2])
@@ -495,7 +502,7 @@ def inject_k(st, W):
 
 
 @njit(cache=True)
-def specific_force_rows(st, k, rows):
+def specific_force_rows(st: np.ndarray, k: np.ndarray, rows: np.ndarray) -> bool:
     """The specific-force model of the module docstring at the nominal state ``st``.
 
     Fills ``rows`` (2, 1 + NE) with, per body axis x and y, the prediction [m/s^2] and the
@@ -542,7 +549,7 @@ def specific_force_rows(st, k, rows):
 
 
 @njit(cache=True)
-def specific_force_kernel(st, W, acc, k):
+def specific_force_kernel(st: np.ndarray, W: np.ndarray, acc: np.ndarray, k: np.ndarray) -> None:
     """Fuse the body x and y specific force of one sample (module docstring); in place.
 
     Airborne: the thrust and rotor-drag model of the actuator state; on the ground: gravity
@@ -566,7 +573,7 @@ def specific_force_kernel(st, W, acc, k):
 
 
 @njit(cache=True)
-def covariance_ok(W, n, full):
+def covariance_ok(W: np.ndarray, n: int, full: bool) -> bool:
     """True if ``P`` (the first ``n`` states) is finite and positive definite.
 
     ``full``: a Cholesky factorisation (into the scratch rows of ``W``); otherwise only the
@@ -596,7 +603,7 @@ def covariance_ok(W, n, full):
 
 
 @njit(cache=True)
-def imu_kernel(st, W, sample, dt, k):
+def imu_kernel(st: np.ndarray, W: np.ndarray, sample: np.ndarray, dt: float, k: np.ndarray) -> int:
     """One IMU sample: range test, actuator model, mechanisation, specific force, P check.
 
     ``sample``: gyro [rad/s] (3) then accelerometer [m/s^2] (3); ``dt`` [s] since the last
@@ -636,7 +643,7 @@ def imu_kernel(st, W, sample, dt, k):
 
 
 @njit(cache=True)
-def baro_kernel(st, W, z, k):
+def baro_kernel(st: np.ndarray, W: np.ndarray, z: float, k: np.ndarray) -> bool:
     """Fuse a barometer height ``z`` [m] (world z up); False if rejected by the gate."""
     W[W_DX, :] = 0.0
     W[W_H, :] = 0.0
@@ -650,7 +657,8 @@ def baro_kernel(st, W, z, k):
 
 
 @njit(cache=True)
-def mag_kernel(st, W, m, psi_ref, k):
+def mag_kernel(st: np.ndarray, W: np.ndarray, m: np.ndarray, psi_ref: float,
+               k: np.ndarray) -> bool:
     """Fuse the heading of the field ``m`` (3,) [T, body]; False if rejected or unusable.
 
     With ``w = C m`` (the field in the world, horizontal strength ``h``), the innovation is
@@ -691,7 +699,7 @@ def mag_kernel(st, W, m, psi_ref, k):
 
 
 @njit(cache=True)
-def finite_k(v):
+def finite_k(v: np.ndarray) -> bool:
     """True if every entry of ``v`` is finite."""
     for i in range(v.shape[0]):
         if not math.isfinite(v[i]):
@@ -700,7 +708,7 @@ def finite_k(v):
 
 
 @njit(cache=True)
-def field_ok(m):
+def field_ok(m: np.ndarray) -> bool:
     """True for a usable magnetometer sample (3,) [T]: finite, not zero, within +-8.1 G.
 
     (8.1 G is the HMC5883L's widest range.)
@@ -714,7 +722,7 @@ def field_ok(m):
 
 
 @njit(cache=True)
-def imu_sample_ok(sample, k):
+def imu_sample_ok(sample: np.ndarray, k: np.ndarray) -> bool:
     """True if gyro ``sample[:3]`` and accel ``sample[3:6]`` are within range (NaN fails)."""
     for i in range(3):
         if not (abs(sample[i]) <= k[K_GRANGE] and abs(sample[3 + i]) <= k[K_ARANGE]):
@@ -723,7 +731,7 @@ def imu_sample_ok(sample, k):
 
 
 @njit(cache=True)
-def command_ok_k(u):
+def command_ok_k(u: np.ndarray) -> bool:
     """True if the command ``u`` (6,) is finite and no thrust is negative."""
     for i in range(6):
         if not math.isfinite(u[i]):
@@ -735,7 +743,7 @@ def command_ok_k(u):
 
 
 @njit(cache=True)
-def command_kernel(st, u, k):
+def command_kernel(st: np.ndarray, u: np.ndarray, k: np.ndarray) -> bool:
     """Take an actuator command ``u`` (6,) [N, rad]: False if not finite or a thrust < 0.
 
     The first one also sets the actuator state (clipped to the limits).
@@ -761,7 +769,7 @@ class ThrustDragEkf:
     :meth:`euler`, :attr:`valid`, :attr:`status`.
     """
 
-    def __init__(self, config=None):
+    def __init__(self, config: EkfConfig | None = None) -> None:
         self.config = config if config is not None else EkfConfig()
         self.k = self.config.pack()
         self.n = int(self.k[K_N])
@@ -776,7 +784,7 @@ class ThrustDragEkf:
         self.reset()
         self._warm()
 
-    def _warm(self):
+    def _warm(self) -> None:
         """Load (or compile) the kernels now on scratch copies, not at the first sample."""
         st, W = self.st.copy(), self.W.copy()
         st[X_Q], st[X_MU] = 1.0, 1.0
@@ -796,7 +804,7 @@ class ThrustDragEkf:
         dcm_k(st[X_Q:X_Q + 4], np.empty((3, 3)))       # (the calibration's, from Python)
 
     # ------------------------------------------------------------------ state
-    def reset(self):
+    def reset(self) -> None:
         """Back to the start-up state: uncalibrated, no estimate, counters zeroed."""
         self.st[:] = 0.0
         self.st[X_Q] = 1.0
@@ -813,79 +821,79 @@ class ThrustDragEkf:
         self.psi_ref = None
 
     @property
-    def have_command(self):
+    def have_command(self) -> bool:
         """True once a command has been taken (the specific force is fused from then on)."""
         return self.st[S_HAVE_CMD] != 0.0
 
     @property
-    def q(self):
+    def q(self) -> np.ndarray:
         """Attitude quaternion ``[w, x, y, z]`` body to world (a view of ``x``)."""
         return self.x[X_Q:X_Q + 4]
 
     @property
-    def velocity(self):
+    def velocity(self) -> np.ndarray:
         """World velocity [m/s] (3,) (a view)."""
         return self.x[X_V:X_V + 3]
 
     @property
-    def position(self):
+    def position(self) -> np.ndarray:
         """World position [m] (3,) (a view; x and y are dead reckoning)."""
         return self.x[X_P:X_P + 3]
 
     @property
-    def gyro_bias(self):
+    def gyro_bias(self) -> np.ndarray:
         """Gyro bias [rad/s] (3,) (a view)."""
         return self.x[X_BG:X_BG + 3]
 
     @property
-    def accel_bias(self):
+    def accel_bias(self) -> np.ndarray:
         """Accelerometer bias [m/s^2] (3,) (a view)."""
         return self.x[X_BA:X_BA + 3]
 
     @property
-    def drag_scale(self):
+    def drag_scale(self) -> float:
         """Estimated drag over the configured ``rotor_drag_coeff`` [-]."""
         return float(self.x[X_MU])
 
     @property
-    def wind(self):
+    def wind(self) -> np.ndarray:
         """Estimated horizontal wind [m/s] (2,), world (zero without ``wind_states``)."""
         return self.x[X_W:X_W + 2]
 
-    def euler(self):
+    def euler(self) -> np.ndarray:
         """Euler angles ``[phi, theta, psi]`` [rad] (thesis eq. 3.2) of the estimate."""
         return euler_from_quat(self.q)
 
-    def std(self):
+    def std(self) -> np.ndarray:
         """Standard deviations of the error state (NE,) (sqrt of P's diagonal)."""
         return np.sqrt(np.maximum(np.diag(self.P), 0.0))
 
     @property
-    def valid(self):
+    def valid(self) -> bool:
         """True when the estimate may be flown on (module docstring, "Bad input")."""
         return self.calibrated and self.st[S_VALID] != 0.0
 
     @property
-    def resets(self):
+    def resets(self) -> int:
         """Covariance resets since start."""
         return int(self.st[S_RESETS])
 
     @property
-    def dropped_samples(self):
+    def dropped_samples(self) -> int:
         """IMU samples rejected so far (``rejected['imu']``; as ``AttitudeEstimator``'s)."""
         return int(self.st[S_REJ_IMU])
 
     @property
-    def imu_samples(self):
+    def imu_samples(self) -> int:
         """IMU samples the filter has run on since its calibration."""
         return int(self.st[S_STEPS])
 
     @property
-    def rejected(self):
+    def rejected(self) -> dict[str, int]:
         """Samples rejected (NaN, Inf, out of range, not newer): imu, command, baro, mag."""
         return {'imu': int(self.st[S_REJ_IMU]), **self._rejected}
 
-    def counts(self):
+    def counts(self) -> dict[str, int]:
         """Gated innovations and gaps: specific force, zero velocity, baro, mag, IMU gaps."""
         c = self.st[S_CNT:S_CNT + N_COUNTS]
         return {'specific_force': int(c[C_SF_REJECTED]), 'zero_velocity': int(c[C_ZUPT_REJECTED]),
@@ -893,33 +901,33 @@ class ThrustDragEkf:
                 'gaps': int(c[C_GAPS])}
 
     # ------------------------------------------------------------------ inputs
-    def sample_valid(self, sample):
+    def sample_valid(self, sample: np.ndarray) -> bool:
         """True if an IMU sample (6,) float64 is finite and within the sensor ranges."""
         return bool(imu_sample_ok(sample, self.k))
 
-    def command_valid(self, u):
+    def command_valid(self, u: np.ndarray) -> bool:
         """True if a command (6,) float64 is finite with no negative thrust."""
         return bool(command_ok_k(u))
 
     @staticmethod
-    def baro_valid(z):
+    def baro_valid(z: float) -> bool:
         """True if a barometer height [m] is finite and within [-1000, 20000] m."""
         return math.isfinite(z) and -1000.0 <= z <= 20000.0
 
     @staticmethod
-    def mag_valid(m):
+    def mag_valid(m: np.ndarray) -> bool:
         """True if a magnetometer sample (3,) float64 [T] is usable (:func:`field_ok`)."""
         return bool(field_ok(m))
 
-    def count_rejected_imu(self):
+    def count_rejected_imu(self) -> None:
         """Count an IMU sample a caller rejected (an input rule's verdict)."""
         self.st[S_REJ_IMU] += 1
 
-    def count_rejected(self, stream):
+    def count_rejected(self, stream: str) -> None:
         """Count a ``'command'``, ``'baro'`` or ``'mag'`` sample a caller rejected."""
         self._rejected[stream] += 1
 
-    def command(self, t_ns, u):
+    def command(self, t_ns: int, u: np.ndarray) -> bool:
         """Take the actuator command ``u = [F1 F2 F3 a1 a2 a3]`` [N, rad] stamped ``t_ns``.
 
         It drives the actuator model from the next IMU sample on. Rejected (False, counted):
@@ -931,7 +939,7 @@ class ThrustDragEkf:
             return False
         return self.take_command(int(t_ns), u)
 
-    def take_command(self, t_ns, u):
+    def take_command(self, t_ns: int, u: np.ndarray) -> bool:
         """:meth:`command` for a node: ``u`` a float64 (6,) array, one numba call."""
         last = self.t_cmd_ns
         if (last is not None and t_ns < last) or not command_kernel(self.st, u, self.k):
@@ -940,7 +948,7 @@ class ThrustDragEkf:
         self.t_cmd_ns = t_ns
         return True
 
-    def imu(self, t_ns, sample):
+    def imu(self, t_ns: int, sample: np.ndarray) -> bool:
         """One IMU sample ``[gyro (3) rad/s, accel (3) m/s^2]`` stamped ``t_ns``.
 
         Returns True when there is a new estimate (calibration done and the sample used),
@@ -952,7 +960,7 @@ class ThrustDragEkf:
             return False
         return self.step(int(t_ns), s)
 
-    def step(self, t_ns, s):
+    def step(self, t_ns: int, s: np.ndarray) -> bool:
         """:meth:`imu` for a node: ``s`` a float64 (6,) array; one numba call once calibrated."""
         last = self.t_ns
         if self.calibrated and t_ns > last:
@@ -971,7 +979,7 @@ class ThrustDragEkf:
         self.reset_to_rest()
         return True
 
-    def baro(self, t_ns, z):
+    def baro(self, t_ns: int, z: float) -> bool:
         """A barometer height ``z`` [m, world z up] stamped ``t_ns``; True if fused."""
         z = float(z)
         if not self.baro_valid(z):
@@ -983,7 +991,7 @@ class ThrustDragEkf:
             return False
         return bool(baro_kernel(self.st, self.W, z, self.k))
 
-    def mag(self, t_ns, field):
+    def mag(self, t_ns: int, field: np.ndarray) -> bool:
         """A magnetometer sample ``field`` (3,) [T, body] stamped ``t_ns``; True if fused.
 
         Without ``mag_heading`` it is only range-checked. Rejected: non-finite, beyond the
@@ -995,7 +1003,7 @@ class ThrustDragEkf:
             return False
         return self.take_mag(int(t_ns), m)
 
-    def take_mag(self, t_ns, m):
+    def take_mag(self, t_ns: int, m: np.ndarray) -> bool:
         """:meth:`mag` for a node: ``m`` a float64 (3,) array."""
         if not field_ok(m):
             self._rejected['mag'] += 1
@@ -1011,14 +1019,14 @@ class ThrustDragEkf:
             return False
         return bool(mag_kernel(self.st, self.W, m, self.psi_ref, self.k))
 
-    def _heading(self, m):
+    def _heading(self, m: np.ndarray) -> float:
         c = np.empty((3, 3))
         dcm_k(self.q, c)
         w = c @ m
         return math.atan2(w[1], w[0])
 
     # ------------------------------------------------------------------ calibration, reset
-    def _calibrate(self, t_ns, s):
+    def _calibrate(self, t_ns: int, s: np.ndarray) -> bool:
         """Sum an at-rest sample; at the last one, the rest state (True: first estimate)."""
         c = self.config
         if not (np.all(np.abs(s[:3]) <= c.gyro_range_rad_s)
@@ -1057,7 +1065,7 @@ class ThrustDragEkf:
         self.rates[:] = s[:3] - self.gyro_bias
         return True
 
-    def initial_covariance(self, tilt_std_deg, n_cal, n_baro):
+    def initial_covariance(self, tilt_std_deg: float, n_cal: int, n_baro: int) -> np.ndarray:
         """``P`` at rest after ``n_cal`` IMU and ``n_baro`` barometer samples (docstring)."""
         c = self.config
         P = np.zeros((NE, NE))
@@ -1085,7 +1093,7 @@ class ThrustDragEkf:
             P[E_W, E_W] = P[E_W + 1, E_W + 1] = c.wind_std_m_s ** 2 + 1e-12
         return P
 
-    def reset_to_rest(self):
+    def reset_to_rest(self) -> None:
         """Back to the rest state (the calibration's result), attitude widened; counted.
 
         Before a calibration there is no rest state: then back to the start-up state.
@@ -1103,7 +1111,7 @@ class ThrustDragEkf:
         self.W[:, :] = 0.0
         self.P[:, :] = self.reset_covariance()
 
-    def reset_covariance(self):
+    def reset_covariance(self) -> np.ndarray:
         """``P`` after a reset in flight: the calibration's, attitude and velocity widened.
 
         The attitude (``reset_attitude_std_deg``, yaw too) and velocity
@@ -1122,7 +1130,7 @@ class ThrustDragEkf:
             P[E_V + i, E_V + i] = c.reset_velocity_std_m_s ** 2
         return P
 
-    def specific_force_model(self):
+    def specific_force_model(self) -> tuple[np.ndarray, np.ndarray, bool]:
         """``(prediction (2,) [m/s^2], H (2, NE), airborne)`` of the body x and y specific force.
 
         The model the filter fuses, at its current state and actuator model (for tests and

@@ -25,10 +25,19 @@ clears the integral, so the hold starts afresh when the sticks come back to cent
 loop: ``v' = a - c g v`` with the rotor drag ``c g`` (about 0.3 1/s) on top of ``kp``.
 """
 
+from __future__ import annotations
+
 import math
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 from trt_common.constants import G0
+
+if TYPE_CHECKING:
+    import numpy as np
+
+    from trt_control.lqr import GainSet
+    from trt_sim.params import VehicleParams
 
 #: Setpoint array layout (as the controller's kernel takes it).
 SP_ROLL, SP_PITCH, SP_YAW_RATE, SP_FORWARD, SP_SIDEWAYS = range(5)
@@ -55,7 +64,7 @@ class VelocityHoldConfig:
     accel_per_rad_sideways: float = 1.93
     g: float = G0
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         """Validate: every value finite and >= 0, the two authorities > 0 (ValueError)."""
         for name in ('kp', 'ki', 'integral_limit', 'accel_limit', 'tilt_limit',
                      'attitude_limit', 'stick_deadband', 'accel_per_rad_forward',
@@ -72,30 +81,31 @@ class VelocityHoldConfig:
                              '< 0.5 rad (the servo and setpoint ranges)')
 
 
-def _clip(x, lim):
+def _clip(x: float, lim: float) -> float:
     return -lim if x < -lim else (lim if x > lim else x)
 
 
 class VelocityHold:
     """The hold of the module docstring; :meth:`update` once per control period."""
 
-    def __init__(self, config=None):
+    def __init__(self, config: VelocityHoldConfig | None = None) -> None:
         self.config = config if config is not None else VelocityHoldConfig()
         self.reset()
 
-    def reset(self):
+    def reset(self) -> None:
         """Clear the integral and mark the hold inactive."""
         self.ix = self.iy = 0.0
         self.active = False
         self.accel = (0.0, 0.0)
 
-    def centred(self, sp):
+    def centred(self, sp: np.ndarray) -> bool:
         """True if the pilot's horizontal setpoints (array, see ``SP_*``) are all centred."""
         d = self.config.stick_deadband
         return (abs(sp[SP_ROLL]) <= d and abs(sp[SP_PITCH]) <= d and abs(sp[SP_FORWARD]) <= d
                 and abs(sp[SP_SIDEWAYS]) <= d)
 
-    def update(self, dt, velocity, yaw, sp, out):
+    def update(self, dt: float, velocity: np.ndarray, yaw: float, sp: np.ndarray,
+               out: np.ndarray) -> bool:
         """One period: ``out`` (5,) gets the setpoint to fly (the pilot's ``sp`` or the hold's).
 
         ``velocity``: world velocity estimate [m/s] (x, y used) or None; ``yaw`` [rad];
@@ -130,7 +140,8 @@ class VelocityHold:
         return True
 
 
-def velocity_hold_from_config(cfg=None, gains=None, params=None):
+def velocity_hold_from_config(cfg: dict | None = None, gains: GainSet | None = None,
+                              params: VehicleParams | None = None) -> VelocityHoldConfig | None:
     """:class:`VelocityHoldConfig` from controller.yaml ``velocity_hold``, or None if disabled.
 
     The tilt authorities come from the controller's design model: the trim thrusts ``u0`` of
