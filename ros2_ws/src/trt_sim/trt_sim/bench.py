@@ -1,13 +1,20 @@
 """Physics-only speed of the TRT plant (used by ``trt bench plant`` and benchmarks/)."""
+from __future__ import annotations
+
 import time
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from .linearize import U2_THESIS
 from .simulator import Simulator
 
+if TYPE_CHECKING:
+    from trt_sim.params import VehicleParams
 
-def bench_plant(steps=1_000_000, dt=1e-3, per_call=None, params=None):
+
+def bench_plant(steps: int = 1_000_000, dt: float = 1e-3, per_call: int | None = None,
+                params: VehicleParams | None = None) -> dict:
     """Time ``steps`` physics steps of ``Simulator.step``; return steps/s and realtime factor.
 
     ``per_call`` is the number of steps per ``step`` call (default: all in one call, the physics

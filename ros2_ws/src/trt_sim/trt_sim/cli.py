@@ -6,13 +6,15 @@
 existing group's sub-parsers (creating the group if needed). Each command's func returns a
 JSON-able dict; bad input raises ``ValueError`` with a clear message.
 """
+from __future__ import annotations
+
 import argparse
 import math
 
 import numpy as np
 
 
-def parse_floats(text, n, name):
+def parse_floats(text: str, n: int, name: str) -> list[float]:
     """Parse ``n`` comma-separated finite floats from ``text``; ValueError naming ``name``."""
     parts = [s.strip() for s in str(text).split(',')]
     if len(parts) != n:
@@ -30,14 +32,14 @@ def parse_floats(text, n, name):
     return out
 
 
-def _cmd_trim(args):
+def _cmd_trim(args: argparse.Namespace) -> dict:
     """``trt model trim``: trim input u0 (sec. 5.2)."""
     from .trim import trim
     att = np.radians(parse_floats(args.attitude_deg, 3, '--attitude-deg'))
     return trim(config=args.config, attitude=att).as_dict()
 
 
-def _cmd_linearize(args):
+def _cmd_linearize(args: argparse.Namespace) -> dict:
     """``trt model linearize``: A, B of eq. 5.2 at x0 = 0 and u0 (Appendix A)."""
     from .linearize import U2_THESIS, jacobians  # (numba: not for every trt command)
     u0 = parse_floats(args.u0, 6, '--u0') if args.u0 is not None else list(U2_THESIS)
@@ -45,7 +47,7 @@ def _cmd_linearize(args):
     return {'A': a.tolist(), 'B': b.tolist(), 'x0': [0.0] * 6, 'u0': u0}
 
 
-def _cmd_openloop(args):
+def _cmd_openloop(args: argparse.Namespace) -> dict:
     """``trt model openloop``: hold u for the duration from rest (fig. 5.1, 5.2)."""
     from .openloop import openloop
     u = parse_floats(args.u, 6, '--u')
@@ -54,7 +56,7 @@ def _cmd_openloop(args):
     return openloop(u, args.duration).as_dict()
 
 
-def _cmd_bench_plant(args):
+def _cmd_bench_plant(args: argparse.Namespace) -> dict:
     """``trt bench plant``: physics steps per second of the numba RK4 core."""
     from .bench import bench_plant
     if args.steps <= 0:
@@ -62,7 +64,7 @@ def _cmd_bench_plant(args):
     return bench_plant(args.steps)
 
 
-def register_bench(bench_subparsers):
+def register_bench(bench_subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
     """Add ``plant`` to the ``trt bench`` group's sub-parsers."""
     p = bench_subparsers.add_parser('plant', help='physics steps/s of the TRT model (numba RK4)')
     p.add_argument('--steps', type=int, default=1_000_000, help='physics steps (default 1e6)')
@@ -70,7 +72,7 @@ def register_bench(bench_subparsers):
     return p
 
 
-def bench_subparsers(subparsers):
+def bench_subparsers(subparsers: argparse._SubParsersAction) -> argparse._SubParsersAction:
     """Return the sub-parsers of the shared ``bench`` group, creating the group if absent."""
     parser = subparsers.choices.get('bench')
     if parser is None:
@@ -82,7 +84,7 @@ def bench_subparsers(subparsers):
     return parser.add_subparsers(dest='bench_command', required=True, metavar='BENCH')
 
 
-def register(subparsers):
+def register(subparsers: argparse._SubParsersAction) -> None:
     """Add ``trt model {trim,linearize,openloop}`` and ``trt bench plant``."""
     model = subparsers.add_parser('model', help='TRT model: trim, linearisation, open loop')
     msub = model.add_subparsers(dest='model_command', required=True, metavar='CMD')

@@ -10,6 +10,10 @@ message object or its CDR bytes (``trt_common.cdr`` explains why: about 3 to 10 
 per message in rclpy).
 """
 
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
 import numpy as np
 from geometry_msgs.msg import Point
 from rosgraph_msgs.msg import Clock
@@ -35,8 +39,12 @@ from .plant_schedule import STREAMS as PERIOD_STREAMS  # noqa: F401 (the order o
 from .rotations import euler_into
 from .sensors import DUE_BARO, DUE_IMU, DUE_MAG, DUE_TRUTH
 
+if TYPE_CHECKING:
+    from collections.abc import Sequence
 
-def imu_msg(t_ns, gyro, accel, gyro_var=0.0, accel_var=0.0):
+
+def imu_msg(t_ns: int, gyro: tuple, accel: tuple, gyro_var: float = 0.0,
+            accel_var: float = 0.0) -> Imu:
     """``sensor_msgs/Imu`` in ``base_link`` from gyro [rad/s] and specific force [m/s^2].
 
     The IMU reports no orientation (``orientation_covariance[0] = -1``, as REP 145 asks);
@@ -52,7 +60,7 @@ def imu_msg(t_ns, gyro, accel, gyro_var=0.0, accel_var=0.0):
     return msg
 
 
-def mag_msg(t_ns, field_tesla, var_t2=0.0):
+def mag_msg(t_ns: int, field_tesla: tuple, var_t2: float = 0.0) -> MagneticField:
     """``sensor_msgs/MagneticField`` [T] in ``base_link`` from a field in tesla."""
     msg = MagneticField(header=header(t_ns, BODY_FRAME))
     msg.magnetic_field = vector3(field_tesla)
@@ -61,13 +69,14 @@ def mag_msg(t_ns, field_tesla, var_t2=0.0):
     return msg
 
 
-def baro_msg(t_ns, pressure_pa, var_pa2=0.0):
+def baro_msg(t_ns: int, pressure_pa: float, var_pa2: float = 0.0) -> FluidPressure:
     """``sensor_msgs/FluidPressure`` [Pa] (static pressure at the vehicle)."""
     return FluidPressure(header=header(t_ns, BODY_FRAME), fluid_pressure=float(pressure_pa),
                          variance=float(var_pa2))
 
 
-def vehicle_state_msg(t_ns, position, velocity, q_wxyz, euler, omega, accel, thrust, tilt):
+def vehicle_state_msg(t_ns: int, position: tuple, velocity: tuple, q_wxyz: tuple, euler: tuple,
+                      omega: tuple, accel: tuple, thrust: tuple, tilt: tuple) -> VehicleState:
     """``trt_msgs/VehicleState`` (ground truth, world frame) from arrays in SI units."""
     return VehicleState(
         header=header(t_ns, WORLD_FRAME),
@@ -77,7 +86,8 @@ def vehicle_state_msg(t_ns, position, velocity, q_wxyz, euler, omega, accel, thr
         thrust=[float(v) for v in thrust], tilt=[float(v) for v in tilt])
 
 
-def actuator_command_msg(t_ns, thrust, tilt, armed=True):
+def actuator_command_msg(t_ns: int, thrust: tuple, tilt: tuple,
+                         armed: bool = True) -> ActuatorCommand:
     """``trt_msgs/ActuatorCommand`` from thrust [N] and tilt [rad] arrays (motors 1..3)."""
     return ActuatorCommand(header=header(t_ns, BODY_FRAME), thrust=[float(v) for v in thrust],
                            tilt=[float(v) for v in tilt], armed=bool(armed))
@@ -94,7 +104,7 @@ class PlantMessages:
     fill only stamps and readings); None: zero (unknown).
     """
 
-    def __init__(self, variances=None):
+    def __init__(self, variances: dict[str, float] | None = None) -> None:
         v = {'gyro': 0.0, 'accel': 0.0, 'mag': 0.0, 'baro': 0.0, **(variances or {})}
         self.variances = v
         zero = (0.0, 0.0, 0.0)
@@ -136,38 +146,41 @@ class PlantMessages:
         self.vehicle_state_from(0, x0, x0[:3], x0[:6])
         self.period_bytes(0, 0, x0, x0[:3], x0[:6], np.zeros(10))
 
-    def clock_msg(self, t_ns):
+    def clock_msg(self, t_ns: int) -> bytes:
         """``rosgraph_msgs/Clock`` for sim time ``t_ns`` [ns]."""
         b = self._clock_buf
         cdr_jit.put_stamp(self._mem, self._clock_off, int(t_ns))
         return b.tobytes()
 
-    def imu_msg(self, t_ns, gyro, accel):
+    def imu_msg(self, t_ns: int, gyro: np.ndarray, accel: np.ndarray) -> bytes:
         """``sensor_msgs/Imu`` (see :func:`imu_msg`, the set variances); gyro, accel (3,)."""
         cdr_jit.put_stamp_and_vectors(self._mem, self._imu_offs, int(t_ns),
                                       np.asarray(gyro, float), np.asarray(accel, float))
         return self._imu_buf.tobytes()
 
-    def mag_msg(self, t_ns, field_tesla):
+    def mag_msg(self, t_ns: int, field_tesla: np.ndarray) -> bytes:
         """``sensor_msgs/MagneticField`` [T] (see :func:`mag_msg`, the set variance)."""
         cdr_jit.put_stamp(self._mem, self._mag_offs[0], int(t_ns))
         cdr_jit.put_doubles(self._mem, self._mag_offs[1], np.asarray(field_tesla, float))
         return self._mag_buf.tobytes()
 
-    def baro_msg(self, t_ns, pressure_pa):
+    def baro_msg(self, t_ns: int, pressure_pa: float) -> bytes:
         """``sensor_msgs/FluidPressure`` [Pa] (see :func:`baro_msg`, the set variance)."""
         cdr_jit.put_stamp(self._mem, self._baro_offs[0], int(t_ns))
         cdr_jit.put_doubles(self._mem, self._baro_offs[1], np.array([float(pressure_pa)]))
         return self._baro_buf.tobytes()
 
-    def vehicle_state_msg(self, t_ns, position, velocity, q_wxyz, euler, omega, accel, thrust,
-                          tilt):
+    def vehicle_state_msg(self, t_ns: int, position: Sequence[float], velocity: Sequence[float],
+                          q_wxyz: tuple, euler: Sequence[float], omega: Sequence[float],
+                          accel: Sequence[float], thrust: Sequence[float],
+                          tilt: Sequence[float]) -> bytes:
         """``trt_msgs/VehicleState`` (see :func:`vehicle_state_msg`)."""
         w, x, y, z = q_wxyz
         return self._truth.write(t_ns, position, velocity, (x, y, z, w), euler, omega, accel,
                                  thrust, tilt)
 
-    def vehicle_state_from(self, t_ns, x, accel, actuator):
+    def vehicle_state_from(self, t_ns: int, x: np.ndarray, accel: np.ndarray,
+                           actuator: np.ndarray) -> bytes:
         """:meth:`vehicle_state_msg` of a simulator state in one numba call.
 
         ``x`` (13,) ``[pos, vel, quat wxyz, omega]``, ``accel`` world acceleration (3,)
@@ -177,7 +190,8 @@ class PlantMessages:
         _write_truth(self._mem, self._truth_offs, int(t_ns), x, accel, actuator)
         return self._truth_buf.tobytes()
 
-    def period_bytes(self, t_ns, due, x, accel, actuator, readings):
+    def period_bytes(self, t_ns: int, due: int, x: np.ndarray, accel: np.ndarray,
+                     actuator: np.ndarray, readings: np.ndarray) -> tuple:
         """A plant period's messages (:meth:`PlantCore.sample_period`'s values) in one call.
 
         Returns a tuple in ``PERIOD_STREAMS`` order (clock, ground truth, mag, baro, IMU): the
@@ -199,7 +213,8 @@ class PlantMessages:
 
 
 @njit(cache=True)
-def _write_truth(mem, offs, t_ns, x, accel, act):
+def _write_truth(mem: np.ndarray, offs: np.ndarray, t_ns: int, x: np.ndarray, accel: np.ndarray,
+                 act: np.ndarray) -> None:
     """Kernel of :meth:`PlantMessages.vehicle_state_from`."""
     cdr_jit.put_stamp(mem, offs[0], t_ns)
     f = mem.view(np.float64)
@@ -216,7 +231,8 @@ def _write_truth(mem, offs, t_ns, x, accel, act):
 
 
 @njit(cache=True)
-def _write_period(mem, offs, t_ns, due, x, accel, act, r):
+def _write_period(mem: np.ndarray, offs: np.ndarray, t_ns: int, due: int, x: np.ndarray,
+                  accel: np.ndarray, act: np.ndarray, r: np.ndarray) -> None:
     """Kernel of :meth:`PlantMessages.period_bytes`.
 
     ``offs``: offsets in the shared memory, clock 1, truth 9, mag 2, baro 2, IMU 3.
@@ -240,7 +256,7 @@ _TRUTH = Reader(VehicleState, 'position', 'velocity', 'orientation', 'euler',
 _IMU = Reader(Imu, 'angular_velocity', 'linear_acceleration')
 
 
-def actuator_command_to_u(msg):
+def actuator_command_to_u(msg: ActuatorCommand | bytes) -> tuple[np.ndarray, bool, int]:
     """``trt_msgs/ActuatorCommand`` (object or CDR) -> (u [F1..F3, a1..a3], armed, stamp [ns])."""
     r = _COMMAND
     v = r.slots(msg)
@@ -248,7 +264,7 @@ def actuator_command_to_u(msg):
     return np.array(v[f.start:a.stop], dtype=float), bool(v[r['armed'].start]), r.stamp_ns(v)
 
 
-def vehicle_state_to_arrays(msg):
+def vehicle_state_to_arrays(msg: VehicleState | bytes) -> dict:
     """``trt_msgs/VehicleState`` (object or CDR) -> dict of numpy arrays (position, euler, ...)."""
     r = _TRUTH
     v = r.slots(msg)
@@ -266,7 +282,7 @@ def vehicle_state_to_arrays(msg):
     }
 
 
-def imu_to_arrays(msg):
+def imu_to_arrays(msg: Imu | bytes) -> tuple[int, np.ndarray, np.ndarray]:
     """``sensor_msgs/Imu`` (object or CDR) -> (t [ns], gyro [rad/s], accel [m/s^2])."""
     r = _IMU
     v = r.slots(msg)
@@ -277,12 +293,12 @@ def imu_to_arrays(msg):
 class CommandReader(FieldReader):
     """``/trt/actuator_command``: ``sample`` = thrust [N] (3), tilt [rad] (3), armed (1 / 0)."""
 
-    def __init__(self):
+    def __init__(self) -> None:
         super().__init__(ActuatorCommand, 'thrust', 'tilt', 'armed')
 
 
 class ImuReader(FieldReader):
     """``/trt/imu``: ``sample`` = gyro [rad/s] (3), accel [m/s^2] (3) (the estimator's input)."""
 
-    def __init__(self):
+    def __init__(self) -> None:
         super().__init__(Imu, 'angular_velocity', 'linear_acceleration')

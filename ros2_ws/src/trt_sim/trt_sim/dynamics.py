@@ -21,18 +21,26 @@ Optional (``params.effects``): drag (eq. 3.11) on the air-relative body velocity
 ``v_i`` the air velocity of its hub in body axes), with the torque ``L_i x f_d,i``. Rotor drag
 makes the accelerometer see the tilt: in unaccelerated flight the specific force is ``g`` up.
 """
+from __future__ import annotations
+
 import math
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from .params import default_params
 from .rotations import dcm_from_quat, quat_mul, t_inverse
 
+if TYPE_CHECKING:
+    import control
+
+    from trt_sim.params import VehicleParams
+
 STATE_SIZE = 13
 INPUT_SIZE = 6
 
 
-def _p(params):
+def _p(params: VehicleParams) -> VehicleParams:
     """Resolve ``params`` (VehicleParams, None, or an nlsys dict with key 'vehicle')."""
     if params is None:
         return default_params()
@@ -41,7 +49,7 @@ def _p(params):
     return params
 
 
-def thrust_vectors(u):
+def thrust_vectors(u: np.ndarray) -> np.ndarray:
     """Thrust vectors ``f_i`` (3, 3) in the body frame, rows i = 1..3, N (eq. 3.5).
 
     ``f_1,2 = Ry(a) [0 0 F] = [F sin a, 0, F cos a]``; ``f_3 = Rx(a) [0 0 F] = [0, -F sin a,
@@ -55,14 +63,15 @@ def thrust_vectors(u):
     ])
 
 
-def rotor_speeds(u, params):
+def rotor_speeds(u: np.ndarray, params: VehicleParams) -> np.ndarray:
     """Rotor speeds (3,) in rad/s from thrust, ``w_max sqrt(F / F_max)`` (fig. 2.2 quadratic)."""
     a = params.actuators
     return np.array([a.rotor_speed_max * math.sqrt(max(float(u[i]), 0.0) / a.thrust_max)
                      for i in range(3)])
 
 
-def rotor_momenta(u, params, inertia_diag=None):
+def rotor_momenta(u: np.ndarray, params: VehicleParams,
+                  inertia_diag: np.ndarray | None = None) -> np.ndarray:
     """Rotor angular momenta ``h_i = Jm R_i [0 0 s_i w_i]`` (3, 3), body frame, N m s (eq. 3.12).
 
     ``inertia_diag`` (3,) replaces Jm (eq. 3.13 uses Jms); ``s_i`` is ``params.rotor.spin``.
@@ -73,7 +82,7 @@ def rotor_momenta(u, params, inertia_diag=None):
     return jd[None, :] * axes * w[:, None]
 
 
-def drag_force_body(v_air_body, params):
+def drag_force_body(v_air_body: np.ndarray, params: VehicleParams) -> np.ndarray:
     """Drag force (3,) in the body frame, N, eq. 3.11 with the sign opposing the air velocity.
 
     ``F = -0.5 rho diag(A C) [v_x |v_x|, v_y |v_y|, v_z |v_z|]``; ``v_air_body`` is the velocity
@@ -84,7 +93,8 @@ def drag_force_body(v_air_body, params):
     return -k * v * np.abs(v)
 
 
-def rotor_drag(v_air_body, omega, u, params):
+def rotor_drag(v_air_body: np.ndarray, omega: np.ndarray, u: np.ndarray,
+               params: VehicleParams) -> tuple:
     """Rotor drag forces (3, 3) at the rotors and their torque (3,) about the COG, body frame.
 
     Induced drag / blade flapping of rotor ``i`` (Martin & Salaun 2010; Faessler et al. 2018):
@@ -103,7 +113,9 @@ def rotor_drag(v_air_body, omega, u, params):
     return fd, np.cross(p.arms, fd).sum(axis=0)
 
 
-def body_wrench(x, u, params=None, wind_world=None, alpha_dot=None):
+def body_wrench(x: np.ndarray, u: np.ndarray, params: VehicleParams | None = None,
+                wind_world: np.ndarray | None = None,
+                alpha_dot: np.ndarray | None = None) -> tuple:
     """Total force (world frame, N, without gravity) and torque (body frame, N m) on the TRT.
 
     Implements eq. 3.5 (thrust), 3.7 (``sum L_i x f_i``), 3.8 (``K_t (f1 - f2 + f3)``) and, when
@@ -140,7 +152,8 @@ def body_wrench(x, u, params=None, wind_world=None, alpha_dot=None):
     return c_bn @ f_body, tau
 
 
-def f(t, x, u, params=None, wind_world=None, alpha_dot=None):
+def f(t: float, x: np.ndarray, u: np.ndarray, params: VehicleParams | None = None,
+      wind_world: np.ndarray | None = None, alpha_dot: np.ndarray | None = None) -> np.ndarray:
     """State derivative ``x'`` (13,) of the rigid body, python-control ``nlsys`` signature.
 
     ``t`` s (unused, time invariant), ``x`` (13,) state, ``u`` (6,) effective actuator values,
@@ -157,7 +170,7 @@ def f(t, x, u, params=None, wind_world=None, alpha_dot=None):
     return np.concatenate([x[3:6], acc, q_dot, omega_dot])
 
 
-def attitude_rhs(x6, u, params=None):
+def attitude_rhs(x6: np.ndarray, u: np.ndarray, params: VehicleParams | None = None) -> np.ndarray:
     """The attitude rows of ``h(x, u)`` (eq. 3.10) for ``x = [phi, theta, psi, p, q, r]``, (6,).
 
     ``[phi', theta', psi'] = T^-1 [p q r]`` (eq. 3.4) and ``[p' q' r'] = J^-1 M_tot`` (eq. 3.6);
@@ -173,13 +186,14 @@ def attitude_rhs(x6, u, params=None):
     return np.concatenate([t_inverse(*x6[0:3]) @ w, w_dot])
 
 
-def linear_and_angular_accel(x, u, params=None):
+def linear_and_angular_accel(x: np.ndarray, u: np.ndarray,
+                             params: VehicleParams | None = None) -> tuple:
     """World linear acceleration (3,) m/s^2 and body angular acceleration (3,) rad/s^2 at x, u."""
     dx = f(0.0, x, u, params)
     return dx[3:6], dx[10:13]
 
 
-def as_nlsys(params=None, name='trt'):
+def as_nlsys(params: VehicleParams | None = None, name: str = 'trt') -> control.NonlinearIOSystem:
     """Return a python-control ``NonlinearIOSystem`` of ``f`` (13 states, 6 inputs, state out).
 
     Imports ``control`` lazily (only this helper needs it).

@@ -20,7 +20,10 @@ Per physics step of ``dt`` (default 1e-3 s):
 The numba functions take scalar math on preallocated arrays; ``pack_params`` flattens
 ``VehicleParams`` into the float array ``P`` and the int array ``flags`` they read.
 """
+from __future__ import annotations
+
 import math
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -28,6 +31,11 @@ from trt_common.jit import njit
 
 from .dynamics import f as f_reference
 from .params import EFFECTS
+
+if TYPE_CHECKING:
+    from collections.abc import Sequence
+
+    from trt_sim.params import VehicleParams
 
 # Indices into the packed parameter array P.
 I_M, I_G, I_KT = 0, 1, 2
@@ -42,7 +50,7 @@ FL_LAG, FL_SLEW, FL_SSAT, FL_TSAT, FL_DRAG, FL_RGYRO, FL_GROUND, FL_WIND, FL_RDR
 
 
 
-def pack_params(params):
+def pack_params(params: VehicleParams) -> tuple:
     """Flatten ``VehicleParams`` into ``(P float64 (54,), flags int64 (9,))`` for numba."""
     p = params
     P = np.zeros(N_P)
@@ -66,7 +74,8 @@ def pack_params(params):
 
 
 @njit(cache=True)
-def _deriv(x, act, adot, wx, wy, wz, P, flags, dx):
+def _deriv(x: np.ndarray, act: np.ndarray, adot: np.ndarray, wx: float, wy: float, wz: float,
+           P: np.ndarray, flags: np.ndarray, dx: np.ndarray) -> None:
     """Write the 13-state derivative of eq. 3.5 to 3.10 (+ enabled effects) into ``dx``."""
     qw, qx, qy, qz = x[6], x[7], x[8], x[9]
     p, q, r = x[10], x[11], x[12]
@@ -191,7 +200,8 @@ def _deriv(x, act, adot, wx, wy, wz, P, flags, dx):
 
 
 @njit(cache=True)
-def _actuator_update(act, u, dt, P, flags, out):
+def _actuator_update(act: np.ndarray, u: np.ndarray, dt: float, P: np.ndarray, flags: np.ndarray,
+                     out: np.ndarray) -> None:
     """Advance actuator state ``act`` (6,) one step ``dt`` toward command ``u``, into ``out``."""
     fmax, tilt = P[I_FMAX], P[I_TILT]
     decay = math.exp(-dt / P[I_TAU])
@@ -217,7 +227,9 @@ def _actuator_update(act, u, dt, P, flags, out):
 
 
 @njit(cache=True)
-def run_steps(x, act, u, n, dt, P, flags, gust, gust_noise, v_prev, accel):
+def run_steps(x: np.ndarray, act: np.ndarray, u: np.ndarray, n: int, dt: float, P: np.ndarray,
+              flags: np.ndarray, gust: np.ndarray, gust_noise: np.ndarray, v_prev: np.ndarray,
+              accel: np.ndarray) -> None:
     """Advance state ``x`` (13,) and actuator ``act`` (6,) in place by ``n`` RK4 steps of ``dt``.
 
     ``u`` (6,) command held over the steps; ``gust`` (3,) gust state (m/s, world, in place);
@@ -281,7 +293,9 @@ def run_steps(x, act, u, n, dt, P, flags, gust, gust_noise, v_prev, accel):
             accel[i] = (x[3 + i] - v_prev[i]) / dt
 
 
-def deriv_fast(x, u, params, wind_world=(0.0, 0.0, 0.0), alpha_dot=(0.0, 0.0, 0.0)):
+def deriv_fast(x: np.ndarray, u: np.ndarray, params: VehicleParams,
+               wind_world: Sequence[float] = (0.0, 0.0, 0.0),
+               alpha_dot: Sequence[float] = (0.0, 0.0, 0.0)) -> np.ndarray:
     """Derivative (13,) from the numba core, for comparison with ``dynamics.f``."""
     P, flags = pack_params(params)
     dx = np.empty(13)
@@ -291,7 +305,8 @@ def deriv_fast(x, u, params, wind_world=(0.0, 0.0, 0.0), alpha_dot=(0.0, 0.0, 0.
     return dx
 
 
-def rk4_step_reference(x, u, dt, params):
+def rk4_step_reference(x: np.ndarray, u: np.ndarray, dt: float,
+                       params: VehicleParams) -> np.ndarray:
     """One RK4 step of ``dynamics.f`` in pure numpy (reference, slow), quaternion renormalised."""
     x = np.asarray(x, dtype=float)
     k1 = f_reference(0.0, x, u, params)

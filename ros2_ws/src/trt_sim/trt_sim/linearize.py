@@ -10,12 +10,20 @@ eq. 3.6 (the model the thesis simulated and verified, sec. 4.3) so that it agree
 differences; ``gyro_sign_as_printed=True`` reproduces the printed entries. All six vanish at
 zero rates, so Appendix B (x0 = 0) is unaffected. Every other entry is exactly Appendix A.
 """
+from __future__ import annotations
+
 import math
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from .dynamics import attitude_rhs
 from .params import default_params
+
+if TYPE_CHECKING:
+    from collections.abc import Callable, Sequence
+
+    from trt_sim.params import VehicleParams
 
 #: Thesis TRT trim u2 (sec. 5.2), the linearisation point of Appendix B.
 U2_THESIS = (4.8050, 4.8063, 2.3530, -0.0056, 0.0056, 0.0)
@@ -29,14 +37,15 @@ APPENDIX_B_ROWS = (
 )
 
 
-def appendix_b():
+def appendix_b() -> np.ndarray:
     """Appendix B's numeric B (6, 6) (rows 1 to 3 zero)."""
     b = np.zeros((6, 6))
     b[3:6] = APPENDIX_B_ROWS
     return b
 
 
-def a_matrix(x0, params=None, gyro_sign_as_printed=False):
+def a_matrix(x0: np.ndarray, params: VehicleParams | None = None,
+             gyro_sign_as_printed: bool = False) -> np.ndarray:
     """Analytic A (6, 6) at ``x0`` (Appendix A entries a_ij; depends on x0 only)."""
     p = params if params is not None else default_params()
     _, th, ps, pp, q, r = (float(v) for v in x0)
@@ -68,7 +77,7 @@ def a_matrix(x0, params=None, gyro_sign_as_printed=False):
     return a
 
 
-def b_matrix(u0, params=None):
+def b_matrix(u0: np.ndarray, params: VehicleParams | None = None) -> np.ndarray:
     """Analytic B (6, 6) at ``u0`` (Appendix A entries b_ij; independent of x0), 1/(kg m)."""
     p = params if params is not None else default_params()
     f1, f2, f3, a1, a2, a3 = (float(v) for v in u0)
@@ -99,12 +108,15 @@ def b_matrix(u0, params=None):
     return b
 
 
-def jacobians(x0=(0.0,) * 6, u0=U2_THESIS, params=None, gyro_sign_as_printed=False):
+def jacobians(x0: np.ndarray = (0.0,) * 6, u0: np.ndarray = U2_THESIS,
+              params: VehicleParams | None = None, gyro_sign_as_printed: bool = False) -> tuple:
     """Analytic ``(A, B)`` (6x6 each) of eq. 5.2 at ``(x0, u0)`` (Appendix A)."""
     return a_matrix(x0, params, gyro_sign_as_printed), b_matrix(u0, params)
 
 
-def numerical_jacobians(x0=(0.0,) * 6, u0=U2_THESIS, params=None, eps=1e-6, rhs=None):
+def numerical_jacobians(x0: Sequence[float] = (0.0,) * 6, u0: Sequence[float] = U2_THESIS,
+                        params: VehicleParams | None = None, eps: float = 1e-6,
+                        rhs: Callable | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Central finite-difference ``(A, B)`` of ``attitude_rhs`` (or ``rhs(x, u, params)``)."""
     rhs = attitude_rhs if rhs is None else rhs
     x0 = np.asarray(x0, dtype=float)
@@ -119,7 +131,8 @@ def numerical_jacobians(x0=(0.0,) * 6, u0=U2_THESIS, params=None, eps=1e-6, rhs=
     return a, b
 
 
-def fit_kt(params=None, u0=U2_THESIS, b_ref=None, tol=1e-6):
+def fit_kt(params: VehicleParams | None = None, u0: Sequence[float] = U2_THESIS,
+           b_ref: np.ndarray | None = None, tol: float = 1e-6) -> tuple[float, float, list]:
     """Least-squares K_t (m) from Appendix B: B(K_t) = B0 + K_t B1 is affine in K_t.
 
     Uses the entries with ``|B1| > tol``; returns ``(k_t, rms_error, entries)`` with ``entries``

@@ -1,10 +1,16 @@
 """Open-loop runs (thesis sec. 5.2, fig. 5.1 and 5.2): a held input from rest at the origin."""
+from __future__ import annotations
+
 import math
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from .simulator import DEFAULT_DT, Simulator
+
+if TYPE_CHECKING:
+    from trt_sim.params import VehicleParams
 
 
 @dataclass
@@ -17,7 +23,7 @@ class OpenLoopResult:
     duration: float            # s
     horizontal_drift: float    # m, |(x, y)| at the end (what fig. 5.1 / 5.2 show)
 
-    def as_dict(self):
+    def as_dict(self) -> dict:
         """JSON-able dict (positions in m, attitude in deg)."""
         return {'position': [float(v) for v in self.position],
                 'attitude_deg': [math.degrees(v) for v in self.attitude],
@@ -26,7 +32,8 @@ class OpenLoopResult:
                 'horizontal_drift': float(self.horizontal_drift)}
 
 
-def openloop(u, duration, params=None, dt=DEFAULT_DT):
+def openloop(u: np.ndarray, duration: float, params: VehicleParams | None = None,
+             dt: float = DEFAULT_DT) -> OpenLoopResult:
     """Hold ``u`` (6,) [F1 F2 F3 a1 a2 a3] (N, rad) for ``duration`` s from rest; return result."""
     u = np.asarray(u, dtype=float)
     if u.shape != (6,) or not np.all(np.isfinite(u)):

@@ -15,8 +15,11 @@ input.
 import copy
 import dataclasses
 import math
+import os
 import pathlib
+from collections.abc import Iterator
 from dataclasses import dataclass, fields
+from typing import Any
 
 import numpy as np
 
@@ -25,7 +28,7 @@ from trt_common.safe_yaml import load_file, short
 DEFAULT_PATH = pathlib.Path(__file__).resolve().parent / 'config' / 'vehicle.yaml'
 
 
-def _ro(a, shape, name):
+def _ro(a: list, shape: tuple, name: str) -> np.ndarray:
     """Return a read-only float array of ``shape`` from ``a``; ValueError naming ``name``."""
     try:
         arr = np.array(a, dtype=float)
@@ -168,15 +171,15 @@ class VehicleParams:
     effects: EffectSwitches
 
     @property
-    def inertia_inv(self):
+    def inertia_inv(self) -> np.ndarray:
         """Inverse of J_body (kg^-1 m^-2)."""
         return np.linalg.inv(self.inertia)
 
-    def with_effects(self, **switches):
+    def with_effects(self, **switches: bool) -> 'VehicleParams':
         """Return a copy with the given effect switches changed, e.g. ``motor_lag=True``."""
         return dataclasses.replace(self, effects=dataclasses.replace(self.effects, **switches))
 
-    def replace(self, **fields):
+    def replace(self, **fields: Any) -> 'VehicleParams':
         """Return a copy with top-level fields replaced (``dataclasses.replace``)."""
         return dataclasses.replace(self, **fields)
 
@@ -185,7 +188,7 @@ class VehicleParams:
 _DEG = math.pi / 180.0
 
 
-def _scalar(v, name, positive=False, nonneg=False):
+def _scalar(v: float, name: str, positive: bool = False, nonneg: bool = False) -> float:
     """Return a finite float from ``v``; ValueError naming ``name`` otherwise."""
     if isinstance(v, bool) or not isinstance(v, (int, float)):
         raise ValueError(f'{name}: expected a number, got {short(v)}')
@@ -207,7 +210,7 @@ def _scalar(v, name, positive=False, nonneg=False):
 _YAML_NAME = {'tilt_limit': 'tilt_limit_deg', 'servo_rate': 'servo_rate_deg_s'}
 
 
-def _build(cls, d, prefix):
+def _build(cls: type, d: dict, prefix: str) -> Any:
     """Build dataclass ``cls`` from YAML mapping ``d`` (validated, units converted)."""
     yaml_names = {f.name: _YAML_NAME.get(f.name, f.name) for f in dataclasses.fields(cls)}
     _check_keys(d, _YamlView(yaml_names), prefix)
@@ -238,21 +241,21 @@ def _build(cls, d, prefix):
 class _YamlView:
     """Adapter so ``_check_keys`` sees the YAML key names of a dataclass."""
 
-    def __init__(self, names):
+    def __init__(self, names: dict[str, str]) -> None:
         self._names = names
 
-    def __iter__(self):
+    def __iter__(self) -> Iterator[str]:
         return iter(self._names.values())
 
 
-def _fields_of(view):
+def _fields_of(view: type | _YamlView) -> list[str]:
     """Return the YAML names of a dataclass or a ``_YamlView``."""
     if isinstance(view, _YamlView):
         return list(view)
     return [f.name for f in dataclasses.fields(view)]
 
 
-def _check_keys(d, cls, prefix):
+def _check_keys(d: dict, cls: type | _YamlView, prefix: str) -> None:
     """Raise ValueError naming missing or unknown keys of mapping ``d``."""
     if not isinstance(d, dict):
         raise ValueError(f'{prefix.rstrip(".") or "vehicle"}: expected a mapping, '
@@ -267,7 +270,7 @@ def _check_keys(d, cls, prefix):
                              'unknown key')
 
 
-def _validate(p):
+def _validate(p: VehicleParams) -> VehicleParams:
     """Check physical sanity of a built ``VehicleParams``; return a copy with arrays frozen."""
     if p.mass <= 0:
         raise ValueError(f'mass: must be > 0 kg, got {p.mass}')
@@ -342,7 +345,7 @@ def _validate(p):
                                sensors=s)
 
 
-def _apply_overrides(raw, overrides):
+def _apply_overrides(raw: dict, overrides: dict) -> dict:
     """Merge ``overrides`` (nested dict and/or dotted keys) into the YAML mapping ``raw``."""
     for key, value in overrides.items():
         if isinstance(value, dict) and '.' not in key and isinstance(raw.get(key), dict):
@@ -360,12 +363,13 @@ def _apply_overrides(raw, overrides):
     return raw
 
 
-def params_from_dict(raw):
+def params_from_dict(raw: dict) -> VehicleParams:
     """Build and validate ``VehicleParams`` from a YAML-shaped mapping (see vehicle.yaml)."""
     return _validate(_build(VehicleParams, raw, ''))
 
 
-def load_params(path=None, overrides=None):
+def load_params(path: str | os.PathLike | None = None,
+                overrides: dict | None = None) -> VehicleParams:
     """Load ``VehicleParams`` from YAML (default: the package's config/vehicle.yaml).
 
     ``overrides`` is a mapping merged onto the YAML before validation; keys may be nested
@@ -384,7 +388,7 @@ def load_params(path=None, overrides=None):
 _DEFAULT = None
 
 
-def default_params():
+def default_params() -> VehicleParams:
     """Return the (cached) default parameters from the package's vehicle.yaml."""
     global _DEFAULT
     if _DEFAULT is None:

@@ -28,8 +28,11 @@ ESCs do on signal loss (thrust 0, servos hold their last tilt) until a command i
 again; ``stats.command_lost_periods`` and ``stats.command_loss_episodes`` count it.
 """
 
+from __future__ import annotations
+
 import math
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -40,6 +43,11 @@ from .params import default_params
 from .sensors import DUE_BARO, DUE_IMU, DUE_MAG, DUE_TRUTH, SensorSuite
 from .simulator import Simulator, initial_state
 from .trim import trim
+
+if TYPE_CHECKING:
+    from collections.abc import Sequence
+
+    from trt_sim.params import VehicleParams
 
 NS_PER_S = 1_000_000_000
 
@@ -61,7 +69,7 @@ class PlantConfig:
     hold_s: float = 0.0                      # s, vehicle held still at the start (on a stand)
     command_timeout_s: float = 0.0           # s, command loss -> motors stop; 0 = never
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         """Validate rates and the initial state; errors name the field."""
         if not (isinstance(self.control_rate_hz, int) and 1 <= self.control_rate_hz <= 10000):
             raise ValueError('control_rate_hz: integer in [1, 10000], '
@@ -83,7 +91,7 @@ class PlantConfig:
             if v.shape != (3,) or not np.all(np.isfinite(v)):
                 raise ValueError(f'{name}: expected 3 finite numbers, got {getattr(self, name)}')
 
-    def decimation(self, rate_hz):
+    def decimation(self, rate_hz: int) -> int:
         """Control periods between samples of a stream at ``rate_hz``."""
         return self.control_rate_hz // rate_hz
 
@@ -103,7 +111,8 @@ class CommandStats:
 class PlantCore:
     """Simulator + sensors + schedule + command checks; the plant node is a thin shell on it."""
 
-    def __init__(self, params=None, config=None):
+    def __init__(self, params: VehicleParams | None = None,
+                 config: PlantConfig | None = None) -> None:
         self.params = params if params is not None else default_params()
         self.config = config if config is not None else PlantConfig()
         self.sim = Simulator(self.params, dt=self.config.physics_dt)
@@ -133,17 +142,17 @@ class PlantCore:
         self.reset()
 
     # ------------------------------------------------------------------ time
-    def period_start_ns(self, k):
+    def period_start_ns(self, k: int) -> int:
         """Sim time [ns] at which control period ``k`` starts."""
         return (k * NS_PER_S) // self._rate_hz
 
     @property
-    def time_ns(self):
+    def time_ns(self) -> int:
         """Sim time [ns] of the current period's start (what the next outputs are stamped)."""
         return (self.k * NS_PER_S) // self._rate_hz
 
     # ------------------------------------------------------------------ commands
-    def check_command(self, u, armed=True):
+    def check_command(self, u: np.ndarray, armed: bool = True) -> str:
         """Return '' if ``u`` = [F1 F2 F3 a1 a2 a3] (N, rad) is acceptable, else the reason."""
         u = np.asarray(u, dtype=float)
         if u.shape != (6,):
@@ -162,7 +171,7 @@ class PlantCore:
                     f'{math.degrees(a.tilt_limit):.3g} deg')
         return ''
 
-    def offer(self, t_ns, u, armed=True):
+    def offer(self, t_ns: int, u: np.ndarray, armed: bool = True) -> str:
         """A command stamped ``t_ns`` [ns]: the freshness rule, then :meth:`submit`.
 
         Returns the verdict of :mod:`trt_common.freshness`: ``USE`` (accepted and held),
@@ -178,7 +187,7 @@ class PlantCore:
             self.submit(u, armed)             # counts the rejection and its reason
         return verdict
 
-    def submit(self, u, armed=True):
+    def submit(self, u: np.ndarray, armed: bool = True) -> bool:
         """Offer a command; returns True if accepted (then held), False if rejected (counted)."""
         u = np.asarray(u, dtype=float)
         if u.shape == (6,) and command_ok(u, *self._limits):
@@ -200,7 +209,7 @@ class PlantCore:
         return True
 
     @property
-    def held_u(self):
+    def held_u(self) -> np.ndarray:
         """The command held, ``[F1 F2 F3 a1 a2 a3]`` (N, rad): a read-only view.
 
         Set it to hold another command without :meth:`submit`'s checks and counts (it is then
@@ -213,16 +222,16 @@ class PlantCore:
         return view
 
     @held_u.setter
-    def held_u(self, u):
+    def held_u(self, u: np.ndarray) -> None:
         self._held, self._held_checked, self._held_view = u, False, None
 
     # ------------------------------------------------------------------ stepping
     @property
-    def holding(self):
+    def holding(self) -> bool:
         """True while the vehicle is held still at the start (``hold_s``)."""
         return self.time_ns < self._hold_end_ns
 
-    def advance(self):
+    def advance(self) -> int:
         """Advance one control period with the held command; returns the new period index.
 
         During the start-up hold the vehicle stays where it is (as on a stand: sensors sample a
@@ -240,7 +249,7 @@ class PlantCore:
         self.sim.advance_to(held, (t_ns - self._reset_ns) / NS_PER_S, check=not checked)
         return k
 
-    def _command_lost(self):
+    def _command_lost(self) -> bool:
         """Command loss at the period just ended (module docstring); counts it."""
         c = self.commands
         start = self.time_ns - (NS_PER_S // self._rate_hz)     # the period just flown
@@ -254,13 +263,14 @@ class PlantCore:
         return lost
 
     @staticmethod
-    def _stopped(u):
+    def _stopped(u: np.ndarray) -> np.ndarray:
         """``u`` with the motors stopped and the servos where they were."""
         out = np.array(u, dtype=float)
         out[:3] = 0.0
         return out
 
-    def reset(self, position=None, attitude=None):
+    def reset(self, position: Sequence[float] | None = None,
+              attitude: Sequence[float] | None = None) -> None:
         """Put the vehicle back at rest at the initial state; sim time keeps running forward."""
         c = self.config
         pos = c.initial_position if position is None else position
@@ -270,7 +280,7 @@ class PlantCore:
         self.held_u = self.hover_u.copy()
 
     # ------------------------------------------------------------------ outputs
-    def outputs(self):
+    def outputs(self) -> dict:
         """What is due at the current period, as arrays in SI units.
 
         Keys (present only when due): ``imu`` (gyro rad/s, accel m/s^2), ``mag`` (T),
@@ -291,7 +301,7 @@ class PlantCore:
             out['ground_truth'] = (x, accel, act)
         return out
 
-    def sample_period(self):
+    def sample_period(self) -> tuple:
         """The current period's samples: ``(t_ns, due, x, accel, actuator, readings)``.
 
         ``due``: bits ``DUE_IMU | DUE_MAG | DUE_BARO | DUE_TRUTH`` of the streams with a sample
@@ -310,7 +320,7 @@ class PlantCore:
         readings = self.sensors.sample_state(x, accel, self.params.g, due, self._imu_dt)
         return self.time_ns, due, x, accel, act, readings
 
-    def ground_truth(self):
+    def ground_truth(self) -> dict:
         """Ground-truth state: position, velocity, quaternion, Euler, rates, accel, actuators."""
         sim = self.sim
         act = sim.actuator
@@ -321,7 +331,7 @@ class PlantCore:
 
 
 @njit(cache=True)
-def command_ok(u, thrust_max, tilt_limit):
+def command_ok(u: np.ndarray, thrust_max: float, tilt_limit: float) -> bool:
     """True exactly when :meth:`PlantCore.check_command` accepts ``u`` (6,).
 
     Finite, thrust in ``[0, thrust_max]``, ``|tilt| <= tilt_limit`` (the bounds given with

@@ -16,8 +16,11 @@ its subscriptions of the plant's topics are matched, so that in a launched graph
 and the recorder hear period 0 whatever order the processes start in.
 """
 
+from __future__ import annotations
+
 import pathlib
 import sys
+from typing import TYPE_CHECKING
 
 import numpy as np
 from rclpy.node import Node
@@ -42,6 +45,9 @@ from . import conversions as cv
 from .params import EFFECTS, load_params
 from .plant import PlantConfig, PlantCore
 from .plant_schedule import STREAMS, PlantSchedule
+
+if TYPE_CHECKING:
+    from typing import Any
 
 CONFIG_DIR = pathlib.Path(__file__).resolve().parent / 'config'
 
@@ -80,7 +86,7 @@ PARAM_SPECS = {
 }
 
 
-def plant_from_parameters(values):
+def plant_from_parameters(values: dict) -> PlantCore:
     """Build a ``PlantCore`` from the node's parameter values.
 
     The one place parameters reach the core (as PX4's ``parameters_updated()``); raises
@@ -109,7 +115,7 @@ def plant_from_parameters(values):
 class PlantNode(Node):
     """ROS shell around ``PlantCore`` and ``PlantSchedule``: unpack, call, publish."""
 
-    def __init__(self, name='plant', **kwargs):
+    def __init__(self, name: str = 'plant', **kwargs: Any) -> None:
         super().__init__(name, **kwargs)
         defaults = load_defaults(CONFIG_DIR / 'plant.yaml', 'plant')
         self.values = declare_all(self, PARAM_SPECS, defaults, read_only=True)
@@ -151,12 +157,12 @@ class PlantNode(Node):
     published_periods = property(lambda self: self.schedule.published_periods)
 
     # ------------------------------------------------------------------ callbacks
-    def _send(self, out):
+    def _send(self, out: list) -> None:
         pubs = self._pubs
         for stream, data in out:
             pubs[stream].publish(data)
 
-    def _start_once(self):
+    def _start_once(self) -> None:
         """Publish period 0 once nothing holds it any more, then stop polling."""
         out, note = self.schedule.start_check()
         if note is not None:
@@ -169,11 +175,11 @@ class PlantNode(Node):
             self._start_timer.cancel()
         self._send(out)
 
-    def _endpoints(self):
+    def _endpoints(self) -> list[tuple[str, int]]:
         """``(topic, matched subscriptions)`` of each publisher (for the start gate)."""
         return [(p.topic_name, p.get_subscription_count()) for p in self._pubs.values()]
 
-    def _on_command(self, data):
+    def _on_command(self, data: bytes) -> None:
         """Check and hold a command (CDR); the schedule says what that releases."""
         t_ns = self._command.read(data)
         sample = self._command.sample
@@ -191,22 +197,22 @@ class PlantNode(Node):
                 f'{core.stats.last_reject_reason}; holding the last valid command',
                 throttle_duration_sec=1.0)
 
-    def _tick(self):
+    def _tick(self) -> None:
         """Real-time mode: one period per wall-clock timer tick (once period 0 is out)."""
         self._send(self.schedule.tick())
 
-    def _resend(self):
+    def _resend(self) -> None:
         """Lockstep: resend the pending period once ``lockstep_resend_s`` has passed."""
         self._send(self.schedule.resend())
 
-    def _on_reset(self, request, response):
+    def _on_reset(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
         """Put the vehicle back at its initial state (sim time keeps running forward)."""
         self._send(self.schedule.reset())
         response.success = True
         response.message = f'reset at t = {self.core.time_ns / 1e9:.6f} s'
         return response
 
-    def _on_step(self, request, response):
+    def _on_step(self, request: Step.Request, response: Step.Response) -> Step.Response:
         """Pause, resume, or advance N periods with the held command while paused."""
         response.success = True
         try:
@@ -225,25 +231,25 @@ class PlantNode(Node):
         response.sim_time = self.core.time_ns / 1e9
         return response
 
-    def pause(self):
+    def pause(self) -> None:
         """Stop advancing; the current period's held messages (real time) go out now."""
         self._send(self.schedule.pause())
 
-    def resume(self):
+    def resume(self) -> None:
         """Leave pause (or the start-up hold) and publish the pending period."""
         self._send(self.schedule.resume())
 
-    def publish_deferred(self):
+    def publish_deferred(self) -> None:
         """Real time: publish the current period's messages held back behind the first ones."""
         self._send(self.schedule.publish_deferred())
 
-    def _period_outputs(self):
+    def _period_outputs(self) -> list:
         """The current period's ``(stream, bytes)`` pairs in ``STREAMS`` order."""
         data = self._msgs.period_bytes(*self.core.sample_period())
         return [(name, d) for name, d in zip(STREAMS, data) if d is not None]
 
 
-def main(args=None):
+def main(args: list[str] | None = None) -> int:
     """Run the plant node until Ctrl-C (``ros2 run`` entry point)."""
     return run_node(PlantNode, 'plant', args)
 

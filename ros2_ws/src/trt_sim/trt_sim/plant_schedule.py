@@ -31,11 +31,22 @@ then); a resend or a resume publishes the same bytes again, so resends never cha
 run, a progress bar.
 """
 
+from __future__ import annotations
+
 import math
 from time import monotonic
+from typing import TYPE_CHECKING
 
 from trt_common.freshness import USE
 from trt_common.start_timing import START_LOG_S
+
+if TYPE_CHECKING:
+    from collections.abc import Callable
+
+    import numpy as np
+
+    from trt_common.node_params import StartGate
+    from trt_sim.plant import PlantCore
 
 STREAMS = ('clock', 'ground_truth', 'mag', 'baro', 'imu')       # lockstep order
 
@@ -56,8 +67,10 @@ class PlantSchedule:
         clock: wall clock [s] (``time.monotonic``).
     """
 
-    def __init__(self, core, lockstep, period_outputs, paused=False, realtime_first=('imu',),
-                 resend_s=0.5, start_timeout_s=0.0, gate=None, clock=monotonic):
+    def __init__(self, core: PlantCore, lockstep: bool, period_outputs: Callable,
+                 paused: bool = False, realtime_first: tuple = ('imu',), resend_s: float = 0.5,
+                 start_timeout_s: float = 0.0, gate: StartGate | None = None,
+                 clock: Callable = monotonic) -> None:
         unknown = set(realtime_first) - set(STREAMS)
         if unknown:
             raise ValueError(f'realtime_first: unknown streams {sorted(unknown)}; expected '
@@ -81,12 +94,12 @@ class PlantSchedule:
         self._deferred = []
 
     @property
-    def held(self):
+    def held(self) -> bool:
         """True while the start hold (pause or gate) may still hold period 0."""
         return not self.started
 
     # ------------------------------------------------------------------ start
-    def start_check(self):
+    def start_check(self) -> tuple:
         """``(out, note)``: period 0 once nothing holds it; ``note`` ``(level, text)`` or None."""
         if self.started:
             return [], None
@@ -108,12 +121,12 @@ class PlantSchedule:
             return [], note
         return self._run_from_here(), None
 
-    def _run_from_here(self):
+    def _run_from_here(self) -> list:
         self.started = True
         return self._publish()
 
     # ------------------------------------------------------------------ events
-    def command(self, t_ns, u, armed):
+    def command(self, t_ns: int, u: np.ndarray, armed: bool) -> tuple:
         """A command stamped ``t_ns``: ``(verdict, out)`` (verdicts of ``PlantCore.offer``)."""
         core = self.core
         verdict = core.offer(t_ns, u, armed)
@@ -125,25 +138,25 @@ class PlantSchedule:
             out += self._advance()
         return verdict, out
 
-    def tick(self):
+    def tick(self) -> list:
         """Real time: one period per wall-clock tick (once period 0 is out)."""
         if self.started and not self.paused:
             return self._advance()
         return []
 
-    def resend(self):
+    def resend(self) -> list:
         """Lockstep: the pending period again once ``resend_s`` has passed since the last."""
         if (self.started and not self.paused
                 and self._clock() - self._last_publish >= self._resend_s):
             return self._publish()
         return []
 
-    def pause(self):
+    def pause(self) -> list:
         """Stop advancing; the current period's held messages (real time) go out now."""
         self.paused = True
         return self.publish_deferred()
 
-    def resume(self):
+    def resume(self) -> list:
         """Leave pause and publish the pending period; or leave the start-up hold.
 
         Period 0 then goes out at once, or when the gate opens (a launched recorder resumes
@@ -157,7 +170,7 @@ class PlantSchedule:
             return self._run_from_here()
         return []
 
-    def step(self, periods):
+    def step(self, periods: int) -> list:
         """Advance ``periods`` with the held command while paused; ValueError otherwise."""
         if not self.paused:
             raise ValueError('step needs the plant paused first')
@@ -168,24 +181,24 @@ class PlantSchedule:
             out += self._advance()
         return out + self.publish_deferred()  # paused: nothing waits for a command
 
-    def reset(self):
+    def reset(self) -> list:
         """Put the vehicle back at its initial state (sim time runs on); the held rest first."""
         out = self.publish_deferred()
         self.core.reset()
         self._period_k = None
         return out
 
-    def publish_deferred(self):
+    def publish_deferred(self) -> list:
         """Real time: the current period's messages held back behind the first ones."""
         out, self._deferred = self._deferred, []
         return out
 
     # ------------------------------------------------------------------ publishing
-    def _advance(self):
+    def _advance(self) -> list:
         self.core.advance()
         return self._publish()
 
-    def _publish(self):
+    def _publish(self) -> list:
         """The current period: every stream due (lockstep), or ``realtime_first`` first."""
         self._last_publish = self._clock()
         out = []

@@ -15,7 +15,10 @@ The arithmetic of each model is one numba kernel, which the plant calls for all 
 - MS5611: ISA pressure ``p = p0 (1 - L h / T0)^(g0 M / (R L))`` of the altitude above sea level,
   plus noise, quantised, in Pa; ``altitude_from_pressure`` inverts it.
 """
+from __future__ import annotations
+
 import math
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -24,6 +27,12 @@ from trt_common.jit import njit
 
 from .params import default_params
 from .rotations import rotate_to_body, rotate_to_body_k
+
+if TYPE_CHECKING:
+    from collections.abc import Sequence
+
+    from trt_sim.params import BaroParams, VehicleParams
+    from trt_sim.simulator import Simulator
 
 #: Bits of a plant period's ``due`` (``PlantCore.sample_period``): the streams with a sample at
 #: that period. :meth:`SensorSuite.sample_state` reads the first three; ground truth is the last.
@@ -41,13 +50,13 @@ class NormalStream:
     returned is valid until the next ``take``. Nothing else may draw from ``rng`` meanwhile.
     """
 
-    def __init__(self, rng, block=1200):
+    def __init__(self, rng: np.random.Generator, block: int = 1200) -> None:
         self.rng = rng
         self._block = int(block)
         self._buf = _NO_NOISE
         self._pos = 0
 
-    def take(self, n):
+    def take(self, n: int) -> np.ndarray:
         """The next ``n`` standard normals (a view of the block)."""
         pos = self._pos
         if pos + n > len(self._buf):
@@ -58,13 +67,13 @@ class NormalStream:
         return self._buf[pos:pos + n]
 
 
-def specific_force(quat, accel_world, g):
+def specific_force(quat: Sequence[float], accel_world: Sequence[float], g: float) -> np.ndarray:
     """Specific force (3,) in body axes, m/s^2: ``C_n^b (a_world + [0 0 g])`` (world z up)."""
     ax, ay, az = np.asarray(accel_world, float).tolist()
     return np.array(rotate_to_body(np.asarray(quat, float).tolist(), (ax, ay, az + g)))
 
 
-def _quantise(v, lsb, full_scale):
+def _quantise(v: np.ndarray, lsb: float, full_scale: float) -> np.ndarray:
     """Clip ``v`` to +-full_scale and round to multiples of ``lsb`` (array form).
 
     The models use :func:`_quantise_float`; this is the reference test_sensors.py holds it to.
@@ -72,7 +81,7 @@ def _quantise(v, lsb, full_scale):
     return np.round(np.clip(v, -full_scale, full_scale) / lsb) * lsb
 
 
-def _quantise_float(v, lsb, full_scale):
+def _quantise_float(v: float, lsb: float, full_scale: float) -> float:
     """``_quantise`` of one float, bit for bit (NaN passes, halves to even, a zero's sign kept).
 
     The sensor models run per sample on three values, where numpy's per-call cost would be
@@ -88,7 +97,8 @@ def _quantise_float(v, lsb, full_scale):
 class Mpu6050:
     """MPU6050 gyro + accelerometer with noise density, bias, bias random walk, range, LSB."""
 
-    def __init__(self, params=None, seed=0, ideal=False):
+    def __init__(self, params: VehicleParams | None = None, seed: int = 0,
+                 ideal: bool = False) -> None:
         self.cfg = (params if params is not None else default_params()).sensors.imu
         self.ideal = ideal
         self.rng = np.random.default_rng(seed)
@@ -109,16 +119,17 @@ class Mpu6050:
                          np.zeros(6))
 
     @property
-    def gyro_bias(self):
+    def gyro_bias(self) -> np.ndarray:
         """Current gyro bias (3,) in rad/s (turn-on bias plus its random walk so far)."""
         return self._bias[:3].copy()
 
     @property
-    def accel_bias(self):
+    def accel_bias(self) -> np.ndarray:
         """Current accelerometer bias (3,) in m/s^2."""
         return self._bias[3:].copy()
 
-    def measure(self, omega_body, specific_force_body, dt):
+    def measure(self, omega_body: np.ndarray, specific_force_body: np.ndarray,
+                dt: float) -> tuple[np.ndarray, np.ndarray]:
         """Return ``(gyro rad/s (3,), accel m/s^2 (3,))`` for one sample of period ``dt`` s.
 
         Per axis, in this order (the module docstring's model): bias walk ``b += sigma_w
@@ -136,7 +147,8 @@ class Mpu6050:
             imu_kernel(w, a, self._bias, self._normals.take(12), self._coef, float(dt), out)
         return out[:3].copy(), out[3:].copy()
 
-    def measure_state(self, x, accel_world, g, dt):
+    def measure_state(self, x: np.ndarray, accel_world: np.ndarray, g: float,
+                      dt: float) -> tuple[np.ndarray, np.ndarray]:
         """:meth:`measure` of a simulator state ``x`` (13,) and world acceleration (3,) [m/s^2].
 
         The specific force ``C_n^b (a + [0 0 g])`` (:func:`specific_force`, bit for bit) and the
@@ -157,7 +169,8 @@ _quantise_k = njit(cache=True)(_quantise_float)     # the same function in numba
 
 
 @njit(cache=True)
-def imu_kernel(w, a, bias, n, coef, dt, out):
+def imu_kernel(w: np.ndarray, a: np.ndarray, bias: np.ndarray, n: np.ndarray, coef: np.ndarray,
+               dt: float, out: np.ndarray) -> None:
     """The arithmetic of :meth:`Mpu6050.measure`: ``bias`` (6,) walks in place, ``out`` (6,).
 
     ``n``: 12 standard normals (gyro walk, accel walk, gyro noise, accel noise); ``coef``: bias
@@ -175,7 +188,8 @@ def imu_kernel(w, a, bias, n, coef, dt, out):
 
 
 @njit(cache=True)
-def imu_state_kernel(x, accel, g, bias, n, coef, dt, out):
+def imu_state_kernel(x: np.ndarray, accel: np.ndarray, g: float, bias: np.ndarray, n: np.ndarray,
+                     coef: np.ndarray, dt: float, out: np.ndarray) -> None:
     """:func:`imu_kernel` of a simulator state (rates ``x[10:13]``, specific force from q)."""
     sf = np.empty(3)
     rotate_to_body_k(x[6:10], accel[0], accel[1], accel[2] + g, sf)
@@ -185,7 +199,8 @@ def imu_state_kernel(x, accel, g, bias, n, coef, dt, out):
 class Hmc5883l:
     """HMC5883L magnetometer: earth field (world, T) rotated into the body frame, with noise."""
 
-    def __init__(self, params=None, seed=1, ideal=False):
+    def __init__(self, params: VehicleParams | None = None, seed: int = 1,
+                 ideal: bool = False) -> None:
         self.cfg = (params if params is not None else default_params()).sensors.mag
         self.ideal = ideal
         self.rng = np.random.default_rng(seed)
@@ -195,7 +210,7 @@ class Hmc5883l:
                                c.range])
         mag_kernel(np.array([1.0, 0.0, 0.0, 0.0]), self._coef, _NO_NOISE, np.empty(3))  # load
 
-    def measure(self, quat):
+    def measure(self, quat: Sequence[float]) -> np.ndarray:
         """Return the field (3,) in T, body axes, for attitude ``quat`` ([w x y z] body->world)."""
         out = np.empty(3)
         mag_kernel(np.asarray(quat, float), self._coef,
@@ -204,7 +219,7 @@ class Hmc5883l:
 
 
 @njit(cache=True)
-def mag_kernel(q, coef, n, out):
+def mag_kernel(q: np.ndarray, coef: np.ndarray, n: np.ndarray, out: np.ndarray) -> None:
     """The arithmetic of :meth:`Hmc5883l.measure` into ``out`` (3,) [T].
 
     ``coef``: earth field (3, world, T), noise std [T], LSB [T], range [T]; ``n``: 3 standard
@@ -216,13 +231,14 @@ def mag_kernel(q, coef, n, out):
             out[i] = _quantise_k(out[i] + coef[3] * n[i], coef[4], coef[5])
 
 
-def pressure_from_altitude(h, baro_params=None):
+def pressure_from_altitude(h: float | np.ndarray,
+                           baro_params: BaroParams | None = None) -> float | np.ndarray:
     """ISA pressure (Pa) at altitude ``h`` m above sea level, with the barometer's sea level."""
     b = baro_params if baro_params is not None else default_params().sensors.baro
     return isa_pressure(h, b.sea_level_pressure, b.sea_level_temperature, b.lapse_rate)
 
 
-def altitude_from_pressure(pressure, baro_params=None):
+def altitude_from_pressure(pressure: float, baro_params: BaroParams | None = None) -> float:
     """ISA altitude (m above sea level) of ``pressure`` Pa; inverse of pressure_from_altitude.
 
     A float gives a float, in scalar arithmetic (the altitude inputs of the controller and
@@ -235,7 +251,8 @@ def altitude_from_pressure(pressure, baro_params=None):
 class Ms5611:
     """MS5611 barometer: ISA pressure of world z (plus ground altitude), noise, LSB, in Pa."""
 
-    def __init__(self, params=None, seed=2, ideal=False):
+    def __init__(self, params: VehicleParams | None = None, seed: int = 2,
+                 ideal: bool = False) -> None:
         self.cfg = (params if params is not None else default_params()).sensors.baro
         self.ideal = ideal
         self.rng = np.random.default_rng(seed)
@@ -246,18 +263,18 @@ class Ms5611:
                                c.noise_std, c.lsb])
         baro_kernel(0.0, self._coef, _NO_NOISE)          # load (or compile) the kernel now
 
-    def measure(self, z_world):
+    def measure(self, z_world: float) -> float:
         """Return the pressure in Pa at world height ``z_world`` m."""
         return baro_kernel(float(z_world), self._coef,
                            _NO_NOISE if self.ideal else self._normals.take(1))
 
-    def altitude(self, pressure):
+    def altitude(self, pressure: float) -> float:
         """World height (m) from a pressure reading (Pa), the inverse of ``measure``."""
         return float(altitude_from_pressure(pressure, self.cfg)) - self.cfg.ground_altitude
 
 
 @njit(cache=True)
-def baro_kernel(z, coef, n):
+def baro_kernel(z: float, coef: np.ndarray, n: np.ndarray) -> float:
     """The arithmetic of :meth:`Ms5611.measure` [Pa]: :func:`pressure_from_altitude`, bit for bit.
 
     ``coef``: ground altitude [m], ISA p0 [Pa], lapse rate [K/m], T0 [K], the ISA exponent,
@@ -275,7 +292,8 @@ def baro_kernel(z, coef, n):
 class SensorSuite:
     """IMU, magnetometer and barometer sampling a ``Simulator``; one seed for all three."""
 
-    def __init__(self, params=None, seed=0, ideal=False):
+    def __init__(self, params: VehicleParams | None = None, seed: int = 0,
+                 ideal: bool = False) -> None:
         p = params if params is not None else default_params()
         ss = np.random.SeedSequence(seed)
         s_imu, s_mag, s_baro = ss.spawn(3)
@@ -289,7 +307,7 @@ class SensorSuite:
         x0[6] = 1.0
         self.sample_state(x0, np.zeros(3), 9.81, 0, 0.01)    # load the kernel (nothing due)
 
-    def variances(self, imu_dt):
+    def variances(self, imu_dt: float) -> dict[str, float]:
         """Measurement variances of the three models, for the messages' covariance fields.
 
         Per axis: white noise plus quantisation (``lsb^2 / 12``). Gyro and accelerometer
@@ -299,7 +317,7 @@ class SensorSuite:
         estimates the bias, as the estimator does, wants the noise). Ideal sensors: 0.
         Returns ``{'gyro', 'accel', 'mag', 'baro'}``.
         """
-        def var(noise, lsb, ideal):
+        def var(noise: float, lsb: float, ideal: bool) -> float:
             return 0.0 if ideal else float(noise) ** 2 + float(lsb) ** 2 / 12.0
 
         imu, mag, baro = self.imu.cfg, self.mag.cfg, self.baro.cfg
@@ -309,7 +327,7 @@ class SensorSuite:
                 'mag': var(mag.noise_std, mag.lsb, self.mag.ideal),
                 'baro': var(baro.noise_std, baro.lsb, self.baro.ideal)}
 
-    def sample(self, sim, dt):
+    def sample(self, sim: Simulator, dt: float) -> dict:
         """Return a dict of readings from simulator ``sim`` for sample period ``dt`` s.
 
         Keys: ``gyro`` rad/s, ``accel`` m/s^2 (body), ``mag`` T (body), ``pressure`` Pa,
@@ -320,7 +338,8 @@ class SensorSuite:
         return {'gyro': gyro, 'accel': accel, 'mag': self.mag.measure(sim.quaternion),
                 'pressure': pressure, 'baro_altitude': self.baro.altitude(pressure)}
 
-    def sample_state(self, x, accel_world, g, due, dt):
+    def sample_state(self, x: np.ndarray, accel_world: np.ndarray, g: float, due: int,
+                     dt: float) -> np.ndarray:
         """The models due this period, of a simulator state, in one numba call (the plant's).
 
         ``x`` (13,) state, ``accel_world`` (3,) [m/s^2], ``g`` [m/s^2], ``due`` bits of
@@ -339,7 +358,9 @@ class SensorSuite:
 
 
 @njit(cache=True)
-def suite_kernel(x, accel, g, dt, due, bias, n_imu, n_mag, n_baro, coef, out):
+def suite_kernel(x: np.ndarray, accel: np.ndarray, g: float, dt: float, due: int, bias: np.ndarray,
+                 n_imu: np.ndarray, n_mag: np.ndarray, n_baro: np.ndarray, coef: np.ndarray,
+                 out: np.ndarray) -> None:
     """The kernel of :meth:`SensorSuite.sample_state` (no noise given: that model is ideal).
 
     ``coef``: the IMU's 8 coefficients, the magnetometer's 6, the barometer's 7.

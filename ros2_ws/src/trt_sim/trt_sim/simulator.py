@@ -9,7 +9,10 @@ Typical use at 300 Hz control / 1 kHz physics::
 
 State layout and equations: ``dynamics.py``; stepping core and actuator model: ``integrator.py``.
 """
+from __future__ import annotations
+
 import math
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -18,17 +21,20 @@ from .params import default_params
 from .rotations import euler_from_quat, quat_from_euler
 from .sensors import specific_force
 
+if TYPE_CHECKING:
+    from trt_sim.params import VehicleParams
+
 DEFAULT_DT = 1e-3  # s, 1 kHz physics (issue 3)
 
 
-def initial_state(position=(0.0, 0.0, 0.0), euler=(0.0, 0.0, 0.0), velocity=(0.0, 0.0, 0.0),
-                  omega=(0.0, 0.0, 0.0)):
+def initial_state(position: tuple = (0.0, 0.0, 0.0), euler: np.ndarray | tuple = (0.0, 0.0, 0.0),
+                  velocity: tuple = (0.0, 0.0, 0.0), omega: tuple = (0.0, 0.0, 0.0)) -> np.ndarray:
     """Build a 13-state vector from position (m), Euler angles (rad, eq. 3.2), velocity, rates."""
     return np.concatenate([np.asarray(position, float), np.asarray(velocity, float),
                            quat_from_euler(*euler), np.asarray(omega, float)])
 
 
-def _checked(u):
+def _checked(u: np.ndarray) -> np.ndarray:
     """``u`` as a (6,) float array of finite values, or ``ValueError``."""
     u = np.asarray(u, dtype=float)
     if u.shape != (6,) or not all(map(math.isfinite, u.tolist())):
@@ -43,7 +49,8 @@ class Simulator:
     ``seed`` seeds the gust generator (default ``params.aero.gust_seed``).
     """
 
-    def __init__(self, params=None, dt=DEFAULT_DT, seed=None):
+    def __init__(self, params: VehicleParams | None = None, dt: float = DEFAULT_DT,
+                 seed: int | None = None) -> None:
         if not (dt > 0 and np.isfinite(dt)):
             raise ValueError(f'dt: must be > 0 s, got {dt}')
         self.params = params if params is not None else default_params()
@@ -63,7 +70,8 @@ class Simulator:
         run_steps(self._x.copy(), self._act.copy(), np.zeros(6), 0, self.dt, self._P, self._flags,
                   self._gust.copy(), self._no_noise, self._v_prev.copy(), np.zeros(3))
 
-    def reset(self, x0=None, actuator0=None, time=0.0):
+    def reset(self, x0: np.ndarray | None = None, actuator0: np.ndarray | None = None,
+              time: float = 0.0) -> None:
         """Reset to state ``x0`` (13,) (default: rest at the origin, level) and actuator (6,).
 
         ``actuator0`` is the initial effective ``[F1 F2 F3 a1 a2 a3]`` (N, rad; default zeros),
@@ -85,7 +93,7 @@ class Simulator:
         self._t0 = float(time)
         self._accel = None
 
-    def step(self, u, n_steps=1):
+    def step(self, u: np.ndarray, n_steps: int = 1) -> np.ndarray:
         """Hold command ``u`` (6,) = [F1 F2 F3 a1 a2 a3] (N, rad) for ``n_steps`` physics steps."""
         n_steps = int(n_steps)
         if n_steps < 0:
@@ -93,7 +101,7 @@ class Simulator:
         self._run(_checked(u), n_steps)
         return self._x.copy()
 
-    def _run(self, u, n):
+    def _run(self, u: np.ndarray, n: int) -> None:
         """``n`` >= 0 steps of a checked command ``u`` (6,) float array."""
         if n == 0:
             return
@@ -103,7 +111,7 @@ class Simulator:
         self._steps += n
         self._accel = self._acc
 
-    def advance_to(self, u, t_target, check=True):
+    def advance_to(self, u: np.ndarray, t_target: float, check: bool = True) -> int:
         """Step with ``u`` until ``time`` is the tick nearest ``t_target`` (s); return steps.
 
         ``u`` is checked as in :meth:`step` (without its copy of the state); ``check=False``
@@ -114,7 +122,7 @@ class Simulator:
             self._run(_checked(u) if check else u, n)
         return n if n > 0 else 0
 
-    def live_arrays(self):
+    def live_arrays(self) -> tuple:
         """``(state (13,), acceleration_world (3,), actuator (6,))`` without copies.
 
         The simulator's own arrays (zeros for the acceleration before the first step): the
@@ -123,59 +131,59 @@ class Simulator:
         return self._x, (self._zero3 if self._accel is None else self._accel), self._act
 
     @property
-    def time(self):
+    def time(self) -> float:
         """Simulated time in s (steps times dt, no accumulated rounding)."""
         return self._t0 + self._steps * self.dt
 
     @property
-    def state(self):
+    def state(self) -> np.ndarray:
         """Copy of the 13-state ``[pos, vel, quat wxyz, omega]`` (world m, m/s; body rad/s)."""
         return self._x.copy()
 
     @property
-    def position(self):
+    def position(self) -> np.ndarray:
         """World position (3,) in m."""
         return self._x[0:3].copy()
 
     @property
-    def velocity(self):
+    def velocity(self) -> np.ndarray:
         """World velocity (3,) in m/s."""
         return self._x[3:6].copy()
 
     @property
-    def quaternion(self):
+    def quaternion(self) -> np.ndarray:
         """Attitude quaternion ``[w, x, y, z]`` body to world."""
         return self._x[6:10].copy()
 
     @property
-    def omega(self):
+    def omega(self) -> np.ndarray:
         """Body rates ``[p, q, r]`` in rad/s."""
         return self._x[10:13].copy()
 
     @property
-    def attitude_euler(self):
+    def attitude_euler(self) -> np.ndarray:
         """Euler angles ``[phi, theta, psi]`` in rad, thesis convention ``Rx Ry Rz`` (eq. 3.2)."""
         return euler_from_quat(self._x[6:10])
 
     @property
-    def actuator(self):
+    def actuator(self) -> np.ndarray:
         """Effective actuator state ``[F1 F2 F3 a1 a2 a3]`` (N, rad) after lag/slew/saturation."""
         return self._act.copy()
 
     @property
-    def gust(self):
+    def gust(self) -> np.ndarray:
         """Current gust velocity (3,) in m/s, world frame (zero unless effects.wind)."""
         return self._gust.copy()
 
     @property
-    def acceleration_world(self):
+    def acceleration_world(self) -> np.ndarray:
         """Mean world acceleration over the last step (3,), m/s^2 (0 on the ground, at rest)."""
         if self._accel is None:
             return np.zeros(3)
         return self._accel.copy()
 
     @property
-    def specific_force_body(self):
+    def specific_force_body(self) -> np.ndarray:
         """Specific force ``C_n^b (a - [0 0 -g])`` (3,) in m/s^2, what an accelerometer senses.
 
         Before the first step the body is assumed at rest (reads ``+g`` on the body z axis when

@@ -15,8 +15,11 @@ Configurations at level attitude (sec. 5.2):
 At a non-zero attitude every one of the 6 inputs is free and all 6 accelerations are zeroed: the
 holonomic claim (hover at, say, 5 deg roll). ``config`` then only picks the starting guess.
 """
+from __future__ import annotations
+
 import math
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 from scipy.optimize import least_squares
@@ -24,6 +27,9 @@ from scipy.optimize import least_squares
 from .dynamics import linear_and_angular_accel
 from .params import default_params
 from .simulator import initial_state
+
+if TYPE_CHECKING:
+    from trt_sim.params import VehicleParams
 
 CONFIGS = ('trt', 'classical')
 
@@ -44,7 +50,7 @@ class TrimResult:
     free_inputs: tuple = field(default=())  # indices of u solved for
     message: str = ''
 
-    def as_dict(self):
+    def as_dict(self) -> dict:
         """JSON-able dict of the result."""
         return {
             'u0': [float(v) for v in self.u0],
@@ -61,7 +67,7 @@ class TrimResult:
         }
 
 
-def _guess(params):
+def _guess(params: VehicleParams) -> np.ndarray:
     """Hover guess: vertical thrusts in static moment balance about the body y axis."""
     w = params.mass * params.g
     l1x, l3x = params.arms[0, 0], params.arms[2, 0]
@@ -70,7 +76,8 @@ def _guess(params):
     return np.array([ff, ff, f3, 0.0, 0.0, 0.0])
 
 
-def trim(params=None, config='trt', attitude=(0.0, 0.0, 0.0), tol=1e-10):
+def trim(params: VehicleParams | None = None, config: str = 'trt',
+         attitude: tuple = (0.0, 0.0, 0.0), tol: float = 1e-10) -> TrimResult:
     """Solve the trim input u0 for ``config`` ('trt' or 'classical') at ``attitude`` (rad).
 
     Returns ``TrimResult``. Raises ``ValueError`` for an unknown config or non-finite attitude.
@@ -95,11 +102,11 @@ def trim(params=None, config='trt', attitude=(0.0, 0.0, 0.0), tol=1e-10):
     else:
         u_full[3], u_full[4] = -0.005, 0.005
 
-    def accel(u):
+    def accel(u: np.ndarray) -> np.ndarray:
         lin, ang = linear_and_angular_accel(x0, u, p)
         return np.concatenate([lin, ang])
 
-    def resid(z):
+    def resid(z: np.ndarray) -> np.ndarray:
         u = u_full.copy()
         u[list(free)] = z
         return accel(u)[list(eqs)]
