@@ -54,12 +54,15 @@ echoed) or no answer is a failed set with the reason.  PARAM_VALUEs that arrive 
 GCS, a partial multi-parameter set) update the mirror without sending anything.
 """
 
+from __future__ import annotations
+
 import collections
 import json
 import math
 import pathlib
 import sys
 import threading
+from typing import TYPE_CHECKING
 
 from rcl_interfaces.msg import ParameterDescriptor, ParameterType, SetParametersResult
 from rclpy.clock import Clock, ClockType
@@ -74,6 +77,14 @@ from trt_bridge.link import Link, LinkConfig
 from trt_common.node_params import GRAPH_QOS, declare_all, load_defaults, run_node
 from trt_msgs.msg import ActuatorCommand, Attitude, LinkStats, RcInput, Setpoint
 from trt_sim.params import load_params
+
+if TYPE_CHECKING:
+    from collections.abc import Callable
+    from typing import Any
+
+    import serial
+
+    from trt_bridge.observer import BridgeObserver
 
 CONFIG_DIR = pathlib.Path(__file__).resolve().parent / 'config'
 FORWARD_MODES = ('rc', 'setpoint', 'none')
@@ -99,7 +110,7 @@ PARAM_SPECS = {
 }
 
 
-def check_values(values):
+def check_values(values: dict) -> None:
     """Validate the node's parameter values; raise ``ValueError`` naming the bad one."""
     if values['forward'] not in FORWARD_MODES:
         raise ValueError(f"forward: expected one of {list(FORWARD_MODES)}, "
@@ -114,7 +125,8 @@ class BridgeNode(Node):
     ``open_port`` (tests) replaces the pyserial factory; the constructor does no I/O.
     """
 
-    def __init__(self, name='bridge', open_port=None, **kwargs):
+    def __init__(self, name: str = 'bridge', open_port: Callable | None = None,
+                 **kwargs: Any) -> None:
         super().__init__(name, **kwargs)
         defaults = load_defaults(CONFIG_DIR / 'bridge.yaml', 'bridge')
         self.values = declare_all(self, PARAM_SPECS, defaults, read_only=True)
@@ -178,22 +190,22 @@ class BridgeNode(Node):
         self.create_timer(1.0, self._publish_stats, clock=wall)
         self.add_on_set_parameters_callback(self._on_set_parameters)
 
-    def _open_serial(self, port='port', baud='baud'):
+    def _open_serial(self, port: str = 'port', baud: str = 'baud') -> serial.SerialBase:
         """The pyserial port of the ``port`` / ``baud`` parameters (non-blocking reads)."""
         import serial
 
         return serial.serial_for_url(self.values[port], baudrate=int(self.values[baud]),
                                      timeout=0)
 
-    def add_observer(self, observer):
+    def add_observer(self, observer: BridgeObserver) -> None:
         """Call ``observer``'s :class:`BridgeObserver` methods from now on."""
         self._observers.append(observer)
 
-    def _now_ns(self):
+    def _now_ns(self) -> int:
         return self.get_clock().now().nanoseconds
 
     # ------------------------------------------------------------------ link polling
-    def _poll(self):
+    def _poll(self) -> None:
         """Timer: one round of link work, then translate every frame received."""
         with self._lock:
             frames = self.link.poll()
@@ -214,7 +226,7 @@ class BridgeNode(Node):
         if not self._stats_sent and self._now_ns() > 0:
             self._publish_stats()  # the first one at the start of the clock
 
-    def _dispatch(self, msg, link='fc'):
+    def _dispatch(self, msg: codec.Message | codec.Unknown, link: str = 'fc') -> None:
         """Publish (or mirror) one decoded FC message that came on ``link``."""
         if isinstance(msg, codec.Attitude):
             calibrated = (self.fc_heartbeat is None
@@ -251,11 +263,11 @@ class BridgeNode(Node):
             if text is not None:
                 self._on_statustext(*text)
 
-    def _fc_armed(self):
+    def _fc_armed(self) -> bool:
         hb = self.fc_heartbeat
         return hb is not None and bool(hb.base_mode & cv.MODE_FLAG_SAFETY_ARMED)
 
-    def _publish_status(self, hb, link):
+    def _publish_status(self, hb: codec.Message, link: str) -> None:
         status = cv.status_dict(hb, self.fc_sys_status)
         status.update(link=link, connected=self.link.connected(), timing=dict(self.timing),
                       statustext=self.last_statustext, command_ack=self.last_command_ack,
@@ -264,7 +276,7 @@ class BridgeNode(Node):
                       hil_unmatched=self.hil_unmatched, hil_resends=self.hil_resends)
         self._pub_status.publish(String(data=json.dumps(status)))
 
-    def _on_statustext(self, severity, text):
+    def _on_statustext(self, severity: str, text: str) -> None:
         self.last_statustext = {'severity': severity, 'text': text}
         log = self.get_logger()
         if severity in ('EMERGENCY', 'ALERT', 'CRITICAL', 'ERROR'):
@@ -274,7 +286,7 @@ class BridgeNode(Node):
         else:
             log.info(f'FC: {text}')
 
-    def _publish_stats(self, first=False):
+    def _publish_stats(self, first: bool = False) -> None:
         """Timer (1 Hz wall): ``/trt/link_stats``; ``first``: the running graph's first one.
 
         One the timer sends before the clock runs (a pre-flight longer than the timer's
@@ -288,7 +300,7 @@ class BridgeNode(Node):
         self._pub_stats.publish(cv.link_stats_msg(st, now))
 
     # ------------------------------------------------------------------ parameter mirror
-    def _mirror(self, pv):
+    def _mirror(self, pv: codec.Message) -> None:
         """Declare or update ``fc.<NAME>`` from a PARAM_VALUE (never sends a PARAM_SET)."""
         name = FC_PREFIX + pv.param_id
         value = float(pv.param_value)
@@ -311,7 +323,7 @@ class BridgeNode(Node):
         finally:
             self._mirror_thread = None
 
-    def _on_set_parameters(self, params):
+    def _on_set_parameters(self, params: list[Parameter]) -> SetParametersResult:
         """Send each ``fc.*`` change to the FC and accept it only once echoed."""
         if self._mirror_thread == threading.get_ident():
             return SetParametersResult(successful=True)
@@ -325,7 +337,7 @@ class BridgeNode(Node):
                 return SetParametersResult(successful=False, reason=reason)
         return SetParametersResult(successful=True)
 
-    def _set_fc_param(self, p):
+    def _set_fc_param(self, p: Parameter) -> str | None:
         """PARAM_SET one ``fc.*`` parameter and wait for the echo; None or the failure reason."""
         pv = p.get_parameter_value()
         if pv.type == ParameterType.PARAMETER_DOUBLE:
@@ -348,13 +360,13 @@ class BridgeNode(Node):
         return f'{p.name}: the FC refused {value!r} and kept {echoed!r}'
 
     # ------------------------------------------------------------------ forwarding
-    def _on_rc(self, msg):
+    def _on_rc(self, msg: RcInput) -> None:
         out = cv.rc_override_from_input(msg, self.link.config.target_system,
                                         self.link.config.target_component)
         if out is not None:
             self.send(out)
 
-    def _on_setpoint(self, msg):
+    def _on_setpoint(self, msg: Setpoint) -> None:
         with self._lock:
             gains = {n: self.link.params[n] for n in cv.FC_GAIN_NAMES if n in self.link.params}
         out = cv.rc_override_from_setpoint(msg, gains, self.scaling.tilt_limit,
@@ -367,7 +379,7 @@ class BridgeNode(Node):
             return
         self.send(out)
 
-    def send(self, msg):
+    def send(self, msg: codec.Message | codec.Unknown) -> bool:
         """Send one message to the FC on ``port``; True if it was written."""
         with self._lock:
             ok = self.link.send(msg)
@@ -376,13 +388,13 @@ class BridgeNode(Node):
         return ok
 
     # ------------------------------------------------------------------ HIL
-    def _on_mag(self, msg):
+    def _on_mag(self, msg: MagneticField) -> None:
         self._mag, self._mag_new = msg, True
 
-    def _on_baro(self, msg):
+    def _on_baro(self, msg: FluidPressure) -> None:
         self._baro, self._baro_new = msg, True
 
-    def _on_imu(self, msg):
+    def _on_imu(self, msg: Imu) -> None:
         """One HIL_SENSOR per IMU sample; a repeated sample gets the cached answer again."""
         if not self._stats_sent:
             self._publish_stats(first=True)  # with the first sample (HIL: at sim time 0)
@@ -406,7 +418,7 @@ class BridgeNode(Node):
             for obs in self._observers:
                 obs.on_hil_sent(usec)
 
-    def _on_hil_answer(self, hac):
+    def _on_hil_answer(self, hac: codec.Message) -> None:
         for obs in self._observers:
             obs.on_hil_answer(hac)
         stamp = self._hil_stamps.get(hac.time_usec)
@@ -418,7 +430,7 @@ class BridgeNode(Node):
         self._hil_last = (hac.time_usec, cmd)
         self._pub_cmd.publish(cmd)
 
-    def destroy_node(self):
+    def destroy_node(self) -> None:
         """Close the ports, then destroy the node."""
         with self._lock:
             self.link.close()
@@ -427,7 +439,7 @@ class BridgeNode(Node):
         return super().destroy_node()
 
 
-def _same_f32(a, b):
+def _same_f32(a: float, b: float) -> bool:
     """True if ``a`` and ``b`` are the same float32 value (how PARAM values travel)."""
     if math.isnan(a) or math.isnan(b):
         return math.isnan(a) and math.isnan(b)
@@ -436,7 +448,7 @@ def _same_f32(a, b):
     return codec.float32(a) == codec.float32(b)
 
 
-def main(args=None):
+def main(args: list[str] | None = None) -> int:
     """Run the bridge node until Ctrl-C (``ros2 run`` entry point)."""
     return run_node(BridgeNode, 'bridge', args)
 

@@ -24,8 +24,11 @@ std_msgs.  Frames and signs as docs/CONVENTIONS.md and firmware/README.md:
   6 sideways tilt, 7 altitude hold, 8 arm; the same order as ``trt_msgs/RcInput``.
 """
 
+from __future__ import annotations
+
 import math
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 from std_msgs.msg import UInt16MultiArray
 
@@ -41,6 +44,17 @@ from trt_common.messages import (
 )
 from trt_msgs.msg import ActuatorCommand, Attitude, LinkStats, RcInput
 from trt_sim.rotations import quat_from_euler
+
+if TYPE_CHECKING:
+    from collections.abc import Mapping, Sequence
+
+    import numpy as np
+    from builtin_interfaces.msg import Time
+    from sensor_msgs.msg import FluidPressure, Imu, MagneticField
+
+    from trt_bridge import link
+    from trt_msgs.msg import Setpoint
+    from trt_sim.params import VehicleParams
 
 BODY_FRAME = 'base_link'
 PULSE_BASE_US = 1000            # [us] pulse width at 0 counts
@@ -94,7 +108,8 @@ class OutputScaling:
     tilt_limit: float
 
 
-def scaling_from_params(vehicle, servo_sign=(-1.0, 1.0, -1.0)):
+def scaling_from_params(vehicle: VehicleParams,
+                        servo_sign: tuple = (-1.0, 1.0, -1.0)) -> OutputScaling:
     """:class:`OutputScaling` from ``trt_sim.params.VehicleParams`` and the servo signs.
 
     Raises ``ValueError`` if a sign is not +-1 or the polynomial is not increasing on
@@ -115,12 +130,12 @@ def scaling_from_params(vehicle, servo_sign=(-1.0, 1.0, -1.0)):
     return s
 
 
-def _pe(f, s):
+def _pe(f: float, s: OutputScaling) -> float:
     p0, p1, p2, p3 = s.pe_poly
     return ((p0 * f + p1) * f + p2) * f + p3
 
 
-def pe_counts(thrust, s):
+def pe_counts(thrust: float, s: OutputScaling) -> int:
     """ESC counts of eq. 2.2 for a thrust [N], as the firmware rounds and caps them."""
     v = _pe(float(thrust), s)
     if not v > 0.0:
@@ -130,7 +145,7 @@ def pe_counts(thrust, s):
     return int(v + 0.5)
 
 
-def thrust_from_pe(counts, s):
+def thrust_from_pe(counts: float, s: OutputScaling) -> float:
     """Inverse of eq. 2.2: thrust [N] >= 0 whose PE is ``counts`` (bisection, 1e-12 N).
 
     Counts at or below PE(0) = p3 give 0 N; counts at the cap give the thrust at ``pe_max``.
@@ -152,7 +167,7 @@ def thrust_from_pe(counts, s):
     return 0.5 * (lo + hi)
 
 
-def servo_counts(i, tilt, s):
+def servo_counts(i: int, tilt: float, s: OutputScaling) -> int:
     """Servo ``i`` (0..2) counts of eq. 2.3 for a tilt [rad], rounded and clipped like the FC."""
     v = s.servo_center_counts + s.servo_sign[i] * float(tilt) * s.servo_counts_per_rad
     top = 2.0 * s.servo_center_counts
@@ -163,29 +178,29 @@ def servo_counts(i, tilt, s):
     return int(v + 0.5)
 
 
-def tilt_from_servo(i, counts, s):
+def tilt_from_servo(i: int, counts: float, s: OutputScaling) -> float:
     """Inverse of eq. 2.3 for servo ``i`` (0..2): tilt [rad] from counts."""
     return s.servo_sign[i] * (float(counts) - s.servo_center_counts) / s.servo_counts_per_rad
 
 
-def counts_to_us(counts):
+def counts_to_us(counts: int) -> int:
     """Pulse width [us] the firmware reports for ``counts`` (``1000 + counts / 16``, integer)."""
     return PULSE_BASE_US + int(counts) // COUNTS_PER_US
 
 
-def us_to_counts(us):
+def us_to_counts(us: int) -> int:
     """Counts at the lower edge of a reported pulse width [us] (exact for multiples of 16)."""
     return (int(us) - PULSE_BASE_US) * COUNTS_PER_US
 
 
-def u_to_servo_output(u, s, time_usec=0):
+def u_to_servo_output(u: np.ndarray, s: OutputScaling, time_usec: int = 0) -> codec.Message:
     """``SERVO_OUTPUT_RAW`` the firmware sends for ``u = [F1, F2, F3, a1, a2, a3]`` (N, rad)."""
     us = [counts_to_us(pe_counts(u[i], s)) for i in range(3)]
     us += [counts_to_us(servo_counts(i, u[3 + i], s)) for i in range(3)]
     return codec.ServoOutputRaw(int(time_usec), 0, tuple(us) + (0,) * 10)
 
 
-def servo_output_to_u(msg, s):
+def servo_output_to_u(msg: codec.Message, s: OutputScaling) -> tuple[list[float], list[float]]:
     """``(thrust [N] x3, tilt [rad] x3)`` from a ``SERVO_OUTPUT_RAW`` (inverse eq. 2.2, 2.3)."""
     raw = msg.servo_raw
     thrust = [thrust_from_pe(us_to_counts(raw[i]), s) for i in range(3)]
@@ -194,7 +209,8 @@ def servo_output_to_u(msg, s):
 
 
 # ------------------------------------------------------------------ FC -> ROS
-def attitude_msg(att, t_ns, calibrated=True, valid=True, dropped=0):
+def attitude_msg(att: codec.Message, t_ns: int, calibrated: bool = True, valid: bool = True,
+                 dropped: int = 0) -> Attitude:
     """``trt_msgs/Attitude`` (thesis Euler angles [rad], FLU rates [rad/s]) from ATTITUDE.
 
     ATTITUDE is MAVLink's (ZYX angles of FRD -> NED, FRD rates): :mod:`trt_bridge.frames`.
@@ -217,31 +233,34 @@ def attitude_msg(att, t_ns, calibrated=True, valid=True, dropped=0):
                     dropped_samples=int(dropped) % 2**32)
 
 
-def attitude_from_thesis(t_ms, euler, rates):
+def attitude_from_thesis(t_ms: int, euler: Sequence[float],
+                         rates: Sequence[float]) -> codec.Message:
     """``codec.Attitude`` (MAVLink's frames) of thesis Euler angles and FLU rates (rad, rad/s)."""
     return codec.Attitude(int(t_ms), *frames.attitude_to_mavlink(*euler),
                           *frames.rates_to_mavlink(*rates))
 
 
-def actuator_command_msg(t_ns, thrust, tilt, armed):
+def actuator_command_msg(t_ns: int, thrust: Sequence[float], tilt: Sequence[float],
+                         armed: bool) -> ActuatorCommand:
     """``trt_msgs/ActuatorCommand`` from thrusts [N] and tilts [rad] (3 each)."""
     return ActuatorCommand(header=header(t_ns, BODY_FRAME),
                            thrust=[float(v) for v in thrust], tilt=[float(v) for v in tilt],
                            armed=bool(armed))
 
 
-def actuator_output_msg(msg, s, t_ns, armed):
+def actuator_output_msg(msg: codec.Message, s: OutputScaling, t_ns: int,
+                        armed: bool) -> ActuatorCommand:
     """``trt_msgs/ActuatorCommand`` of what the FC outputs, from its ``SERVO_OUTPUT_RAW``."""
     thrust, tilt = servo_output_to_u(msg, s)
     return actuator_command_msg(t_ns, thrust, tilt, armed)
 
 
-def servo_raw_msg(msg):
+def servo_raw_msg(msg: codec.Message) -> UInt16MultiArray:
     """``std_msgs/UInt16MultiArray`` of the six pulse widths [us] (ESC 1..3, servo 1..3)."""
     return UInt16MultiArray(data=[int(v) for v in msg.servo_raw[:6]])
 
 
-def normalize_channel(i, us):
+def normalize_channel(i: int, us: float) -> float:
     """Channel ``i`` (0-based) pulse [us] -> [-1, 1] (sticks) or [0, 1]; NaN if not in 800..2200.
 
     Sticks as the firmware's ``norm_stick``: ``(us - 1500) / 500``; throttle and switches
@@ -254,7 +273,7 @@ def normalize_channel(i, us):
     return min(max((us - 1000.0) / 1000.0, 0.0), 1.0)
 
 
-def rc_input_msg(rc, t_ns, frame_count):
+def rc_input_msg(rc: codec.Message, t_ns: int, frame_count: int) -> RcInput:
     """``trt_msgs/RcInput`` from RC_CHANNELS (the first ``chancount`` channels).
 
     ``valid`` follows the firmware's rule: at least 4 channels, channels 1..4 in 800..2200 us.
@@ -267,7 +286,7 @@ def rc_input_msg(rc, t_ns, frame_count):
                    frame_count=int(frame_count) % 2**32)
 
 
-def timing_dict(nvi):
+def timing_dict(nvi: codec.Message) -> dict:
     """The JSON object of ``/trt/fc/timing`` for one NAMED_VALUE_INT (loop timing, cycles).
 
     ``{"time_boot_ms": ms, "name": "LOOP_CYC", "value": cycles, "us": cycles / 16}``: one message
@@ -278,14 +297,14 @@ def timing_dict(nvi):
             'us': int(nvi.value) / 16.0}
 
 
-def fc_state(hb):
+def fc_state(hb: codec.Message) -> str:
     """``'disarmed'``, ``'armed'`` or ``'failsafe'`` of an FC HEARTBEAT (mode and armed flag)."""
     if hb.custom_mode == FC_MODE_FAILSAFE:
         return 'failsafe'
     return 'armed' if hb.base_mode & MODE_FLAG_SAFETY_ARMED else 'disarmed'
 
 
-def status_dict(hb, sys_status=None):
+def status_dict(hb: codec.Message, sys_status: codec.Message | None = None) -> dict:
     """The FC HEARTBEAT (and its last SYS_STATUS) decoded for ``/trt/fc/status`` (JSON).
 
     ``base_mode`` bits by MAV_MODE_FLAG name, ``system_status`` by MAV_STATE name, the flight
@@ -310,11 +329,11 @@ def status_dict(hb, sys_status=None):
     return out
 
 
-def _bits(value, table):
+def _bits(value: int, table: Sequence[tuple[int, str]]) -> list[str]:
     return [name for bit, name in table if value & bit]
 
 
-def sys_status_dict(msg):
+def sys_status_dict(msg: codec.Message | None) -> dict:
     """SYS_STATUS (``codec.SysStatus``) as a dict; {} for anything else.
 
     ``sensors_present``, ``sensors_enabled``, ``sensors_healthy`` (names of
@@ -337,7 +356,7 @@ def sys_status_dict(msg):
     }
 
 
-def statustext(msg):
+def statustext(msg: codec.Message) -> tuple[str, str] | None:
     """``(severity name, text)`` of a STATUSTEXT (``codec.Statustext``), else None."""
     if not isinstance(msg, codec.Statustext):
         return None
@@ -345,7 +364,7 @@ def statustext(msg):
     return (SEVERITY[sev] if 0 <= sev < len(SEVERITY) else str(sev)), msg.text
 
 
-def link_stats_msg(st, t_ns):
+def link_stats_msg(st: link.LinkStats, t_ns: int) -> LinkStats:
     """``trt_msgs/LinkStats`` from a ``trt_bridge.link.LinkStats`` snapshot.
 
     The message has no field for truncated frames, so ``crc_errors`` counts every rejected frame
@@ -362,15 +381,15 @@ def link_stats_msg(st, t_ns):
 
 
 # ------------------------------------------------------------------ ROS -> FC
-def _override(chans, target_system, target_component):
+def _override(chans: Sequence[float], target_system: int, target_component: int) -> codec.Message:
     raw = [UINT16_MAX] * 8 + [0] * 10
     for i, v in enumerate(chans[:18]):
         raw[i] = min(max(int(v), 0), UINT16_MAX)
     return codec.RcChannelsOverride(int(target_system), int(target_component), tuple(raw))
 
 
-def rc_override_from_input(msg, target_system=codec.FC_SYSID,
-                           target_component=codec.FC_COMPID):
+def rc_override_from_input(msg: RcInput, target_system: int = codec.FC_SYSID,
+                           target_component: int = codec.FC_COMPID) -> codec.Message | None:
     """RC_CHANNELS_OVERRIDE for a ``trt_msgs/RcInput``, or None if it must not be forwarded.
 
     ``raw`` is used when it has at least 4 channels, else pulses derived from ``normalized``.
@@ -390,8 +409,9 @@ def rc_override_from_input(msg, target_system=codec.FC_SYSID,
     return _override(chans, target_system, target_component)
 
 
-def rc_override_from_setpoint(sp, gains, tilt_limit, target_system=codec.FC_SYSID,
-                              target_component=codec.FC_COMPID):
+def rc_override_from_setpoint(sp: Setpoint, gains: Mapping[str, float], tilt_limit: float,
+                              target_system: int = codec.FC_SYSID,
+                              target_component: int = codec.FC_COMPID) -> codec.Message | None:
     """RC_CHANNELS_OVERRIDE that makes the firmware's ``trt_sp_from_rc`` produce ``sp``.
 
     The firmware takes setpoints only as RC channels; this inverts its mapping with its own
@@ -411,7 +431,7 @@ def rc_override_from_setpoint(sp, gains, tilt_limit, target_system=codec.FC_SYSI
     if not all(math.isfinite(v) for v in vals + g):
         return None
 
-    def ratio(x, k):
+    def ratio(x: float, k: float) -> float:
         return x / k if k != 0.0 else 0.0
 
     roll, pitch, yaw_rate, thrust, forward, sideways = vals
@@ -428,12 +448,13 @@ def rc_override_from_setpoint(sp, gains, tilt_limit, target_system=codec.FC_SYSI
     return _override(chans, target_system, target_component)
 
 
-def stamp_usec(stamp):
+def stamp_usec(stamp: Time) -> int:
     """Microseconds (HIL_SENSOR.time_usec) of a ``builtin_interfaces/Time`` (truncated)."""
     return int(stamp.sec) * 1_000_000 + int(stamp.nanosec) // 1000
 
 
-def hil_sensor(imu, mag=None, baro=None, mag_new=False, baro_new=False):
+def hil_sensor(imu: Imu, mag: MagneticField | None = None, baro: FluidPressure | None = None,
+               mag_new: bool = False, baro_new: bool = False) -> codec.Message:
     """HIL_SENSOR for a ``sensor_msgs/Imu`` plus the latest MagneticField and FluidPressure.
 
     Vectors FLU -> FRD; ``acc`` is the specific force [m/s^2] (sensor_msgs convention, +g up at
@@ -463,7 +484,7 @@ def hil_sensor(imu, mag=None, baro=None, mag_new=False, baro_new=False):
                            flu_to_frd((w.x, w.y, w.z)), m, p_hpa, 0.0, alt, temp, fields, 0)
 
 
-def actuator_command_from_hil(hac, stamp):
+def actuator_command_from_hil(hac: codec.Message, stamp: Time) -> ActuatorCommand:
     """``trt_msgs/ActuatorCommand`` from HIL_ACTUATOR_CONTROLS, stamped with ``stamp``.
 
     ``controls[0..2]`` = F1..F3 [N], ``controls[3..5]`` = a1..a3 [rad]; ``armed`` from the

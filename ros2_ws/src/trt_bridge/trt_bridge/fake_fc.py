@@ -60,7 +60,7 @@ def trivial_law(acc: Sequence[float], gyro: Sequence[float]) -> tuple[float, ...
             0.01 * gyro[0], 0.01 * gyro[1], 0.01 * gyro[2])
 
 
-def _hover():
+def _hover() -> tuple[float, float]:
     """``(hover thrust per motor [N], g [m/s^2])`` of the default vehicle (trt_sim's config)."""
     global _HOVER
     if _HOVER is None:

@@ -5,12 +5,19 @@ armed at hover) and returns the worst loop, control and estimator cycle counts t
 reports (Timer1, 16 MHz) against the 300 Hz budget of 53,333 cycles (issue 6).
 ``trt firmware build [--json]`` runs ``make -C firmware all host sim`` and returns the size report.
 """
+from __future__ import annotations
+
 import os
 import pathlib
 import sys
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    import argparse
+    from types import ModuleType
 
 
-def _firmware_dir():
+def _firmware_dir() -> pathlib.Path:
     """Return the firmware/ directory (TRT_ROOT, else the source tree this file lives in)."""
     root = os.environ.get('TRT_ROOT')
     cands = [pathlib.Path(root)] if root else []
@@ -21,7 +28,7 @@ def _firmware_dir():
     raise ValueError('firmware/ not found: set TRT_ROOT to the repository root')
 
 
-def _trt_fw():
+def _trt_fw() -> ModuleType:
     tools = str(_firmware_dir() / 'tools')
     if tools not in sys.path:
         sys.path.insert(0, tools)
@@ -29,7 +36,7 @@ def _trt_fw():
     return trt_fw
 
 
-def _size_report(out):
+def _size_report(out: str) -> dict:
     """Parse the Makefile's flash/RAM lines into a dict (bytes)."""
     res = {}
     for line in out.splitlines():
@@ -40,7 +47,7 @@ def _size_report(out):
     return res
 
 
-def cmd_build(args):
+def cmd_build(args: argparse.Namespace) -> dict:
     """Build ELF/HEX, host libraries and the simavr harness; returns the size report."""
     fw = _trt_fw()
     try:
@@ -52,7 +59,7 @@ def cmd_build(args):
     return res
 
 
-def cmd_cycles(args):
+def cmd_cycles(args: argparse.Namespace) -> dict:
     """Measure loop/control/estimator cycles of the ELF in simavr (dict, see module doc)."""
     fw = _trt_fw()
     if args.steps < 10:
@@ -71,7 +78,7 @@ def cmd_cycles(args):
         raise ValueError(str(exc)) from exc
 
 
-def register(subparsers):
+def register(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
     """Add ``firmware build`` and ``firmware cycles`` to the ``trt`` CLI."""
     p = subparsers.add_parser('firmware', help='ATmega2560 firmware: build, simavr cycle counts')
     sub = p.add_subparsers(dest='firmware_cmd', required=True)

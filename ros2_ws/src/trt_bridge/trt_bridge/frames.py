@@ -18,16 +18,20 @@ core/fc.c); tests/firmware/test_frames.py holds the two to each other in both di
 from __future__ import annotations
 
 import math
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from trt_sim.rotations import dcm_from_euler, euler_from_dcm
 
+if TYPE_CHECKING:
+    from collections.abc import Sequence
+
 F_FRD_FLU = np.diag([1.0, -1.0, -1.0])                   # FRD <-> FLU (its own inverse)
 M_NED_ENU = np.array([[0.0, 1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, -1.0]])  # NED <-> ENU
 
 
-def flu_to_frd(v) -> tuple[float, float, float]:
+def flu_to_frd(v: Sequence[float]) -> tuple[float, float, float]:
     """Body FLU (REP 103) vector -> MAVLink body FRD: ``(x, -y, -z)`` (and back: the same)."""
     return (float(v[0]), -float(v[1]), -float(v[2]))
 
@@ -35,12 +39,12 @@ def flu_to_frd(v) -> tuple[float, float, float]:
 frd_to_flu = flu_to_frd
 
 
-def dcm_ned_from_enu(c) -> np.ndarray:
+def dcm_ned_from_enu(c: np.ndarray) -> np.ndarray:
     """``R = M C F``: the FRD -> NED rotation of the FLU -> ENU rotation ``C`` (3, 3)."""
     return M_NED_ENU @ np.asarray(c, float) @ F_FRD_FLU
 
 
-def dcm_enu_from_ned(r) -> np.ndarray:
+def dcm_enu_from_ned(r: np.ndarray) -> np.ndarray:
     """``C = M R F``: the FLU -> ENU rotation of the FRD -> NED rotation ``R`` (3, 3)."""
     return M_NED_ENU @ np.asarray(r, float) @ F_FRD_FLU
 
@@ -55,7 +59,7 @@ def dcm_zyx(roll: float, pitch: float, yaw: float) -> np.ndarray:
                      [-sp, cp * sr, cp * cr]])
 
 
-def zyx_from_dcm(r) -> tuple[float, float, float]:
+def zyx_from_dcm(r: np.ndarray) -> tuple[float, float, float]:
     """``(roll, pitch, yaw)`` [rad] of ``R = Rz(yaw) Ry(pitch) Rx(roll)`` (pitch in +-pi/2)."""
     r = np.asarray(r, float)
     pitch = math.asin(max(-1.0, min(1.0, -float(r[2, 0]))))

@@ -18,12 +18,21 @@ the setpoint stream reaches that sim time; ``rc_drop`` ``(t0, t1)`` [s] sends no
 that window (the firmware's RC-loss failsafe after 0.5 s).
 """
 
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
 from trt_bridge import conversions as cv
 from trt_common.node_params import GRAPH_QOS
 from trt_msgs.msg import ActuatorCommand, RcInput, Setpoint
+
+if TYPE_CHECKING:
+    from collections.abc import Callable, Mapping, Sequence
+    from typing import Any
+
 
 ARM_RETRY_S = 0.1   # [s] sim time between ARM_DISARM commands while not armed
 
@@ -35,8 +44,9 @@ class HilTransmitterNode(Node):
     scale); ``arm``: callable sending the arm command; ``arm_at_s``, ``throttle_up_s`` [s].
     """
 
-    def __init__(self, gains, tilt_limit, arm, arm_at_s=0.6, throttle_up_s=1.2, events=(),
-                 rc_drop=None, **kwargs):
+    def __init__(self, gains: Mapping[str, float], tilt_limit: float, arm: Callable[[], object],
+                 arm_at_s: float = 0.6, throttle_up_s: float = 1.2, events: Sequence[tuple] = (),
+                 rc_drop: tuple[float, float] | None = None, **kwargs: Any) -> None:
         kwargs.setdefault('parameter_overrides', [])
         kwargs['parameter_overrides'] = [*kwargs['parameter_overrides'],
                                          Parameter('use_sim_time', value=True)]
@@ -60,14 +70,14 @@ class HilTransmitterNode(Node):
         self.create_subscription(ActuatorCommand, '/trt/actuator_command', self._on_command,
                                  GRAPH_QOS)
 
-    def _on_command(self, msg):
+    def _on_command(self, msg: ActuatorCommand) -> None:
         if msg.armed and not self.armed:
             self.armed = True
             self.armed_at_s = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
         elif not msg.armed:
             self.armed = False
 
-    def _on_setpoint(self, msg):
+    def _on_setpoint(self, msg: Setpoint) -> None:
         """One RC frame per pilot setpoint (50 Hz of sim time)."""
         t = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
         self._t = t
