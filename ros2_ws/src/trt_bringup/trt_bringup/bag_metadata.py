@@ -8,6 +8,8 @@ names as lower-case words, durations as ``sec``/``nsec``, infinite as rosbag2 wr
 ``offered_qos_profiles`` metadata.
 """
 
+from __future__ import annotations
+
 import json
 import os
 
@@ -20,7 +22,7 @@ INFINITE = {'sec': 9223372036, 'nsec': 854775807}
 class BagState:
     """Everything the summary and metadata.yaml need: schemas, channels, chunks, counts."""
 
-    def __init__(self):
+    def __init__(self) -> None:
         self.schemas = {}       # name -> (id, encoding, text, rihs01)
         self.channels = {}      # topic -> (id, schema id, msgtype, [qos profile dicts])
         self.chunk_indexes = []  # ChunkIndex record bodies
@@ -28,12 +30,12 @@ class BagState:
         self.start = _MAX_TS
         self.end = 0
 
-    def topic_counts(self):
+    def topic_counts(self) -> dict[str, int]:
         """Messages per topic name."""
         return {topic: self.counts.get(c[0], 0) for topic, c in self.channels.items()}
 
 
-def _duration(ns):
+def _duration(ns: int) -> dict[str, int]:
     """``{'sec', 'nsec'}`` of a duration [ns]; 0 (the default) and beyond 2^31 s: infinite."""
     ns = int(ns)
     if ns <= 0 or ns >= 2**31 * 1_000_000_000:
@@ -41,8 +43,9 @@ def _duration(ns):
     return {'sec': ns // 1_000_000_000, 'nsec': ns % 1_000_000_000}
 
 
-def qos_profile(history='keep_last', depth=0, reliability='reliable', durability='volatile',
-                deadline_ns=0, lifespan_ns=0, liveliness='automatic', lease_ns=0):
+def qos_profile(history: str = 'keep_last', depth: int = 0, reliability: str = 'reliable',
+                durability: str = 'volatile', deadline_ns: int = 0, lifespan_ns: int = 0,
+                liveliness: str = 'automatic', lease_ns: int = 0) -> dict:
     """One offered QoS profile in rosbag2's version 9 form (policy names lower case)."""
     return {'history': str(history), 'depth': int(depth), 'reliability': str(reliability),
             'durability': str(durability), 'deadline': _duration(deadline_ns),
@@ -51,12 +54,12 @@ def qos_profile(history='keep_last', depth=0, reliability='reliable', durability
             'avoid_ros_namespace_conventions': False}
 
 
-def qos_yaml(profiles):
+def qos_yaml(profiles: list) -> str:
     """The ``offered_qos_profiles`` text of an MCAP channel (rosbag2: a YAML sequence)."""
     return dump_yaml(list(profiles)) if profiles else '[]'
 
 
-def metadata_dict(state, mcap_name):
+def metadata_dict(state: BagState, mcap_name: str) -> dict:
     """rosbag2 ``metadata.yaml`` content (version 9) for ``state``.
 
     ``compression_format`` stays '' for MCAP chunk compression, as rosbag2 writes it for its
@@ -87,7 +90,7 @@ def metadata_dict(state, mcap_name):
     }}
 
 
-def _yaml_lines(data, indent, out):
+def _yaml_lines(data: dict | list, indent: int, out: list) -> list[str]:
     """Block-style YAML lines of nested dicts/lists of str, int, float, bool and None."""
     pad = ' ' * indent
     items = data.items() if isinstance(data, dict) else enumerate(data)
@@ -106,7 +109,7 @@ def _yaml_lines(data, indent, out):
     return out
 
 
-def _yaml_scalar(value):
+def _yaml_scalar(value: int | str | list | None) -> str:
     if value is None:
         return 'null'
     if isinstance(value, bool):
@@ -118,7 +121,7 @@ def _yaml_scalar(value):
     return json.dumps(str(value))         # a JSON string is a YAML double-quoted scalar
 
 
-def dump_yaml(data):
+def dump_yaml(data: dict | list) -> str:
     """YAML text of the metadata mapping (what ``yaml.safe_load`` reads back as ``data``).
 
     Written here rather than with PyYAML: its representer is pure Python even with libyaml
@@ -129,7 +132,7 @@ def dump_yaml(data):
     return '\n'.join(_yaml_lines(data, 0, [])) + '\n'
 
 
-def write_metadata_yaml(bag_dir, state, mcap_name):
+def write_metadata_yaml(bag_dir: str | os.PathLike, state: BagState, mcap_name: str) -> None:
     """Atomically (temp file + rename) write ``bag_dir/metadata.yaml`` for ``state``."""
     text = dump_yaml(metadata_dict(state, mcap_name))
     tmp = bag_dir / 'metadata.yaml.tmp'

@@ -11,9 +11,12 @@ no metadata.yaml, or a metadata.yaml whose message count disagrees with the file
 No rclpy.
 """
 
+from __future__ import annotations
+
 import pathlib
 import struct
 import zlib
+from typing import TYPE_CHECKING
 
 from trt_bringup.bag_metadata import BagState, write_metadata_yaml
 from trt_bringup.msgdefs import make_typestore, register_msgdef
@@ -36,8 +39,11 @@ from trt_bringup.recorder import (
     zstd_module,
 )
 
+if TYPE_CHECKING:
+    import os
 
-def _scan(buf):
+
+def _scan(buf: bytes | memoryview) -> tuple:
     """Scan an MCAP data section; returns (state, cut position, pending chunk info, closed?).
 
     Reads schemas, channels and chunks (with their message-index records) as long as records
@@ -51,7 +57,7 @@ def _scan(buf):
     good = pos
     closed = False
 
-    def finish_pending():
+    def finish_pending() -> bool:
         nonlocal pending
         if pending is not None and set(pending['idx']) == set(pending['msgs']):
             offset_map = b''.join(_u16(c) + _u64(o) for c, o in sorted(pending['idx'].items()))
@@ -126,7 +132,7 @@ def _scan(buf):
     return state, good, incomplete, closed
 
 
-def _closed_footer(buf):
+def _closed_footer(buf: bytes) -> bool:
     """True if ``buf`` ends with a footer whose summary_start is set (a closed file)."""
     if len(buf) < TAIL_LEN or bytes(buf[-8:]) != MAGIC:
         return False
@@ -134,12 +140,13 @@ def _closed_footer(buf):
     return summary_start != 0
 
 
-def _read_str(body, p):
+def _read_str(body: bytes | memoryview, p: int) -> tuple[str, int]:
     (n,) = struct.unpack_from('<I', body, p)
     return bytes(body[p + 4:p + 4 + n]).decode(), p + 4 + n
 
 
-def _chunk_data(compression, data, size, crc):
+def _chunk_data(compression: str, data: bytes | memoryview, size: int,
+                crc: int) -> bytes | memoryview | None:
     """A chunk's records (decompressed), or None if it is torn or of an unknown compression."""
     if compression == 'zstd':
         try:
@@ -153,7 +160,7 @@ def _chunk_data(compression, data, size, crc):
     return data
 
 
-def _read_strmap(body, p):
+def _read_strmap(body: bytes | memoryview, p: int) -> tuple[dict[str, str], int]:
     """A ``map<string, string>`` at ``p`` of a record body."""
     (n,) = struct.unpack_from('<I', body, p)
     end, p, out = p + 4 + n, p + 4, {}
@@ -163,7 +170,7 @@ def _read_strmap(body, p):
     return out
 
 
-def _channel_qos(metadata):
+def _channel_qos(metadata: dict[str, str]) -> list:
     """The offered QoS profiles (list of dicts) in a channel's metadata; [] if unreadable."""
     import yaml
 
@@ -174,7 +181,7 @@ def _channel_qos(metadata):
     return qos if isinstance(qos, list) else []
 
 
-def _chunk_messages(data):
+def _chunk_messages(data: bytes | memoryview) -> dict[int, list]:
     """Channel id -> [(log time, offset)] of the message records in uncompressed chunk data."""
     msgs = {}
     pos = 0
@@ -188,7 +195,7 @@ def _chunk_messages(data):
     return msgs
 
 
-def needs_repair(path):
+def needs_repair(path: pathlib.Path) -> bool:
     """True if the bag at ``path`` was not closed (killed recorder) or disagrees with itself.
 
     Not closed: no indexed footer. Disagrees: no metadata.yaml, or one whose message count is
@@ -209,7 +216,7 @@ def needs_repair(path):
     return not _metadata_agrees(bag, files[0]) if bag.is_dir() else False
 
 
-def _metadata_agrees(bag, mcap):
+def _metadata_agrees(bag: pathlib.Path, mcap: pathlib.Path) -> bool:
     """True if ``bag/metadata.yaml`` exists and counts the messages the closed ``mcap`` does."""
     import yaml
     from mcap.reader import make_reader
@@ -226,7 +233,7 @@ def _metadata_agrees(bag, mcap):
     return stats is not None and int(info.get('message_count', -1)) == stats.message_count
 
 
-def repair(path):
+def repair(path: str | os.PathLike) -> dict:
     """Finish a bag whose recorder died: cut torn data, write index, footer and metadata.yaml.
 
     ``path`` is the bag directory. Returns a dict ``{'repaired': bool, 'counts': {topic: n},
@@ -268,7 +275,7 @@ def repair(path):
     return {'repaired': True, 'counts': state.topic_counts(), 'truncated_bytes': truncated}
 
 
-def _reindex_chunk(state, chunk, record):
+def _reindex_chunk(state: BagState, chunk: tuple, record: bytes | memoryview) -> bytes:
     """Message-index records for a chunk already on disk; appends its ChunkIndex to ``state``."""
     parts = []
     offsets = {}
@@ -289,7 +296,7 @@ def _reindex_chunk(state, chunk, record):
     return b''.join(parts)
 
 
-def _fill_hashes(state):
+def _fill_hashes(state: BagState) -> None:
     """Recompute RIHS01 hashes of the schemas read back from a file (for metadata.yaml)."""
     typestore = make_typestore()
     for name, (sid, enc, text, rihs) in list(state.schemas.items()):

@@ -18,14 +18,23 @@ column onto ``t = k / 100`` inside the recorded span; angles are unwrapped befor
 (-pi, pi] after interpolating, so a yaw crossing +-pi does not sweep through 0.
 """
 
+from __future__ import annotations
+
 import dataclasses
 import pathlib
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from trt_bringup.bag_repair import needs_repair, repair
 from trt_bringup.msgdefs import make_typestore, register_msgdef
 from trt_common import cdr_columns
+
+if TYPE_CHECKING:
+    import os
+    from collections.abc import Iterable, Iterator
+
+    from rosbags.typesys.store import Typestore
 
 CSV_HEADER = 't,x,y,z,roll,pitch,yaw,p,q,r,F1,F2,F3,a1,a2,a3'
 GROUND_TRUTH = '/trt/ground_truth'
@@ -42,17 +51,17 @@ class Series:
     log_t: np.ndarray
     fields: dict
 
-    def __len__(self):
+    def __len__(self) -> int:
         return len(self.t)
 
-    def __getitem__(self, key):
+    def __getitem__(self, key: str) -> np.ndarray:
         return self.fields[key]
 
-    def __contains__(self, key):
+    def __contains__(self, key: str) -> bool:
         return key in self.fields
 
 
-def open_bag(path, auto_repair=True):
+def open_bag(path: pathlib.Path, auto_repair: bool = True) -> pathlib.Path:
     """Check ``path`` is a bag directory (or ``.mcap``); repair it if its recorder was killed.
 
     Returns the path to read. ``ValueError`` with a clear message if it is missing or not a bag.
@@ -70,7 +79,8 @@ def open_bag(path, auto_repair=True):
     return path
 
 
-def read_bag(path, topics=None, auto_repair=True, columns=True):
+def read_bag(path: str | os.PathLike, topics: Iterable[str] | None = None,
+             auto_repair: bool = True, columns: bool = True) -> dict[str, Series]:
     """Read a bag into ``{topic: Series}``; ``topics`` (names) limits what is decoded.
 
     Messages are decoded a batch at a time as numpy columns (:mod:`trt_common.cdr_columns`),
@@ -96,7 +106,8 @@ BATCH_BYTES_READ = 64 << 20
 MESSAGE_BYTES = 64
 
 
-def iter_bag(path, topics=None, auto_repair=True, columns=True, max_bytes=None):
+def iter_bag(path: pathlib.Path, topics: tuple | None = None, auto_repair: bool = True,
+             columns: bool = True, max_bytes: int | None = None) -> Iterator[Series]:
     """The bag's messages as a stream of :class:`Series` chunks, in the bag's order.
 
     Raw messages are gathered until ``max_bytes`` of them (all topics together; default
@@ -117,7 +128,7 @@ def iter_bag(path, topics=None, auto_repair=True, columns=True, max_bytes=None):
     yielded = set()
     state = {'offset': None}
 
-    def flush():
+    def flush() -> list:
         chunks = []
         for topic, entry in pending.items():
             if entry[1] or (topic not in yielded and final):
@@ -162,7 +173,7 @@ def iter_bag(path, topics=None, auto_repair=True, columns=True, max_bytes=None):
         raise ValueError(f'cannot read bag {path}: {exc}') from exc
 
 
-def _concat(msgtype, chunks):
+def _concat(msgtype: str, chunks: list[Series]) -> Series:
     """One :class:`Series` from a topic's chunks (columns that stack in every chunk)."""
     if len(chunks) == 1:
         return chunks[0]
@@ -180,7 +191,8 @@ def _concat(msgtype, chunks):
     return Series(chunks[0].topic, msgtype, t, log_t, fields)
 
 
-def _decode_batch(typestore, msgtypes, raws, logs, columns=True):
+def _decode_batch(typestore: Typestore, msgtypes: list, raws: list, logs: list,
+                  columns: bool = True) -> tuple:
     """One batch of a topic's messages: ``(log_ns, stamps or None, {key: array or None})``.
 
     ``msgtypes``: each message's type. A column is None where the batch's values do not stack
@@ -205,7 +217,7 @@ def _decode_batch(typestore, msgtypes, raws, logs, columns=True):
         for key, v in values.items()}
 
 
-def _flatten_raw(typestore, raw, msgtype, values):
+def _flatten_raw(typestore: Typestore, raw: bytes, msgtype: str, values: dict) -> int:
     """Decode one message with rosbags into ``values`` (``cdr_columns.flatten``); stamp [ns]."""
     msg = typestore.deserialize_cdr(raw, msgtype)
     cdr_columns.flatten(msg, '', values)
@@ -215,7 +227,7 @@ def _flatten_raw(typestore, raw, msgtype, values):
     return header.stamp.sec * 1_000_000_000 + header.stamp.nanosec
 
 
-def _columns(typestore, msgtype, raws):
+def _columns(typestore: Typestore, msgtype: str, raws: list[bytes]) -> dict[str, np.ndarray]:
     """``cdr_columns.decode`` of ``raws``, or None where it cannot or where rosbags disagrees.
 
     The first and the last message are decoded with rosbags too, as a check on the layout.
@@ -235,7 +247,7 @@ def _columns(typestore, msgtype, raws):
     return cols
 
 
-def _series(topic, msgtype, part):
+def _series(topic: str, msgtype: str, part: tuple) -> Series:
     """A :class:`Series` from one decoded batch (:func:`_decode_batch`); columns that stack."""
     log_ns, stamps, cols = part
     log_t = log_ns * 1e-9
@@ -244,7 +256,7 @@ def _series(topic, msgtype, part):
     return Series(topic, msgtype, t, log_t, fields)
 
 
-def bag_info(path, auto_repair=True):
+def bag_info(path: pathlib.Path, auto_repair: bool = True) -> dict:
     """Topics of a bag without decoding: ``{'topics': {topic: {'type', 'count'}}, ...}``."""
     from rosbags.rosbag2 import Reader
     path = open_bag(path, auto_repair)
@@ -260,7 +272,7 @@ def bag_info(path, auto_repair=True):
         raise ValueError(f'cannot read bag {path}: {exc}') from exc
 
 
-def _wrap(a):
+def _wrap(a: np.ndarray) -> np.ndarray:
     """Wrap angles [rad] to (-pi, pi]."""
     return np.pi - np.mod(np.pi - a, 2.0 * np.pi)
 
@@ -279,17 +291,17 @@ class Resampler:
     and samples not after the last one seen are dropped (a repeated stamp keeps its first).
     """
 
-    def __init__(self, rate_hz=100.0):
+    def __init__(self, rate_hz: float = 100.0) -> None:
         self.rate_hz = float(rate_hz)
         self._prev = None        # the last sample: t and the 15 values, angles unwrapped
         self._next_k = None
         self.rows = 0
 
-    def _columns(self, series):
+    def _columns(self, series: Series) -> np.ndarray:
         t = np.asarray(series.t, dtype=float)
         order = np.argsort(t, kind='stable')
 
-        def col(key):
+        def col(key: str) -> np.ndarray:
             return np.asarray(series[key], dtype=float)[order]
 
         thrust, tilt = col('thrust'), col('tilt')
@@ -304,7 +316,7 @@ class Resampler:
             values = values[values[:, 0] > self._prev[0]]
         return values
 
-    def add(self, series):
+    def add(self, series: Series) -> np.ndarray:
         """Rows of the grid points up to this chunk's last sample (none if it adds no time)."""
         values = self._columns(series)
         if not len(values):
@@ -322,14 +334,14 @@ class Resampler:
         self._prev = values[-1].copy()
         return rows
 
-    def finish(self):
+    def finish(self) -> np.ndarray:
         """The grid point at the end, if the last sample is within 1e-9 of one."""
         if self._prev is None:
             return np.empty((0, 16))
         k_end = int(np.floor(self._prev[0] * self.rate_hz + 1e-9))
         return self._rows(self._prev[None, :], self._next_k, k_end)
 
-    def _rows(self, values, k0, k1):
+    def _rows(self, values: np.ndarray, k0: int, k1: int) -> np.ndarray:
         if k1 < k0:
             return np.empty((0, 16))
         grid = np.arange(k0, k1 + 1) / self.rate_hz
@@ -344,7 +356,7 @@ class Resampler:
         return out
 
 
-def trajectory(series, rate_hz=100.0):
+def trajectory(series: Series, rate_hz: float = 100.0) -> np.ndarray:
     """Ground truth resampled at ``rate_hz`` [Hz]: (N x 16) array in the CSV column order.
 
     ``series`` is the ``/trt/ground_truth`` :class:`Series` (trt_msgs/VehicleState). Columns:
@@ -364,12 +376,12 @@ class TrajectoryCsv:
     The file is created with the first rows (none: no file); :meth:`close` when done.
     """
 
-    def __init__(self, path):
+    def __init__(self, path: pathlib.Path) -> None:
         self.path = pathlib.Path(path)
         self.rows = 0
         self._fh = None
 
-    def write(self, rows):
+    def write(self, rows: np.ndarray) -> None:
         """Append rows (N x 16)."""
         if not len(rows):
             return
@@ -380,14 +392,14 @@ class TrajectoryCsv:
         np.savetxt(self._fh, rows, delimiter=',', fmt='%.9g')
         self.rows += len(rows)
 
-    def close(self):
+    def close(self) -> None:
         """Close the file (idempotent)."""
         if self._fh is not None:
             self._fh.close()
             self._fh = None
 
 
-def write_trajectory_csv(series, path, rate_hz=100.0):
+def write_trajectory_csv(series: Series, path: str | os.PathLike, rate_hz: float = 100.0) -> int:
     """Write ``trajectory.csv`` (header :data:`CSV_HEADER`) from ground truth; returns rows."""
     out = TrajectoryCsv(path)
     try:
@@ -397,7 +409,7 @@ def write_trajectory_csv(series, path, rate_hz=100.0):
     return out.rows
 
 
-def _file_size(n):
+def _file_size(n: int) -> str:
     """rosbag2's size text: ``16.0 MiB``."""
     for unit in ('B', 'KiB', 'MiB', 'GiB', 'TiB'):
         if n < 1024 or unit == 'TiB':
@@ -406,7 +418,7 @@ def _file_size(n):
     return ''
 
 
-def _stamp_text(ns):
+def _stamp_text(ns: int) -> str:
     """rosbag2's time text: ``Jan  1 1970 00:00:40.003 (40.003000000)`` (local time)."""
     import time as _time
 
@@ -415,7 +427,7 @@ def _stamp_text(ns):
     return f'{day}.{nsec // 1_000_000:03d} ({sec}.{nsec:09d})'
 
 
-def info_text(path):
+def info_text(path: str | os.PathLike) -> str:
     """``ros2 bag info`` of a bag in rosbag2's layout (Files, Bag size, ..., Topic information).
 
     Counts and times from the bag's index (repaired first if its recorder was killed).

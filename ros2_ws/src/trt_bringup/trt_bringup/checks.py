@@ -21,15 +21,22 @@ The start-up phase is the failsafe every flight begins in (the estimator's gyro 
 its duration (``controller.startup``), apart from failsafes in flight.
 """
 
+from __future__ import annotations
+
 import math
 import pathlib
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from trt_common.safe_yaml import load_file, short
 
+if TYPE_CHECKING:
+    from trt_bringup.scenario import Scenario
+    from trt_control.setpoint import MapperConfig
+
 CONFIG = pathlib.Path(__file__).resolve().parent / 'config' / 'checks.yaml'
-def specs(path=CONFIG):
+def specs(path: pathlib.Path = CONFIG) -> dict:
     """``{name: {'value', 'unit', 'description'}}`` from ``checks.yaml``."""
     data = load_file(path, 'checks file') or {}
     if not isinstance(data, dict):
@@ -42,7 +49,7 @@ def specs(path=CONFIG):
     return out
 
 
-def thresholds(overrides=None, path=CONFIG):
+def thresholds(overrides: dict | None = None, path: pathlib.Path = CONFIG) -> dict[str, float]:
     """The thresholds ``{name: value}``, ``overrides`` (``{name: value}``) applied.
 
     Every value must be a finite number >= 0; an unknown name or a bad value is a one-line
@@ -63,7 +70,7 @@ def thresholds(overrides=None, path=CONFIG):
     return values
 
 
-def parse_check(text):
+def parse_check(text: str) -> tuple[str, float]:
     """``'max_attitude_deg=45'`` -> ``('max_attitude_deg', 45.0)`` (``ValueError`` naming it)."""
     name, sep, value = str(text).partition('=')
     if not sep or not name:
@@ -89,7 +96,8 @@ CLIP_CHANNELS = {
 _RECEIVER_KEY = {'altitude_range': 'altitude_range_m'}
 
 
-def channel_range(scenario, channel, rate_hz=50.0, block=1_000_000):
+def channel_range(scenario: Scenario, channel: str, rate_hz: float = 50.0,
+                  block: int = 1_000_000) -> tuple:
     """``(min, max, t_min, t_max)`` of a channel's setpoint [YAML unit] at the pilot's ticks.
 
     The ticks are ``k / rate_hz`` over the scenario (the pilot's RC frames). The value is the
@@ -127,7 +135,7 @@ def channel_range(scenario, channel, rate_hz=50.0, block=1_000_000):
     return lo[0], hi[0], lo[1], hi[1]
 
 
-def setpoint_clips(scenario, mapper_config, rate_hz=50.0):
+def setpoint_clips(scenario: Scenario, mapper_config: MapperConfig, rate_hz: float = 50.0) -> list:
     """The scenario's setpoints the RC link clips: a list of records, one per channel.
 
     ``mapper_config``: the :class:`trt_control.setpoint.MapperConfig` the pilot and the mapper
@@ -163,7 +171,7 @@ def setpoint_clips(scenario, mapper_config, rate_hz=50.0):
     return out
 
 
-def flight_warnings(metrics, scenario, limits):
+def flight_warnings(metrics: dict, scenario: Scenario, limits: dict[str, float]) -> list:
     """The failed checks of a flight, one sentence each (empty: it did what was asked).
 
     ``metrics``: the summary's metrics (:class:`trt_bringup.metrics.FlightMetrics`);
@@ -208,7 +216,7 @@ def flight_warnings(metrics, scenario, limits):
     return out
 
 
-def _controller_warnings(c, limits):
+def _controller_warnings(c: dict[str, Any], limits: dict[str, float]) -> list:
     if not c:
         return []
     out = []

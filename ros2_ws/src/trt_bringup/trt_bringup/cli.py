@@ -10,14 +10,21 @@ with status 1. Either way the reason goes to stderr as ``trt CMD: error: ...`` (
 process adds the tail of its log), not as a traceback.
 """
 
+from __future__ import annotations
+
 import argparse
 import dataclasses
 import importlib
 import json
 import math
 import sys
+from typing import TYPE_CHECKING
 
 from trt_bringup import __version__
+
+if TYPE_CHECKING:
+    from argparse import ArgumentParser
+    from typing import Any, NoReturn
 
 #: Modules that may contribute sub-commands, in help order. A module that is absent (an optional
 #: package not built) is skipped; one that fails to import for another reason is an error.
@@ -52,20 +59,20 @@ class Report:
 class _Parser(argparse.ArgumentParser):
     """ArgumentParser whose errors name the offending command and exit with status 2."""
 
-    def error(self, message):
+    def error(self, message: str) -> NoReturn:
         """Print the usage and ``trt: error: message`` to stderr, then exit 2."""
         self.print_usage(sys.stderr)
         self.exit(2, f'{self.prog}: error: {message}\n')
 
 
-def _json_default(obj):
+def _json_default(obj: Any) -> Any:
     """Convert numpy scalars and arrays (and anything with ``tolist``) for ``json.dumps``."""
     if hasattr(obj, 'tolist'):
         return obj.tolist()
     raise TypeError(f'{type(obj).__name__} is not JSON serialisable')
 
 
-def _finite(obj):
+def _finite(obj: Any) -> Any:
     """Replace NaN/Inf (not valid JSON) by None, recursively."""
     if isinstance(obj, float):
         return obj + 0.0 if math.isfinite(obj) else None   # + 0.0 turns -0.0 into 0.0
@@ -76,13 +83,13 @@ def _finite(obj):
     return obj
 
 
-def to_json(result):
+def to_json(result: Any) -> str:
     """Serialise a sub-command result as one line of strict JSON."""
     plain = json.loads(json.dumps(result, default=_json_default))
     return json.dumps(_finite(plain), allow_nan=False)
 
 
-def format_text(result, indent=0):
+def format_text(result: Any, indent: int = 0) -> str:
     """Render a result dict as indented ``key: value`` lines for a terminal."""
     lines = []
     pad = '  ' * indent
@@ -107,14 +114,14 @@ def format_text(result, indent=0):
     return '\n'.join(lines)
 
 
-def _fmt(value):
+def _fmt(value: Any) -> str:
     """Format one scalar compactly."""
     if isinstance(value, float):
         return f'{value:.6g}'
     return str(value)
 
 
-def build_parser():
+def build_parser() -> argparse.ArgumentParser:
     """Build the ``trt`` argument parser with every available sub-command registered."""
     # --json is accepted before or after the sub-command; SUPPRESS keeps a sub-parser from
     # resetting a --json given before it.
@@ -142,16 +149,16 @@ def build_parser():
     return parser
 
 
-def _install_common_parent(subparsers, common):
+def _install_common_parent(subparsers: argparse._SubParsersAction, common: ArgumentParser) -> None:
     """Make every ``add_parser`` call on ``subparsers`` (and nested ones) inherit ``common``."""
     original = subparsers.add_parser
 
-    def add_parser(name, **kwargs):
+    def add_parser(name: str, **kwargs: Any) -> ArgumentParser:
         parents = [*kwargs.pop('parents', []), common]
         child = original(name, parents=parents, **kwargs)
         original_add_subparsers = child.add_subparsers
 
-        def add_subparsers(**skw):
+        def add_subparsers(**skw: Any) -> argparse._SubParsersAction:
             skw.setdefault('parser_class', _Parser)
             nested = original_add_subparsers(**skw)
             _install_common_parent(nested, common)
@@ -163,7 +170,7 @@ def _install_common_parent(subparsers, common):
     subparsers.add_parser = add_parser
 
 
-def _info(args):
+def _info(args: argparse.Namespace) -> dict:
     """Describe this installation (``trt info``)."""
     import os
     import platform
@@ -187,7 +194,7 @@ def _info(args):
     return result
 
 
-def main(argv=None):
+def main(argv: list[str] | None = None) -> int:
     """Run the ``trt`` command; returns the process exit status."""
     parser = build_parser()
     args = parser.parse_args(argv)
@@ -218,7 +225,7 @@ def main(argv=None):
     return 0
 
 
-def _emit(text):
+def _emit(text: str) -> bool:
     """Print ``text`` on stdout; False if the reader has gone (``trt ... | head``)."""
     try:
         print(text)

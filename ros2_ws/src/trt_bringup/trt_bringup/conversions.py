@@ -1,12 +1,19 @@
 """Message <-> plain value conversions for trt_bringup (the only module here touching msgs)."""
 
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
 from trt_control.conversions import SETPOINT_FIELDS
 from trt_msgs.msg import Setpoint
+
+if TYPE_CHECKING:
+    from rclpy.qos import QoSProfile
 
 SETPOINT_FLOATS = tuple(f for f in SETPOINT_FIELDS if f != 'altitude_hold')   # the float fields
 
 
-def setpoint_to_msg(values, stamp_ns, frame_id=''):
+def setpoint_to_msg(values: dict, stamp_ns: int, frame_id: str = '') -> Setpoint:
     """Build a ``trt_msgs/Setpoint`` from a :meth:`Scenario.setpoint` dict (SI) at ``stamp_ns``."""
     msg = Setpoint()
     msg.header.stamp.sec = int(stamp_ns // 1_000_000_000)
@@ -18,14 +25,14 @@ def setpoint_to_msg(values, stamp_ns, frame_id=''):
     return msg
 
 
-def setpoint_from_msg(msg):
+def setpoint_from_msg(msg: Setpoint) -> dict:
     """``trt_msgs/Setpoint`` -> dict of the same keys as :meth:`Scenario.setpoint`."""
     out = {name: float(getattr(msg, name)) for name in SETPOINT_FLOATS}
     out['altitude_hold'] = bool(msg.altitude_hold)
     return out
 
 
-def offered_qos(profile):
+def offered_qos(profile: QoSProfile) -> dict:
     """An rclpy ``QoSProfile`` (a publisher's offered QoS) as rosbag2's version 9 dict."""
     from trt_bringup.bag_metadata import qos_profile
 
@@ -51,7 +58,7 @@ class AttitudeReader:
     (:data:`ATTITUDE_OPTIONAL`) where the installed message type has those fields, else None.
     """
 
-    def __init__(self):
+    def __init__(self) -> None:
         from trt_common.messages import Reader
         from trt_msgs.msg import Attitude
 
@@ -61,7 +68,7 @@ class AttitudeReader:
         self._valid = self._r['valid'].start
         self._at = [self._r[f] for f in ('orientation', 'angular_velocity', *self.optional)]
 
-    def read(self, msg):
+    def read(self, msg: bytes) -> dict | None:
         """The keywords of one message (module docstring); None for an invalid estimate."""
         v = self._r.slots(msg)
         if not v[self._valid]:
@@ -78,7 +85,7 @@ class AttitudeReader:
 class TruthReader:
     """``/trt/ground_truth`` CDR (or object) -> the values the flight's frames need."""
 
-    def __init__(self):
+    def __init__(self) -> None:
         from trt_common.messages import Reader
         from trt_msgs.msg import VehicleState
 
@@ -87,7 +94,7 @@ class TruthReader:
         self._at = tuple(r[f] for f in ('position', 'velocity', 'orientation',
                                         'angular_velocity', 'tilt'))
 
-    def read(self, msg):
+    def read(self, msg: bytes) -> tuple:
         """``(position, velocity, q [w x y z], omega, tilt)`` tuples (SI; world, body rates)."""
         v = self._r.slots(msg)
         p, vel, q, w, tilt = (tuple(v[s]) for s in self._at)

@@ -12,7 +12,14 @@ of each bucket and the very last row (a path in space, where mixing columns woul
 never flown).
 """
 
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
 import numpy as np
+
+if TYPE_CHECKING:
+    from trt_bringup.bagio import Series
 
 #: Buckets kept at least (up to twice as many), each drawn by two points: the 100 Hz rows of
 #: trajectory.csv are kept as they are for 40 s, a 300 Hz topic for 13 s (the report draws
@@ -23,7 +30,7 @@ MAX_BUCKETS = 2000
 class Envelope:
     """Per-bucket first row, minimum, maximum and last row of a stream of rows."""
 
-    def __init__(self, max_buckets=None):
+    def __init__(self, max_buckets: int | None = None) -> None:
         self.max_buckets = int(MAX_BUCKETS if max_buckets is None else max_buckets)
         self.width = 1                    # rows per full bucket
         self._first = []                  # arrays (B, k) of full buckets, in order
@@ -34,7 +41,7 @@ class Envelope:
         self._buckets = 0
         self._part = None                 # rows of the bucket being filled (n < width, k)
 
-    def add(self, rows):
+    def add(self, rows: np.ndarray) -> None:
         """Take a chunk of rows (N x k, time in column 0, in time order)."""
         rows = np.asarray(rows, dtype=float)
         if not len(rows):
@@ -54,7 +61,8 @@ class Envelope:
         while self._buckets > 2 * self.max_buckets:
             self._merge()
 
-    def _append(self, first, lo, hi, last, count):
+    def _append(self, first: np.ndarray, lo: np.ndarray, hi: np.ndarray, last: np.ndarray,
+                count: np.ndarray) -> None:
         self._first.append(first)
         self._min.append(lo)
         self._max.append(hi)
@@ -62,7 +70,7 @@ class Envelope:
         self._count.append(count)
         self._buckets += len(first)
 
-    def _arrays(self):
+    def _arrays(self) -> list[np.ndarray]:
         if not self._first:
             return None
         out = [np.concatenate(a) for a in (self._first, self._min, self._max, self._last,
@@ -70,7 +78,7 @@ class Envelope:
         self._first, self._min, self._max, self._last, self._count = ([a] for a in out)
         return out
 
-    def _merge(self):
+    def _merge(self) -> None:
         """Halve the buckets: each pair becomes one (an odd last one stays as it is)."""
         first, lo, hi, last, count = self._arrays()
         m = len(first) // 2 * 2
@@ -82,7 +90,7 @@ class Envelope:
         self._buckets = len(merged[0]) + len(rest[0])
         self.width *= 2
 
-    def _all(self):
+    def _all(self) -> list[np.ndarray]:
         """All buckets, the partial one included: (first, min, max, last, count)."""
         arrays = self._arrays()
         if self._part is not None:
@@ -93,7 +101,7 @@ class Envelope:
                                                    for a, b in zip(arrays, extra)]
         return arrays
 
-    def rows(self):
+    def rows(self) -> np.ndarray:
         """Rows to plot against time (see the module docstring); None without rows."""
         arrays = self._all()
         if arrays is None:
@@ -109,7 +117,7 @@ class Envelope:
         pairs[single, 0] = first[single]
         return pairs[keep]
 
-    def first_rows(self):
+    def first_rows(self) -> np.ndarray:
         """The first row of each bucket and the last row seen; None without rows."""
         arrays = self._all()
         if arrays is None:
@@ -131,12 +139,13 @@ class BoundedSeries:
     with another shape, has NaN there.
     """
 
-    def __init__(self, max_buckets=None, unwrap=('euler.x', 'euler.y', 'euler.z')):
+    def __init__(self, max_buckets: int | None = None,
+                 unwrap: tuple = ('euler.x', 'euler.y', 'euler.z')) -> None:
         self.max_buckets = MAX_BUCKETS if max_buckets is None else max_buckets
         self.unwrap = set(unwrap)
         self._topics = {}      # topic -> [msgtype, layout [(key, start, width, 2-D)], env, {}]
 
-    def add(self, chunk):
+    def add(self, chunk: Series) -> None:
         """Take a :class:`bagio.Series` chunk."""
         from trt_bringup.metrics import _Unwrap
 
@@ -169,7 +178,7 @@ class BoundedSeries:
             rows[:, start:start + w] = v.reshape(n, w)
         env.add(rows)
 
-    def series(self):
+    def series(self) -> dict:
         """``{topic: bagio.Series}`` of the bounded pictures (topics with samples)."""
         from trt_bringup.bagio import Series
 

@@ -22,8 +22,20 @@ its ``input_timeout_s`` of wall time, so such a run is as slow as that and depen
 machine (the log says so); every other fault keeps a lockstep run deterministic.
 """
 
+from __future__ import annotations
+
 import math
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from collections.abc import Callable, Sequence
+    from typing import Any
+
+    from rclpy.node import Node
+    from rclpy.publisher import Publisher
+
+    from trt_common.cdr import Codec
 
 KINDS = ('nan', 'huge', 'future', 'past', 'silent')
 TOPICS = {
@@ -50,7 +62,7 @@ class Fault:
     t0_s: float
     t1_s: float = math.inf
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         """Validate (ValueError naming the part that is wrong)."""
         if self.topic not in TOPICS:
             raise ValueError(f'--fault: unknown topic {self.topic!r}; choose from '
@@ -63,16 +75,16 @@ class Fault:
         if not self.t1_s > self.t0_s:
             raise ValueError(f'--fault: end ({self.t1_s}) must be after start ({self.t0_s})')
 
-    def active(self, t_ns):
+    def active(self, t_ns: int) -> bool:
         """True for a message stamped ``t_ns`` [ns]."""
         return self.t0_s * NS <= t_ns < self.t1_s * NS
 
-    def __str__(self):
+    def __str__(self) -> str:
         end = '' if math.isinf(self.t1_s) else f'-{self.t1_s:g}'
         return f'{self.topic}:{self.kind}@{self.t0_s:g}{end}'
 
 
-def parse_fault(text):
+def parse_fault(text: str) -> Fault:
     """``'imu:nan@1-1.8'`` -> :class:`Fault` (ValueError with the reason)."""
     head, sep, times = str(text).partition('@')
     topic, sep2, kind = head.partition(':')
@@ -98,7 +110,7 @@ class FaultFilter:
     many messages each fault changed.
     """
 
-    def __init__(self, faults, codec):
+    def __init__(self, faults: Sequence[Fault], codec: Codec) -> None:
         self.faults = tuple(faults)
         self.codec = codec
         self.counts = {str(f): 0 for f in self.faults}
@@ -107,7 +119,7 @@ class FaultFilter:
         self._float_seqs = [i for i, c in enumerate(codec.slot_codes)
                             if c in ('seq:d', 'seq:f')]
 
-    def apply(self, data):
+    def apply(self, data: bytes) -> bytes | None:
         """The faulty version of ``data`` (CDR bytes), or None (silent)."""
         values = None
         for fault in self.faults:
@@ -141,20 +153,20 @@ class FaultInjector:
     restores the publishers. ``counts``: fault -> messages changed.
     """
 
-    def __init__(self, faults):
+    def __init__(self, faults: tuple) -> None:
         self.faults = tuple(faults)
         self._filters = {}
         self._wrapped = []
 
     @property
-    def counts(self):
+    def counts(self) -> dict:
         """``{str(fault): messages changed}`` over every topic."""
         out = {}
         for f in self._filters.values():
             out.update(f.counts)
         return out
 
-    def attach(self, nodes):
+    def attach(self, nodes: Sequence[Node]) -> None:
         """Wrap every publisher of a faulted topic among ``nodes``; ValueError if none has one."""
         from rclpy.serialization import serialize_message
 
@@ -177,11 +189,11 @@ class FaultInjector:
         if missing:
             raise ValueError(f'--fault: no node of this graph publishes {sorted(missing)}')
 
-    def _wrap(self, pub, filt, serialize):
+    def _wrap(self, pub: Publisher, filt: FaultFilter, serialize: Callable) -> None:
         inner = pub.publish
         had = 'publish' in pub.__dict__
 
-        def publish(msg):
+        def publish(msg: Any) -> None:
             data = filt.apply(msg if isinstance(msg, (bytes, bytearray)) else serialize(msg))
             if data is not None:
                 return inner(data)
@@ -190,7 +202,7 @@ class FaultInjector:
         self._wrapped.append((pub, had, inner))
         pub.publish = publish
 
-    def close(self):
+    def close(self) -> None:
         """Give the publishers back the ``publish`` they had."""
         for pub, had, inner in reversed(self._wrapped):
             if had:

@@ -17,6 +17,8 @@ Outputs in ``out_dir``: ``bag/`` (rosbag2, MCAP), ``trajectory.csv``, ``plots/*.
 ``summary.json`` (see :func:`fly`).
 """
 
+from __future__ import annotations
+
 import contextlib
 import json
 import os
@@ -26,11 +28,28 @@ import subprocess
 import sys
 import tempfile
 import time
+from typing import TYPE_CHECKING, Any
 
 import yaml
 
 from trt_bringup import scenario as scenario_mod
 from trt_sim.params import EFFECTS
+
+if TYPE_CHECKING:
+    from collections.abc import Callable, Sequence
+    from typing import IO
+
+    from rclpy.client import Client
+    from rclpy.context import Context
+    from rclpy.executors import Executor
+    from rclpy.node import Node
+    from rclpy.publisher import Publisher
+    from rclpy.task import Future
+
+    from trt_bringup.recorder_node import RecorderNode
+    from trt_bringup.scenario import Scenario
+    from trt_common.intra_process import IntraProcess
+    from trt_sim.plant_node import PlantNode
 
 CONFIG_DIR = pathlib.Path(__file__).resolve().parent / 'config'
 SIM_PARAMS = CONFIG_DIR / 'sim.yaml'
@@ -43,7 +62,7 @@ EXECUTABLES = {'plant': 'trt_sim/plant', 'estimator': 'trt_control/estimator',
 ESTIMATORS = ('ekf', 'complementary', 'mahony', 'madgwick')
 
 
-def load_sim_params(path=SIM_PARAMS):
+def load_sim_params(path: pathlib.Path = SIM_PARAMS) -> dict:
     """The shared parameter file as ``{node: {param: value}}`` (dotted names flattened)."""
     from trt_common.node_params import flatten
 
@@ -52,7 +71,7 @@ def load_sim_params(path=SIM_PARAMS):
             for node in NODES}
 
 
-def parse_effects(text):
+def parse_effects(text: str | None) -> dict[str, bool] | None:
     """``'rotor_drag,motor_lag'`` / ``'none'`` -> ``{effect: bool}`` for every effect."""
     if text is None:
         return None
@@ -64,8 +83,10 @@ def parse_effects(text):
     return {e: e in names for e in EFFECTS}
 
 
-def run_parameters(scn, seed=0, ideal_sensors=False, realtime=False, effects=None,
-                   out_dir=None, base=None, estimator=None):
+def run_parameters(scn: Scenario, seed: int = 0, ideal_sensors: bool = False,
+                   realtime: bool = False, effects: dict[str, bool] | None = None,
+                   out_dir: pathlib.Path | None = None, base: dict | None = None,
+                   estimator: str | None = None) -> dict:
     """Per-node parameter values for one run: sim.yaml + scenario + command-line choices.
 
     ``estimator``: one of :data:`ESTIMATORS` (None: the estimator node's default, the EKF).
@@ -94,7 +115,7 @@ def run_parameters(scn, seed=0, ideal_sensors=False, realtime=False, effects=Non
     return params
 
 
-def scenario_parameters(scn):
+def scenario_parameters(scn: Scenario) -> dict:
     """What a scenario sets in the nodes' parameters: ``{node: {...}}``.
 
     The initial position [m] and attitude [deg] of the plant, the initial attitude the EKF
@@ -109,7 +130,7 @@ def scenario_parameters(scn):
             'controller': {'velocity_hold.enabled': bool(scn.velocity_hold)}}
 
 
-def start_hold_parameters(nodes, listeners=()):
+def start_hold_parameters(nodes: Sequence[str], listeners: Sequence[str] = ()) -> dict:
     """Per-node parameters that hold period 0 until no node would miss it.
 
     For graphs whose processes start in any order (``sim.launch.py``, ``trt fly
@@ -129,7 +150,7 @@ def start_hold_parameters(nodes, listeners=()):
     return out
 
 
-def _overrides(values):
+def _overrides(values: dict) -> list:
     """Parameter values -> ``rclpy.parameter.Parameter`` list."""
     from rclpy.parameter import Parameter
 
@@ -144,7 +165,7 @@ class PublishCounter:
     counted by it (``publish_calls``: no second wrapper per publish); the others are wrapped.
     """
 
-    def __init__(self, nodes, bus=None):
+    def __init__(self, nodes: list, bus: IntraProcess | None = None) -> None:
         self._own = {}           # topic -> publish calls counted by the wrappers here
         self._bus_counts = []    # (topic, function giving the bus's count of one publisher)
         for node in nodes:
@@ -157,18 +178,18 @@ class PublishCounter:
                     self._bus_counts.append((pub.topic_name, calls))
 
     @property
-    def counts(self):
+    def counts(self) -> dict[str, int]:
         """Topic -> publish calls so far."""
         counts = dict(self._own)
         for topic, calls in self._bus_counts:
             counts[topic] += calls()
         return counts
 
-    def _wrap(self, pub):
+    def _wrap(self, pub: Publisher) -> None:
         topic = pub.topic_name
         original = pub.publish
 
-        def publish(msg, _orig=original, _topic=topic):
+        def publish(msg: Any, _orig: Callable = original, _topic: str = topic) -> None:
             self._own[_topic] += 1
             return _orig(msg)
 
@@ -178,7 +199,7 @@ class PublishCounter:
 class Progress:
     """A progress bar of sim time over the scenario duration (tqdm on stderr, quiet in JSON)."""
 
-    def __init__(self, total_s, enabled):
+    def __init__(self, total_s: float, enabled: bool) -> None:
         self.bar = None
         self.last = 0.0
         if enabled:
@@ -188,12 +209,12 @@ class Progress:
                             bar_format='{l_bar}{bar}| {n:.1f}/{total:.1f} sim s '
                                        '[{elapsed}<{remaining}, {rate_fmt}]')
 
-    def update(self, t_s):
+    def update(self, t_s: float) -> None:
         """Advance the bar to sim time ``t_s`` [s] (at most every 0.1 s of sim time)."""
         if self.bar is not None and t_s - self.last >= 0.1:
             self._show(t_s)
 
-    def close(self, t_s=None):
+    def close(self, t_s: float | None = None) -> None:
         """Finish the bar (idempotent), at sim time ``t_s`` [s] if given (the run's end)."""
         if self.bar is not None:
             if t_s is not None and t_s > self.last:
@@ -201,13 +222,13 @@ class Progress:
             self.bar.close()
             self.bar = None
 
-    def _show(self, t_s):
+    def _show(self, t_s: float) -> None:
         """The bar at ``t_s`` [s], in steps of 0.01 s (so the end shows exactly the total)."""
         self.bar.update(round(t_s, 2) - round(self.last, 2))
         self.last = t_s
 
 
-def default_out_dir(scenario_name, root='runs'):
+def default_out_dir(scenario_name: str, root: str = 'runs') -> pathlib.Path:
     """``runs/<scenario>-<YYYYmmdd-HHMMSS>`` (``-2``, ``-3``, ... if that one is taken)."""
     base = pathlib.Path(root) / f'{scenario_name}-{time.strftime("%Y%m%d-%H%M%S")}'
     path, n = base, 1
@@ -217,7 +238,7 @@ def default_out_dir(scenario_name, root='runs'):
     return path
 
 
-def python_stack(ctx, params):
+def python_stack(ctx: Context, params: dict) -> list:
     """The flight stack of ``trt fly``: estimator (unless ideal sensors), controller, mapper.
 
     A *stack* is what sits between the plant's sensors and its actuator command; ``trt hil``
@@ -241,9 +262,13 @@ def python_stack(ctx, params):
     return nodes
 
 
-def fly(scenario, out_dir=None, seed=0, ideal_sensors=False, realtime=False, processes=False,
-        effects=None, progress=False, kill=None, duration=None, stack=python_stack,
-        params_hook=None, dds=False, faults=(), estimator=None, checks=None, notify=None):
+def fly(scenario: str, out_dir: pathlib.Path | None = None, seed: int = 0,
+        ideal_sensors: bool = False, realtime: bool = False, processes: bool = False,
+        effects: str | None = None, progress: bool = False, kill: tuple[str, float] | None = None,
+        duration: float | None = None, stack: Callable = python_stack,
+        params_hook: Callable | None = None, dds: bool = False, faults: list = (),
+        estimator: str | None = None, checks: dict | None = None,
+        notify: Callable | None = None) -> dict[str, Any]:
     """Fly ``scenario`` (a built-in name, YAML path or Scenario) and write the run's outputs.
 
     ``kill``: optional ``(node_name, t_sim_s)`` (``processes`` only): SIGKILL that node's process
@@ -317,11 +342,11 @@ def fly(scenario, out_dir=None, seed=0, ideal_sensors=False, realtime=False, pro
             f'; before that the recorder stopped: {rec_error}' if rec_error else '')) from None
 
 
-def _notify(text):
+def _notify(text: str) -> None:
     print(f'trt fly: warning: {text}', file=sys.stderr)
 
 
-def _setpoint_clips(scn, pilot=None):
+def _setpoint_clips(scn: Scenario, pilot: dict | None = None) -> list:
     """:func:`trt_bringup.checks.setpoint_clips` for the pilot of ``sim.yaml`` (``pilot``).
 
     Only a pilot flying by RC (``output: rc``) is clipped by the link; a setpoint pilot
@@ -340,7 +365,7 @@ class RunFailed(RuntimeError):
     """A run that could not be carried out (``trt fly`` exits 1 with this one line)."""
 
 
-def _write_failure(exc, out, during):
+def _write_failure(exc: OSError, out: pathlib.Path, during: str) -> str:
     """One line for an ``OSError`` (a full disk, say) while writing a run into ``out``."""
     import errno
 
@@ -354,7 +379,9 @@ def _write_failure(exc, out, during):
 SEED_RANGE = (0, 2**31 - 1)
 
 
-def check_options(scn, seed=0, duration=None, kill=None, processes=False, dds=False):
+def check_options(scn: Scenario, seed: int = 0, duration: float | None = None,
+                  kill: tuple[str, float] | None = None, processes: bool = False,
+                  dds: bool = False) -> Scenario:
     """Check a run's numbers and options before anything starts; returns the scenario to fly.
 
     ``duration`` [s] replaces the scenario's: finite, > 0 and at most
@@ -386,7 +413,7 @@ def check_options(scn, seed=0, duration=None, kill=None, processes=False, dds=Fa
     return scn
 
 
-def prepare_out_dir(out):
+def prepare_out_dir(out: pathlib.Path) -> pathlib.Path:
     """Create the run's output directory ``out`` and check it takes a file; returns the path.
 
     ``ValueError`` (one line naming ``--out``) when it exists and is not an empty directory,
@@ -429,7 +456,8 @@ def prepare_out_dir(out):
     return out
 
 
-def _fly_composed(scn, params, progress, stack, intra_process=True, faults=()):
+def _fly_composed(scn: Scenario, params: dict, progress: Progress, stack: Callable,
+                  intra_process: bool = True, faults: tuple = ()) -> dict:
     """All nodes in this process on one executor; returns run facts.
 
     ``faults``: :class:`trt_bringup.faults.Fault` records injected on the composed nodes'
@@ -547,7 +575,8 @@ def _fly_composed(scn, params, progress, stack, intra_process=True, faults=()):
         rclpy.try_shutdown(context=ctx)
 
 
-def _end_future(plant, end_ns, progress, stop=None):
+def _end_future(plant: PlantNode, end_ns: int, progress: Progress,
+                stop: Callable | None = None) -> Future:
     """A future the plant completes when it publishes the period starting at ``end_ns``.
 
     ``stop``: optional ``f() -> bool``, asked after each period: true ends the run there too
@@ -564,7 +593,7 @@ def _end_future(plant, end_ns, progress, stop=None):
     done = Future()
     bar = progress.bar is not None
 
-    def published(_k, t_ns):
+    def published(_k: int, t_ns: int) -> None:
         if bar:
             progress.update(t_ns * 1e-9)
         if (t_ns >= end_ns or (stop is not None and stop())) and not done.done():
@@ -577,7 +606,7 @@ def _end_future(plant, end_ns, progress, stop=None):
     return done
 
 
-def _foreign_publishers(nodes):
+def _foreign_publishers(nodes: list) -> dict:
     """Topics of the graph with more publishers than the composed nodes have: ``{topic: n}``.
 
     Another graph on the same ``ROS_DOMAIN_ID`` (two ``trt fly`` runs in one shell, say)
@@ -592,7 +621,7 @@ def _foreign_publishers(nodes):
     return {t: n - own[t] for t, n in counted.items() if n > own[t]}
 
 
-def _spin_until(executor, future, timeout_s):
+def _spin_until(executor: Executor, future: Future, timeout_s: float) -> None:
     """Spin until ``future`` is done (one C++ loop, not one Python call per callback)."""
     if hasattr(executor, 'spin_until_future_complete'):
         executor.spin_until_future_complete(future, timeout_sec=timeout_s)
@@ -600,7 +629,7 @@ def _spin_until(executor, future, timeout_s):
         executor.spin_once(timeout_sec=timeout_s)
 
 
-def wait_for_graph(executor, nodes, timeout_s=10.0):
+def wait_for_graph(executor: Executor, nodes: list, timeout_s: float = 10.0) -> None:
     """Spin until every publisher is matched to all the graph's subscriptions of its topic.
 
     Only then may the plant start: a first IMU sample published before the estimator's reader
@@ -624,7 +653,8 @@ def wait_for_graph(executor, nodes, timeout_s=10.0):
         executor.spin_once(timeout_sec=0.01)
 
 
-def _drain(executor, recorder, counter, timeout_s=5.0):
+def _drain(executor: Executor, recorder: RecorderNode, counter: PublishCounter,
+           timeout_s: float = 5.0) -> dict[str, int]:
     """Spin until the recorder has written everything published (or the timeout).
 
     Returns the published counts it last compared (a node's own thread may publish on after
@@ -647,7 +677,8 @@ STALL_S = 60.0
 STALL_AFTER_KILL_S = 10.0
 
 
-def _fly_processes(scn, params, progress, kill):
+def _fly_processes(scn: Scenario, params: dict, progress: bool,
+                   kill: tuple[str, float] | None) -> dict:
     """Each node its own process (the ``ros2 run`` executables); returns run facts.
 
     The node processes end with this one, however it ends (:mod:`trt_common.child`: a
@@ -754,7 +785,7 @@ def _fly_processes(scn, params, progress, kill):
 STOP_TIMEOUT_S = 15.0
 
 
-def _stop(name, proc, log):
+def _stop(name: str, proc: subprocess.Popen, log: IO) -> list[str]:
     """SIGINT a running node process and wait; what went wrong, as warning sentences."""
     proc.send_signal(signal.SIGINT)
     try:
@@ -770,7 +801,7 @@ def _stop(name, proc, log):
     return []
 
 
-def _exit_text(returncode):
+def _exit_text(returncode: int) -> str:
     """``exit status 1`` / ``SIGKILL`` for a ``Popen.returncode``."""
     if returncode is not None and returncode < 0:
         try:
@@ -780,13 +811,13 @@ def _exit_text(returncode):
     return f'exit status {returncode}'
 
 
-def _last_line(f, n=200):
+def _last_line(f: IO, n: int = 200) -> str:
     """The last non-empty line of a node's log file (at most ``n`` characters)."""
     lines = [ln.strip() for ln in _tail(f).splitlines() if ln.strip()]
     return lines[-1][:n] if lines else ''
 
 
-def _executable(name):
+def _executable(name: str) -> str:
     """Path of a node's console script (``install/<pkg>/lib/<pkg>/<exe>`` on PATH)."""
     import shutil
 
@@ -796,13 +827,13 @@ def _executable(name):
     return exe
 
 
-def _tail(f, n=3000):
+def _tail(f: IO, n: int = 3000) -> str:
     f.flush()
     f.seek(0)
     return f.read()[-n:]
 
 
-def _spin_future(ex, fut, timeout_s):
+def _spin_future(ex: Executor, fut: Future, timeout_s: float) -> None:
     deadline = time.monotonic() + timeout_s
     while not fut.done():
         if time.monotonic() > deadline:
@@ -810,7 +841,8 @@ def _spin_future(ex, fut, timeout_s):
         ex.spin_once(timeout_sec=0.05)
 
 
-def _wait_graph(ex, node, step, procs, logs, names, timeout_s=60.0):
+def _wait_graph(ex: Executor, node: Node, step: Client, procs: dict, logs: dict,
+                names: Sequence[str], timeout_s: float = 60.0) -> None:
     """Wait until every node process is up and discovered and the plant's service is ready.
 
     The plant starts by itself once no node would miss period 0 (:func:`start_hold_parameters`).
@@ -827,7 +859,8 @@ def _wait_graph(ex, node, step, procs, logs, names, timeout_s=60.0):
     raise RuntimeError(f'nodes not discovered: {sorted(names - set(node.get_node_names()))}')
 
 
-def _finish(scn, out, run, wall, options, limits=None, clips=()):
+def _finish(scn: Scenario, out: pathlib.Path, run: dict, wall: float, options: dict,
+            limits: dict[str, float] | None = None, clips: list = ()) -> dict[str, Any]:
     """Write CSV, plots and summary.json from the bag; return the summary.
 
     Its warnings: the run's (:func:`run_warnings`), the setpoints the RC link clipped and the
@@ -870,7 +903,7 @@ def _finish(scn, out, run, wall, options, limits=None, clips=()):
 BAG_END_TOLERANCE_S = 0.05
 
 
-def run_warnings(scn, run, outputs):
+def run_warnings(scn: Scenario, run: dict, outputs: dict[str, Any]) -> list:
     """What went wrong in a run, one sentence each (empty: the run and its bag are complete).
 
     A node process killed by ``--kill`` or that died during the run (``--processes``), or
@@ -940,7 +973,7 @@ def run_warnings(scn, run, outputs):
     return out
 
 
-def _json_default(obj):
+def _json_default(obj: Any) -> Any:
     if hasattr(obj, 'tolist'):
         return obj.tolist()
     return str(obj)

@@ -1,13 +1,20 @@
 """``trt fly SCENARIO``: the main job, the whole graph in simulation (see ``trt_bringup.fly``)."""
 
+from __future__ import annotations
+
 import pathlib
+from typing import TYPE_CHECKING, Any
 
 from trt_bringup import fly as fly_mod
 from trt_bringup.checks import parse_check
 from trt_bringup.cli import CommandFailed, Report
 
+if TYPE_CHECKING:
+    import argparse
+    from argparse import Namespace
 
-def _parse_kill(text):
+
+def _parse_kill(text: str | None) -> tuple[str, float] | None:
     """``estimator@5.0`` -> ``('estimator', 5.0)``."""
     if text is None:
         return None
@@ -21,7 +28,7 @@ def _parse_kill(text):
         raise ValueError(f'--kill: {t!r} is not a number of seconds') from None
 
 
-def _fly(args):
+def _fly(args: Namespace) -> Report:
     """Run ``trt fly``; the metrics table unless ``--json`` (see :func:`report`)."""
     try:
         summary = fly_mod.fly(
@@ -36,7 +43,7 @@ def _fly(args):
     return report(summary, render_table(summary))
 
 
-def report(summary, text):
+def report(summary: dict[str, Any], text: str) -> Report:
     """The :class:`~trt_bringup.cli.Report` of a run (shared with ``trt hil``).
 
     Its warnings are the summary's; the exit status is 1 (after the outputs are written and
@@ -45,7 +52,7 @@ def report(summary, text):
     return Report(summary, text, tuple(summary['warnings']), 0 if summary['complete'] else 1)
 
 
-def render_table(summary):
+def render_table(summary: dict[str, Any]) -> str:
     """A short table of the run's metrics for the terminal."""
     m = summary['metrics']
     rows = [('scenario', summary['scenario']), ('output', summary['out_dir']),
@@ -71,7 +78,7 @@ def render_table(summary):
     return '\n'.join(f'{k:<{width}}  {v}' for k, v in rows)
 
 
-def _controller_text(c):
+def _controller_text(c: dict[str, Any]) -> str:
     """The controller's line: its final mode, the start-up phase, failsafes in flight."""
     text = f"{c['final_mode']} at the end"
     startup = c.get('startup')
@@ -88,7 +95,7 @@ def _controller_text(c):
     return text
 
 
-def add_scenario_args(p):
+def add_scenario_args(p: argparse.ArgumentParser) -> None:
     """Add the arguments ``trt fly`` and ``trt hil`` share (scenario, out, seed, effects, ...)."""
     p.add_argument('scenario', help='built-in scenario name or YAML file')
     p.add_argument('--out', type=pathlib.Path, default=None,
@@ -101,7 +108,7 @@ def add_scenario_args(p):
                    help='override the scenario duration [s]')
 
 
-def register(subparsers):
+def register(subparsers: argparse._SubParsersAction) -> None:
     """Add ``trt fly``."""
     p = subparsers.add_parser(
         'fly', help='fly a scenario through the ROS graph (bag, CSV, plots, summary)',

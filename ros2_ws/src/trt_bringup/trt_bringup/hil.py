@@ -34,14 +34,27 @@ state changes, HIL round trip (HIL_SENSOR written -> HIL_ACTUATOR_CONTROLS decod
 link bytes per period against the 1 Mbaud link's 333 B per 300 Hz period.
 """
 
+from __future__ import annotations
+
 import os
 import pathlib
 import signal
 import subprocess
 import tempfile
 import time
+from typing import TYPE_CHECKING
 
 from trt_bridge.observer import BridgeObserver
+
+if TYPE_CHECKING:
+    from collections.abc import Callable, Sequence
+
+    from rclpy.context import Context
+    from sensor_msgs.msg import Imu
+
+    from trt_bridge import codec
+    from trt_bridge.bridge_node import BridgeNode
+    from trt_bridge.framing import Frame
 
 HIL_BAUD = 1_000_000
 HIL_HOLD_S = 1.5          # [s] plant hold: calibration (0.33 s) + arming + throttle-up
@@ -54,14 +67,15 @@ LINK_BYTES_PER_PERIOD = HIL_BAUD / 10.0 / LOOP_HZ   # 333 B each way (8N1: 10 bi
 STATE_NAMES = {0: 'disarmed', 1: 'armed', 2: 'failsafe'}  # HIL_ACTUATOR_CONTROLS controls[6]
 
 
-def firmware_dir():
+def firmware_dir() -> pathlib.Path:
     """The repository's ``firmware/`` (``TRT_ROOT``, else the source tree, else the cwd)."""
     from trt_bridge.firmware_cli import _firmware_dir
 
     return _firmware_dir()
 
 
-def build(fw_dir=None, targets=('all', 'hil')):
+def build(fw_dir: pathlib.Path | None = None,
+          targets: Sequence[str] = ('all', 'hil')) -> tuple[pathlib.Path, pathlib.Path]:
     """``make -C firmware all hil``; returns (elf, harness) paths. RuntimeError with make's log."""
     fw_dir = pathlib.Path(fw_dir or firmware_dir())
     res = subprocess.run(['make', '-C', str(fw_dir), *targets], capture_output=True, text=True)
@@ -70,7 +84,8 @@ def build(fw_dir=None, targets=('all', 'hil')):
     return fw_dir / 'build' / 'trt_fc.elf', fw_dir / 'build' / 'sim' / 'trt_hil'
 
 
-def arm_command(arm=True, target_system=1, target_component=1):
+def arm_command(arm: bool = True, target_system: int = 1,
+                target_component: int = 1) -> codec.Message:
     """COMMAND_LONG(MAV_CMD_COMPONENT_ARM_DISARM) to arm (or disarm) the FC."""
     from trt_bridge import codec
 
@@ -85,7 +100,8 @@ class Harness:
     ``link``: the stable symlink to the UART1 pty (what the bridge opens); ``pty`` the pty itself.
     """
 
-    def __init__(self, elf, exe, telemetry=True, unplug_ms=300.0, timeout_s=10.0):
+    def __init__(self, elf: str | os.PathLike, exe: str | os.PathLike, telemetry: bool = True,
+                 unplug_ms: float = 300.0, timeout_s: float = 10.0) -> None:
         self.tmp = tempfile.TemporaryDirectory(prefix='trt-hil-')
         d = pathlib.Path(self.tmp.name)
         self.link = d / 'hil-uart1'
@@ -112,23 +128,23 @@ class Harness:
         self.ptys = self.read_info()
         self.pty = self.ptys.get('hil')
 
-    def read_info(self):
+    def read_info(self) -> dict[str, str]:
         """The harness's info file as a dict (``hil``, ``telemetry``, ``pid``)."""
         text = self.info.read_text() if self.info.exists() else ''
         return dict(line.split('=', 1) for line in text.splitlines() if '=' in line)
 
-    def unplug(self):
+    def unplug(self) -> None:
         """Pull the UART1 cable: the pty closes; a new one appears after ``unplug_ms``."""
         if self.proc.poll() is None:
             self.unplugs += 1
             self.proc.send_signal(signal.SIGUSR1)
 
-    def log(self):
+    def log(self) -> str:
         """The harness's output so far."""
         self._log.flush()
         return self.log_path.read_text()
 
-    def stop(self, timeout_s=5.0):
+    def stop(self, timeout_s: float = 5.0) -> str:
         """SIGTERM, wait, SIGKILL if needed; returns the harness's exit line (idempotent)."""
         if self.proc.poll() is None:
             self.proc.send_signal(signal.SIGTERM)
@@ -146,14 +162,14 @@ class Harness:
             self.tmp.cleanup()
         return getattr(self, '_last_log', text)
 
-    def __enter__(self):
+    def __enter__(self) -> Harness:
         return self
 
-    def __exit__(self, *exc):
+    def __exit__(self, *exc: object) -> None:
         self.stop()
 
 
-def over_budget(series, budget):
+def over_budget(series: Sequence[tuple], budget: int) -> list[list[int]]:
     """LOOP_CYC reports above ``budget`` as ``[time_boot_ms, cycles]``.
 
     Each report is the maximum of a 0.5 s window: a summary says when the firmware overran.
@@ -161,7 +177,7 @@ def over_budget(series, budget):
     return [[t, v] for t, name, v in series if name == 'LOOP_CYC' and v > budget]
 
 
-def overruns_at(series):
+def overruns_at(series: Sequence[tuple]) -> list[list[int]]:
     """``[time_boot_ms, total]`` at each OVERRUN report that counts more late loops than before.
 
     OVERRUN counts loops that ended after their period (the work plus a late start), so it can
@@ -178,7 +194,7 @@ def overruns_at(series):
 class TelemetryTap(BridgeObserver):
     """The firmware's UART0 telemetry as the bridge reads it: cycle counts, STATUSTEXT, state."""
 
-    def __init__(self):
+    def __init__(self) -> None:
         self.cycles = {}            # name -> max value seen
         self.cycles_last = {}
         self.series = []            # (time_boot_ms, name, value): every report, in order
@@ -187,7 +203,7 @@ class TelemetryTap(BridgeObserver):
         self.frames = 0
         self._t_ms = 0
 
-    def on_frame(self, link, frame):
+    def on_frame(self, link: str, frame: Frame) -> None:
         """Keep what the summary reports from a telemetry frame."""
         from trt_bridge import codec
         from trt_bridge import conversions as cv
@@ -214,7 +230,7 @@ class TelemetryTap(BridgeObserver):
 class HilMonitor(BridgeObserver):
     """Watches the bridge: round trips, firmware states per answer, faults (no rclpy)."""
 
-    def __init__(self, bridge):
+    def __init__(self, bridge: BridgeNode) -> None:
         self.bridge = bridge
         self.sent = {}              # time_usec -> perf_counter at first write
         self.rtt = []               # [s]
@@ -225,18 +241,18 @@ class HilMonitor(BridgeObserver):
         self.bytes_at_first = None  # (rx, tx, answers) at the first armed answer
         bridge.add_observer(self)
 
-    def hil_sample(self, msg):
+    def hil_sample(self, msg: Imu) -> bool:
         """Withhold the samples of a "no HIL frames" fault (the bridge "stops")."""
         if time.monotonic() < self.block_until:
             self.blocked += 1
             return False
         return True
 
-    def on_hil_sent(self, time_usec):
+    def on_hil_sent(self, time_usec: int) -> None:
         """Start a round trip at the first write of a sample."""
         self.sent.setdefault(time_usec, time.perf_counter())
 
-    def on_hil_answer(self, hac):
+    def on_hil_answer(self, hac: codec.Message) -> None:
         """End its round trip; note the firmware's state (``controls[6]``) on change."""
         t0 = self.sent.pop(hac.time_usec, None)
         if t0 is not None:
@@ -249,11 +265,11 @@ class HilMonitor(BridgeObserver):
             link = self.bridge.link
             self.bytes_at_first = (link.rx_bytes, link.tx_bytes, self.answers)
 
-    def stop_hil_for(self, wall_s):
+    def stop_hil_for(self, wall_s: float) -> None:
         """Drop every IMU sample for ``wall_s`` [s] of wall time (no HIL frames reach the FC)."""
         self.block_until = time.monotonic() + float(wall_s)
 
-    def facts(self):
+    def facts(self) -> dict:
         """Round-trip percentiles [ms], bytes per period, state changes (JSON-able)."""
         import numpy as np
 
@@ -283,14 +299,15 @@ class HilMonitor(BridgeObserver):
         return out
 
 
-def hil_params_hook(params, ideal_sensors=False):
+def hil_params_hook(params: dict, ideal_sensors: bool = False) -> None:
     """The per-node parameter changes a HIL run needs (also applied to its ``trt fly`` twin)."""
     params['plant']['hold_s'] = max(float(params['plant'].get('hold_s', 0.0)), HIL_HOLD_S)
     params['plant']['lockstep_resend_s'] = HIL_RESEND_S
     params['pilot']['output'] = 'setpoint'
 
 
-def make_stack(harness, state, faults=None, connect_timeout_s=30.0, tap=None):
+def make_stack(harness: Harness, state: dict, faults: Sequence | None = None,
+               connect_timeout_s: float = 30.0, tap: TelemetryTap | None = None) -> Callable:
     """The ``stack(ctx, params)`` for ``fly``: bridge (HIL) + transmitter, after pre-flight.
 
     ``state`` (dict) receives ``bridge``, ``monitor``, ``transmitter``. ``faults``: optional dict
@@ -301,7 +318,7 @@ def make_stack(harness, state, faults=None, connect_timeout_s=30.0, tap=None):
     """
     faults = dict(faults or {})
 
-    def stack(ctx, params):
+    def stack(ctx: Context, params: dict) -> list:
         from rclpy.executors import SingleThreadedExecutor
         from rclpy.parameter import Parameter
 
@@ -355,8 +372,10 @@ def make_stack(harness, state, faults=None, connect_timeout_s=30.0, tap=None):
     return stack
 
 
-def hil(scenario, out_dir=None, seed=0, ideal_sensors=False, duration=None, progress=False,
-        effects=None, faults=None, build_firmware=True, elf=None, telemetry=True):
+def hil(scenario: str, out_dir: pathlib.Path | None = None, seed: int = 0,
+        ideal_sensors: bool = False, duration: float | None = None, progress: bool = False,
+        effects: str | None = None, faults: Sequence | None = None, build_firmware: bool = True,
+        elf: str | os.PathLike | None = None, telemetry: bool = True) -> dict:
     """Fly ``scenario`` with the firmware in simavr; returns ``trt fly``'s summary + ``hil``.
 
     ``build_firmware``: run ``make -C firmware all hil`` first; ``elf``: the ELF to load (default
@@ -414,7 +433,7 @@ def hil(scenario, out_dir=None, seed=0, ideal_sensors=False, duration=None, prog
     return json.loads(json.dumps(summary, default=str))
 
 
-def pid_alive(pid):
+def pid_alive(pid: int) -> bool:
     """True if process ``pid`` exists (tests: the harness is gone after a run)."""
     try:
         os.kill(int(pid), 0)
@@ -429,7 +448,7 @@ def pid_alive(pid):
 FIRMWARE_ESTIMATOR = 'complementary'
 
 
-def python_twin_hook(params):
+def python_twin_hook(params: dict) -> None:
     """``params_hook`` of the ``trt fly`` run a HIL run is compared with: the same plant options.
 
     The same hold (1.5 s) and resend period, the firmware's estimator
@@ -446,8 +465,8 @@ COMPARED = (('peak_roll_deg', 'abs'), ('peak_pitch_deg', 'abs'),
             ('final_yaw_change_deg', None))
 
 
-def compare_with_fly(hil_summary, scenario, seed=0, ideal_sensors=False, duration=None,
-                     effects=None):
+def compare_with_fly(hil_summary: dict, scenario: str, seed: int = 0, ideal_sensors: bool = False,
+                     duration: float | None = None, effects: str | None = None) -> list[tuple]:
     """Fly ``scenario`` under ``trt fly`` as the twin of a HIL run and compare the two.
 
     The twin gets the options the HIL run was given and :func:`python_twin_hook`; its outputs go
@@ -469,7 +488,7 @@ def compare_with_fly(hil_summary, scenario, seed=0, ideal_sensors=False, duratio
     return rows
 
 
-def compare(hil_summary, fly_summary, keys=COMPARED):
+def compare(hil_summary: dict, fly_summary: dict, keys: Sequence[str] = COMPARED) -> list[tuple]:
     """Rows ``(name, hil, fly, relative difference)`` of the metrics a HIL run is judged by."""
     rows = []
     for key, sub in keys:

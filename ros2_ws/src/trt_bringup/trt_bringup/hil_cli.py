@@ -1,8 +1,15 @@
 """``trt hil SCENARIO``: fly a scenario with the firmware ELF in simavr (``trt_bringup.hil``)."""
 
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    import argparse
+    from collections.abc import Sequence
 
 
-def _hil(args):
+def _hil(args: argparse.Namespace) -> int:
     """Run ``trt hil``; print the metrics table and the HIL facts unless ``--json``."""
     from trt_bringup import fly as fly_mod
     from trt_bringup import hil as hil_mod
@@ -24,7 +31,7 @@ def _hil(args):
     return report(summary, '\n'.join(text))
 
 
-def render_compare(rows):
+def render_compare(rows: Sequence[tuple]) -> str:
     """The HIL run against its ``trt fly`` twin, one metric a line (README table)."""
     lines = [f"{'metric':<28} {'HIL':>10} {'trt fly':>10} {'diff':>8}"]
     lines += [f"{r['metric']:<28} {r['hil']:10.4f} {r['fly']:10.4f} {100 * r['relative']:+7.1f} %"
@@ -32,7 +39,7 @@ def render_compare(rows):
     return '\n'.join(lines)
 
 
-def render_hil(h):
+def render_hil(h: dict) -> str:
     """A few lines of HIL facts for the terminal."""
     rows = [('firmware states', ', '.join(f'{s} @ {t:.2f} s' for t, s in h.get('fc_states', [])))]
     rt = h.get('round_trip_ms')
@@ -52,7 +59,7 @@ def render_hil(h):
     return '\n'.join(f'{k:<{width}}  {v}' for k, v in rows)
 
 
-def register(subparsers):
+def register(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
     """Add ``trt hil``."""
     from trt_bringup.fly_cli import add_scenario_args
 

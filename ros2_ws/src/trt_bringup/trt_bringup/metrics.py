@@ -13,9 +13,18 @@ state kept is a few numbers per metric and window, whatever the flight's length.
 durations are forward differences (the last sample lasts as long as the one before it).
 """
 
+from __future__ import annotations
+
 import math
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
+
+if TYPE_CHECKING:
+    from collections.abc import Callable, Sequence
+
+    from trt_bringup.bagio import Series
+    from trt_bringup.scenario import Scenario
 
 #: Defaults from thesis sec. 2.1 (tilt +-50 deg) and fig. 2.2 (about 650 g = 6.4 N per motor).
 THRUST_MAX_N = 6.4
@@ -24,11 +33,11 @@ THRUST_TOL_N = 1e-3
 TILT_TOL_RAD = 1e-4
 
 
-def _deg(x):
+def _deg(x: float) -> float:
     return float(np.degrees(x))
 
 
-def _dt(t):
+def _dt(t: np.ndarray) -> np.ndarray:
     """Per-sample durations [s]: forward differences, the last repeats the previous one."""
     t = np.asarray(t, dtype=float)
     if len(t) < 2:
@@ -44,11 +53,11 @@ class _Durations:
     whose duration needs the next sample) with their columns; :meth:`finish` the last one.
     """
 
-    def __init__(self):
+    def __init__(self) -> None:
         self._held = None            # (t (1,), [column (1, ...)]) of the newest sample
         self._last_dt = None
 
-    def add(self, t, *columns):
+    def add(self, t: np.ndarray, *columns: np.ndarray) -> tuple:
         """``(dt, columns)`` of the samples timed by this chunk (possibly none)."""
         t = np.asarray(t, dtype=float)
         columns = [np.asarray(c) for c in columns]
@@ -64,7 +73,7 @@ class _Durations:
         self._last_dt = dt[-1]
         return dt, [c[:-1] for c in columns]
 
-    def finish(self):
+    def finish(self) -> tuple:
         """``(dt, columns)`` of the newest sample (empty if there was none)."""
         if self._held is None:
             return np.zeros(0), []
@@ -76,10 +85,10 @@ class _Durations:
 class Peak:
     """``{'abs', 'signed', 'max', 'min'}`` of a stream of values (see :func:`peak`)."""
 
-    def __init__(self):
+    def __init__(self) -> None:
         self.abs = self.signed = self.max = self.min = None
 
-    def add(self, values):
+    def add(self, values: np.ndarray) -> None:
         """Take a chunk of values."""
         v = np.asarray(values, dtype=float)
         if not v.size:
@@ -91,14 +100,14 @@ class Peak:
         self.max = vmax if self.max is None else max(self.max, vmax)
         self.min = vmin if self.min is None else min(self.min, vmin)
 
-    def result(self, scale=1.0):
+    def result(self, scale: float = 1.0) -> dict[str, float]:
         """The dict (values times ``scale``), or None without values."""
         if self.abs is None:
             return None
         return {k: float(getattr(self, k) * scale) for k in ('abs', 'signed', 'max', 'min')}
 
 
-def peak(values):
+def peak(values: np.ndarray) -> dict[str, float]:
     """``{'abs': max |v|, 'signed': the value where |v| peaks, 'max': max v, 'min': min v}``."""
     p = Peak()
     p.add(values)
@@ -111,16 +120,16 @@ _DEG = 180.0 / math.pi
 class _Interpolated:
     """The value of a stream at one time ``when`` (linear, clamped to the span), once known."""
 
-    def __init__(self, when):
+    def __init__(self, when: float) -> None:
         self.when = when
         self.value = None
 
-    def add(self, t, v):
+    def add(self, t: np.ndarray, v: np.ndarray) -> None:
         """``t``, ``v``: a chunk with the sample before it prepended (if any)."""
         if self.value is None and len(t) and self.when <= t[-1]:
             self.value = float(np.interp(self.when, t, v))
 
-    def finish(self, last):
+    def finish(self, last: float) -> None:
         """Clamp to the last value if the stream ended before ``when``."""
         if self.value is None:
             self.value = last
@@ -129,10 +138,10 @@ class _Interpolated:
 class _Unwrap:
     """``np.unwrap`` across chunks: each chunk continues from the last unwrapped value."""
 
-    def __init__(self):
+    def __init__(self) -> None:
         self.last = None
 
-    def add(self, a):
+    def add(self, a: np.ndarray) -> np.ndarray:
         """The chunk ``a`` [rad] unwrapped."""
         a = np.asarray(a, dtype=float)
         if not len(a):
@@ -148,14 +157,14 @@ class _Unwrap:
 class _SineFit:
     """Projections of a window's angle and setpoint sine for :func:`sine_tracking`."""
 
-    def __init__(self, window):
+    def __init__(self, window: dict) -> None:
         self.window = window
         self.period = window['t1'] - window['t0']
         self.sums = np.zeros(4)            # ref.sin, ref.cos, y.sin, y.cos
         self.first = self.last = None
         self.n = 0
 
-    def add(self, t, angle):
+    def add(self, t: np.ndarray, angle: np.ndarray) -> None:
         if not len(t):
             return
         w = 2 * np.pi / self.period
@@ -166,7 +175,7 @@ class _SineFit:
         self.last = float(t[-1])
         self.n += len(t)
 
-    def result(self):
+    def result(self) -> dict | None:
         if self.n < 3:
             return None
         dt = (self.last - self.first) / (self.n - 1)
@@ -181,7 +190,7 @@ class _SineFit:
                 'gain': abs(ratio)}
 
 
-def sine_tracking(t, angle, window):
+def sine_tracking(t: np.ndarray, angle: np.ndarray, window: dict) -> dict | None:
     """How an angle [rad] followed a sine segment's setpoint over its window (sec. 5.8).
 
     ``window``: ``{'t0', 't1', 'amplitude'}`` (amplitude in deg, one period over [t0, t1)).
@@ -199,14 +208,15 @@ def sine_tracking(t, angle, window):
 class _AttitudeWindow:
     """One window of :class:`AttitudeMetrics`."""
 
-    def __init__(self, w, tracked):
+    def __init__(self, w: dict, tracked: bool) -> None:
         self.w = w
         self.roll, self.pitch = Peak(), Peak()
         self.y0, self.y1 = _Interpolated(w['t0']), _Interpolated(w['t1'])
         self.dev = None
         self.fit = _SineFit(w) if tracked else None
 
-    def add(self, t, roll, pitch, yaw, te, ye, angle):
+    def add(self, t: np.ndarray, roll: np.ndarray, pitch: np.ndarray, yaw: np.ndarray,
+            te: np.ndarray, ye: np.ndarray, angle: np.ndarray | None) -> None:
         self.y0.add(te, ye)
         self.y1.add(te, ye)
         w = self.w
@@ -220,7 +230,7 @@ class _AttitudeWindow:
         if self.fit is not None:
             self.fit.add(t[m], angle[m])
 
-    def result(self, last_yaw):
+    def result(self, last_yaw: float) -> dict:
         if self.dev is None:
             return None
         self.y1.finish(last_yaw)
@@ -236,7 +246,7 @@ class _AttitudeWindow:
 class AttitudeMetrics:
     """Streaming :func:`attitude_metrics`: :meth:`add` chunks of (t, roll, pitch, yaw)."""
 
-    def __init__(self, windows=()):
+    def __init__(self, windows: list = ()) -> None:
         self.roll, self.pitch = Peak(), Peak()
         self._unwrap = _Unwrap()
         self._first = None                 # first unwrapped yaw
@@ -248,7 +258,7 @@ class AttitudeMetrics:
             tracked = w.get('shape') == 'sine' and angle is not None and bool(w.get('amplitude'))
             self._windows.append((_AttitudeWindow(w, tracked), angle))
 
-    def add(self, t, roll, pitch, yaw):
+    def add(self, t: np.ndarray, roll: np.ndarray, pitch: np.ndarray, yaw: np.ndarray) -> None:
         """Take a chunk: times [s] and angles [rad] (thesis eq. 3.2)."""
         t = np.asarray(t, dtype=float)
         if not len(t):
@@ -268,7 +278,7 @@ class AttitudeMetrics:
                        else None)
         self._prev = (float(t[-1]), float(yaw[-1]))
 
-    def result(self):
+    def result(self) -> dict:
         """The :func:`attitude_metrics` dict."""
         last = self._prev[1] if self._prev is not None else None
         out = {
@@ -287,7 +297,8 @@ class AttitudeMetrics:
         return out
 
 
-def attitude_metrics(t, roll, pitch, yaw, windows=()):
+def attitude_metrics(t: np.ndarray, roll: np.ndarray, pitch: np.ndarray, yaw: np.ndarray,
+                     windows: Sequence[dict] = ()) -> dict:
     """Peak roll/pitch [deg], final yaw change and max yaw deviation [deg], per window too.
 
     ``windows``: iterable of ``{'name', 't0', 't1'}`` [s]. Yaw is unwrapped first. The yaw
@@ -302,7 +313,7 @@ def attitude_metrics(t, roll, pitch, yaw, windows=()):
 class PositionMetrics:
     """Streaming :func:`position_metrics`: :meth:`add` chunks of (t, x, y, z)."""
 
-    def __init__(self, windows=()):
+    def __init__(self, windows: list = ()) -> None:
         self._first = self._last = None
         self._excursion = 0.0
         self._climb = 0.0
@@ -311,7 +322,7 @@ class PositionMetrics:
                           [_Interpolated(w['t1']) for _ in range(3)], [False])
                          for w in windows or ()]
 
-    def add(self, t, x, y, z):
+    def add(self, t: np.ndarray, x: np.ndarray, y: np.ndarray, z: np.ndarray) -> None:
         """Take a chunk: times [s], position [m] (world, z up)."""
         t = np.asarray(t, dtype=float)
         if not len(t):
@@ -332,7 +343,7 @@ class PositionMetrics:
         self._last = xyz[-1].copy()
         self._prev = (float(t[-1]), xyz[-1].copy())
 
-    def result(self):
+    def result(self) -> dict:
         """The :func:`position_metrics` dict (empty without samples)."""
         if self._first is None:
             return {}
@@ -350,12 +361,13 @@ class PositionMetrics:
         return out
 
 
-def _displacement(p0, p1):
+def _displacement(p0: np.ndarray, p1: np.ndarray) -> dict[str, float]:
     d = [float(b - a) for a, b in zip(p0, p1)]
     return {'x': d[0], 'y': d[1], 'z': d[2], 'horizontal': math.hypot(d[0], d[1])}
 
 
-def position_metrics(t, x, y, z, windows=()):
+def position_metrics(t: np.ndarray, x: np.ndarray, y: np.ndarray, z: np.ndarray,
+                     windows: Sequence[dict] = ()) -> dict:
     """Displacement [m] end minus start (x, y, z, horizontal), max horizontal excursion, windows.
 
     ``max_altitude_change_m``: max |z - z(start)|. A window's displacement is position at t1
@@ -369,13 +381,14 @@ def position_metrics(t, x, y, z, windows=()):
 class ActuatorMetrics:
     """Streaming :func:`actuator_metrics`: :meth:`add` chunks of (t, thrust, tilt)."""
 
-    def __init__(self, thrust_max=THRUST_MAX_N, tilt_limit=TILT_LIMIT_RAD):
+    def __init__(self, thrust_max: float = THRUST_MAX_N,
+                 tilt_limit: float = TILT_LIMIT_RAD) -> None:
         self.thrust_max, self.tilt_limit = thrust_max, tilt_limit
         self._times = _Durations()
         self._tilt = self._thrust = None
         self._sat = np.zeros(3)           # any, thrust, tilt [s]
 
-    def add(self, t, thrust, tilt):
+    def add(self, t: np.ndarray, thrust: np.ndarray, tilt: np.ndarray) -> None:
         """Take a chunk: times [s], thrusts N x 3 [N], tilts N x 3 [rad]."""
         n = len(t)
         thrust = np.asarray(thrust, dtype=float).reshape(n, -1)
@@ -391,12 +404,12 @@ class ActuatorMetrics:
         a_sat = (np.abs(tilt) >= self.tilt_limit - TILT_TOL_RAD).any(axis=1)
         self._count(*self._times.add(t, f_sat, a_sat))
 
-    def _count(self, dt, cols):
+    def _count(self, dt: np.ndarray, cols: list[np.ndarray]) -> None:
         if len(dt):
             f_sat, a_sat = cols
             self._sat += [np.sum(dt[f_sat | a_sat]), np.sum(dt[f_sat]), np.sum(dt[a_sat])]
 
-    def result(self):
+    def result(self) -> dict[str, float]:
         """The :func:`actuator_metrics` dict."""
         self._count(*self._times.finish())
         return {
@@ -408,7 +421,8 @@ class ActuatorMetrics:
         }
 
 
-def actuator_metrics(t, thrust, tilt, thrust_max=THRUST_MAX_N, tilt_limit=TILT_LIMIT_RAD):
+def actuator_metrics(t: np.ndarray, thrust: np.ndarray, tilt: np.ndarray,
+                     thrust_max: float = THRUST_MAX_N, tilt_limit: float = TILT_LIMIT_RAD) -> dict:
     """Max tilt [deg], max thrust [N], saturation time [s].
 
     ``thrust``, ``tilt``: N x 3 [N], [rad]. A sample is saturated when any thrust is within
@@ -431,7 +445,7 @@ class AltitudeMetrics:
     #: Samples waiting for the next setpoint at most (a setpoint stream that stopped).
     PENDING_MAX = 100_000
 
-    def __init__(self):
+    def __init__(self) -> None:
         self._sp = None                  # (t, altitude, hold) arrays not yet superseded
         self._sp_first = None
         self._pending = (np.zeros(0), np.zeros(0))
@@ -441,7 +455,7 @@ class AltitudeMetrics:
         self._setpoint = None
         self._released = None            # time [s] of the last sample taken
 
-    def add_setpoint(self, t, altitude, hold):
+    def add_setpoint(self, t: np.ndarray, altitude: np.ndarray, hold: np.ndarray) -> None:
         """Take a chunk of setpoints: times [s], altitude [m], hold flags."""
         t = np.asarray(t, dtype=float)
         if not len(t):
@@ -455,13 +469,13 @@ class AltitudeMetrics:
             np.concatenate([a, b]) for a, b in zip(self._sp, new))
         self._release(final=False)
 
-    def add(self, t, z):
+    def add(self, t: np.ndarray, z: np.ndarray) -> None:
         """Take a chunk of altitudes: times [s], z [m] (world, z up)."""
         self._pending = (np.concatenate([self._pending[0], np.asarray(t, dtype=float)]),
                          np.concatenate([self._pending[1], np.asarray(z, dtype=float)]))
         self._release(final=False)
 
-    def _release(self, final):
+    def _release(self, final: bool) -> None:
         t, z = self._pending
         if self._sp is None:
             if not len(t):
@@ -484,7 +498,7 @@ class AltitudeMetrics:
             keep = max(int(np.searchsorted(sp_t, self._released, side='right')) - 1, 0)
             self._sp = tuple(a[keep:] for a in self._sp)
 
-    def _take(self, t, z, alt, hold):
+    def _take(self, t: np.ndarray, z: np.ndarray, alt: np.ndarray, hold: np.ndarray) -> None:
         if hold is None:
             hold, alt = np.zeros(len(t), bool), np.zeros(len(t))
         else:
@@ -492,7 +506,7 @@ class AltitudeMetrics:
         dt, (z, alt, hold) = self._times.add(t, z, alt, hold)
         self._count(dt, z, alt, hold)
 
-    def _count(self, dt, z, alt, hold):
+    def _count(self, dt: np.ndarray, z: np.ndarray, alt: np.ndarray, hold: np.ndarray) -> None:
         if len(dt) and hold.any():
             err = np.abs(z[hold] - alt[hold])
             self._sum += float(err.sum())
@@ -501,7 +515,7 @@ class AltitudeMetrics:
             self._hold_s += float(np.sum(dt[hold]))
             self._setpoint = float(alt[hold][-1])
 
-    def result(self):
+    def result(self) -> dict:
         """The :func:`altitude_metrics` dict, or None if hold was never on."""
         self._release(final=True)
         dt, cols = self._times.finish()
@@ -513,7 +527,8 @@ class AltitudeMetrics:
                 'hold_time_s': self._hold_s, 'setpoint_m': self._setpoint}
 
 
-def altitude_metrics(t, z, sp_t, sp_altitude, sp_hold):
+def altitude_metrics(t: np.ndarray, z: np.ndarray, sp_t: np.ndarray, sp_altitude: np.ndarray,
+                     sp_hold: np.ndarray) -> dict | None:
     """Altitude held: mean and max |z - setpoint| [m] while hold is on; None if never on.
 
     The setpoint (times ``sp_t``) is held piecewise constant (last value) onto ``t``.
@@ -526,7 +541,8 @@ def altitude_metrics(t, z, sp_t, sp_altitude, sp_hold):
     return acc.result()
 
 
-def scenario_setpoint_series(scenario, t):
+def scenario_setpoint_series(scenario: Scenario,
+                             t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(t, altitude [m], altitude_hold) of a scenario sampled at the times ``t``."""
     sps = [scenario.setpoint(float(ti)) for ti in t]
     return (np.asarray(t, dtype=float), np.array([s['altitude'] for s in sps]),
@@ -540,8 +556,8 @@ class TrajectoryMetrics:
     (its altitude setpoint, sampled at the rows' times), or None (no altitude metric).
     """
 
-    def __init__(self, windows=(), setpoint=None, thrust_max=THRUST_MAX_N,
-                 tilt_limit=TILT_LIMIT_RAD):
+    def __init__(self, windows: list = (), setpoint: str | None = None,
+                 thrust_max: float = THRUST_MAX_N, tilt_limit: float = TILT_LIMIT_RAD) -> None:
         self.attitude = AttitudeMetrics(windows)
         self.position = PositionMetrics(windows)
         self.actuators = ActuatorMetrics(thrust_max, tilt_limit)
@@ -549,12 +565,12 @@ class TrajectoryMetrics:
         self._scenario = setpoint if setpoint not in (None, 'stream') else None
         self._t0 = self._t1 = None
 
-    def add_setpoint(self, t, altitude, hold):
+    def add_setpoint(self, t: np.ndarray, altitude: np.ndarray, hold: np.ndarray) -> None:
         """Setpoints (with ``setpoint='stream'``): times [s], altitude [m], hold flags."""
         if self.altitude is not None and self._scenario is None:
             self.altitude.add_setpoint(t, altitude, hold)
 
-    def add(self, rows):
+    def add(self, rows: np.ndarray) -> None:
         """Take a chunk of rows (:data:`bagio.CSV_HEADER` columns)."""
         rows = np.asarray(rows, dtype=float)
         if not len(rows):
@@ -570,7 +586,7 @@ class TrajectoryMetrics:
         if self.altitude is not None:
             self.altitude.add(t, rows[:, 3])
 
-    def result(self):
+    def result(self) -> dict:
         """The :func:`trajectory_metrics` dict."""
         out = {'duration_s': self._t1 - self._t0 if self._t0 is not None else 0.0}
         out.update(self.attitude.result())
@@ -581,8 +597,9 @@ class TrajectoryMetrics:
         return out
 
 
-def trajectory_metrics(traj, windows=(), setpoint=None, thrust_max=THRUST_MAX_N,
-                       tilt_limit=TILT_LIMIT_RAD):
+def trajectory_metrics(traj: np.ndarray, windows: Sequence[dict] = (),
+                       setpoint: tuple | None = None, thrust_max: float = THRUST_MAX_N,
+                       tilt_limit: float = TILT_LIMIT_RAD) -> dict:
     """All metrics from a ``trajectory.csv`` array (N x 16, :data:`bagio.CSV_HEADER` order).
 
     ``setpoint``: optional (t, altitude, altitude_hold) arrays for the altitude-hold metric.
@@ -613,7 +630,7 @@ class ControllerMetrics:
     start-up (``startup.ended`` false).
     """
 
-    def __init__(self, max_changes=20):
+    def __init__(self, max_changes: int = 20) -> None:
         self.max_changes = max_changes
         self._times = _Durations()
         self._modes = {}
@@ -630,7 +647,9 @@ class ControllerMetrics:
         self._rejected = None
         self._final = None
 
-    def add(self, t, mode, stale_inputs=None, failsafe_reason=None, rejected_inputs=None):
+    def add(self, t: np.ndarray, mode: np.ndarray, stale_inputs: np.ndarray | None = None,
+            failsafe_reason: np.ndarray | None = None,
+            rejected_inputs: np.ndarray | None = None) -> None:
         """Take a chunk: times [s], modes and, where the message has them, the counters."""
         t = np.asarray(t, dtype=float)
         if not len(t):
@@ -661,7 +680,7 @@ class ControllerMetrics:
         self._count(*self._times.add(t, t, mode, reason))
         self._last = (float(t[-1]), int(mode[-1]))
 
-    def _mode_changes(self, t, mode):
+    def _mode_changes(self, t: np.ndarray, mode: np.ndarray) -> None:
         prev = np.concatenate([[self._last[1]], mode]) if self._last is not None else mode
         tt = np.concatenate([[self._last[0]], t]) if self._last is not None else t
         for i in np.flatnonzero(np.diff(prev)) + 1:
@@ -684,7 +703,7 @@ class ControllerMetrics:
             if len(ends):
                 self._episodes[0]['end_s'] = float(t[ends[0]])
 
-    def _count(self, dt, cols):
+    def _count(self, dt: np.ndarray, cols: list[np.ndarray]) -> None:
         if not len(dt):
             return
         times, mode, reason = cols
@@ -704,7 +723,7 @@ class ControllerMetrics:
             if hit.any():
                 self._reasons[name] = self._reasons.get(name, 0.0) + float(np.sum(dt[hit]))
 
-    def result(self):
+    def result(self) -> dict[str, Any]:
         """The :func:`controller_metrics` dict (None without a status)."""
         if self._last is None:
             return None
@@ -739,7 +758,9 @@ class ControllerMetrics:
         return out
 
 
-def controller_metrics(t, mode, max_changes=20, stale_inputs=None, failsafe_reason=None):
+def controller_metrics(t: np.ndarray, mode: np.ndarray, max_changes: int = 20,
+                       stale_inputs: np.ndarray | None = None,
+                       failsafe_reason: np.ndarray | None = None) -> dict:
     """What the controller did, from its status stream: ``t`` [s], ``mode`` (N,) values.
 
     ``final_mode``; ``modes``: time [s] in each mode seen (a sample lasts until the next);
@@ -764,7 +785,7 @@ class RcLossMetrics:
     RC-loss action (level, slow descent) instead of the pilot's sticks.
     """
 
-    def __init__(self, max_episodes=20):
+    def __init__(self, max_episodes: int = 20) -> None:
         self.max_episodes = max_episodes
         self._times = _Durations()
         self._found = None            # time [s] of the first frame not lost
@@ -774,7 +795,7 @@ class RcLossMetrics:
         self._episodes = []
         self._count = 0
 
-    def add(self, t, rc_lost):
+    def add(self, t: np.ndarray, rc_lost: np.ndarray) -> None:
         """Take a chunk: times [s] and ``rc_lost`` flags."""
         t = np.asarray(t, dtype=float)
         if not len(t):
@@ -792,7 +813,7 @@ class RcLossMetrics:
         self._last = bool(lost[-1])
         self._add(*self._times.add(t, t, lost))
 
-    def _add(self, dt, cols):
+    def _add(self, dt: np.ndarray, cols: list[np.ndarray]) -> None:
         if len(dt):
             times, lost = cols
             flight = (times >= self._found) if self._found is not None else np.zeros(
@@ -800,7 +821,7 @@ class RcLossMetrics:
             self._flight_s += float(np.sum(dt[lost & flight]))
             self._startup_s += float(np.sum(dt[lost & ~flight]))
 
-    def result(self):
+    def result(self) -> dict:
         """``{'startup_s', 'in_flight_s', 'episodes', 'episode_starts_t_s'}``; None: no data."""
         if self._first is None:
             return None
@@ -814,7 +835,7 @@ class RcLossMetrics:
 ESTIMATOR_NAMES = {0: 'unknown', 1: 'complementary', 2: 'mahony', 3: 'madgwick', 4: 'ekf'}
 
 
-def _xyz(series, name, n):
+def _xyz(series: Series, name: str, n: int) -> np.ndarray:
     """``name.x/y/z`` of a chunk as N x 3 floats (NaN where the chunk has no such field)."""
     if f'{name}.x' not in series:
         return np.full((n, 3), np.nan)
@@ -833,7 +854,7 @@ class EstimationMetrics:
     NaN where the estimate is invalid (or has no velocity).
     """
 
-    def __init__(self, collect=False, on_matched=None):
+    def __init__(self, collect: bool = False, on_matched: Callable | None = None) -> None:
         self.collect, self.on_matched = collect, on_matched
         self._truth = None              # (ns, euler, velocity) waiting for an estimate
         self._est = None                # (ns, euler, velocity, valid) waiting for a truth
@@ -849,7 +870,7 @@ class EstimationMetrics:
         self.estimator = None
         self.resets = None
 
-    def add_truth(self, series):
+    def add_truth(self, series: Series) -> None:
         """A ground-truth chunk (trt_msgs/VehicleState)."""
         n = len(series)
         if not n or 'euler.x' not in series:
@@ -861,7 +882,7 @@ class EstimationMetrics:
             np.concatenate([a, b]) for a, b in zip(self._truth, new))
         self._match()
 
-    def add_estimate(self, series):
+    def add_estimate(self, series: Series) -> None:
         """An attitude-estimate chunk (trt_msgs/Attitude)."""
         n = len(series)
         if not n or 'euler.x' not in series:
@@ -887,7 +908,7 @@ class EstimationMetrics:
             np.concatenate([a, b]) for a, b in zip(self._est, new))
         self._match()
 
-    def _match(self):
+    def _match(self) -> None:
         if self._truth is None or self._est is None:
             return
         (tn, te, tv), (en, ee, ev, valid) = self._truth, self._est
@@ -903,7 +924,8 @@ class EstimationMetrics:
         self._truth = tuple(a[keep_t] for a in self._truth)
         self._est = tuple(a[keep_e] for a in self._est)
 
-    def _take(self, ns, truth_e, truth_v, est_e, est_v, valid):
+    def _take(self, ns: np.ndarray, truth_e: np.ndarray, truth_v: np.ndarray, est_e: np.ndarray,
+              est_v: np.ndarray, valid: bool) -> None:
         err = (est_e - truth_e + np.pi) % (2 * np.pi) - np.pi
         ok = valid & np.all(np.isfinite(err), axis=1)
         self._n += len(ns)
@@ -926,14 +948,14 @@ class EstimationMetrics:
             v_out = np.where(valid[:, None], dv, np.nan)
             self.on_matched(ns * 1e-9, e_out, v_out)
 
-    def matched(self):
+    def matched(self) -> tuple | None:
         """``(t, truth, estimate, valid)`` as :func:`matched_estimate` (with ``collect``)."""
         if self._n < 2 or not self._matched:
             return None
         ns, te, tv, ee, ev, valid = (np.concatenate(p) for p in zip(*self._matched))
         return ns * 1e-9, {'euler': te, 'velocity': tv}, {'euler': ee, 'velocity': ev}, valid
 
-    def result(self):
+    def result(self) -> dict:
         """The :func:`estimation_metrics` dict, or None (no two matched periods)."""
         if self._n < 2 or self._n_truth < 2 or self._n_est < 2:
             return None
@@ -954,7 +976,7 @@ class EstimationMetrics:
         return out
 
 
-def _estimation(series, collect=False):
+def _estimation(series: dict, collect: bool = False) -> EstimationMetrics:
     from trt_bringup.bagio import GROUND_TRUTH
 
     acc = EstimationMetrics(collect=collect)
@@ -965,7 +987,7 @@ def _estimation(series, collect=False):
     return acc
 
 
-def matched_estimate(series):
+def matched_estimate(series: dict) -> tuple | None:
     """``(t, truth, estimate, valid)`` arrays of the periods both streams have, or None.
 
     ``t`` [s] the periods' stamps; ``truth``, ``estimate``: dicts of ``euler`` (N x 3) [rad]
@@ -976,7 +998,7 @@ def matched_estimate(series):
     return _estimation(series, collect=True).matched()
 
 
-def estimation_metrics(series):
+def estimation_metrics(series: dict) -> dict | None:
     """Estimation error from a bag with ground truth and ``/trt/attitude``; None otherwise.
 
     Over the periods with a valid estimate: RMS and max of estimate minus truth per axis, the
@@ -999,8 +1021,10 @@ class FlightMetrics:
     (:class:`EstimationMetrics`, ``on_matched`` its callback).
     """
 
-    def __init__(self, source='ground_truth', scenario=None, windows=(), setpoint=None,
-                 thrust_max=THRUST_MAX_N, tilt_limit=TILT_LIMIT_RAD, on_matched=None):
+    def __init__(self, source: str = 'ground_truth', scenario: Scenario | None = None,
+                 windows: tuple = (), setpoint: str | None = None,
+                 thrust_max: float = THRUST_MAX_N, tilt_limit: float = TILT_LIMIT_RAD,
+                 on_matched: Callable | None = None) -> None:
         if scenario is not None and not windows:
             windows = scenario.windows()
         self.source = source
@@ -1012,15 +1036,15 @@ class FlightMetrics:
         self.estimation = EstimationMetrics(on_matched=on_matched)
         self._att_span = None
 
-    def add_trajectory(self, rows):
+    def add_trajectory(self, rows: np.ndarray) -> None:
         """Resampled ground truth rows (``bagio.Resampler``)."""
         self.trajectory.add(rows)
 
-    def add_truth(self, series):
+    def add_truth(self, series: Series) -> None:
         """A ``/trt/ground_truth`` chunk, for the estimation error."""
         self.estimation.add_truth(series)
 
-    def add_setpoint(self, series):
+    def add_setpoint(self, series: Series) -> None:
         """A ``/trt/setpoint`` chunk (a :class:`bagio.Series`)."""
         if len(series) and 'rc_lost' in series:
             self.rc.add(series.t, series['rc_lost'])
@@ -1028,7 +1052,7 @@ class FlightMetrics:
                 and 'altitude_hold' in series):
             self.trajectory.add_setpoint(series.t, series['altitude'], series['altitude_hold'])
 
-    def add_attitude(self, series):
+    def add_attitude(self, series: Series) -> None:
         """A ``/trt/attitude`` chunk (the estimation error; the attitude metrics without truth)."""
         self.estimation.add_estimate(series)
         if self.source == 'estimate' and len(series) and 'euler.x' in series:
@@ -1036,19 +1060,19 @@ class FlightMetrics:
             t0 = self._att_span[0] if self._att_span else float(series.t[0])
             self._att_span = (t0, float(series.t[-1]))
 
-    def add_command(self, series):
+    def add_command(self, series: Series) -> None:
         """A ``/trt/actuator_command`` chunk (used when the bag has no ground truth)."""
         if self.source == 'estimate' and len(series) and 'thrust' in series:
             self.actuators.add(series.t, series['thrust'], series['tilt'])
 
-    def add_status(self, series):
+    def add_status(self, series: Series) -> None:
         """A ``/trt/controller_status`` chunk."""
         if len(series) and 'mode' in series:
             self.controller.add(series.t, series['mode'], series.fields.get('stale_inputs'),
                                 series.fields.get('failsafe_reason'),
                                 series.fields.get('rejected_inputs'))
 
-    def result(self):
+    def result(self) -> dict:
         """The metrics dict (see :func:`summarize`)."""
         if self.source == 'ground_truth':
             out = {'source': 'ground_truth'}
@@ -1073,8 +1097,8 @@ class FlightMetrics:
         return out
 
 
-def summarize(series, windows=(), scenario=None, thrust_max=THRUST_MAX_N,
-              tilt_limit=TILT_LIMIT_RAD):
+def summarize(series: dict, windows: Sequence[dict] = (), scenario: Scenario | None = None,
+              thrust_max: float = THRUST_MAX_N, tilt_limit: float = TILT_LIMIT_RAD) -> dict:
     """Metrics from ``bagio.read_bag`` output; uses whatever the bag has. JSON-able dict.
 
     With ``/trt/ground_truth``: everything of :func:`trajectory_metrics` (source

@@ -7,17 +7,25 @@ embedded definitions go back into a typestore with :func:`register_msgdef` (what
 bag with types this installation lacks needs). No rclpy.
 """
 
+from __future__ import annotations
+
 import os
 import pathlib
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from collections.abc import Sequence
+
+    from rosbags.typesys.store import Typestore
 
 
-def make_typestore():
+def make_typestore() -> Typestore:
     """A rosbags typestore with the ROS 2 Jazzy types (std, geometry, sensor, rosgraph, ...)."""
     from rosbags.typesys import Stores, get_typestore
     return get_typestore(Stores.ROS2_JAZZY)
 
 
-def _find_msg_file(msgtype, search_paths=None):
+def _find_msg_file(msgtype: str, search_paths: Sequence[str] | None = None) -> pathlib.Path | None:
     """Path of ``pkg/msg/Name.msg`` under a ``share/`` of AMENT_PREFIX_PATH, or None."""
     pkg, _, name = msgtype.split('/')
     prefixes = search_paths if search_paths is not None else [
@@ -29,7 +37,8 @@ def _find_msg_file(msgtype, search_paths=None):
     return None
 
 
-def ensure_type(typestore, msgtype, search_paths=None):
+def ensure_type(typestore: Typestore, msgtype: str,
+                search_paths: Sequence[str] | None = None) -> Typestore:
     """Register ``msgtype`` (``pkg/msg/Name``) and the types it uses into ``typestore``.
 
     Types already known are left alone; others are parsed from their installed ``.msg`` files
@@ -57,7 +66,7 @@ def ensure_type(typestore, msgtype, search_paths=None):
     return typestore
 
 
-def _referenced_types(desc):
+def _referenced_types(desc: str | tuple) -> list:
     """Message type names referenced by a rosbags field description (nested arrays too)."""
     out = []
     stack = [desc]
@@ -70,14 +79,14 @@ def _referenced_types(desc):
     return out
 
 
-def message_definition(typestore, msgtype):
+def message_definition(typestore: Typestore, msgtype: str) -> tuple:
     """(``ros2msg`` definition text with dependencies, RIHS01 hash) of ``msgtype``."""
     ensure_type(typestore, msgtype)
     text, _md5 = typestore.generate_msgdef(msgtype, ros_version=2)
     return text, typestore.hash_rihs01(msgtype)
 
 
-def register_msgdef(typestore, msgtype, text):
+def register_msgdef(typestore: Typestore, msgtype: str, text: str) -> Typestore:
     """Register the types of an embedded ``ros2msg`` definition (with its dependency blocks).
 
     ``text`` is what a bag's schema holds: the main definition, then blocks separated by a line

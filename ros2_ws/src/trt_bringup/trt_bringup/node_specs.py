@@ -5,9 +5,16 @@ Each entry is ``name: (unit, description, range or None)``, as
 ``config/nodes.yaml`` (one source), the run's values from ``config/sim.yaml`` or the launch.
 """
 
+from __future__ import annotations
+
 import pathlib
+from typing import TYPE_CHECKING
 
 from trt_common.node_params import declare_all, load_defaults
+
+if TYPE_CHECKING:
+    from trt_bringup.pilot_node import PilotNode
+    from trt_bringup.recorder_node import RecorderNode
 
 CONFIG = pathlib.Path(__file__).resolve().parent / 'config' / 'nodes.yaml'
 
@@ -39,6 +46,6 @@ STATE_PUBLISHER = {
 }
 
 
-def declare(node, node_name, specs):
+def declare(node: PilotNode | RecorderNode, node_name: str, specs: dict) -> dict:
     """Declare ``specs`` on ``node`` with the defaults of ``node_name``; returns the values."""
     return declare_all(node, specs, load_defaults(CONFIG, node_name))

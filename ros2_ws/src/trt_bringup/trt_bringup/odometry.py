@@ -26,10 +26,16 @@ rates; covariance zero (exact). ``/trt/odometry/estimate``: the estimator's
 ``velocity_covariance`` (3 x 3, row major) fields where it has them.
 """
 
+from __future__ import annotations
+
 import math
 import struct
+from typing import TYPE_CHECKING
 
 import numpy as np
+
+if TYPE_CHECKING:
+    from collections.abc import Sequence
 
 WORLD_FRAME, BODY_FRAME = 'world', 'base_link'
 ROTOR_FRAMES = ('rotor_1', 'rotor_2', 'rotor_3')
@@ -51,31 +57,31 @@ class _Template:
     :meth:`pack` returns the message bytes for a stamp and the values of every block, in order.
     """
 
-    def __init__(self):
+    def __init__(self) -> None:
         self.buf = bytearray(b'\x00\x01\x00\x00')
         self.stamps = []
         self.blocks = []          # [offset, n doubles] of each run of float64 fields
         self._structs = []
 
-    def _align(self, size):
+    def _align(self, size: int) -> None:
         pad = (-(len(self.buf) - 4)) % size
         self.buf.extend(bytes(pad))
 
-    def stamp(self):
+    def stamp(self) -> None:
         self._align(4)
         self.stamps.append(len(self.buf))
         self.buf.extend(bytes(8))
 
-    def string(self, text):
+    def string(self, text: str) -> None:
         raw = text.encode() + b'\x00'
         self._align(4)
         self.buf.extend(struct.pack('<I', len(raw)) + raw)
 
-    def count(self, n):
+    def count(self, n: int) -> None:
         self._align(4)
         self.buf.extend(struct.pack('<I', n))
 
-    def doubles(self, n):
+    def doubles(self, n: int) -> None:
         self._align(8)
         if self.blocks and self.blocks[-1][0] + 8 * self.blocks[-1][1] == len(self.buf):
             self.blocks[-1][1] += n
@@ -84,7 +90,7 @@ class _Template:
         self.buf.extend(bytes(8 * n))
         self._structs = [(at, struct.Struct(f'<{k}d')) for at, k in self.blocks]
 
-    def pack(self, t_ns, *blocks):
+    def pack(self, t_ns: int, *blocks: Sequence[float]) -> bytes:
         """The message bytes at stamp ``t_ns`` [ns], ``blocks``: the doubles of each block."""
         out = bytearray(self.buf)
         sec, nsec = divmod(int(t_ns), 1_000_000_000)
@@ -95,7 +101,7 @@ class _Template:
         return bytes(out)
 
 
-def _header(t, frame_id):
+def _header(t: _Template, frame_id: str) -> None:
     t.stamp()
     t.string(frame_id)
 
@@ -106,14 +112,15 @@ _ZERO36 = (0.0,) * 36
 class OdometryWriter:
     """``nav_msgs/Odometry`` bytes with fixed ``frame_id`` and ``child_frame_id``."""
 
-    def __init__(self, frame_id=WORLD_FRAME, child_frame_id=BODY_FRAME):
+    def __init__(self, frame_id: str = WORLD_FRAME, child_frame_id: str = BODY_FRAME) -> None:
         t = self._t = _Template()
         _header(t, frame_id)
         t.string(child_frame_id)
         t.doubles(3 + 4 + 36 + 3 + 3 + 36)   # pose, its covariance, twist, its covariance
 
-    def write(self, t_ns, position, q_wxyz, linear_body, angular_body, pose_cov=_ZERO36,
-              twist_cov=_ZERO36):
+    def write(self, t_ns: int, position: tuple, q_wxyz: tuple, linear_body: tuple,
+              angular_body: tuple, pose_cov: list[float] | tuple = _ZERO36,
+              twist_cov: list[float] | tuple = _ZERO36) -> bytes:
         """Bytes of one message.
 
         Position [m, world], orientation ``[w x y z]`` body to world, linear [m/s] and angular
@@ -128,7 +135,7 @@ class OdometryWriter:
 class TfWriter:
     """``tf2_msgs/TFMessage`` bytes of fixed ``(parent, child)`` frame pairs, one stamp."""
 
-    def __init__(self, pairs):
+    def __init__(self, pairs: list) -> None:
         self.pairs = tuple(pairs)
         t = self._t = _Template()
         t.count(len(self.pairs))
@@ -137,19 +144,19 @@ class TfWriter:
             t.string(child)
             t.doubles(3 + 4)                 # translation, rotation x y z w
 
-    def write(self, t_ns, transforms):
+    def write(self, t_ns: int, transforms: tuple) -> bytes:
         """Bytes at ``t_ns`` [ns]; ``transforms``: per pair ``(translation [m], q [w x y z])``."""
         return self._t.pack(t_ns, *((*trans, q[1], q[2], q[3], q[0])
                                     for trans, q in transforms))
 
 
-def tilt_quaternion(motor, angle):
+def tilt_quaternion(motor: int, angle: float) -> tuple:
     """Rotor frame to ``base_link`` ``[w x y z]``: ``Ry(a)`` (motors 1, 2), ``Rx(a)`` (motor 3)."""
     c, s = math.cos(0.5 * angle), math.sin(0.5 * angle)
     return (c, 0.0, s, 0.0) if motor < 2 else (c, s, 0.0, 0.0)
 
 
-def rotate_matrix(q_wxyz):
+def rotate_matrix(q_wxyz: tuple) -> np.ndarray:
     """``C_b^n`` (3 x 3) of a unit quaternion ``[w x y z]`` (body to world)."""
     w, x, y, z = (float(a) for a in q_wxyz)
     return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
@@ -157,7 +164,7 @@ def rotate_matrix(q_wxyz):
                      [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]])
 
 
-def rotate_to_body(q_wxyz, v):
+def rotate_to_body(q_wxyz: tuple, v: Sequence[float]) -> np.ndarray:
     """``C_n^b v``: a world vector in body axes for attitude ``q`` (body to world)."""
     return rotate_matrix(q_wxyz).T @ np.asarray(v, float)
 
@@ -169,13 +176,13 @@ class Decimator:
     when the stream started.
     """
 
-    def __init__(self, rate_hz):
+    def __init__(self, rate_hz: float) -> None:
         if not rate_hz > 0:
             raise ValueError(f'rate_hz: must be > 0, got {rate_hz}')
         self.period_ns = int(round(1e9 / float(rate_hz)))
         self._next = -1
 
-    def __call__(self, t_ns):
+    def __call__(self, t_ns: int) -> bool:
         """True if the sample stamped ``t_ns`` is kept."""
         if t_ns < self._next:
             return False
@@ -189,7 +196,7 @@ class FlightFrames:
     ``arms``: (3, 3) rotor positions [m] in ``base_link`` (vehicle parameters, Table 4.1).
     """
 
-    def __init__(self, arms):
+    def __init__(self, arms: np.ndarray) -> None:
         self.arms = [tuple(float(v) for v in row) for row in np.asarray(arms, float).reshape(3, 3)]
         self._truth = OdometryWriter()
         self._estimate = OdometryWriter()
@@ -199,14 +206,15 @@ class FlightFrames:
         unknown[:3, :3] = np.eye(3) * UNKNOWN_VARIANCE
         self._unknown_pose = self._unknown_twist = tuple(unknown.ravel().tolist())
 
-    def truth_odometry(self, t_ns, position, velocity, q_wxyz, omega):
+    def truth_odometry(self, t_ns: int, position: tuple, velocity: tuple, q_wxyz: tuple,
+                       omega: tuple) -> bytes:
         """``/trt/odometry/ground_truth`` of the truth.
 
         Position [m], velocity [m/s] (world), attitude ``[w x y z]``, body rates [rad/s].
         """
         return self._truth.write(t_ns, position, q_wxyz, _to_body(q_wxyz, velocity), omega)
 
-    def tf(self, t_ns, position, q_wxyz, tilt):
+    def tf(self, t_ns: int, position: tuple, q_wxyz: tuple, tilt: tuple) -> bytes:
         """``/tf`` of the truth.
 
         world -> base_link (position [m], attitude) and base_link -> rotor_i (tilt [rad] of
@@ -217,8 +225,9 @@ class FlightFrames:
                                      (a[1], tilt_quaternion(1, tilt[1])),
                                      (a[2], tilt_quaternion(2, tilt[2]))))
 
-    def estimate_odometry(self, t_ns, q_wxyz, omega, velocity=None, orientation_cov=None,
-                          velocity_cov=None):
+    def estimate_odometry(self, t_ns: int, q_wxyz: tuple, omega: tuple,
+                          velocity: tuple | None = None, orientation_cov: tuple | None = None,
+                          velocity_cov: tuple | None = None) -> bytes:
         """``/trt/odometry/estimate`` from the attitude estimate (module docstring).
 
         ``velocity``: world frame [m/s] or None; covariances 3 x 3 (9 values) or None.
@@ -240,7 +249,7 @@ class FlightFrames:
                                     twist_cov)
 
 
-def _to_body(q, v):
+def _to_body(q: tuple, v: tuple) -> tuple:
     """:func:`rotate_to_body` in scalar floats (``v' = q* v q``), for the per-sample path."""
     w, x, y, z = q
     vx, vy, vz = v

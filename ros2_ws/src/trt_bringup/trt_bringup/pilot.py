@@ -6,9 +6,15 @@ message); :meth:`ScriptedPilot.update` returns a setpoint whenever a new tick of
 so a clock that jumps several ticks publishes once, with the setpoint of the current time.
 """
 
+from __future__ import annotations
+
 import math
+from typing import TYPE_CHECKING
 
 from trt_bringup.scenario import load
+
+if TYPE_CHECKING:
+    from trt_bringup.scenario import Scenario
 
 
 class ScriptedPilot:
@@ -17,7 +23,7 @@ class ScriptedPilot:
     ``scenario`` is a Scenario, a built-in name or a YAML path; ``rate_hz`` [Hz] > 0.
     """
 
-    def __init__(self, scenario, rate_hz=50.0):
+    def __init__(self, scenario: Scenario, rate_hz: float = 50.0) -> None:
         if isinstance(scenario, (str, bytes)) or hasattr(scenario, '__fspath__'):
             scenario = load(scenario)
         rate_hz = float(rate_hz)
@@ -28,11 +34,11 @@ class ScriptedPilot:
         self._next_tick = 0
         self.published = 0
 
-    def setpoint(self, t):
+    def setpoint(self, t: float) -> dict[str, float]:
         """Setpoint dict at sim time ``t`` [s] (see :meth:`Scenario.setpoint`)."""
         return self.scenario.setpoint(t)
 
-    def update(self, t):
+    def update(self, t: float) -> dict[str, float] | None:
         """Return the setpoint at ``t`` [s] if a publish tick is due at or before ``t``, else None.
 
         Ticks are at ``k / rate_hz``; after a publish the next tick is the first one after ``t``.
@@ -47,6 +53,6 @@ class ScriptedPilot:
         self.published += 1
         return self.setpoint(t)
 
-    def finished(self, t):
+    def finished(self, t: float) -> bool:
         """True once ``t`` [s] has reached the scenario duration."""
         return t >= self.scenario.duration_s

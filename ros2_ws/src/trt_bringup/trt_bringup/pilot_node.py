@@ -15,6 +15,10 @@ its first command, not for a setpoint, so this does not deadlock). Parameters: `
 (``/trt/setpoint``); ``use_sim_time`` is forced on.
 """
 
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile, ReliabilityPolicy
@@ -28,11 +32,16 @@ from trt_control.conversions import RcWriter, clock_to_ns
 from trt_control.setpoint import mapper_config_from, rc_from_setpoint
 from trt_msgs.msg import RcInput, Setpoint
 
+if TYPE_CHECKING:
+    from typing import Any
+
+    from trt_bringup.scenario import Scenario
+
 
 class PilotNode(Node):
     """Publishes the scenario setpoint on ``/trt/setpoint`` at ``rate_hz`` [Hz] of sim time."""
 
-    def __init__(self, scenario=None, **kwargs):
+    def __init__(self, scenario: Scenario | None = None, **kwargs: Any) -> None:
         kwargs.setdefault('parameter_overrides', [])
         kwargs['parameter_overrides'] = [
             *kwargs['parameter_overrides'], Parameter('use_sim_time', value=True)]
@@ -58,7 +67,7 @@ class PilotNode(Node):
                                                    raw=True)
         self._done_logged = False
 
-    def _on_clock(self, msg):
+    def _on_clock(self, msg: bytes) -> None:
         """Unpack the sim time (CDR), ask the core for a setpoint, publish it if one is due."""
         stamp_ns = clock_to_ns(msg)
         t = stamp_ns * 1e-9
@@ -77,6 +86,6 @@ class PilotNode(Node):
                 '(holding the last setpoint)')
 
 
-def main(argv=None):
+def main(argv: list[str] | None = None) -> int:
     """Run the pilot node until interrupted (``pilot`` console script)."""
     return run_node(PilotNode, 'pilot', argv)

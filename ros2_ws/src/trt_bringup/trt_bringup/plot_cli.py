@@ -9,11 +9,19 @@ real flight controller through the bridge): what the bag lacks is skipped, not a
 whose recorder was killed is repaired first (see :func:`trt_bringup.bag_repair.repair`).
 """
 
+from __future__ import annotations
+
 import pathlib
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from trt_bringup import bagio, metrics
+
+if TYPE_CHECKING:
+    import argparse
+
+    from trt_bringup.scenario import Scenario
 
 #: Topics decoded for the outputs (all topics are still counted): the metrics', the plots' and
 #: the report's (:data:`trt_bringup.report.TOPICS`).
@@ -21,7 +29,8 @@ PLOT_TOPICS = (bagio.GROUND_TRUTH, '/trt/attitude', '/trt/actuator_command', '/t
                metrics.CONTROLLER_STATUS, '/trt/imu', '/trt/link_stats', '/trt/fc/timing')
 
 
-def make_outputs(bag_dir, out_dir, scenario=None, title=''):
+def make_outputs(bag_dir: pathlib.Path, out_dir: pathlib.Path, scenario: Scenario | None = None,
+                 title: str = '') -> dict[str, Any]:
     """Write ``trajectory.csv``, ``plots/*.png`` and the report for ``bag_dir`` into ``out_dir``.
 
     ``scenario``: optional :class:`~trt_bringup.scenario.Scenario` for per-segment windows and
@@ -56,7 +65,7 @@ def make_outputs(bag_dir, out_dir, scenario=None, title=''):
     error, spectrum = EstimateError(), GyroSpectrum(counts.get(IMU, 0))
     span = {}                                 # topic -> [first, last] time [s]
 
-    def rows(r):
+    def rows(r: int) -> None:
         csv.write(r)
         flight.add_trajectory(r)
         trajectory.add(r)
@@ -138,7 +147,7 @@ SETPOINT, ATTITUDE, COMMAND, IMU = ('/trt/setpoint', '/trt/attitude', '/trt/actu
 LATE_S = 0.5
 
 
-def late_topics(series):
+def late_topics(series: dict[str, float]) -> dict:
     """``{topic: first time [s]}`` of the decoded topics that start :data:`LATE_S` late.
 
     ``series``: ``{topic: Series}`` (``bagio.read_bag``) or ``{topic: first time [s]}``.
@@ -155,7 +164,7 @@ def late_topics(series):
     return {t: x for t, x in sorted(first.items()) if x - start >= LATE_S}
 
 
-def _plot(args):
+def _plot(args: argparse.Namespace) -> dict:
     """Run ``trt plot``."""
     bag = pathlib.Path(args.bag_dir)
     if not bag.exists():
@@ -174,7 +183,7 @@ def _plot(args):
         raise CommandFailed(f'writing{where} failed: {exc.strerror or exc}') from None
 
 
-def register(subparsers):
+def register(subparsers: argparse._SubParsersAction) -> None:
     """Add the ``plot`` sub-command."""
     p = subparsers.add_parser(
         'plot', help='trajectory.csv, fig. 6.1 plots and metrics from a recorded bag')

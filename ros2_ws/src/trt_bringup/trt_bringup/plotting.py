@@ -16,21 +16,28 @@ controller through the bridge) the panels that have data are drawn (attitude fro
 out; the 3D path is skipped.
 """
 
+from __future__ import annotations
+
 import pathlib
 
 import matplotlib
 
 matplotlib.use('Agg')
+from typing import TYPE_CHECKING
+
 import matplotlib.pyplot as plt  # backend first
 import numpy as np
 
 from trt_bringup.bagio import GROUND_TRUTH, trajectory
 
+if TYPE_CHECKING:
+    from matplotlib.axes import Axes
+
 _COLOURS = ('tab:blue', 'tab:orange', 'tab:green')
 _STYLES = ('-', '--', ':')
 
 
-def _panel(ax, t, columns, labels, ylabel):
+def _panel(ax: Axes, t: np.ndarray, columns: np.ndarray, labels: tuple, ylabel: str) -> None:
     for col, label, colour, style in zip(columns, labels, _COLOURS, _STYLES):
         ax.plot(t, col, label=label, color=colour, linestyle=style,
                 linewidth=1.6 if style == ':' else 1.2)
@@ -38,12 +45,12 @@ def _panel(ax, t, columns, labels, ylabel):
     ax.grid(True, alpha=0.3)
 
 
-def _legend(ax):
+def _legend(ax: Axes) -> None:
     """The panel's legend beside it, right of the axes (never over the data)."""
     ax.legend(loc='upper left', bbox_to_anchor=(1.01, 1.0), fontsize='small', borderaxespad=0)
 
 
-def _panels_from_series(series, traj=None):
+def _panels_from_series(series: dict, traj: np.ndarray | None = None) -> list:
     """List of (title, t, columns, labels, ylabel) for the panels the data supports."""
     panels = []
     gt = series.get(GROUND_TRUTH)
@@ -74,7 +81,7 @@ def _panels_from_series(series, traj=None):
     return panels
 
 
-def _tilt_setpoint_panel(series):
+def _tilt_setpoint_panel(series: dict) -> tuple | None:
     """``('Tilt setpoint', ...)`` if the run commands a forward or sideways tilt, else None."""
     sp = series.get('/trt/setpoint')
     if sp is None or len(sp) < 2 or 'forward' not in sp:
@@ -85,7 +92,7 @@ def _tilt_setpoint_panel(series):
             'tilt setpoint [rad]')
 
 
-def _estimation_panels(series):
+def _estimation_panels(series: dict) -> list:
     """Panels of estimate minus truth (attitude [deg]; velocity [m/s] if estimated), or []."""
     from trt_bringup.metrics import matched_estimate
 
@@ -105,11 +112,12 @@ def _estimation_panels(series):
     return panels
 
 
-def _full_title(title, mode):
+def _full_title(title: str, mode: str) -> str:
     return f'{title} ({mode})' if title and mode else title or mode
 
 
-def plot_flight(series, out_dir, title='', mode='', traj=None):
+def plot_flight(series: dict, out_dir: pathlib.Path, title: str = '', mode: str = '',
+                traj: np.ndarray | None = None) -> pathlib.Path:
     """Write ``flight.png`` (fig. 6.1 layout) into ``out_dir``; returns its path or None.
 
     ``series``: ``bagio.read_bag`` output (or, for a long flight, its bounded picture,
@@ -152,7 +160,8 @@ def plot_flight(series, out_dir, title='', mode='', traj=None):
     return path
 
 
-def plot_path_3d(series, out_dir, title='', mode='', path_rows=None):
+def plot_path_3d(series: dict, out_dir: pathlib.Path, title: str = '', mode: str = '',
+                 path_rows: np.ndarray | None = None) -> pathlib.Path:
     """Write ``path3d.png`` (ground-truth path, world frame z up); None without ground truth.
 
     ``path_rows``: ``trajectory.csv`` rows to draw instead of resampling the ground truth.
@@ -182,7 +191,8 @@ def plot_path_3d(series, out_dir, title='', mode='', path_rows=None):
     return path
 
 
-def plot_all(series, out_dir, title='', mode='', traj=None, path_rows=None):
+def plot_all(series: dict, out_dir: pathlib.Path, title: str = '', mode: str = '',
+             traj: np.ndarray | None = None, path_rows: np.ndarray | None = None) -> list:
     """Write every plot the data supports into ``out_dir``; returns the list of paths.
 
     ``traj``, ``path_rows``: rows for the time panels and the 3D path (see

@@ -56,6 +56,8 @@ is checked against the ``mcap`` package's reader (CRCs validated) in the tests, 
 :func:`trt_bringup.bag_repair.needs_repair` reads the summary with it.
 """
 
+from __future__ import annotations
+
 import contextlib
 import io
 import os
@@ -66,12 +68,19 @@ import threading
 import time
 import zlib
 from array import array
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from trt_bringup.bag_metadata import BagState, dump_yaml, metadata_dict, qos_yaml
 from trt_bringup.bag_metadata import write_metadata_yaml as _write_metadata_yaml
 from trt_bringup.msgdefs import make_typestore, message_definition
+
+if TYPE_CHECKING:
+    from collections.abc import Callable, Iterator
+    from types import ModuleType
+
+    from rosbags.typesys.store import Typestore
 
 MAGIC = b'\x89MCAP0\r\n'
 OP_HEADER, OP_FOOTER, OP_SCHEMA, OP_CHANNEL, OP_MESSAGE = 0x01, 0x02, 0x03, 0x04, 0x05
@@ -83,7 +92,7 @@ COMPRESSIONS = ('', 'zstd')
 ZSTD_LEVEL = 1
 
 
-def zstd_module():
+def zstd_module() -> ModuleType:
     """The zstd module rosbags reads chunks with (``compression.zstd`` or ``backports.zstd``)."""
     try:
         from compression import zstd
@@ -93,48 +102,48 @@ def zstd_module():
 
 
 
-def _u16(v):
+def _u16(v: int) -> bytes:
     return struct.pack('<H', v)
 
 
-def _u32(v):
+def _u32(v: int) -> bytes:
     return struct.pack('<I', v)
 
 
-def _u64(v):
+def _u64(v: int) -> bytes:
     return struct.pack('<Q', v)
 
 
-def _str(s):
+def _str(s: str) -> bytes:
     raw = s.encode('utf8')
     return _u32(len(raw)) + raw
 
 
-def _bytes(b):
+def _bytes(b: bytes) -> bytes:
     return _u32(len(b)) + bytes(b)
 
 
-def _strmap(d):
+def _strmap(d: dict[str, str]) -> bytes:
     body = b''.join(_str(k) + _str(v) for k, v in d.items())
     return _u32(len(body)) + body
 
 
-def _record(op, body):
+def _record(op: int, body: bytes) -> bytes:
     return bytes([op]) + _u64(len(body)) + body
 
 
-def _schema_record(sid, name, encoding, data):
+def _schema_record(sid: int, name: str, encoding: str, data: str) -> bytes:
     return _record(OP_SCHEMA, _u16(sid) + _str(name) + _str(encoding) + _bytes(data.encode()))
 
 
-def _channel_record(cid, sid, topic, qos, type_hash):
+def _channel_record(cid: int, sid: int, topic: str, qos: list, type_hash: str) -> bytes:
     """Channel record with rosbag2 Jazzy's metadata: offered QoS (YAML) and the type hash."""
     return _record(OP_CHANNEL, _u16(cid) + _u16(sid) + _str(topic) + _str('cdr')
                    + _strmap({'offered_qos_profiles': qos_yaml(qos),
                               'topic_type_hash': type_hash}))
 
 
-def _tail():
+def _tail() -> bytes:
     """Provisional end of file: DataEnd, a Footer without summary, the end magic."""
     return (_record(OP_DATA_END, _u32(0))
             + _record(OP_FOOTER, _u64(0) + _u64(0) + _u32(0)) + MAGIC)
@@ -149,7 +158,8 @@ _IOV_MAX = 1024                     # buffers per writev call (Linux IOV_MAX)
 
 
 
-def _chunk_blob(state, chunk_start, buf, msgs, compression=''):
+def _chunk_blob(state: BagState, chunk_start: int, buf: bytearray, msgs: dict,
+                compression: str = '') -> list:
     """Chunk record plus its message-index records, as a list of parts; counts the chunk.
 
     ``msgs``: channel id -> ``array('Q')`` of the offsets in ``buf`` of that channel's message
@@ -206,12 +216,12 @@ def _chunk_blob(state, chunk_start, buf, msgs, compression=''):
     return parts
 
 
-def _summary_blob(state, data_end_pos, mcap_name):
+def _summary_blob(state: BagState, data_end_pos: int, mcap_name: str) -> bytes:
     """Everything after the last chunk of a closed file: metadata, DataEnd, summary, footer."""
     out = io.BytesIO()
     pos = data_end_pos
 
-    def put(blob):
+    def put(blob: bytes | memoryview) -> None:
         nonlocal pos
         out.write(blob)
         pos += len(blob)
@@ -256,7 +266,7 @@ def _summary_blob(state, data_end_pos, mcap_name):
 
 
 @contextlib.contextmanager
-def signals_held(signums=(signal.SIGINT, signal.SIGTERM)):
+def signals_held(signums: tuple = (signal.SIGINT, signal.SIGTERM)) -> Iterator[None]:
     """Hold ``signums`` back for the block; each that came meanwhile is raised again after it.
 
     Python runs signal handlers in the main thread, whichever thread the OS delivered the
@@ -291,8 +301,10 @@ class BagWriter:
     (``time.monotonic``; tests give their own).
     """
 
-    def __init__(self, path, *, typestore=None, chunk_bytes=256 * 1024, flush_interval_s=0.2,
-                 fsync=False, auto_flush=True, compression='', clock=time.monotonic):
+    def __init__(self, path: pathlib.Path, *, typestore: Typestore | None = None,
+                 chunk_bytes: int = 256 * 1024, flush_interval_s: float = 0.2, fsync: bool = False,
+                 auto_flush: bool = True, compression: str = '',
+                 clock: Callable[[], float] = time.monotonic) -> None:
         if compression not in COMPRESSIONS:
             raise ValueError(f'compression: expected one of {COMPRESSIONS}, got {compression!r}')
         self.path = pathlib.Path(path)
@@ -319,21 +331,21 @@ class BagWriter:
     # -- lifecycle
 
     @property
-    def is_open(self):
+    def is_open(self) -> bool:
         """True between :meth:`open` and :meth:`close`."""
         return self._file is not None
 
     @property
-    def closed(self):
+    def closed(self) -> bool:
         """True once :meth:`close` has finished."""
         return self._closed
 
     @property
-    def flush_age(self):
+    def flush_age(self) -> float:
         """Seconds on the writer's clock since the last flush (inf before the first)."""
         return self.clock() - self._last_flush
 
-    def open(self):
+    def open(self) -> None:
         """Create the bag directory, the ``.mcap`` (header + provisional tail), metadata.yaml.
 
         ``ValueError`` naming the path if it exists or cannot be created or written.
@@ -357,7 +369,7 @@ class BagWriter:
         self._last_flush = self.clock()
         self._write_metadata()
 
-    def close(self):
+    def close(self) -> None:
         """Write the pending chunk, the full index/summary and the final ``metadata.yaml``.
 
         Safe to call twice; opens (and so leaves an empty, valid bag) if never opened. SIGINT
@@ -381,12 +393,12 @@ class BagWriter:
                 self._closed = True
                 self._write_metadata()         # (what the file holds, closed or not)
 
-    def __enter__(self):
+    def __enter__(self) -> BagWriter:
         """Open the bag."""
         self.open()
         return self
 
-    def __exit__(self, *exc):
+    def __exit__(self, *exc: object) -> bool:
         """Close the bag (also on an exception: what was written stays readable)."""
         self.close()
         return False
@@ -394,19 +406,19 @@ class BagWriter:
     # -- topics and messages
 
     @property
-    def topics(self):
+    def topics(self) -> dict[str, str]:
         """Topic name -> message type of every registered topic."""
         return {topic: c[2] for topic, c in self._state.channels.items()}
 
     @property
-    def counts(self):
+    def counts(self) -> dict[str, int]:
         """Topic name -> messages written so far (including the chunk still in memory)."""
         counts = self._state.topic_counts()
         for topic, (cid, *_rest) in self._state.channels.items():
             counts[topic] += len(self._chunk_msgs.get(cid, ()))
         return counts
 
-    def add_topic(self, topic, msgtype, qos=()):
+    def add_topic(self, topic: str, msgtype: str, qos: list | tuple = ()) -> int:
         """Register ``topic`` of ``msgtype`` (``pkg/msg/Name``); returns its channel id.
 
         ``qos``: the publishers' offered QoS profiles (:func:`bag_metadata.qos_profile` dicts),
@@ -444,7 +456,8 @@ class BagWriter:
         self._write_metadata()
         return cid
 
-    def write(self, topic, timestamp_ns, data, publish_time_ns=None):
+    def write(self, topic: str, timestamp_ns: int, data: bytes,
+              publish_time_ns: int | None = None) -> None:
         """Append one serialised (CDR) message of a registered ``topic`` at ``timestamp_ns``.
 
         ``timestamp_ns`` is the MCAP log time (rosbag2: receive time); ``publish_time_ns``
@@ -456,7 +469,7 @@ class BagWriter:
         ts = int(timestamp_ns)
         write(ts, data, ts if publish_time_ns is None else int(publish_time_ns))
 
-    def message_writer(self, topic):
+    def message_writer(self, topic: str) -> Callable:
         """``write(timestamp_ns, data, publish_time_ns=None)`` for one registered ``topic``.
 
         :meth:`write` without its per-call lookups, for a caller that writes one topic from
@@ -472,7 +485,7 @@ class BagWriter:
         chunk = self._chunk
         pack = _MESSAGE_HEAD.pack
 
-        def write(timestamp_ns, data, publish_time_ns=None):
+        def write(timestamp_ns: int, data: bytes, publish_time_ns: int | None = None) -> None:
             if self._file is None:
                 raise ValueError('bag is not open' if not self._closed else 'bag is closed')
             head = pack(OP_MESSAGE, _MESSAGE_FIXED + len(data), cid, self._seq & 0xFFFFFFFF,
@@ -489,7 +502,7 @@ class BagWriter:
         self._writers[topic] = write
         return write
 
-    def maybe_flush(self, factor=1.0):
+    def maybe_flush(self, factor: float = 1.0) -> bool:
         """Flush if ``factor * flush_interval_s`` has passed since the last flush; True if so."""
         if (self._file is not None
                 and self.clock() - self._last_flush >= factor * self.flush_interval_s):
@@ -497,7 +510,7 @@ class BagWriter:
             return True
         return False
 
-    def flush(self):
+    def flush(self) -> None:
         """Write the chunk in memory (with indexes and a provisional tail).
 
         metadata.yaml is rewritten too if a chunk went out since its last rewrite and
@@ -511,20 +524,20 @@ class BagWriter:
         if self._metadata_stale and now - self._last_metadata >= self.flush_interval_s:
             self._write_metadata()
 
-    def _write_metadata(self):
+    def _write_metadata(self) -> None:
         _write_metadata_yaml(self.path, self._state, self.mcap_path.name)
         self._metadata_stale = False
         self._last_metadata = self.clock()
 
     # -- internals
 
-    def _reset_chunk(self):
+    def _reset_chunk(self) -> None:
         """Empty the chunk buffer and offset arrays in place (message_writer holds them)."""
         self._chunk.clear()
         for offsets in self._chunk_msgs.values():
             del offsets[:]
 
-    def _flush_chunk(self, write_tail):
+    def _flush_chunk(self, write_tail: bool) -> bool:
         """Write the pending chunk if it holds messages; True if something was written."""
         if not self._chunk:
             return False
@@ -544,7 +557,7 @@ class BagWriter:
             os.fsync(self._file.fileno())
         return True
 
-    def _put(self, parts, keep_tail=True):
+    def _put(self, parts: list, keep_tail: bool = True) -> None:
         """Write the bytes ``parts`` at the data position (overwriting the provisional tail).
 
         One ``writev`` call in the common case (no copy joins them first). With ``keep_tail``

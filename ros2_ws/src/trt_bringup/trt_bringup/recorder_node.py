@@ -70,6 +70,8 @@ at the first discovery or message; the constructor has no disk side effects);
 the index. A SIGKILL leaves a readable bag (see :mod:`trt_bringup.recorder`).
 """
 
+from __future__ import annotations
+
 import argparse
 import functools
 import importlib
@@ -79,6 +81,7 @@ import pathlib
 import sys
 import threading
 import time
+from typing import TYPE_CHECKING
 
 import rclpy
 from rclpy.clock import Clock, ClockType
@@ -95,6 +98,11 @@ from trt_common.messages import clock_to_ns
 from trt_common.node_params import START_LOG_S, StartGate, node_names, spin, warm_logging
 from trt_msgs.srv import Step
 
+if TYPE_CHECKING:
+    import datetime
+    from collections.abc import Sequence
+    from typing import Any
+
 QOS_DEPTH = 1000
 #: Messages held before the first /clock (sim time) at most; later ones are dropped.
 HOLD_MAX = 10000
@@ -108,7 +116,7 @@ ATTITUDE = '/trt/attitude'
 DERIVED = (odometry.ODOMETRY_TRUTH, odometry.ODOMETRY_ESTIMATE, odometry.TF_TOPIC)
 
 
-def tf2_available():
+def tf2_available() -> bool:
     """True if ``tf2_msgs`` is importable (then the state publisher can publish ``/tf``)."""
     try:
         importlib.import_module('tf2_msgs.msg')
@@ -117,7 +125,7 @@ def tf2_available():
     return True
 
 
-def message_class(msgtype):
+def message_class(msgtype: str) -> type:
     """Import the Python class of ``pkg/msg/Name``; ``ValueError`` if it is not installed."""
     try:
         pkg, sub, name = msgtype.split('/')
@@ -126,7 +134,7 @@ def message_class(msgtype):
         raise ValueError(f'cannot import message type {msgtype!r}: {exc}') from None
 
 
-def parse_topics(entries):
+def parse_topics(entries: list[str]) -> dict:
     """``['name', 'name=pkg/msg/Type', ...]`` -> dict name -> type (None if not given)."""
     out = {}
     for entry in entries or ():
@@ -138,7 +146,7 @@ def parse_topics(entries):
     return out
 
 
-def check_output(path):
+def check_output(path: pathlib.Path) -> None:
     """``ValueError`` if a bag cannot be created at ``path`` (exists, or not writable).
 
     Creates nothing: the parent (or its nearest existing ancestor) must be a writable
@@ -156,12 +164,12 @@ def check_output(path):
         raise ValueError(f'recorder output {path}: {parent} is not writable')
 
 
-def wanted_by_default(topic):
+def wanted_by_default(topic: str) -> bool:
     """True for the topics recorded without an explicit list: ``/trt/*`` and ``/clock``."""
     return topic == '/clock' or topic.startswith('/trt/')
 
 
-def default_output(now=None):
+def default_output(now: datetime.datetime | None = None) -> str:
     """``rosbag2_YYYY_MM_DD-HH_MM_SS`` (local time), the name ``ros2 bag record`` picks."""
     import datetime
 
@@ -175,7 +183,8 @@ class RecorderNode(Node):
     ``rclpy.node.Node`` (e.g. ``parameter_overrides``, ``context``).
     """
 
-    def __init__(self, output=None, topics=None, **kwargs):
+    def __init__(self, output: str | os.PathLike | None = None,
+                 topics: Sequence[str] | None = None, **kwargs: Any) -> None:
         super().__init__('recorder', **kwargs)
         self.values = node_specs.declare(self, 'recorder', node_specs.RECORDER)
         path = output if output is not None else self.values['output']
@@ -245,13 +254,13 @@ class RecorderNode(Node):
     # -- public
 
     @property
-    def counts(self):
+    def counts(self) -> dict[str, int]:
         """Topic -> messages written to the bag so far."""
         with self._lock:
             return dict(self._writer.counts)
 
     @property
-    def heard(self):
+    def heard(self) -> dict[str, int]:
         """Topic -> messages received: written, or repeats of the one before (``repeats``)."""
         with self._lock:
             out = dict(self._writer.counts)
@@ -260,11 +269,11 @@ class RecorderNode(Node):
             return out
 
     @property
-    def subscribed(self):
+    def subscribed(self) -> dict[str, str]:
         """Topic -> message type of every active subscription."""
         return {t: s[1] for t, s in self._subs.items()}
 
-    def subscribe_published(self, nodes):
+    def subscribe_published(self, nodes: list) -> list:
         """Subscribe now to the wanted topics ``nodes`` publish (nodes of this process).
 
         ``trt fly`` calls it before anything is published, so a topic outside the ``topics``
@@ -285,7 +294,7 @@ class RecorderNode(Node):
                     added.append(topic)
         return added
 
-    def discover(self):
+    def discover(self) -> None:
         """Subscribe to newly seen wanted topics; adapt reliability to the publishers' QoS."""
         for topic, types in self.get_topic_names_and_types():
             if topic in self._failed or not types or self._derived(topic):
@@ -299,7 +308,7 @@ class RecorderNode(Node):
                 self._subscribe(topic, msgtype)
         self.register_topics()
 
-    def register_topics(self):
+    def register_topics(self) -> None:
         """Put the subscribed topics not yet in the bag into it (schema and channel records).
 
         A few milliseconds per topic. Done by discovery (the node's timer) and by ``trt fly``
@@ -316,7 +325,7 @@ class RecorderNode(Node):
                 if not self._register(topic):
                     self.destroy_subscription(self._subs.pop(topic)[0])
 
-    def _register(self, topic):
+    def _register(self, topic: str) -> bool:
         """Put ``topic`` into the bag (the lock held); False if rosbags cannot read its type.
 
         A topic that fails is logged and not recorded.
@@ -333,11 +342,11 @@ class RecorderNode(Node):
             self.get_logger().error(f'not recording {topic}: {exc}')
             return False
 
-    def _derived(self, topic):
+    def _derived(self, topic: str) -> bool:
         """True for a topic the recorder writes itself (not subscribed)."""
         return self._derive is not None and topic in DERIVED
 
-    def _derived_from(self, topic):
+    def _derived_from(self, topic: str) -> list:
         """``(topic, type)`` of what the recorder derives from ``topic``'s messages."""
         if self._derive is None:
             return []
@@ -348,7 +357,7 @@ class RecorderNode(Node):
             return [(odometry.ODOMETRY_ESTIMATE, odometry.ODOMETRY_TYPE)]
         return []
 
-    def close(self):
+    def close(self) -> dict[str, int]:
         """Flush and close the bag (index, footer, metadata.yaml); returns the counts. Idempotent.
 
         Topics subscribed but silent are listed in the bag with 0 messages.
@@ -372,21 +381,22 @@ class RecorderNode(Node):
                     self._write_failed(exc)
             return dict(self._writer.counts)
 
-    def destroy_node(self):
+    def destroy_node(self) -> None:
         """Close the bag, then destroy the node."""
         self.close()
         return super().destroy_node()
 
     # -- internals
 
-    def _qos_for(self, topic):
+    def _qos_for(self, topic: str) -> ReliabilityPolicy:
         """Reliable unless every publisher of ``topic`` offers only best effort."""
         infos = self.get_publishers_info_by_topic(topic)
         best_effort = bool(infos) and all(
             i.qos_profile.reliability == ReliabilityPolicy.BEST_EFFORT for i in infos)
         return ReliabilityPolicy.BEST_EFFORT if best_effort else ReliabilityPolicy.RELIABLE
 
-    def _subscribe(self, topic, msgtype, reliability=None):
+    def _subscribe(self, topic: str, msgtype: str,
+                   reliability: ReliabilityPolicy | None = None) -> None:
         """Create the raw subscription of ``topic``."""
         try:
             cls = message_class(msgtype)
@@ -404,7 +414,7 @@ class RecorderNode(Node):
             self._subs[topic] = (sub, msgtype, reliability)
             self._unregistered.add(topic)
 
-    def _adapt_qos(self, topic):
+    def _adapt_qos(self, topic: str) -> None:
         """Re-subscribe best effort if a reliable reader sees only best-effort publishers.
 
         The publishers' QoS is asked only when their number has changed since the last tick:
@@ -423,7 +433,7 @@ class RecorderNode(Node):
             self._subscribe(topic, msgtype, ReliabilityPolicy.BEST_EFFORT)
             self.get_logger().info(f'{topic}: publishers offer best effort; recording best effort')
 
-    def _on_message(self, topic, data):
+    def _on_message(self, topic: str, data: bytes) -> None:
         """Write one serialised message with its receive time [ns] on the node clock.
 
         With sim time and ``/clock`` recorded, the node clock's value is the last ``/clock``
@@ -450,7 +460,7 @@ class RecorderNode(Node):
         if time.monotonic() - self._last_discovery >= self._discovery_period:
             self._discover_now()
 
-    def _write(self, topic, stamp, data):
+    def _write(self, topic: str, stamp: int, data: bytes) -> None:
         """Write one message (the lock held), what is derived from it, and flush when due.
 
         A message byte for byte the previous one on its topic (stamp included) is the lockstep
@@ -474,7 +484,7 @@ class RecorderNode(Node):
         if self._flush_after:
             self._writer.maybe_flush(EARLY_FLUSH if topic in self._flush_after else 1.0)
 
-    def _write_derived(self, topic, stamp, data):
+    def _write_derived(self, topic: str, stamp: int, data: bytes) -> None:
         """Odometry (and ``/tf``) from a ground-truth or attitude message, decimated."""
         frames, truth_rate, estimate_rate = self._derive
         t_ns = time_ns_at(data, 4)             # the header stamp
@@ -494,7 +504,7 @@ class RecorderNode(Node):
                 self._writer.write(odometry.ODOMETRY_ESTIMATE, stamp,
                                    frames.estimate_odometry(t_ns, **estimate))
 
-    def _hold(self, topic, data):
+    def _hold(self, topic: str, data: bytes) -> None:
         """Keep a message received before the first /clock (at most HOLD_MAX)."""
         with self._lock:
             if len(self._held) < HOLD_MAX:
@@ -502,14 +512,14 @@ class RecorderNode(Node):
             else:
                 self.dropped_before_clock += 1
 
-    def _write_failed(self, exc):
+    def _write_failed(self, exc: Exception) -> None:
         """A write failed (a full disk): log once, stop writing; the bag stays readable."""
         if self.error is None:
             self.error = f'cannot write the bag {self.output}: {exc.strerror or exc}'
             self.get_logger().error(self.error + '; recording stopped, the bag keeps what '
                                     'was written before (readable; `trt plot` indexes it)')
 
-    def _on_clock(self, data):
+    def _on_clock(self, data: bytes) -> None:
         """Record a ``/clock`` message, then take its time as the sim-time receive clock.
 
         The message itself is stamped with the clock as it was when it arrived (before this
@@ -526,11 +536,11 @@ class RecorderNode(Node):
             self._on_message('/clock', data)
         self._sim_now = t_ns
 
-    def _discover_now(self):
+    def _discover_now(self) -> None:
         self._last_discovery = time.monotonic()
         self.discover()
 
-    def _tick(self):
+    def _tick(self) -> None:
         """Periodic (wall time): discovery, resuming the plant."""
         if self._closed:
             return
@@ -540,7 +550,7 @@ class RecorderNode(Node):
         if self._resume is not None:
             self._resume_plant()
 
-    def _flush_check(self):
+    def _flush_check(self) -> None:
         """Periodic (wall time, FLUSH_CHECK_S): flush once the interval has passed."""
         with self._lock:
             if self._closed or self.error:
@@ -550,12 +560,12 @@ class RecorderNode(Node):
             except OSError as exc:
                 self._write_failed(exc)
 
-    def _endpoints(self):
+    def _endpoints(self) -> list[tuple[str, int]]:
         """``(topic, matched publishers)`` of each subscription (for the start gate)."""
         return [(t, sub.get_publisher_count()) for t, (sub, _type, _rel) in
                 list(self._subs.items())]
 
-    def _resume_plant(self):
+    def _resume_plant(self) -> None:
         """Send the plant RESUME once the gate is open and its service is there (once)."""
         client, gate = self._resume
         reasons = gate.blockers()
@@ -570,7 +580,7 @@ class RecorderNode(Node):
         self._resume = None
 
 
-def main(argv=None):
+def main(argv: list[str] | None = None) -> int:
     """``recorder [-o BAG_DIR] [TOPIC[=TYPE] ...] [--ros-args ...]``: record until SIGINT/SIGTERM.
 
     Prints the per-topic message counts when it stops.

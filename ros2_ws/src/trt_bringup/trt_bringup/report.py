@@ -32,12 +32,21 @@ trace) then carries 4,000 points per trace; ``benchmarks/bench_report.py`` measu
 build time and size.
 """
 
+from __future__ import annotations
+
 import html
 import pathlib
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from trt_bringup.bagio import GROUND_TRUTH
+
+if TYPE_CHECKING:
+    from bokeh.models.ranges import Range1d
+    from bokeh.plotting import figure
+
+    from trt_bringup.bagio import Series
 
 #: Points per trace at most after decimation (module docstring).
 MAX_POINTS = 4000
@@ -51,7 +60,7 @@ TOPICS = (ATTITUDE, ACTUATOR, SETPOINT, STATUS, IMU, LINK_STATS, FC_TIMING)
 MODES = ('disarmed', 'active', 'failsafe')
 
 
-def decimate(t, y, max_points=MAX_POINTS):
+def decimate(t: np.ndarray, y: np.ndarray, max_points: int = MAX_POINTS) -> tuple:
     """Min-max decimation of ``y(t)`` to at most ``max_points`` points (module docstring).
 
     Returns ``(t, y)`` unchanged if short enough; else per bucket the samples of its minimum
@@ -81,11 +90,12 @@ def decimate(t, y, max_points=MAX_POINTS):
 class Panel:
     """One time panel: traces ``(label, t, y, style)``; style 'line', 'dash' or 'step'."""
 
-    def __init__(self, title, ylabel, x_axis='time'):
+    def __init__(self, title: str, ylabel: str, x_axis: str = 'time') -> None:
         self.title, self.ylabel, self.x_axis = title, ylabel, x_axis
         self.traces = []
 
-    def add(self, label, t, y, style='line', colour=None):
+    def add(self, label: str, t: np.ndarray, y: np.ndarray, style: str = 'line',
+            colour: str | None = None) -> Panel:
         """Add a trace (skipped if it has no samples)."""
         if t is not None and len(t):
             self.traces.append((label, np.asarray(t, float), np.asarray(y, float), style,
@@ -93,12 +103,12 @@ class Panel:
         return self
 
 
-def _get(series, topic):
+def _get(series: dict, topic: str) -> Series | None:
     s = series.get(topic)
     return s if s is not None and len(s) > 1 else None
 
 
-def _truth_or_estimate(series):
+def _truth_or_estimate(series: dict) -> tuple:
     gt = _get(series, GROUND_TRUTH)
     if gt is not None and 'euler.x' in gt:
         return gt, 'truth'
@@ -108,7 +118,7 @@ def _truth_or_estimate(series):
     return None, ''
 
 
-def attitude_panel(series):
+def attitude_panel(series: dict) -> list:
     """Roll, pitch, yaw [deg] against the roll and pitch setpoints."""
     src, what = _truth_or_estimate(series)
     if src is None:
@@ -124,7 +134,7 @@ def attitude_panel(series):
     return [p]
 
 
-def rate_panel(series):
+def rate_panel(series: dict) -> list:
     """Body rates p, q, r [deg/s] (truth and estimate) against the yaw-rate setpoint."""
     p = Panel('Body rates and yaw-rate setpoint', 'rate [deg/s]')
     for topic, what, style in ((GROUND_TRUTH, 'truth', 'line'), (ATTITUDE, 'estimate', 'dash')):
@@ -139,7 +149,7 @@ def rate_panel(series):
     return [p] if p.traces else []
 
 
-def position_panels(series):
+def position_panels(series: dict) -> list:
     """Position [m] (with the altitude setpoint under hold) and velocity [m/s], world frame."""
     gt = _get(series, GROUND_TRUTH)
     if gt is None or 'position.x' not in gt:
@@ -158,7 +168,7 @@ def position_panels(series):
     return [pos, vel]
 
 
-def actuator_panels(series):
+def actuator_panels(series: dict) -> list:
     """Thrust [N] and tilt [deg]: commanded against delivered, per motor."""
     cmd, gt = _get(series, ACTUATOR), _get(series, GROUND_TRUTH)
     out = []
@@ -178,7 +188,7 @@ def actuator_panels(series):
     return out
 
 
-def estimate_panel(series):
+def estimate_panel(series: dict) -> list[Panel]:
     """The estimator's attitude error [deg]: estimate minus truth (truth at the estimate's t)."""
     att, gt = _get(series, ATTITUDE), _get(series, GROUND_TRUTH)
     if att is None or gt is None or 'euler.x' not in att or 'euler.x' not in gt:
@@ -192,7 +202,7 @@ def estimate_panel(series):
     return [p]
 
 
-def controller_panel(series):
+def controller_panel(series: dict) -> list:
     """Controller mode (0 disarmed, 1 active, 2 failsafe), saturation and anti-windup."""
     st = _get(series, STATUS)
     if st is None or 'mode' not in st:
@@ -212,7 +222,7 @@ def controller_panel(series):
     return [p]
 
 
-def tilt_setpoint_panel(series):
+def tilt_setpoint_panel(series: dict) -> list:
     """Forward and sideways tilt setpoints [rad] (thesis fig. 6.2's input), when not all zero."""
     sp = _get(series, SETPOINT)
     if sp is None or 'forward' not in sp:
@@ -225,7 +235,7 @@ def tilt_setpoint_panel(series):
     return [p]
 
 
-def hil_panels(series):
+def hil_panels(series: dict) -> list:
     """Every numeric field of the link statistics and of the firmware's timing (HIL bags)."""
     out = []
     for topic, title in ((LINK_STATS, 'Link statistics'), (FC_TIMING, 'Firmware timing')):
@@ -243,7 +253,7 @@ def hil_panels(series):
     return out
 
 
-def gyro_spectrum_panel(series):
+def gyro_spectrum_panel(series: dict) -> list[Panel]:
     """PSD of the gyro (``/trt/imu``) per axis [(deg/s)^2/Hz] against frequency [Hz]."""
     imu = _get(series, IMU)
     if imu is None or 'angular_velocity.x' not in imu or len(imu) < 64:
@@ -266,7 +276,7 @@ PANELS = [attitude_panel, rate_panel, position_panels, actuator_panels, estimate
           controller_panel, tilt_setpoint_panel, hil_panels, gyro_spectrum_panel]
 
 
-def panels(series, builders=None):
+def panels(series: dict, builders: dict | None = None) -> list:
     """Every panel the bag's data supports, in :data:`PANELS` order.
 
     ``builders``: ``{builder: replacement}``, a replacement being a function of no argument
@@ -279,7 +289,7 @@ def panels(series, builders=None):
             for p in (builders[build]() if build in builders else build(series))]
 
 
-def _figure(panel, x_range, width):
+def _figure(panel: Panel, x_range: Range1d, width: int) -> figure:
     from bokeh.models import Legend, LegendItem
     from bokeh.plotting import figure
 
@@ -304,7 +314,8 @@ def _figure(panel, x_range, width):
     return fig
 
 
-def build_html(series, title='', facts=None, found=None):
+def build_html(series: dict, title: str = '', facts: dict[str, str] | None = None,
+               found: list | None = None) -> str:
     """The report page (HTML text) for ``series`` (``bagio.read_bag`` output).
 
     ``facts``: ``{label: text}`` shown in the header (sensor mode, bag, counts, ...);
@@ -334,7 +345,8 @@ def build_html(series, title='', facts=None, found=None):
     return file_html(layout, resources=INLINE, title=title or 'Flight report')
 
 
-def write_report(series, out_dir, title='', facts=None, found=None):
+def write_report(series: dict, out_dir: pathlib.Path, title: str = '',
+                 facts: dict[str, str] | None = None, found: list | None = None) -> pathlib.Path:
     """Write ``out_dir/report.html``; returns its path, or None if there is nothing to plot."""
     try:
         text = build_html(series, title, facts, found)
@@ -347,7 +359,7 @@ def write_report(series, out_dir, title='', facts=None, found=None):
     return path
 
 
-def sensor_mode(series):
+def sensor_mode(series: dict) -> str:
     """How the run sensed its state, from the bag: e.g. ``sensor models, estimator``.
 
     Ideal sensors publish zero covariances (the truth); the sensor models their noise

@@ -33,10 +33,13 @@ not), a segment that starts at or after ``duration_s``, an ``altitude_m`` segmen
 values quoted in messages are cut short.
 """
 
+from __future__ import annotations
+
 import dataclasses
 import math
 import pathlib
 import re
+from typing import Any
 
 from trt_common.safe_yaml import LimitedLoader, load_file, short
 
@@ -66,7 +69,7 @@ INITIAL_KEYS = {'position_m', 'attitude_deg'}
 DEFAULT_POSITION_M = (0.0, 0.0, 1.0)
 
 
-def _number(value, what):
+def _number(value: float, what: str) -> float:
     """Return ``value`` as a finite float, or raise ``ValueError`` naming ``what``."""
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise ValueError(f'{what} must be a number, got {short(value)}')
@@ -80,7 +83,7 @@ def _number(value, what):
     return value
 
 
-def _vector3(value, what):
+def _vector3(value: list[int], what: str) -> tuple:
     """Return ``value`` as a tuple of three finite floats."""
     if not isinstance(value, (list, tuple)) or len(value) != 3:
         raise ValueError(f'{what} must be a list of 3 numbers, got {short(value)}')
@@ -100,7 +103,7 @@ class Segment:
     t1: float
     amplitude: float
 
-    def value(self, t):
+    def value(self, t: float) -> float:
         """Segment contribution at time ``t`` [s], in the channel's YAML unit (deg, m or -)."""
         if t < self.t0:
             return 0.0
@@ -115,7 +118,7 @@ class Segment:
         return self.amplitude * math.sin(2.0 * math.pi * (t - self.t0) / (self.t1 - self.t0))
 
     @classmethod
-    def parse(cls, index, raw):
+    def parse(cls, index: int, raw: dict) -> Segment:
         """Validate one YAML segment (``index`` counts from 0) and build it."""
         if not isinstance(raw, dict):
             raise ValueError(f'segment {index}: must be a mapping, got {short(raw)}')
@@ -159,20 +162,20 @@ class Scenario:
     velocity_hold: bool = False
 
     @property
-    def initial_attitude_rad(self):
+    def initial_attitude_rad(self) -> tuple[float, float, float]:
         """Initial roll, pitch, yaw [rad] (thesis convention, eq. 3.2)."""
         return tuple(math.radians(a) for a in self.initial_attitude_deg)
 
     @property
-    def base_altitude_m(self):
+    def base_altitude_m(self) -> float:
         """Altitude setpoint [m, world z up] before ``altitude_m`` segments: the initial height."""
         return self.initial_position_m[2]
 
-    def channel(self, name, t):
+    def channel(self, name: str, t: float) -> float:
         """Sum of all segments of channel ``name`` at time ``t`` [s], in the YAML unit."""
         return sum(s.value(t) for s in self.segments if s.channel == name)
 
-    def setpoint(self, t):
+    def setpoint(self, t: float) -> dict[str, float]:
         """Setpoint at sim time ``t`` [s] as a dict of ``trt_msgs/Setpoint`` fields in SI.
 
         Keys: roll, pitch [rad], yaw_rate [rad/s], thrust_scale [-] (1 = hover), forward,
@@ -186,7 +189,7 @@ class Scenario:
         out['altitude_hold'] = bool(self.altitude_hold)
         return out
 
-    def windows(self):
+    def windows(self) -> list:
         """Named time windows [s] of the segments, for per-segment metrics.
 
         Returns a list of ``{'name', 'channel', 'shape', 'amplitude', 't0', 't1'}``; a step's
@@ -199,7 +202,7 @@ class Scenario:
                         'amplitude': s.amplitude, 't0': s.t0, 't1': t1})
         return out
 
-    def to_dict(self):
+    def to_dict(self) -> dict:
         """The scenario as the YAML mapping it was loaded from (JSON-able)."""
         return {
             'duration_s': self.duration_s,
@@ -211,7 +214,7 @@ class Scenario:
         }
 
 
-def from_dict(data, name='scenario'):
+def from_dict(data: dict[str, Any], name: str = 'scenario') -> Scenario:
     """Validate a scenario mapping (as parsed from YAML) and return a :class:`Scenario`."""
     if not isinstance(data, dict):
         raise ValueError(f'scenario {name}: top level must be a mapping, '
@@ -269,7 +272,7 @@ def from_dict(data, name='scenario'):
                     velocity_hold)
 
 
-def _keys(keys):
+def _keys(keys: set) -> str:
     """Unknown keys for a message: a few, each cut short, and how many in all."""
     names = sorted(k[:30] if isinstance(k, str) else short(k, 30) for k in list(keys)[:1000])
     text = ', '.join(names[:5])
@@ -286,12 +289,12 @@ _Loader.add_implicit_resolver(
     list('-+0123456789'))
 
 
-def builtin_names():
+def builtin_names() -> list[str]:
     """Names of the built-in scenarios (sorted)."""
     return sorted(p.stem for p in SCENARIO_DIR.glob('*.yaml'))
 
 
-def _is_file(path):
+def _is_file(path: pathlib.Path) -> bool:
     """``path.is_file()``, False for a name the system refuses (too long, say)."""
     try:
         return path.is_file()
@@ -299,7 +302,7 @@ def _is_file(path):
         return False
 
 
-def load(spec):
+def load(spec: str) -> Scenario:
     """Load a scenario from a built-in name (``attitude``, ``tilt``, ...) or a YAML file path.
 
     Raises ``ValueError`` (one line) if ``spec`` is neither, or the content is invalid.

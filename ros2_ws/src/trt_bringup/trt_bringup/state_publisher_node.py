@@ -11,7 +11,10 @@ the recorder writes into the bag (which it does itself, so a bag has them whethe
 runs or not; the recorder does not record these topics from the graph).
 """
 
+from __future__ import annotations
+
 import sys
+from typing import TYPE_CHECKING
 
 from rclpy.node import Node
 
@@ -20,11 +23,14 @@ from trt_bringup.conversions import AttitudeReader, TruthReader
 from trt_common.cdr import time_ns_at
 from trt_common.node_params import GRAPH_QOS, run_node
 
+if TYPE_CHECKING:
+    from typing import Any
+
 
 class StatePublisherNode(Node):
     """Odometry and ``/tf`` from ground truth and the attitude estimate (module docstring)."""
 
-    def __init__(self, **kwargs):
+    def __init__(self, **kwargs: Any) -> None:
         super().__init__('state_publisher', **kwargs)
         from nav_msgs.msg import Odometry
 
@@ -56,7 +62,7 @@ class StatePublisherNode(Node):
         self.create_subscription(Attitude, '/trt/attitude', self._on_attitude, GRAPH_QOS,
                                  raw=True)
 
-    def _on_truth(self, data):
+    def _on_truth(self, data: bytes) -> None:
         """Publish the truth's odometry (and /tf) for a ground-truth sample due at rate_hz."""
         t_ns = time_ns_at(data, 4)
         if t_ns is None or not self._truth_rate(t_ns):
@@ -66,7 +72,7 @@ class StatePublisherNode(Node):
         if self._pub_tf is not None:
             self._pub_tf.publish(self.frames.tf(t_ns, p, q, tilt))
 
-    def _on_attitude(self, data):
+    def _on_attitude(self, data: bytes) -> None:
         """Publish the estimate's odometry for an attitude sample due at rate_hz."""
         t_ns = time_ns_at(data, 4)
         if t_ns is None or not self._estimate_rate(t_ns):
@@ -76,7 +82,7 @@ class StatePublisherNode(Node):
             self._pub_estimate.publish(self.frames.estimate_odometry(t_ns, **estimate))
 
 
-def main(argv=None):
+def main(argv: list[str] | None = None) -> int:
     """``ros2 run trt_bringup state_publisher``."""
     return run_node(StatePublisherNode, 'state_publisher', argv)
 

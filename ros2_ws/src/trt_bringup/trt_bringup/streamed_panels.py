@@ -15,10 +15,17 @@ Each keeps a few thousand samples at most, whatever the flight's length, and giv
 ``Panel`` objects (:meth:`panels`).
 """
 
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
 import numpy as np
 
 from trt_bringup.envelope import Envelope
 from trt_bringup.metrics import _Unwrap
+
+if TYPE_CHECKING:
+    from trt_bringup.bagio import Series
 
 AXES = ('x', 'y', 'z')
 NAMES = ('roll', 'pitch', 'yaw')
@@ -34,13 +41,13 @@ class EstimateError:
 
     PENDING_MAX = 100_000
 
-    def __init__(self):
+    def __init__(self) -> None:
         self._truth = None              # (t, unwrapped euler N x 3) still needed
         self._unwrap = [_Unwrap() for _ in AXES]
         self._pending = None            # (t, euler N x 3) of estimates waiting
         self.errors = Envelope()
 
-    def add_truth(self, series):
+    def add_truth(self, series: Series) -> None:
         """A ground-truth chunk (trt_msgs/VehicleState)."""
         if not len(series) or not all(f'euler.{a}' in series for a in AXES):
             return
@@ -52,7 +59,7 @@ class EstimateError:
             np.concatenate([self._truth[0], t]), np.vstack([self._truth[1], e]))
         self._release(final=False)
 
-    def add_estimate(self, series):
+    def add_estimate(self, series: Series) -> None:
         """An attitude-estimate chunk (trt_msgs/Attitude)."""
         if not len(series) or not all(f'euler.{a}' in series for a in AXES):
             return
@@ -62,7 +69,7 @@ class EstimateError:
             np.concatenate([self._pending[0], t]), np.vstack([self._pending[1], e]))
         self._release(final=False)
 
-    def _release(self, final):
+    def _release(self, final: bool) -> None:
         if self._truth is None or self._pending is None or not len(self._pending[0]):
             return
         t, e = self._pending
@@ -82,7 +89,7 @@ class EstimateError:
         keep = max(int(np.searchsorted(tt, first, side='right')) - 1, 0)
         self._truth = (tt[keep:], te[keep:])
 
-    def panels(self):
+    def panels(self) -> list:
         """``[report.Panel]`` of the errors, or ``[]`` without both streams."""
         from trt_bringup.report import COLOURS, Panel
 
@@ -107,7 +114,7 @@ class GyroSpectrum:
     #: Segments handed to ``scipy.signal.welch`` at a time.
     BLOCK = 64
 
-    def __init__(self, count):
+    def __init__(self, count: int) -> None:
         self.count = int(count)
         self.nperseg = min(1024, self.count)
         self.step = self.nperseg - self.nperseg // 2
@@ -117,7 +124,7 @@ class GyroSpectrum:
         self._fs = None
         self._f = None
 
-    def add(self, series):
+    def add(self, series: Series) -> None:
         """An ``/trt/imu`` chunk (sensor_msgs/Imu)."""
         if self.count < 64 or not len(series) or 'angular_velocity.x' not in series:
             return
@@ -135,7 +142,7 @@ class GyroSpectrum:
             self._welch(self._buf[:block], self.BLOCK)
             self._buf = self._buf[self.BLOCK * self.step:]
 
-    def _welch(self, x, segments):
+    def _welch(self, x: np.ndarray, segments: int) -> None:
         from scipy.signal import welch
 
         f, pxx = welch(x, fs=self._fs, nperseg=self.nperseg, axis=0)
@@ -144,7 +151,7 @@ class GyroSpectrum:
         self._sum = part if self._sum is None else self._sum + part
         self._segments += segments
 
-    def panels(self):
+    def panels(self) -> list:
         """``[report.Panel]`` of the spectrum, or ``[]`` (too few samples)."""
         from trt_bringup.report import COLOURS, Panel
 

@@ -15,7 +15,7 @@ import sys
 import time
 
 
-def warm():
+def warm() -> float:
     """Make one of each object whose constructor loads numba kernels; returns seconds taken."""
     t0 = time.perf_counter()
     from trt_control import conversions as ccv
@@ -37,7 +37,7 @@ def warm():
     return time.perf_counter() - t0
 
 
-def main():
+def main() -> int:
     """Entry point of ``python -m trt_bringup.warm``."""
     print(f'numba kernels loaded or compiled in {warm():.1f} s')
     return 0
