@@ -79,6 +79,7 @@ def make_outputs(bag_dir: pathlib.Path, out_dir: pathlib.Path, scenario: Scenari
             bounded.add(chunk)
             if chunk.topic == bagio.GROUND_TRUTH:
                 error.add_truth(chunk)
+                flight.add_truth(chunk)
                 if source == 'ground_truth':
                     rows(resampler.add(chunk))
             elif chunk.topic == SETPOINT:
