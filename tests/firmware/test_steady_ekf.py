@@ -18,10 +18,10 @@ import trt_fw
 pytest.importorskip('trt_control')
 pytest.importorskip('trt_sim')
 
-from trt_control import cli  # noqa: E402
+from trt_control import cli
 from trt_control import steady_ekf as se
-from trt_control.controller import Setpoint  # noqa: E402
-from trt_control.thrust_drag_ekf import ekf_config_from  # noqa: E402
+from trt_control.controller import Setpoint
+from trt_control.thrust_drag_ekf import ekf_config_from
 
 F32 = np.float32
 #: C (integer, ekf.c) against the float64 twin, over 2,400 samples of flight (measured: 7.0e-6

@@ -87,9 +87,9 @@ def test_gain_equals_the_ekfs_converged_gain_at_hover(gain, u_hover):
 
 def test_firmware_formats_reject_what_does_not_fit(u_hover):
     """A model constant the firmware's integers cannot hold is an error naming it."""
-    with pytest.raises(ValueError, match='ekf.thrust_max_n'):
+    with pytest.raises(ValueError, match=r'ekf\.thrust_max_n'):
         se.firmware_constants(se.design(ekf.EkfConfig(thrust_max_n=9.0), u_hover))
-    with pytest.raises(ValueError, match='ekf.motor_time_constant_s'):
+    with pytest.raises(ValueError, match=r'ekf\.motor_time_constant_s'):
         se.firmware_constants(se.design(ekf.EkfConfig(motor_time_constant_s=0.0), u_hover))
     with pytest.raises(ValueError, match='u_hover'):
         se.design(ekf.EkfConfig(), [1.0, 2.0])

@@ -13,14 +13,24 @@ is the LQR's trim (``--config``, ``--vehicle`` as for ``trt lqr``); the model an
 controller.yaml's ``ekf`` section.
 """
 
+from __future__ import annotations
+
 import datetime
 import math
 import pathlib
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from trt_control import lqr
 from trt_control.config import load_controller_config
+
+if TYPE_CHECKING:
+    import argparse
+
+    from trt_control.lqr import GainSet
+    from trt_control.steady_ekf import SteadyGain
+    from trt_sim.params import VehicleParams
 
 C_NAMES = ('TRT_NX', 'TRT_NU', 'TRT_K', 'TRT_U0', 'TRT_PE_P0', 'TRT_PE_P1', 'TRT_PE_P2',
            'TRT_PE_P3', 'TRT_PE_MAX', 'TRT_SERVO_COUNTS_PER_RAD', 'TRT_TILT_LIMIT_RAD',
@@ -29,7 +39,7 @@ C_NAMES = ('TRT_NX', 'TRT_NU', 'TRT_K', 'TRT_U0', 'TRT_PE_P0', 'TRT_PE_P1', 'TRT
            'TRT_MASS_KG', 'TRT_G')
 
 
-def _cf(x):
+def _cf(x: float) -> str:
     """Format a float as a C float literal with 9 significant digits."""
     x = float(x)
     if not math.isfinite(x):
@@ -40,7 +50,7 @@ def _cf(x):
     return s + 'f'
 
 
-def header_constants(params, ctrl_cfg):
+def header_constants(params: VehicleParams, ctrl_cfg: dict) -> dict[str, tuple]:
     """Scalar constants for the header: name -> (value, is_int, comment)."""
     a = params.actuators
     c = ctrl_cfg['controller']
@@ -77,7 +87,7 @@ def header_constants(params, ctrl_cfg):
     return out
 
 
-def render_header(gains, params, ctrl_cfg, source):
+def render_header(gains: GainSet, params: VehicleParams, ctrl_cfg: dict, source: str) -> str:
     """Text of the firmware header (names in :data:`C_NAMES`)."""
     K = np.asarray(gains.K, dtype=float)
     u0 = np.asarray(gains.u0, dtype=float)
@@ -114,7 +124,8 @@ def render_header(gains, params, ctrl_cfg, source):
     return '\n'.join(lines)
 
 
-def run_lqr(config=None, controller_config=None, vehicle=None, emit_c=None):
+def run_lqr(config: str | None = None, controller_config: str | None = None,
+            vehicle: str | None = None, emit_c: str | None = None) -> dict:
     """Design the LQR (and write the header); returns the JSON-able result dict."""
     from trt_sim.params import load_params
 
@@ -144,7 +155,7 @@ def run_lqr(config=None, controller_config=None, vehicle=None, emit_c=None):
     return result
 
 
-def write_header(emit_c, text):
+def write_header(emit_c: str | pathlib.Path, text: str) -> str:
     """Write a generated header to the ``--emit-c`` path; returns the path (ValueError if bad)."""
     path = pathlib.Path(emit_c)
     if path.is_dir():
@@ -155,12 +166,13 @@ def write_header(emit_c, text):
     return str(path)
 
 
-def _cmd_lqr(args):
+def _cmd_lqr(args: argparse.Namespace) -> dict:
     """Entry for ``trt lqr``."""
     return run_lqr(args.config, args.controller_config, args.vehicle, args.emit_c)
 
 
-def _design_args(p, config_help, controller_help, emit_help):
+def _design_args(p: argparse.ArgumentParser, config_help: str, controller_help: str,
+                 emit_help: str) -> None:
     """The options ``trt lqr`` and ``trt ekf`` share."""
     p.add_argument('--config', default=None, help=config_help)
     p.add_argument('--controller-config', default=None, help=controller_help)
@@ -168,7 +180,7 @@ def _design_args(p, config_help, controller_help, emit_help):
     p.add_argument('--emit-c', default=None, metavar='PATH', help=emit_help)
 
 
-def register(subparsers):
+def register(subparsers: argparse._SubParsersAction) -> None:
     """Add ``trt lqr`` and ``trt ekf`` to the ``trt`` dispatcher."""
     p = subparsers.add_parser('lqr', help='design the LQR with integral action (thesis 5.8)')
     _design_args(p, 'LQR YAML (default: trt_control config/lqr.yaml, thesis sec. 5.8)',
@@ -181,7 +193,8 @@ def register(subparsers):
                  "also write the firmware's estimator C header to PATH")
     p.set_defaults(func=_cmd_ekf)
 
-def render_ekf_header(gain, source):
+
+def render_ekf_header(gain: SteadyGain, source: str) -> str:
     """Text of the firmware's estimator header (``trt ekf --emit-c``), no date: reproducible."""
     from trt_control import steady_ekf
 
@@ -232,7 +245,8 @@ def render_ekf_header(gain, source):
     return '\n'.join(lines)
 
 
-def run_ekf(config=None, controller_config=None, vehicle=None, emit_c=None):
+def run_ekf(config: str | None = None, controller_config: str | None = None,
+            vehicle: str | None = None, emit_c: str | None = None) -> dict:
     """The EKF's steady-state gain at hover (and the header); the JSON-able result dict."""
     from trt_control import steady_ekf
     from trt_control.config import DEFAULT_CONTROLLER_CONFIG
@@ -258,6 +272,6 @@ def run_ekf(config=None, controller_config=None, vehicle=None, emit_c=None):
     return result
 
 
-def _cmd_ekf(args):
+def _cmd_ekf(args: argparse.Namespace) -> dict:
     """Entry for ``trt ekf``."""
     return run_ekf(args.config, args.controller_config, args.vehicle, args.emit_c)

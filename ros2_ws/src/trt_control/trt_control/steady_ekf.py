@@ -58,14 +58,21 @@ The node-facing interface is the EKF's (``st`` in ``thrust_drag_ekf``'s layout, 
 either; ``P`` holds the steady-state posterior (constant).
 """
 
+from __future__ import annotations
+
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from trt_common.constants import G0
 from trt_control import thrust_drag_ekf as ekf
 from trt_sim.rotations import euler_from_quat, quat_from_euler
+
+if TYPE_CHECKING:
+    from trt_control.thrust_drag_ekf import EkfConfig
 
 #: The error states of the steady-state filter, as indices of the EKF's error state.
 STATES = (ekf.E_TH, ekf.E_TH + 1, ekf.E_V, ekf.E_V + 1, ekf.E_BG, ekf.E_BG + 1)
@@ -97,17 +104,17 @@ class SteadyGain:
     update_every: int = 1  #: IMU samples per specific-force update
 
     @property
-    def dt(self):
+    def dt(self) -> float:
         """IMU period [s]."""
         return 1.0 / self.config.imu_rate_hz
 
     @property
-    def gate(self):
+    def gate(self) -> np.ndarray:
         """Innovation gate per axis [m/s^2]: ``innovation_gate sqrt(S_jj)``."""
         return self.config.innovation_gate * np.sqrt(np.diag(self.S))
 
 
-def hover_nominal(config, u_hover):
+def hover_nominal(config: EkfConfig, u_hover: np.ndarray) -> tuple:
     """The EKF's arrays at the hover nominal: ``(st, k, hover specific force (3,))``."""
     k = config.pack()
     st = np.zeros(ekf.N_ST)
@@ -122,7 +129,7 @@ def hover_nominal(config, u_hover):
     return st, k, t
 
 
-def error_model(config, u_hover, update_every=1):
+def error_model(config: EkfConfig, u_hover: np.ndarray, update_every: int = 1) -> tuple:
     """``(F, H, Qd, R)`` of the EKF's error state at hover, restricted to :data:`STATES`.
 
     ``update_every``: samples between two measurement updates; ``F`` and ``Qd`` are then those
@@ -154,7 +161,8 @@ def error_model(config, u_hover, update_every=1):
     return Fn, H, Qn, np.eye(NM) * k[ekf.K_RSF]
 
 
-def design(config=None, u_hover=None, update_every=UPDATE_EVERY):
+def design(config: EkfConfig | None = None, u_hover: np.ndarray | None = None,
+           update_every: int = UPDATE_EVERY) -> SteadyGain:
     """The steady-state gain of the EKF at hover (module docstring); a :class:`SteadyGain`.
 
     ``update_every``: samples between two specific-force updates (the firmware's
@@ -182,7 +190,8 @@ def design(config=None, u_hover=None, update_every=UPDATE_EVERY):
                       config=config, update_every=int(update_every))
 
 
-def hover_command(controller_config=None, vehicle=None, lqr_config=None):
+def hover_command(controller_config: str | None = None, vehicle: str | None = None,
+                  lqr_config: str | None = None) -> np.ndarray:
     """The hover command the controller flies: the LQR design's trim ``u0`` (``trt lqr``)."""
     from trt_control import lqr
     from trt_sim.params import load_params
@@ -193,7 +202,7 @@ def hover_command(controller_config=None, vehicle=None, lqr_config=None):
     return np.asarray(u0, dtype=float)
 
 
-def firmware_constants(gain):
+def firmware_constants(gain: SteadyGain) -> dict:
     """The constants of the firmware's header: name -> (value, unit and meaning).
 
     ValueError naming the parameter if one does not fit the firmware's integer formats
@@ -239,12 +248,12 @@ def firmware_constants(gain):
 
 
 # ---------------------------------------------------------------------- the filter
-def sin_firmware(a):
+def sin_firmware(a: float | np.ndarray) -> float | np.ndarray:
     """``a - a^3 / 6``: the firmware's sine of a tilt [rad] (error <= a^5 / 120)."""
     return a - a * a * a / 6.0
 
 
-def dcm(q):
+def dcm(q: np.ndarray) -> np.ndarray:
     """``C_b^n`` of a unit quaternion ``[w, x, y, z]``."""
     w, x, y, z = q
     return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
@@ -255,7 +264,7 @@ def dcm(q):
 class SteadyStateEkf:
     """The filter of the module docstring (float64), with the EKF's node interface."""
 
-    def __init__(self, gain):
+    def __init__(self, gain: SteadyGain) -> None:
         self.gain = gain
         c = gain.config
         self.config = c
@@ -278,7 +287,7 @@ class SteadyStateEkf:
         self.cmd = np.zeros(6)
         self.reset()
 
-    def reset(self):
+    def reset(self) -> None:
         """Start-up state: uncalibrated, counters zeroed, actuators at rest."""
         self.st[:] = 0.0
         self.st[ekf.X_Q] = 1.0
@@ -292,7 +301,7 @@ class SteadyStateEkf:
         self.gated = 0
         self._phase_reset()
 
-    def _phase_reset(self):
+    def _phase_reset(self) -> None:
         """The 100 Hz schedule back to its start (the calibration's end)."""
         self.phase = 0
         self.airborne = self._have_r = False
@@ -303,21 +312,21 @@ class SteadyStateEkf:
 
     # read-outs (views and the EKF's names)
     @property
-    def q(self):
+    def q(self) -> np.ndarray:
         """Attitude quaternion ``[w, x, y, z]`` body to world (a view)."""
         return self.x[ekf.X_Q:ekf.X_Q + 4]
 
     @property
-    def velocity(self):
+    def velocity(self) -> np.ndarray:
         """World velocity [m/s] (3,); z is not estimated (0)."""
         return self.x[ekf.X_V:ekf.X_V + 3]
 
     @property
-    def position(self):
+    def position(self) -> np.ndarray:
         """World position [m] (3,): not estimated (NaN)."""
         return np.full(3, math.nan)
 
-    def std(self):
+    def std(self) -> np.ndarray:
         """Standard deviations of the EKF's error state (NE,): the steady-state ones.
 
         NaN for the states this filter does not have.
@@ -327,43 +336,43 @@ class SteadyStateEkf:
         return sd
 
     @property
-    def gyro_bias(self):
+    def gyro_bias(self) -> np.ndarray:
         """Gyro bias [rad/s] (3,)."""
         return self.x[ekf.X_BG:ekf.X_BG + 3]
 
     @property
-    def accel_bias(self):
+    def accel_bias(self) -> np.ndarray:
         """Accelerometer bias [m/s^2] (3,) (the calibration's)."""
         return self.x[ekf.X_BA:ekf.X_BA + 3]
 
     @property
-    def valid(self):
+    def valid(self) -> bool:
         """True once calibrated."""
         return self.calibrated
 
     @property
-    def resets(self):
+    def resets(self) -> int:
         """Always 0: a constant gain has no covariance to break."""
         return 0
 
     @property
-    def dropped_samples(self):
+    def dropped_samples(self) -> int:
         """IMU samples rejected so far."""
         return int(self.st[ekf.S_REJ_IMU])
 
-    def euler(self):
+    def euler(self) -> np.ndarray:
         """Euler angles ``[phi, theta, psi]`` [rad] (thesis eq. 3.2)."""
         return euler_from_quat(self.q)
 
     # inputs
-    def sample_valid(self, sample):
+    def sample_valid(self, sample: np.ndarray) -> bool:
         """True if an IMU sample (6,) is finite and within the sensor ranges."""
         s = np.asarray(sample, dtype=float)
         return bool(np.all(np.abs(s[:3]) <= self.config.gyro_range_rad_s)
                     and np.all(np.abs(s[3:6]) <= self.config.acc_range_m_s2))
 
     @staticmethod
-    def command_valid(u):
+    def command_valid(u: np.ndarray) -> bool:
         """True if a command (6,) is finite with no negative thrust."""
         u = np.asarray(u, dtype=float)
         return bool(np.all(np.isfinite(u)) and np.all(u[:3] >= 0.0))
@@ -371,20 +380,20 @@ class SteadyStateEkf:
     baro_valid = staticmethod(ekf.ThrustDragEkf.baro_valid)
     mag_valid = staticmethod(ekf.ThrustDragEkf.mag_valid)
 
-    def count_rejected_imu(self):
+    def count_rejected_imu(self) -> None:
         """Count an IMU sample a caller rejected."""
         self.st[ekf.S_REJ_IMU] += 1
 
-    def count_rejected(self, stream):
+    def count_rejected(self, stream: str) -> None:
         """Count a ``'command'``, ``'baro'`` or ``'mag'`` sample a caller rejected."""
         self._rejected[stream] += 1
 
     @property
-    def rejected(self):
+    def rejected(self) -> dict:
         """Samples rejected: imu, command, baro, mag."""
         return {'imu': self.dropped_samples, **self._rejected}
 
-    def take_command(self, t_ns, u):
+    def take_command(self, t_ns: int, u: np.ndarray) -> bool:
         """The command sent ``[F1 F2 F3 a1 a2 a3]`` [N, rad]: drives the actuator model."""
         if (self.t_cmd_ns is not None and t_ns < self.t_cmd_ns) or not self.command_valid(u):
             self._rejected['command'] += 1
@@ -395,17 +404,17 @@ class SteadyStateEkf:
 
     command = take_command
 
-    def baro(self, t_ns, z):
+    def baro(self, t_ns: int, z: float) -> bool:
         """Not fused (the firmware has no barometer): False."""
         return False
 
-    def take_mag(self, t_ns, m):
+    def take_mag(self, t_ns: int, m: np.ndarray) -> bool:
         """Not fused (the firmware has no magnetometer): False."""
         return False
 
     mag = take_mag
 
-    def imu(self, t_ns, sample):
+    def imu(self, t_ns: int, sample: Sequence[float] | np.ndarray) -> bool:
         """:meth:`step` for any sequence."""
         s = np.asarray(sample, dtype=float).reshape(-1)
         if s.shape != (6,):
@@ -413,7 +422,7 @@ class SteadyStateEkf:
             return False
         return self.step(int(t_ns), s)
 
-    def step(self, t_ns, s):
+    def step(self, t_ns: int, s: np.ndarray) -> bool:
         """One IMU sample ``[gyro rad/s, accel m/s^2]``; True when there is an estimate."""
         if (self.t_ns is not None and t_ns <= self.t_ns) or not self.sample_valid(s):
             self.st[ekf.S_REJ_IMU] += 1
@@ -424,7 +433,7 @@ class SteadyStateEkf:
         self.update(s[:3], s[3:6])
         return True
 
-    def _calibrate(self, s):
+    def _calibrate(self, s: np.ndarray) -> bool:
         c = self.config
         self._cal_w += s[:3]
         self._cal_a += s[3:6]
@@ -443,7 +452,7 @@ class SteadyStateEkf:
         self.st[ekf.S_VALID] = 1.0
         return True
 
-    def update(self, w, a):
+    def update(self, w: np.ndarray, a: np.ndarray) -> None:
         """The per-sample step of the module docstring (calibrated, valid sample)."""
         dt, act, cmd = self.dt, self.act, self.cmd
         wc = w - self.gyro_bias
@@ -502,7 +511,8 @@ class SteadyStateEkf:
         self.q[:] = n / np.linalg.norm(n)
 
 
-def filter_from_config(cfg=None, u_hover=None):
+def filter_from_config(cfg: dict | str | None = None,
+                       u_hover: np.ndarray | None = None) -> SteadyStateEkf:
     """:class:`SteadyStateEkf` from controller.yaml's ``ekf`` section at the hover trim."""
     config = ekf.ekf_config_from(cfg)
     return SteadyStateEkf(design(config, hover_command() if u_hover is None else u_hover))
