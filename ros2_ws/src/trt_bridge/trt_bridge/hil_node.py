@@ -9,7 +9,7 @@ so trt_control's shaped RC cannot be used, docs/FIRMWARE.md "Setpoints").
 
 Start-up sequence (sim time, during the plant's ``hold_s``; docs/FIRMWARE.md "Arming"):
 throttle closed and sticks centred until ``throttle_up_s``; from ``arm_at_s`` (after the
-firmware's 100-sample gyro calibration, 0.33 s) MAV_CMD_COMPONENT_ARM_DISARM(1) is sent every
+firmware's calibration at rest, 150 samples, 0.5 s) MAV_CMD_COMPONENT_ARM_DISARM(1) is sent every
 0.1 s of sim time until an HIL answer reports SAFETY_ARMED (the firmware arms only with RC fresh,
 calibration done and throttle low); then the scenario's setpoints.
 

@@ -16,8 +16,8 @@ what was asked. The thresholds are parameters with units and descriptions in
   has ``failsafe_reason``, the periods its ``stale_inputs`` counted, the entry times), the
   setpoint mapper's RC loss after the first valid frame.
 
-The start-up phase is the failsafe every flight begins in (the estimator's gyro calibration,
-0.33 s: no attitude yet, so the controller holds its failsafe output); it is reported with
+The start-up phase is the failsafe every flight begins in (the estimator's calibration at
+rest, 0.5 s for the EKF: no attitude yet, so the controller holds its failsafe output); it is reported with
 its duration (``controller.startup``), apart from failsafes in flight.
 """
 

@@ -202,3 +202,21 @@ def test_gains_from_matrix(model, gains):
         lqr.gains_from_matrix(np.zeros((6, 8)), gains.u0, model=model)
     with pytest.raises(ValueError, match='not integrated'):
         lqr.gains_from_matrix(gains.K, gains.u0, integrate=('phi', 'theta'), model=model)
+
+
+def test_config_files_are_read_within_limits(tmp_path):
+    """An alias bomb or a syntax error in an LQR or controller YAML is a one-line error."""
+    from trt_control.lqr import read_yaml_mapping
+
+    bomb = tmp_path / 'bomb.yaml'
+    lines = ['a0: &a0 [x, x, x, x, x, x, x, x, x, x]']
+    lines += [f'a{i}: &a{i} [' + ', '.join([f'*a{i - 1}'] * 10) + ']' for i in range(1, 9)]
+    bomb.write_text('\n'.join(lines) + '\n')
+    with pytest.raises(ValueError, match='LQR config') as info:
+        read_yaml_mapping(bomb, 'LQR config')
+    assert '\n' not in str(info.value)
+    bad = tmp_path / 'bad.yaml'
+    bad.write_text('q_diag: [1, 2\nr_diag: 3\n')
+    with pytest.raises(ValueError, match=r'bad\.yaml:\d+:\d+') as info:
+        read_yaml_mapping(bad, 'controller config')
+    assert '\n' not in str(info.value)

@@ -50,6 +50,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from trt_common.constants import G0
 from trt_common.jit import njit
 from trt_sim.rotations import euler_from_quat, quat_from_euler  # re-exported
 from trt_sim.rotations import quat_mul as _qmul
@@ -58,7 +59,7 @@ if TYPE_CHECKING:
     from typing import Any
 
 FILTERS = ('complementary', 'mahony', 'madgwick')
-G = 9.81
+G = G0       # [m/s^2] the accelerometer-plausibility window's gravity (the firmware's TRT_G)
 
 
 def up_in_body(q: np.ndarray) -> np.ndarray:

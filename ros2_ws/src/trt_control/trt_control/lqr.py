@@ -30,7 +30,6 @@ from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
 import numpy as np
-import yaml
 
 if TYPE_CHECKING:
     import os
@@ -314,14 +313,17 @@ def load_config(path: str | os.PathLike | None = None) -> dict:
 
 
 def read_yaml_mapping(path: pathlib.Path, what: str) -> dict:
-    """Read a YAML file with a mapping at the top; ``ValueError`` names ``what`` and ``path``."""
+    """Read a YAML file with a mapping at the top; ``ValueError`` names ``what`` and ``path``.
+
+    Within :mod:`trt_common.safe_yaml`'s limits (size, aliases, expanded size); a syntax
+    error is one line naming the line and column.
+    """
+    from trt_common.safe_yaml import load_file
+
     path = pathlib.Path(path)
     if not path.is_file():
         raise ValueError(f'{what} {path} does not exist')
-    try:
-        data = yaml.safe_load(path.read_text())
-    except yaml.YAMLError as exc:
-        raise ValueError(f'{what} {path}: invalid YAML: {exc}') from exc
+    data = load_file(path, what)
     if not isinstance(data, dict):
         raise ValueError(f'{what} {path}: top level must be a mapping')
     return dict(data)

@@ -22,7 +22,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from trt_common.constants import isa_altitude, isa_exponent, isa_pressure
+from trt_common.constants import G0, isa_altitude, isa_exponent, isa_pressure
 from trt_common.jit import njit
 
 from .params import default_params
@@ -115,7 +115,7 @@ class Mpu6050:
         # Load (or compile) the numba kernels now, on scratch arrays (no noise drawn).
         x0 = np.zeros(13)
         x0[6] = 1.0
-        imu_state_kernel(x0, np.zeros(3), 9.81, np.zeros(6), np.zeros(12), self._coef, 0.01,
+        imu_state_kernel(x0, np.zeros(3), G0, np.zeros(6), np.zeros(12), self._coef, 0.01,
                          np.zeros(6))
 
     @property
@@ -305,7 +305,7 @@ class SensorSuite:
         self.out = np.zeros(10)
         x0 = np.zeros(13)
         x0[6] = 1.0
-        self.sample_state(x0, np.zeros(3), 9.81, 0, 0.01)    # load the kernel (nothing due)
+        self.sample_state(x0, np.zeros(3), G0, 0, 0.01)    # load the kernel (nothing due)
 
     def variances(self, imu_dt: float) -> dict[str, float]:
         """Measurement variances of the three models, for the messages' covariance fields.
