@@ -16,7 +16,9 @@ must hold, read from the bag and the summary:
 One flight per mode and kind carries an episode on each of IMU, attitude, setpoint and RC in
 turn; the actuator command, whose loss stops a lockstep run, flies alone. In lockstep a silent,
 future- or past-stamped IMU or attitude leaves the controller waiting for its wall-clock
-fallback (``input_timeout_s``); these runs set it to 0.02 s so that they take seconds.
+fallback (``input_timeout_s``); these runs set it to 0.02 s so that they take seconds. The
+barometer and magnetometer, which only the EKF reads, get the same episodes in lockstep: the
+estimate must stay valid and the run clean.
 """
 
 import math
@@ -144,3 +146,23 @@ def test_a_fault_names_a_known_topic_kind_and_window():
                       ('imu:nan@2-1', 'after start'), ('imu:nan@-1', '>= 0')):
         with pytest.raises(ValueError, match=why):
             parse_fault(text)
+
+
+@pytest.mark.parametrize('kind', KINDS)
+def test_a_bad_barometer_or_magnetometer_is_rejected_by_the_ekf(domain, tmp_path, kind):
+    """Episodes on /trt/baro and /trt/mag: the EKF rejects them (or misses them, silent).
+
+    Neither is an input the controller fails safe on (the hover flies no altitude hold): the
+    estimate stays valid, no covariance reset, the attitude error stays that of a clean
+    hover, and the run is a clean one.
+    """
+    faults = [f'/trt/baro:{kind}@1.0-1.6', f'/trt/mag:{kind}@2.0-2.6']
+    summary = fly('hover', out_dir=tmp_path / 'run', duration=4.0, faults=faults)
+    assert all(n > 0 for n in summary['run']['faults'].values()), summary['run']['faults']
+    est = summary['metrics']['estimation']
+    assert est['resets'] == 0
+    # valid from the end of the calibration (0.5 s of the 4 s) to the end
+    assert est['valid_fraction'] > 0.85, est
+    assert max(v['max'] for v in est['attitude_error_deg'].values()) < 0.5, est
+    assert summary['metrics']['controller']['in_flight']['failsafe_s'] == 0.0
+    assert summary['complete'] and summary['warnings'] == []
