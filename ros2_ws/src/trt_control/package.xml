@@ -16,7 +16,7 @@
   <exec_depend>trt_sim</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
-  <exec_depend>python3-yaml</exec_depend>
+  <test_depend>python3-yaml</test_depend>
   <!-- pip: control (requirements.txt; no apt rosdep key: docs/PACKAGING.md) -->
 
   <test_depend>python3-hypothesis</test_depend>

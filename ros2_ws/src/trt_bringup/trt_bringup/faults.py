@@ -28,6 +28,8 @@ import math
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
+from trt_common.method_wrap import Wraps
+
 if TYPE_CHECKING:
     from collections.abc import Callable, Sequence
     from typing import Any
@@ -156,7 +158,7 @@ class FaultInjector:
     def __init__(self, faults: tuple) -> None:
         self.faults = tuple(faults)
         self._filters = {}
-        self._wrapped = []
+        self._wrapped = Wraps()          # (trt_common.method_wrap)
 
     @property
     def counts(self) -> dict:
@@ -190,23 +192,17 @@ class FaultInjector:
             raise ValueError(f'--fault: no node of this graph publishes {sorted(missing)}')
 
     def _wrap(self, pub: Publisher, filt: FaultFilter, serialize: Callable) -> None:
-        inner = pub.publish
-        had = 'publish' in pub.__dict__
+        def make(inner: Callable) -> Callable:
+            def publish(msg: Any) -> None:
+                data = filt.apply(msg if isinstance(msg, (bytes, bytearray))
+                                  else serialize(msg))
+                if data is not None:
+                    return inner(data)
+                return None
+            return publish
 
-        def publish(msg: Any) -> None:
-            data = filt.apply(msg if isinstance(msg, (bytes, bytearray)) else serialize(msg))
-            if data is not None:
-                return inner(data)
-            return None
-
-        self._wrapped.append((pub, had, inner))
-        pub.publish = publish
+        self._wrapped.wrap(pub, 'publish', make)
 
     def close(self) -> None:
         """Give the publishers back the ``publish`` they had."""
-        for pub, had, inner in reversed(self._wrapped):
-            if had:
-                pub.publish = inner
-            else:
-                pub.__dict__.pop('publish', None)
-        self._wrapped.clear()
+        self._wrapped.restore()

@@ -33,6 +33,7 @@ from typing import TYPE_CHECKING, Any
 import yaml
 
 from trt_bringup import scenario as scenario_mod
+from trt_common.method_wrap import Wraps
 from trt_sim.params import EFFECTS
 
 if TYPE_CHECKING:
@@ -168,6 +169,7 @@ class PublishCounter:
     def __init__(self, nodes: list, bus: IntraProcess | None = None) -> None:
         self._own = {}           # topic -> publish calls counted by the wrappers here
         self._bus_counts = []    # (topic, function giving the bus's count of one publisher)
+        self._wraps = Wraps()    # (trt_common.method_wrap; the nodes are destroyed after)
         for node in nodes:
             for pub in node.publishers:
                 calls = None if bus is None else bus.publish_calls(pub)
@@ -187,13 +189,14 @@ class PublishCounter:
 
     def _wrap(self, pub: Publisher) -> None:
         topic = pub.topic_name
-        original = pub.publish
 
-        def publish(msg: Any, _orig: Callable = original, _topic: str = topic) -> None:
-            self._own[_topic] += 1
-            return _orig(msg)
+        def make(original: Callable) -> Callable:
+            def publish(msg: Any) -> None:
+                self._own[topic] += 1
+                return original(msg)
+            return publish
 
-        pub.publish = publish
+        self._wraps.wrap(pub, 'publish', make)
 
 
 class Progress:

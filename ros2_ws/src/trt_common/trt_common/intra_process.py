@@ -69,6 +69,8 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSCompatibility, qos_che
 from rclpy.serialization import deserialize_message, serialize_message
 from rclpy.subscription import Subscription
 
+from trt_common.method_wrap import Wraps
+
 if TYPE_CHECKING:
     from collections.abc import Callable
 
@@ -132,7 +134,7 @@ class IntraProcess:
         self._scheduled = False
         self._lock = threading.Lock()      # task scheduling (publishes from any thread)
         self._route_lock = threading.Lock()  # routes and readers (refreshes from any thread)
-        self._wrapped = []                 # (object, attribute, was set before, its value)
+        self._wrapped = Wraps()            # the methods attach wrapped, for close()
         self._routes = {}                  # id(publisher) -> its _Route
         self._closed = False
         self.delivered = 0
@@ -184,12 +186,7 @@ class IntraProcess:
             self._closed = True
             self._ready.clear()
             self._executor = None
-        for obj, name, had, previous in reversed(self._wrapped):
-            if had:
-                obj.__dict__[name] = previous
-            else:
-                obj.__dict__.pop(name, None)
-        self._wrapped.clear()
+        self._wrapped.restore()
         self._nodes.clear()
         with self._route_lock:
             self._readers.clear()
@@ -212,10 +209,8 @@ class IntraProcess:
     # -- internals
 
     def _set(self, obj: Any, name: str, value: Callable) -> None:
-        """Set ``obj.name = value``, remembering what :meth:`close` restores."""
-        had = name in obj.__dict__
-        self._wrapped.append((obj, name, had, obj.__dict__.get(name)))
-        setattr(obj, name, value)
+        """Set ``obj.name = value`` (:mod:`trt_common.method_wrap`); :meth:`close` restores."""
+        self._wrapped.wrap(obj, name, lambda _original: value)
 
     def _wrap_node(self, node: Any) -> None:
         """Refresh the routes whenever ``node`` makes or destroys an endpoint."""
