@@ -728,6 +728,7 @@ def _fly_processes(scn: Scenario, params: dict, progress: bool,
     scenario_file = pathlib.Path(tmp.name) / 'scenario.yaml'
     scenario_file.write_text(yaml.safe_dump(scn.to_dict()))
     params['pilot']['scenario'] = str(scenario_file)
+    params['plant']['end_s'] = scn.duration_s      # the plant stops at the end by itself
     try:
         for name in order:
             pfile = pathlib.Path(tmp.name) / f'{name}.yaml'

@@ -142,3 +142,14 @@ def test_reset_sends_the_held_rest_and_makes_the_next_outputs_anew(core):
     assert [s for s, _d in out] == ['clock', 'ground_truth', 'mag', 'baro']
     sch.tick()
     assert made == [0, 1]
+
+
+def test_the_end_period_is_published_then_nothing_more(core):
+    """With ``end_ns`` the period starting there goes out, then the schedule pauses itself."""
+    end = core.period_start_ns(3)
+    sch, made = _schedule(core, end_ns=end)
+    sch.start_check()
+    for _ in range(5):
+        sch.command(core.time_ns, _u(core), True)
+    assert made == [0, 1, 2, 3] and sch.paused and core.time_ns == end
+    assert sch.resend() == []                                   # paused: no resend either

@@ -73,6 +73,8 @@ PARAM_SPECS = {
     'hold_s': ('s', 'vehicle held still for this long at the start (estimator calibration)',
                (0.0, 3600.0)),
     'start_paused': ('-', 'wait for ~/step RESUME before publishing period 0', None),
+    'end_s': ('s', 'sim time of the last period: the plant publishes it, then pauses (as '
+              'after ~/step PAUSE); 0: runs on', (0.0, 86400.0)),
     'wait_for_nodes': ('-', "space-separated node names: publish period 0 only once they are "
                        "discovered and their subscriptions of the plant's topics are matched "
                        "(with start_paused: and after RESUME); '' = at once", None),
@@ -145,6 +147,8 @@ class PlantNode(Node):
             paused=bool(self.values['start_paused']),
             realtime_first=tuple(self.values['realtime_first']), resend_s=resend_s,
             start_timeout_s=float(self.values['start_timeout_s']), gate=gate,
+            end_ns=(round(float(self.values['end_s']) * 1e9) if self.values['end_s'] > 0
+                    else None),
             **({'clock': wall_clock} if wall_clock is not None else {}))
         if self.lockstep:
             # checked twice per resend interval: a resend comes 1 to 1.5 intervals after

@@ -65,12 +65,14 @@ class PlantSchedule:
         start_timeout_s: start anyway after this long held [s wall]; 0: never.
         gate: the start gate or None.
         clock: wall clock [s] (``time.monotonic``).
+        end_ns: sim time [ns] of the last period: once it is published the schedule pauses
+            (the command answering it advances nothing); None: runs on.
     """
 
     def __init__(self, core: PlantCore, lockstep: bool, period_outputs: Callable,
                  paused: bool = False, realtime_first: tuple = ('imu',), resend_s: float = 0.5,
                  start_timeout_s: float = 0.0, gate: StartGate | None = None,
-                 clock: Callable = monotonic) -> None:
+                 clock: Callable = monotonic, end_ns: int | None = None) -> None:
         unknown = set(realtime_first) - set(STREAMS)
         if unknown:
             raise ValueError(f'realtime_first: unknown streams {sorted(unknown)}; expected '
@@ -87,6 +89,7 @@ class PlantSchedule:
         self._start_timeout = float(start_timeout_s)
         self._gate = gate
         self._clock = clock
+        self._end_ns = end_ns
         self._last_publish = -math.inf
         self._held_since = None
         self._period_k = None          # period whose outputs are in _period_out
@@ -216,4 +219,6 @@ class PlantSchedule:
         out += period
         for callback in self.on_published:
             callback(self.core.k, self.core.time_ns)
+        if self._end_ns is not None and self.core.time_ns >= self._end_ns:
+            self.paused = True                 # the run's last period: nothing after it
         return out

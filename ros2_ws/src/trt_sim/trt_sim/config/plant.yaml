@@ -17,6 +17,7 @@ plant:
     lockstep_resend_s: 0.5      # s wall: resend the pending period this long (to 1.5 x) after its publish
     hold_s: 0.0                 # s, vehicle held still at the start (estimator calibration)
     start_paused: false         # true: publish nothing until ~/step RESUME (recorders first)
+    end_s: 0.0                  # s sim time: last period, published, then the plant pauses; 0: runs on
     wait_for_nodes: ''          # 'recorder estimator ...': period 0 once they are all matched
     command_timeout_s: 0.25     # s sim time, real time only: no command for this long -> motors stop
     start_timeout_s: 0.0        # s wall: a plant held at the start starts anyway after this; 0 = never
