@@ -1,4 +1,4 @@
-"""The estimator's goals (issue 19), measured through ``trt fly``: the composed ROS graph.
+"""The estimator's goals, measured through ``trt fly``: the composed ROS graph.
 
 Usage: ``python benchmarks/bench_estimator.py [--scenarios a,b] [--seed N]
 [--hold-seeds 0,1,2,3,4] [--skip complementary,mismatch,hold] [--keep DIR [--reuse]]

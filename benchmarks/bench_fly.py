@@ -1,4 +1,4 @@
-"""Speed of ``trt fly``: the whole ROS 2 graph (issue 5, "Speed").
+"""Speed of ``trt fly``: the whole ROS 2 graph.
 
 Usage: ``python benchmarks/bench_fly.py [--sim-s S] [--minutes N] [--realtime-s S]
 [--skip composed-dds,processes,realtime,memory] [--breakdown] [--json]`` (``source
@@ -11,9 +11,9 @@ Measures, each on the ``hover`` scenario:
   last) and the process CPU time per control period, over ``--sim-s`` (20) s of sim time;
   ``composed-dds``: the same with ``trt fly --dds`` (every message through the middleware,
   no intra-process delivery), right after it;
-- ``ring``: the issue's own reference, right after the composed flight: three nodes passing
+- ``ring``: the reference ring, right after the composed flight: three nodes passing
   ``std_msgs/Empty`` around a ring on the same executor (``bench_graph_floor.run_ring``;
-  issue 5 quotes 9,700 cycles/s for it here), which says how fast the host is at that moment;
+  its reference figure is 9,700 cycles/s here), which says how fast the host is at that moment;
 - the ROS floor (``bench_graph_floor.py`` with the recorder: the same topics, no work in the
   nodes) over DDS (``floor``) and over the intra-process delivery (``floor-intra``);
 - ``--processes`` lockstep: every node its own process over DDS. The run summary has only the
@@ -165,7 +165,7 @@ def bench_floor(periods, intra=False):
 
 
 def bench_ring(cycles=20000):
-    """The issue's reference ring of three empty-message nodes (``bench_graph_floor``)."""
+    """The reference ring of three empty-message nodes (``bench_graph_floor``)."""
     return _graph_floor().run_ring(cycles)
 
 
@@ -395,8 +395,8 @@ def table(res):
                     f"per 3.33 ms period{_steal(c)}) |")
     g = res.get('ring')
     if g:
-        rows.append(f"| the issue's reference: a ring of three empty-message nodes, same executor "
-                    f"| {g['cycles_per_s']:,.0f} cycles/s (issue 5: 9,700 here{_steal(g)}) |")
+        rows.append(f"| the reference: a ring of three empty-message nodes, same executor "
+                    f"| {g['cycles_per_s']:,.0f} cycles/s (reference 9,700 here{_steal(g)}) |")
     c = res.get('composed-dds')
     if c:
         rows.append(f"| composed lockstep with `--dds` (every message through the middleware): "

@@ -1,4 +1,4 @@
-"""The ROS 2 floor of ``trt fly``'s graph: the same topics with no work in the nodes (issue 5).
+"""The ROS 2 floor of ``trt fly``'s graph: the same topics with no work in the nodes.
 
 Usage: ``python benchmarks/bench_graph_floor.py [--periods N] [--json]`` (``source
 scripts/env.sh`` first; set ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`` and a
@@ -23,7 +23,7 @@ The lockstep loop then costs only rclpy, rmw_fastrtps and the executor: the fast
 composed graph can be on this machine without fewer messages or deliveries. Measured with and
 without the recorder, and with the recorder over ``trt_common.intra_process`` (``trt fly``'s
 default: the DDS write, take and listener event skipped), over ``--periods`` (6,000 = 20 s of
-sim time at 300 Hz) each. Beside them, the issue's own reference (:func:`run_ring`): three
+sim time at 300 Hz) each. Beside them, the reference ring (:func:`run_ring`): three
 empty-message nodes in a ring, which tells how fast the host is at that moment.
 """
 
@@ -156,12 +156,12 @@ def run(periods, recorder=True, intra=False):
 
 
 def run_ring(cycles=20000, intra=False):
-    """The issue's reference: three nodes in a ring of ``std_msgs/Empty`` messages.
+    """The reference: three nodes in a ring of ``std_msgs/Empty`` messages.
 
     Node ``i`` publishes on ``/ring/n<i>`` when ``/ring/n<i-1>`` arrives; one cycle is one
     message around the ring. One process, the graph's executor (rclpy's EventsExecutor), messages
-    through the middleware, typed callbacks. Issue 5 quotes 9,700 cycles/s for this on this
-    machine (32 x real time at 300 Hz); measured beside a flight it tells the host's state.
+    through the middleware, typed callbacks. The reference figure is 9,700 cycles/s for this on
+    this machine (32 x real time at 300 Hz); measured beside a flight it tells the host's state.
     ``intra``: the messages through ``trt_common.intra_process`` instead (the bus alone: one
     publish, one delivery and one typed callback per message). Returns ``{'cycles', 'wall_s',
     'cycles_per_s', 'delivered_intra'}`` (the bus's deliveries, None without it).
@@ -287,8 +287,8 @@ def main(argv=None):
               f"period; {r['deliveries_per_period']:.1f} deliveries to non-relay "
               f"subscriptions per period) |")
     ring = res['ring']
-    print(f"| the issue's reference: a ring of three empty-message nodes | "
-          f"{ring['cycles_per_s']:,.0f} cycles/s (issue 5 quotes 9,700 on this machine) |")
+    print(f"| the reference: a ring of three empty-message nodes | "
+          f"{ring['cycles_per_s']:,.0f} cycles/s (reference: 9,700 on this machine) |")
     ring = res['ring_intra']
     print(f"| the same ring through the intra-process bus | {ring['cycles_per_s']:,.0f} "
           f"cycles/s ({1e6 / 3 / ring['cycles_per_s']:.2f} us per message) |")

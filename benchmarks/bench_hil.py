@@ -1,4 +1,4 @@
-"""HIL round trip and link load of ``trt hil`` measured on a real run (issue 7).
+"""HIL round trip and link load of ``trt hil`` measured on a real run.
 
 Runs ``trt hil SCENARIO`` (default ``hover``, 5 s) with the firmware ELF in simavr and reports:
 

@@ -1,4 +1,4 @@
-"""Link budget and decoder throughput of the MAVLink bridge (issue 7).
+"""Link budget and decoder throughput of the MAVLink bridge.
 
 At 1,000,000 baud with 8N1 framing (10 bits per byte) the UART carries 100,000 B/s in each
 direction, 333.3 B per 300 Hz control period.  The table lists every message the bridge and the

@@ -1,4 +1,4 @@
-"""What the nodes' own code costs per period, with no ROS delivery (issue 5's budget).
+"""What the nodes' own code costs per period, with no ROS delivery (against the graph's budget).
 
 Usage: ``python benchmarks/bench_nodes.py [--periods N] [--estimator F] [--json]``
 (``source scripts/env.sh`` first; set ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`` and a

@@ -1,4 +1,4 @@
-"""Monte Carlo robustness of the thesis LQR (sec. 5.8) to mass, inertia and K_t errors (issue 4).
+"""Monte Carlo robustness of the thesis LQR (sec. 5.8) to mass, inertia and K_t errors.
 
 The gains are designed once on the nominal trt_sim model (``trt_control.lqr.design_from_config``).
 Each run flies trt_sim's nonlinear plant (no ROS, true attitude fed back) with parameters drawn

@@ -1,4 +1,4 @@
-"""Where a composed ``trt fly`` loop's wall time goes, from a py-spy profile (issue 5).
+"""Where a composed ``trt fly`` loop's wall time goes, from a py-spy profile.
 
 Usage::
 

@@ -48,7 +48,7 @@ def test_deliveries_per_period_follow_the_topology(floor, recorder, intra):
 
 @pytest.mark.parametrize('intra', [False, True])
 def test_ring_goes_round_as_many_times_as_asked(floor, intra):
-    """The issue's reference ring: three nodes, one message per node per cycle, no loss."""
+    """The reference ring: three nodes, one message per node per cycle, no loss."""
     r = floor.run_ring(300, intra=intra)
     assert r['delivered_intra'] == (3 * 300 if intra else None)
     assert r['cycles'] == 300 and r['wall_s'] > 0

@@ -1,4 +1,4 @@
-"""``trt hil``: the firmware ELF in simavr flies the plant through the bridge (issue 7).
+"""``trt hil``: the firmware ELF in simavr flies the plant through the bridge.
 
 One HIL run of ``hover`` (24 s) carries the hover check and the faults, because every HIL second
 costs several seconds of wall time in simavr: the attitude check uses t <= 20 s; then the UART1

@@ -19,7 +19,7 @@
 #define TRT_SERVO_SIGN_3 (-1.0f)
 #endif
 
-/* Failsafe (issue 6): no valid RC for 0.5 s -> level + descend, disarm when landed. */
+/* Failsafe: no valid RC for 0.5 s -> level + descend, disarm when landed. */
 #ifndef TRT_FS_RC_TIMEOUT_S
 #define TRT_FS_RC_TIMEOUT_S 0.5f
 #endif

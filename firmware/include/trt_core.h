@@ -409,7 +409,7 @@ void trt_fc_cfg_changed(trt_fc_t *fc);
 #define TRT_CFG_ATT 4u
 void trt_fc_cfg_update(trt_fc_t *fc, uint8_t what);
 
-/* ---- the freshness rule of sensor samples (issue 21; trt_common.freshness for the nodes) ------
+/* ---- the freshness rule of sensor samples (trt_common.freshness for the nodes) ------
  * A HIL sample stamped t_us is used only if it is newer than the last used one and at most
  * one period and a half past the board's own clock since then (that sample's time plus one
  * period per loop); its values are checked by trt_att_update. trt_fresh_loop, once per loop,

@@ -12,7 +12,7 @@ setpoint and the Python command.
 (b) ``trt_lqr_update`` (C float build; the core law entry point that takes a setpoint, so no
     stick mapping is involved) against ``Controller(design_from_config(),
     controller_config_from())`` on the recorded attitude, rates and setpoints, to 1e-4 relative
-    (issue 6); the fixed-point build against the same reference to its own, absolute bound.
+   ; the fixed-point build against the same reference to its own, absolute bound.
 
 Known difference, by design (not exercised here, thrust scale > 0 throughout): the firmware also
 freezes the integrators when the thrust scale is 0 (armed on the ground at zero throttle);
@@ -210,7 +210,7 @@ def test_firmware_constants_match_python_design(cores, flight):
 
 
 def test_c_controller_matches_python_controller(cores, flight):
-    """C float law vs trt_control.Controller on the recorded inputs: 1e-4 relative (issue 6).
+    """C float law vs trt_control.Controller on the recorded inputs: 1e-4 relative.
 
     atol 1e-6 (N or rad) only for outputs that cross zero (a3 around its trim of 0).
     """

@@ -155,7 +155,7 @@ def test_rc_loss_failsafe_in_simavr(sim, built):
 
 
 def test_hil_frame_timeout_failsafe_and_resend_cached(sim, built):
-    """Issue 7: HIL resend answered from the cache; missing HIL frames -> FAILSAFE.
+    """HIL resend answered from the cache; missing HIL frames -> FAILSAFE.
 
     (a) a resent HIL_SENSOR (time_usec already answered) gets the cached
     HIL_ACTUATOR_CONTROLS and does not step the controller twice (the host core, stepped once
@@ -244,7 +244,7 @@ def armed_twin(sim, core, cfg, moving=30):
 
 
 def test_invalid_hil_samples_are_rejected_and_a_nan_stream_fails_safe(sim, built):
-    """Issue 21: invalid HIL samples are rejected and counted; a NaN stream fails safe.
+    """Invalid HIL samples are rejected and counted; a NaN stream fails safe.
 
     NaN, out-of-range, future- and past-stamped HIL_SENSORs are rejected and counted; they
     move neither the filter nor the sensor clock (afterwards the firmware still matches, bit
@@ -419,7 +419,7 @@ def test_asm_law_matches_host_c(built):
 
 
 def test_firmware_cycles_command_reports_a_loop_inside_the_budget(built):
-    """``trt firmware cycles --json`` (issue 6): the keys it promises, and a loop that fits.
+    """``trt firmware cycles --json``: the keys it promises, and a loop that fits.
 
     The armed HIL loop (simulated cycles, exact) fits the 300 Hz budget of 53,333 cycles, and no
     loop ends late.

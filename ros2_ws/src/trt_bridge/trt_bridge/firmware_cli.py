@@ -2,7 +2,7 @@
 
 ``trt firmware cycles [--elf PATH] [--no-build] [--json]`` runs the ELF in simavr (HIL lock-step,
 armed at hover) and returns the worst loop, control and estimator cycle counts the firmware
-reports (Timer1, 16 MHz) against the 300 Hz budget of 53,333 cycles (issue 6).
+reports (Timer1, 16 MHz) against the 300 Hz budget of 53,333 cycles.
 ``trt firmware build [--json]`` runs ``make -C firmware all host sim`` and returns the size report.
 """
 from __future__ import annotations

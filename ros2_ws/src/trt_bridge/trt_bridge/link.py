@@ -47,8 +47,8 @@ class LinkConfig:
     """Parameters of :class:`Link` (times in s, rates in Hz where noted).
 
     ``heartbeat_period_s``: our GCS HEARTBEAT period (1 Hz, the MAVLink convention);
-    ``heartbeat_timeout_s``: FC heartbeat age after which ``connected`` drops (the 0.5 s of
-    issue 7; it must exceed the FC's own heartbeat period); ``backoff_initial_s`` /
+    ``heartbeat_timeout_s``: FC heartbeat age after which ``connected`` drops (0.5 s; it must
+    exceed the FC's own heartbeat period); ``backoff_initial_s`` /
     ``backoff_max_s``: reopen delays (doubling); ``rate_window_s``: window of the per-second
     rates; ``read_max_bytes``: largest single read; ``sysid``/``compid``: ours (GCS 255/190);
     ``target_system``/``target_component``: the FC's (1/1); ``param_timeout_s``: wait per

@@ -17,8 +17,8 @@ what was asked. The thresholds are parameters with units and descriptions in
   setpoint mapper's RC loss after the first valid frame.
 
 The start-up phase is the failsafe every flight begins in (the estimator's calibration at
-rest, 0.5 s for the EKF: no attitude yet, so the controller holds its failsafe output); it is reported with
-its duration (``controller.startup``), apart from failsafes in flight.
+rest, 0.5 s for the EKF: no attitude yet, so the controller holds its failsafe output); it is
+reported with its duration (``controller.startup``), apart from failsafes in flight.
 """
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""``trt hil``: fly a scenario with the real firmware ELF in simavr as the flight stack (issue 7).
+"""``trt hil``: fly a scenario with the real firmware ELF in simavr as the flight stack.
 
 The graph is ``trt fly``'s (plant, scripted pilot, recorder; ``trt_bringup.fly.fly``) with the
 Python estimator/controller/mapper replaced by the firmware:

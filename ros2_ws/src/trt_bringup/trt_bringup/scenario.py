@@ -1,6 +1,6 @@
 """Scripted flight scenarios: load, validate and evaluate setpoint time profiles (no rclpy).
 
-A scenario is a YAML mapping (the format of issue 5, documented in the README)::
+A scenario is a YAML mapping (documented in the README)::
 
     duration_s: 40
     initial: {position_m: [0, 0, 1], attitude_deg: [0, 0, 0]}

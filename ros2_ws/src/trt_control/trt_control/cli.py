@@ -2,7 +2,7 @@
 
 ``trt lqr [--config FILE] [--controller-config FILE] [--vehicle FILE] [--emit-c PATH] [--json]``
 returns ``{"K": 6x9, "poles": [[re, im], ...], "u0": [...], "margins": {...}, ...}``.
-``--emit-c PATH`` also writes the C header the firmware includes (issue 6), with K, u0, the
+``--emit-c PATH`` also writes the C header the firmware includes, with K, u0, the
 vehicle constants (trt_sim params) and the controller constants (controller.yaml).
 
 ``trt ekf [--config FILE] [--controller-config FILE] [--vehicle FILE] [--emit-c PATH] [--json]``

@@ -24,7 +24,7 @@ from .sensors import specific_force
 if TYPE_CHECKING:
     from trt_sim.params import VehicleParams
 
-DEFAULT_DT = 1e-3  # s, 1 kHz physics (issue 3)
+DEFAULT_DT = 1e-3  # s, 1 kHz physics
 
 
 def initial_state(position: tuple = (0.0, 0.0, 0.0), euler: np.ndarray | tuple = (0.0, 0.0, 0.0),

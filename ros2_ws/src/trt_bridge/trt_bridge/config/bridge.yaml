@@ -1,5 +1,5 @@
 # Default parameters of the bridge node (ROS 2 parameter-file format): the MAVLink 2 serial link
-# to the ATmega2560 flight controller (issue 7). Every parameter is read-only while running;
+# to the ATmega2560 flight controller. Every parameter is read-only while running;
 # the FC's own parameters appear as fc.<NAME> once the FC has listed them (those are settable).
 bridge:
   ros__parameters:
