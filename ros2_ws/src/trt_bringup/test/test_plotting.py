@@ -96,3 +96,28 @@ def test_flight_png_legends_beside_the_data_styles_title_and_tilt(tmp_path, monk
         assert legend.get_window_extent().x0 >= ax.get_window_extent().x1, ax.get_title('left')
     thrust = next(a for a in axes if a.get_title(loc='left').startswith('Motor thrust'))
     assert len({line.get_linestyle() for line in thrust.get_lines()}) == 3
+
+
+def test_hil_panels_draw_every_numeric_field_of_link_stats_and_fc_timing():
+    """A HIL bag's link statistics and firmware timing: one trace per numeric field."""
+    import numpy as np
+
+    from trt_bringup import report
+
+    t = np.arange(5.0)
+
+    def series(topic, fields):
+        return bagio.Series(topic, 'x/msg/Y', t, t, fields)
+
+    stats = series(report.LINK_STATS, {'crc_errors': np.zeros(5, np.uint32),
+                                       'rx_bytes_per_s': np.linspace(0, 1, 5),
+                                       'header.stamp.sec': np.zeros(5, np.int32),
+                                       'port': np.array(['a'] * 5)})
+    timing = series(report.FC_TIMING, {'loop_cycles': np.full(5, 41_000, np.uint32)})
+    panels = report.hil_panels({report.LINK_STATS: stats, report.FC_TIMING: timing})
+    assert [p.title for p in panels] == ['Link statistics (/trt/link_stats)',
+                                         'Firmware timing (/trt/fc/timing)']
+    assert [[tr[0] for tr in p.traces] for p in panels] == [
+        ['crc_errors', 'rx_bytes_per_s'], ['loop_cycles']]
+    assert report.hil_panels({}) == []
+    assert report.hil_panels({report.FC_TIMING: series(report.FC_TIMING, {})}) == []
