@@ -50,6 +50,13 @@ def _cf(x: float) -> str:
     return s + 'f'
 
 
+def _c_rows(matrix: np.ndarray, comments: list[str]) -> list[str]:
+    """A C array initialiser's rows, ``{a, b, ...},  /* comment */``, the last without comma."""
+    n = len(matrix)
+    return ['    {' + ', '.join(_cf(v) for v in row) + '}' + (',' if i < n - 1 else '')
+            + f'  /* {comment} */' for i, (row, comment) in enumerate(zip(matrix, comments))]
+
+
 def header_constants(params: VehicleParams, ctrl_cfg: dict) -> dict[str, tuple]:
     """Scalar constants for the header: name -> (value, is_int, comment)."""
     a = params.actuators
@@ -110,10 +117,7 @@ def render_header(gains: GainSet, params: VehicleParams, ctrl_cfg: dict, source:
         '',
         'static const float TRT_K[TRT_NU][TRT_NX] = {',
     ]
-    for i, row in enumerate(K):
-        sep = ',' if i < lqr.NU - 1 else ''
-        lines.append('    {' + ', '.join(_cf(v) for v in row) + '}' + sep
-                     + f'  /* {lqr.INPUT_NAMES[i]} */')
+    lines += _c_rows(K, list(lqr.INPUT_NAMES))
     lines += ['};', '',
               'static const float TRT_U0[TRT_NU] = {' + ', '.join(_cf(v) for v in u0) + '};',
               '']
@@ -229,11 +233,8 @@ def render_ekf_header(gain: SteadyGain, source: str) -> str:
         '',
         'static const float TRT_EKF_K[TRT_EKF_NS][TRT_EKF_NM] = {',
     ]
-    for i, row in enumerate(K):
-        sep = ',' if i < steady_ekf.NS - 1 else ''
-        lines.append('    {' + ', '.join(_cf(v) for v in row) + '}' + sep
-                     + f'  /* {steady_ekf.STATE_NAMES[i]} [{steady_ekf.STATE_UNITS[i]} per '
-                     'm/s^2] */')
+    lines += _c_rows(K, [f'{name} [{unit} per m/s^2]' for name, unit in
+                         zip(steady_ekf.STATE_NAMES, steady_ekf.STATE_UNITS)])
     lines += ['};', '',
               'static const float TRT_EKF_Q0[4] = {' + ', '.join(_cf(v) for v in q0)
               + '};  /* attitude at rest [w x y z] */', '']
