@@ -21,7 +21,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 if TYPE_CHECKING:
-    from collections.abc import Callable, Sequence
+    from collections.abc import Sequence
 
     from trt_bringup.bagio import Series
     from trt_bringup.scenario import Scenario
@@ -850,13 +850,11 @@ class EstimationMetrics:
     take chunks in bag order; samples are matched on their header stamp (both are stamped
     with the control period they describe). A sample not matched once the other stream has
     gone past its stamp never will be and is dropped, so what waits stays small. ``collect``:
-    keep the matched samples (:func:`matched_estimate`); ``on_matched``: optional
-    ``f(t, attitude error N x 3 [rad], velocity error N x 3 [m/s])`` of each matched batch,
-    NaN where the estimate is invalid (or has no velocity).
+    keep the matched samples (:func:`matched_estimate`).
     """
 
-    def __init__(self, collect: bool = False, on_matched: Callable | None = None) -> None:
-        self.collect, self.on_matched = collect, on_matched
+    def __init__(self, collect: bool = False) -> None:
+        self.collect = collect
         self._truth = None              # (ns, euler, velocity) waiting for an estimate
         self._est = None                # (ns, euler, velocity, valid) waiting for a truth
         self._matched = []
@@ -946,10 +944,6 @@ class EstimationMetrics:
             self._n_vok += int(okv.sum())
         if self.collect:
             self._matched.append((ns, truth_e, truth_v, est_e, est_v, valid))
-        if self.on_matched is not None:
-            e_out = np.where(valid[:, None], err, np.nan)
-            v_out = np.where(valid[:, None], dv, np.nan)
-            self.on_matched(ns * 1e-9, e_out, v_out)
 
     def matched(self) -> tuple | None:
         """``(t, truth, estimate, valid)`` as :func:`matched_estimate` (with ``collect``)."""
@@ -1021,13 +1015,12 @@ class FlightMetrics:
     ``/trt/setpoint`` through :meth:`add_setpoint`), a Scenario, or None. ``windows``
     default to the scenario's. Controller status through :meth:`add_status`; the estimate
     against the truth through :meth:`add_truth` and :meth:`add_attitude`
-    (:class:`EstimationMetrics`, ``on_matched`` its callback).
+    (:class:`EstimationMetrics`).
     """
 
     def __init__(self, source: str = 'ground_truth', scenario: Scenario | None = None,
                  windows: tuple = (), setpoint: str | None = None,
-                 thrust_max: float = THRUST_MAX_N, tilt_limit: float = TILT_LIMIT_RAD,
-                 on_matched: Callable | None = None) -> None:
+                 thrust_max: float = THRUST_MAX_N, tilt_limit: float = TILT_LIMIT_RAD) -> None:
         if scenario is not None and not windows:
             windows = scenario.windows()
         self.source = source
@@ -1036,7 +1029,7 @@ class FlightMetrics:
         self.actuators = ActuatorMetrics(thrust_max, tilt_limit)
         self.controller = ControllerMetrics()
         self.rc = RcLossMetrics()
-        self.estimation = EstimationMetrics(on_matched=on_matched)
+        self.estimation = EstimationMetrics()
         self._att_span = None
 
     def add_trajectory(self, rows: np.ndarray) -> None:
