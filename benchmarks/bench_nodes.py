@@ -8,8 +8,9 @@ The plant, estimator, controller and recorder nodes of ``trt fly hover`` are bui
 ``trt fly``'s parameters, but their publishers' ``publish`` is replaced by a list append and
 nothing spins: a loop calls each period's callbacks in lockstep order, with the bytes the
 previous callback produced (plant ``/trt/actuator_command`` -> the period's outputs;
-controller ``/clock`` and ``/trt/baro``; estimator ``/trt/imu`` -> ``/trt/attitude`` (the
-EKF also ``/trt/baro``, ``/trt/mag`` and ``/trt/actuator_command``);
+controller ``/clock`` and ``/trt/baro`` (with a filter that has no height); estimator
+``/trt/imu`` -> ``/trt/attitude`` (the EKF also ``/trt/baro``, ``/trt/mag`` and
+``/trt/actuator_command``);
 controller ``/trt/attitude`` -> command and status; the recorder writes every message to a
 bag in a temporary directory). So the loop is closed (the vehicle hovers), and the time per
 callback is the nodes' Python (unpack, core, CDR write, bag write) without rclpy, the DDS or
@@ -92,8 +93,8 @@ def _loop(periods, plant, est, ctl, rec, out):
         for topic, data in period:                     # the controller's other inputs
             if topic == '/clock':
                 ctl._on_clock(data)
-            elif topic == '/trt/baro':
-                ctl.altitude._on_baro(data)
+            elif topic == '/trt/baro' and ctl.altitude.source == 'baro':
+                ctl.altitude._on_baro(data)            # (the EKF's height comes with the attitude)
         t1 = clock()
         if ekf:                                        # the EKF's other inputs
             for topic, data in period:

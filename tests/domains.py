@@ -26,7 +26,9 @@ FIRST, LAST = 100, 232
 class DomainAllocator:
     """Hands out domain ids in [FIRST, LAST], starting after ``base``, each once per cycle.
 
-    A cycle is LAST - FIRST + 1 = 133 ids (a whole run uses about 90).
+    A cycle is LAST - FIRST + 1 = 133 ids. A whole run takes about 165, so an id comes back
+    only after 133 other tests have had theirs, minutes after its first user ended (a killed
+    participant leaves discovery after its lease of about 20 s).
     """
 
     def __init__(self, base, lock_dir=None):

@@ -42,14 +42,19 @@ def test_readers_read_what_the_codec_reads(frame):
             imu.sample[:] = 0.0
             assert imu.read(other) == t and imu.sample.tolist() == v.tolist()
         vel, cov = rng.normal(size=3), rng.uniform(0, 1, 9)
+        pos, pos_cov = rng.normal(size=3), rng.uniform(0, 1, 9)
         a = ccv.attitude_msg(t, (1.0, 0.0, 0.0, 0.0), v[:3], v[3:], k % 2 == 0, k,
-                             valid=k % 4 == 0, velocity=vel, velocity_cov=cov)
+                             valid=k % 4 == 0, velocity=vel, velocity_cov=cov, position=pos,
+                             position_cov=pos_cov)
         a.header.frame_id = frame
         ref = ccv.attitude_to_arrays(serialize_message(a))
         assert att.read(serialize_message(a)) == t == ref[0]
         vel_read = vel if ref[3] else [np.nan] * 3           # an invalid estimate is NaN
+        pos_read = pos if ref[3] else [np.nan] * 3
         np.testing.assert_array_equal(att.sample, [*ref[1], *ref[2], 1.0 if ref[3] else 0.0,
-                                                   *vel_read, *cov])
+                                                   *vel_read, *cov, *pos_read, *pos_cov])
+        np.testing.assert_array_equal(att.sample[ccv.A_POSITION:ccv.A_POSITION + 3], pos_read)
+        assert att.sample[ccv.A_POS_VAR + 8] == pos_cov[8]        # the height's variance
         assert np.isnan(att.sample[:6]).all() != ref[3]
         c = cv.actuator_command_msg(t, np.abs(v[:3]), v[3:], armed=k % 3 != 0)
         c.header.frame_id = frame
@@ -156,7 +161,7 @@ def test_ekf_writer_is_the_attitude_message():
         assert (wa.write_ekf(k, f.st, f.P, used)
                 == wb.write(k, q, euler_from_quat(q), f.rates, f.calibrated,
                             f.rejected['imu'], f.valid and used, f.velocity, f.P[0:3, 0:3],
-                            f.P[3:6, 3:6], 4, f.resets)), k
+                            f.P[3:6, 3:6], 4, f.resets, f.position, f.P[6:9, 6:9])), k
 
 
 def test_controller_writers_are_the_status_and_command_writers():

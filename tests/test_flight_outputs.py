@@ -144,10 +144,12 @@ def test_tf_has_the_body_and_three_tilting_rotors(run):
 
 
 def test_estimate_odometry_is_the_attitude_estimate(run):
-    """/trt/odometry/estimate: the estimator's orientation and rates; position not estimated.
+    """/trt/odometry/estimate: the estimator's orientation, rates, velocity and position.
 
     None while the estimate is invalid (the EKF's calibration: its first 150 samples, the
-    plant's 0.5 s start hold).
+    plant's 0.5 s start hold). The EKF's position: its barometer-aided height within the
+    barometer's noise of trajectory.csv's z, x and y dead-reckoned; the pose covariance is
+    its position covariance.
     """
     out, _summary = run
     est = _messages(out / 'bag', odometry.ODOMETRY_ESTIMATE)
@@ -162,8 +164,16 @@ def test_estimate_odometry_is_the_attitude_estimate(run):
         assert (q.w, q.x, q.y, q.z) == (a.orientation.w, a.orientation.x, a.orientation.y,
                                         a.orientation.z)
         assert m.twist.twist.angular.x == a.angular_velocity.x
+        p = m.pose.pose.position
+        assert (p.x, p.y, p.z) == (a.position.x, a.position.y, a.position.z)
         cov = m.pose.covariance.reshape(6, 6)
-        assert np.all(np.diag(cov)[:3] == odometry.UNKNOWN_VARIANCE)
+        assert np.array_equal(cov[:3, :3], a.position_covariance.reshape(3, 3))
+        assert np.all(np.diag(cov)[:3] > 0)
+    csv = _csv(out)
+    t = np.array([_stamp(m) for _t, m in est])
+    z = np.array([m.pose.pose.position.z for _t, m in est])
+    inside = (t >= csv['t'][0]) & (t <= csv['t'][-1])
+    assert np.abs(z[inside] - np.interp(t[inside], csv['t'], csv['z'])).max() < 0.3
 
 
 def test_sensor_covariances_come_from_the_sensor_models(run):

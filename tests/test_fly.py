@@ -195,6 +195,30 @@ def test_realtime_plant_sends_first_what_the_controller_reads(ideal):
     assert source == ('ground_truth' if ideal else 'estimator')
 
 
+@pytest.mark.parametrize('estimator', [None, 'ekf', 'ekf_steady', 'complementary', 'mahony',
+                                       'madgwick'])
+def test_the_altitude_hold_takes_the_estimators_height_where_it_has_one(estimator):
+    """Controller and mapper on the EKF's height where the estimator has one.
+
+    The other filters' /trt/attitude has no height: the barometer. Ideal sensors: the truth.
+    An explicit choice stays.
+    """
+    from trt_bringup.fly import run_parameters
+    from trt_control.config import FILTERS_WITH_HEIGHT
+
+    scn = scenario.load('altitude')
+    want = 'estimate' if (estimator or 'ekf') in FILTERS_WITH_HEIGHT else 'baro'
+    params = run_parameters(scn, estimator=estimator)
+    assert params['controller']['altitude_source'] == want
+    assert params['setpoint_mapper']['altitude_source'] == want
+    ideal = run_parameters(scn, estimator=estimator, ideal_sensors=True)
+    assert ideal['controller']['altitude_source'] == 'ground_truth'
+    base = run_parameters(scn)
+    base['controller']['altitude_source'] = 'none'
+    kept = run_parameters(scn, estimator=estimator, base=base)
+    assert kept['controller']['altitude_source'] == 'none'
+
+
 def test_attitude_scenario_matches_the_thesis_signs(domain, tmp_path):
     """Fig. 6.1 with ideal sensors on the thesis model: -roll moves +y, +pitch moves +x."""
     s = fly('attitude', out_dir=tmp_path / 'run', ideal_sensors=True,
@@ -207,12 +231,12 @@ def test_attitude_scenario_matches_the_thesis_signs(domain, tmp_path):
 
 
 #: Peak |roll|, |pitch| [deg] a scenario's setpoints ask for (its YAML), and how far from it
-#: the flown peak may be: the controller alone overshoots sec. 5.8's sine by its gain (1.11);
-#: in ``altitude`` the altitude hold flies on the raw barometer (0.1 m noise), whose thrust
-#: corrections pitch the body by up to 0.7 deg (on the true altitude it stays level).
+#: the flown peak may be: the controller alone overshoots sec. 5.8's sine by its gain (1.11).
+#: In ``altitude`` the altitude hold flies on the EKF's height and climb rate; on the raw
+#: barometer (0.1 m noise) its thrust corrections pitched the body by up to 0.7 deg.
 SETPOINT_PEAKS = {'attitude': ((0.8, 1.4), 0.4), 'pitch-tracking': ((0.0, 5.73), 1.2),
                   'hover': ((0.0, 0.0), 0.5), 'tilt': ((0.0, 0.0), 0.5),
-                  'altitude': ((0.0, 0.0), 1.0)}
+                  'altitude': ((0.0, 0.0), 0.5)}
 
 
 @pytest.mark.parametrize('name', ['attitude', 'hover', 'tilt', 'altitude', 'pitch-tracking'])
@@ -241,6 +265,8 @@ def test_builtin_scenarios_fly_with_the_estimator(domain, tmp_path, name):
         assert est['attitude_error_deg'][axis]['rms'] < 0.2, est
     assert summary['run']['controller_mode'] == 'active'
     assert summary['run']['commands_rejected'] == 0
+    if name == 'altitude':       # on the EKF's height: 0.04 m; on the raw barometer 0.39 m
+        assert m['altitude_hold']['max_abs_error_m'] < 0.1
     _check_outputs(tmp_path / name, summary)
 
 

@@ -190,20 +190,56 @@ def test_fc_silent_on_param_set_times_out():
         assert not res.successful and 'no answer' in res.reason
 
 
+def _stamped(r, msg, offset_s=0.0):
+    """``msg`` stamped with the bridge's clock plus ``offset_s``."""
+    t_ns = r.node.get_clock().now().nanoseconds + int(offset_s * 1e9)
+    msg.header.stamp = Time(sec=t_ns // 10**9, nanosec=t_ns % 10**9)
+    return msg
+
+
 def test_rc_forwarded_as_override_and_reported_back():
     with rig(forward='rc') as r:
         pub = r.probe.create_publisher(RcInput, '/trt/rc', GRAPH_QOS)
         msg = RcInput(raw=[1700, 1300, 1450, 1550, 1500, 1500, 1000, 1000], valid=True)
         assert r.spin_until(lambda: pub.get_subscription_count() > 0)
-        pub.publish(msg)
+        pub.publish(_stamped(r, msg))
         assert r.spin_until(lambda: 'RcChannelsOverride' in r.fc.last)
         assert list(r.fc.last['RcChannelsOverride'].chan_raw[:8]) == list(msg.raw)
         assert r.spin_until(lambda: r.got['/trt/fc/rc']
                             and list(r.got['/trt/fc/rc'][-1].raw) == list(msg.raw))
         n = r.fc.received['RcChannelsOverride']
-        pub.publish(RcInput(raw=[1500] * 8, valid=False))  # not forwarded
+        pub.publish(_stamped(r, RcInput(raw=[1500] * 8, valid=False)))  # not forwarded
         r.spin_until(lambda: False, 0.3)
         assert r.fc.received['RcChannelsOverride'] == n
+
+
+def test_old_future_and_repeated_rc_frames_are_not_forwarded():
+    """RC_CHANNELS_OVERRIDE has no stamp: the bridge applies the freshness rule for the FC.
+
+    A frame 2 s old (beyond ``forward_timeout_s``), one stamped 10 s ahead and a second copy of
+    the last one sent are counted and not sent; the next fresh frame is, so the future stamp
+    did not become the stream's clock. ``/trt/fc/status`` reports the count.
+    """
+    with rig(forward='rc') as r:
+        pub = r.probe.create_publisher(RcInput, '/trt/rc', GRAPH_QOS)
+        assert r.spin_until(lambda: pub.get_subscription_count() > 0)
+        good = _stamped(r, RcInput(raw=[1600] * 8, valid=True))
+        pub.publish(good)
+        assert r.spin_until(lambda: r.fc.received.get('RcChannelsOverride', 0) == 1)
+        for bad in (_stamped(r, RcInput(raw=[1100] * 8, valid=True), -2.0),
+                    _stamped(r, RcInput(raw=[1200] * 8, valid=True), 10.0), good):
+            pub.publish(bad)
+        assert r.spin_until(lambda: r.node.forward_stream.counts.rejected
+                            + r.node.forward_stream.counts.repeat == 3)
+        counts = r.node.forward_stream.counts
+        assert (counts.old, counts.future, counts.invalid, counts.repeat) in (
+            (0, 1, 1, 1), (1, 1, 0, 1))              # 2 s old: beyond the timeout (or older)
+        pub.publish(_stamped(r, RcInput(raw=[1700] * 8, valid=True)))
+        assert r.spin_until(lambda: r.fc.received['RcChannelsOverride'] == 2)
+        assert list(r.fc.last['RcChannelsOverride'].chan_raw[:8]) == [1700] * 8
+        r.got['/trt/fc/status'].clear()
+        assert r.spin_until(lambda: r.got['/trt/fc/status'])
+        assert json.loads(r.got['/trt/fc/status'][-1].data)['forward_rejected'] == 2
 
 
 def test_setpoint_forwarded_through_the_fc_receiver_gains():
@@ -211,7 +247,7 @@ def test_setpoint_forwarded_through_the_fc_receiver_gains():
         pub = r.probe.create_publisher(Setpoint, '/trt/setpoint', GRAPH_QOS)
         assert r.spin_until(lambda: r.node.has_parameter('fc.RC_GAIN_THR'))
         sp = Setpoint(roll=0.15, pitch=-0.1, yaw_rate=0.25, thrust_scale=0.9)
-        pub.publish(sp)
+        pub.publish(_stamped(r, sp))
         assert r.spin_until(lambda: 'RcChannelsOverride' in r.fc.last)
         us = r.fc.last['RcChannelsOverride'].chan_raw
         # firmware: roll = 0.3 (us1 - 1500) / 500, yaw_rate = -0.5 (us4 - 1500) / 500, ...

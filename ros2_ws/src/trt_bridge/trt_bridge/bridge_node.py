@@ -44,6 +44,14 @@ as RC_CHANNELS_OVERRIDE, the only pilot input the firmware reads (a setpoint thr
 of its ``trt_sp_from_rc`` with its own RC_GAIN_* parameters); HIL: ``/trt/imu``, ``/trt/mag``,
 ``/trt/baro``, one HIL_SENSOR per IMU sample.
 
+RC_CHANNELS_OVERRIDE carries no stamp, so the firmware cannot tell an old frame from a new one:
+the bridge applies ``trt_common.freshness`` to what it forwards. A frame or setpoint is sent
+only if it is newer than the last one sent, not stamped in the future (more than one and a half
+50 Hz periods past the node's clock) and at most ``forward_timeout_s`` old by the node's clock;
+the others are counted (``forward_rejected`` in ``/trt/fc/status``) and logged, and the
+firmware's own RC timeout then acts as for a silent receiver. The HIL IMU samples are checked
+by the firmware itself (HIL_SENSOR carries the sample's time).
+
 Parameters: the node's own (``PARAM_SPECS``, read-only) and the FC's, mirrored as ``fc.<NAME>``:
 on every (re)connection the bridge requests the FC's list and declares each parameter when first
 seen.  Setting ``fc.<NAME>`` sends PARAM_SET and blocks the set for up to ``param_timeout_s``
@@ -74,6 +82,7 @@ from std_msgs.msg import String, UInt16MultiArray
 from trt_bridge import codec
 from trt_bridge import conversions as cv
 from trt_bridge.link import Link, LinkConfig
+from trt_common.freshness import FUTURE, REPEAT, USE, InputStream
 from trt_common.node_params import GRAPH_QOS, declare_all, load_defaults, run_node
 from trt_msgs.msg import ActuatorCommand, Attitude, LinkStats, RcInput, Setpoint
 from trt_sim.params import load_params
@@ -83,6 +92,7 @@ if TYPE_CHECKING:
     from typing import Any
 
     import serial
+    from builtin_interfaces.msg import Time
 
     from trt_bridge.observer import BridgeObserver
 
@@ -90,6 +100,7 @@ CONFIG_DIR = pathlib.Path(__file__).resolve().parent / 'config'
 FORWARD_MODES = ('rc', 'setpoint', 'none')
 PARAM_RETRIES = 3
 HIL_STAMPS_KEPT = 1024   # HIL_SENSOR time_usec -> IMU stamp entries kept for the answers
+FORWARD_PERIOD_NS = 20_000_000   # the RC frame and setpoint rate (50 Hz) of the freshness rule
 FC_PREFIX = 'fc.'
 
 PARAM_SPECS = {
@@ -103,6 +114,8 @@ PARAM_SPECS = {
                             (0.01, 600.0)),
     'hil': ('-', 'HIL: /trt/imu,mag,baro -> HIL_SENSOR, answers -> /trt/actuator_command', None),
     'param_timeout_s': ('s', 'longest wait for the FC to echo a PARAM_SET', (0.01, 60.0)),
+    'forward_timeout_s': ('s', 'an RC frame or setpoint older than this (node clock) is not '
+                          'forwarded', (0.001, 60.0)),
     'servo_sign': ('-', 'servo mounting signs s1..s3 of eq. 2.3 (firmware trt_config.h)', None),
     'vehicle_config': ('-', "trt_sim vehicle YAML for eq. 2.2/2.3; '' = the default", None),
     'telemetry_port': ('-', "pyserial URL of a second FC port, read only; '' = none", None),
@@ -165,6 +178,8 @@ class BridgeNode(Node):
         self._mag = self._baro = None
         self._mag_new = self._baro_new = False
         self.forwarded = 0
+        timeout_ns = float(v['forward_timeout_s']) * 1e9
+        self.forward_stream = InputStream(f"/trt/{v['forward']}", FORWARD_PERIOD_NS, timeout_ns)
 
         self._pub_att = self.create_publisher(Attitude, '/trt/fc/attitude', GRAPH_QOS)
         self._pub_out = self.create_publisher(ActuatorCommand, '/trt/fc/actuator_output',
@@ -273,7 +288,8 @@ class BridgeNode(Node):
                       statustext=self.last_statustext, command_ack=self.last_command_ack,
                       fc_params=len(self.link.params),
                       hil_sent=self.hil_sent, hil_answers=self.hil_answers,
-                      hil_unmatched=self.hil_unmatched, hil_resends=self.hil_resends)
+                      hil_unmatched=self.hil_unmatched, hil_resends=self.hil_resends,
+                      forward_rejected=self.forward_stream.counts.rejected)
         self._pub_status.publish(String(data=json.dumps(status)))
 
     def _on_statustext(self, severity: str, text: str) -> None:
@@ -360,13 +376,33 @@ class BridgeNode(Node):
         return f'{p.name}: the FC refused {value!r} and kept {echoed!r}'
 
     # ------------------------------------------------------------------ forwarding
+    def _fresh(self, stamp: Time, valid: bool = True) -> bool:
+        """The freshness rule for a forwarded input stamped ``stamp`` (module docstring)."""
+        t_ns = stamp.sec * 1_000_000_000 + stamp.nanosec
+        now_ns = self.get_clock().now().nanoseconds
+        s = self.forward_stream
+        verdict = s.check(t_ns, now_ns, valid and now_ns - t_ns <= s.timeout_ns)
+        if verdict is USE:
+            return True
+        if verdict is not REPEAT:
+            why = ('stamped in the future' if verdict is FUTURE else
+                   'not newer than the last one sent' if t_ns <= (s.last_used_ns or -1) else
+                   f'older than forward_timeout_s ({s.timeout_ns * 1e-9:g} s) or not valid')
+            self.get_logger().warning(
+                f'{s.name} at t = {t_ns * 1e-9:.6f} s not forwarded ({why}; clock '
+                f'{now_ns * 1e-9:.6f} s); {s.counts.rejected} not forwarded so far',
+                throttle_duration_sec=1.0)
+        return False
+
     def _on_rc(self, msg: RcInput) -> None:
         out = cv.rc_override_from_input(msg, self.link.config.target_system,
                                         self.link.config.target_component)
-        if out is not None:
+        if self._fresh(msg.header.stamp, out is not None):
             self.send(out)
 
     def _on_setpoint(self, msg: Setpoint) -> None:
+        if not self._fresh(msg.header.stamp):
+            return
         with self._lock:
             gains = {n: self.link.params[n] for n in cv.FC_GAIN_NAMES if n in self.link.params}
         out = cv.rc_override_from_setpoint(msg, gains, self.scaling.tilt_limit,

@@ -74,8 +74,9 @@ def write_bag(path, duration=4.0, rate=300.0, ground_truth=True, wall_offset=0.0
             orientation=T['geometry_msgs/msg/Quaternion'](x=0.0, y=0.0, z=0.0, w=1.0),
             euler=_v3(*e), angular_velocity=_v3(*s['rates']), calibrated=True,
             valid=not invalid, dropped_samples=0, velocity=_v3(*v),
-            orientation_covariance=np.zeros(9), velocity_covariance=v_cov, estimator=4,
-            resets=2)
+            orientation_covariance=np.zeros(9), velocity_covariance=v_cov,
+            position=T['geometry_msgs/msg/Point'](x=0.0, y=0.0, z=0.0),
+            position_covariance=np.zeros(9), estimator=4, resets=2)
         w.add_topic('/trt/attitude', 'trt_msgs/msg/Attitude')
         w.write('/trt/attitude', ts, TS.serialize_cdr(att, 'trt_msgs/msg/Attitude'))
         cmd = T['trt_msgs/msg/ActuatorCommand'](header=_hdr(t + wall_offset),

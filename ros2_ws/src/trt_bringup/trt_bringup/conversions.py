@@ -46,9 +46,11 @@ def offered_qos(profile: QoSProfile) -> dict:
 
 
 #: Optional ``trt_msgs/Attitude`` fields the estimate odometry takes where the estimator has
-#: them: velocity [m/s, world], 3 x 3 covariances (row major) of orientation [rad^2] and
-#: velocity [(m/s)^2].
-ATTITUDE_OPTIONAL = ('velocity', 'orientation_covariance', 'velocity_covariance')
+#: them: velocity [m/s, world], position [m, world], 3 x 3 covariances (row major) of
+#: orientation [rad^2], velocity [(m/s)^2] and position [m^2].
+ATTITUDE_OPTIONAL = ('velocity', 'orientation_covariance', 'velocity_covariance', 'position',
+                     'position_covariance')
+_VECTORS = ('velocity', 'position')
 
 
 class AttitudeReader:
@@ -75,10 +77,11 @@ class AttitudeReader:
             return None
         q, w, *opt = (v[s] for s in self._at)
         out = {'q_wxyz': (q[3], q[0], q[1], q[2]), 'omega': tuple(w), 'velocity': None,
-               'orientation_cov': None, 'velocity_cov': None}
+               'orientation_cov': None, 'velocity_cov': None, 'position': None,
+               'position_cov': None}
         for name, value in zip(self.optional, opt):
-            key = 'velocity' if name == 'velocity' else name.replace('_covariance', '_cov')
-            out[key] = tuple(value) if len(value) == (3 if key == 'velocity' else 9) else None
+            key = name if name in _VECTORS else name.replace('_covariance', '_cov')
+            out[key] = tuple(value) if len(value) == (3 if key in _VECTORS else 9) else None
         return out
 
 

@@ -19,11 +19,13 @@ servo models deliver). ``/trt/odometry/ground_truth``: ``frame_id world``, ``chi
 base_link``, pose = truth position and orientation, twist in ``base_link`` (nav_msgs:
 the twist is in the child frame): the world velocity rotated into the body, and the body
 rates; covariance zero (exact). ``/trt/odometry/estimate``: the estimator's
-``/trt/attitude``: orientation and body rates; position not estimated (zero, variance
-:data:`UNKNOWN_VARIANCE`); linear velocity from the attitude message's ``velocity`` field
-(world frame, m/s) where the estimator has one, otherwise zero with variance
-:data:`UNKNOWN_VARIANCE`; covariances from its ``orientation_covariance`` and
-``velocity_covariance`` (3 x 3, row major) fields where it has them.
+``/trt/attitude``: orientation and body rates; position from its ``position`` field (world
+frame: the EKF's barometer-aided height and dead-reckoned x, y) on each axis whose
+``position_covariance`` entry is > 0, otherwise zero with variance :data:`UNKNOWN_VARIANCE`;
+linear velocity from its ``velocity`` field (world frame, m/s) where the estimator has one
+(``velocity_covariance`` x entry > 0), otherwise zero with variance :data:`UNKNOWN_VARIANCE`;
+covariances from its ``orientation_covariance``, ``velocity_covariance`` and
+``position_covariance`` (3 x 3, row major) fields where it has them.
 """
 
 from __future__ import annotations
@@ -227,16 +229,31 @@ class FlightFrames:
 
     def estimate_odometry(self, t_ns: int, q_wxyz: tuple, omega: tuple,
                           velocity: tuple | None = None, orientation_cov: tuple | None = None,
-                          velocity_cov: tuple | None = None) -> bytes:
+                          velocity_cov: tuple | None = None, position: tuple | None = None,
+                          position_cov: tuple | None = None) -> bytes:
         """``/trt/odometry/estimate`` from the attitude estimate (module docstring).
 
-        ``velocity``: world frame [m/s] or None; covariances 3 x 3 (9 values) or None.
+        ``velocity``, ``position``: world frame [m/s, m] or None; covariances 3 x 3 (9
+        values) or None. A velocity or position axis whose variance is not > 0 is not
+        estimated: zero, variance :data:`UNKNOWN_VARIANCE`.
         """
         pose_cov, twist_cov = self._unknown_pose, self._unknown_twist
-        if orientation_cov is not None:
+        xyz = (0.0, 0.0, 0.0)
+        known = ()
+        if position is not None and position_cov is not None:
+            pc = np.asarray(position_cov, float).reshape(3, 3)
+            known = [i for i in range(3) if pc[i, i] > 0.0]
+            xyz = tuple(float(position[i]) if i in known else 0.0 for i in range(3))
+        if orientation_cov is not None or known:
             c = np.array(pose_cov).reshape(6, 6)
-            c[3:, 3:] = np.asarray(orientation_cov, float).reshape(3, 3)
+            if orientation_cov is not None:
+                c[3:, 3:] = np.asarray(orientation_cov, float).reshape(3, 3)
+            for i in known:
+                for j in known:
+                    c[i, j] = pc[i, j]
             pose_cov = c.ravel().tolist()
+        if velocity_cov is not None and not velocity_cov[0] > 0.0:
+            velocity = None                                     # (no velocity estimate)
         linear = (0.0, 0.0, 0.0)
         if velocity is not None:
             linear = _to_body(q_wxyz, velocity)
@@ -245,8 +262,7 @@ class FlightFrames:
                 r = rotate_matrix(q_wxyz)
                 c[:3, :3] = r.T @ np.asarray(velocity_cov, float).reshape(3, 3) @ r
             twist_cov = c.ravel().tolist()
-        return self._estimate.write(t_ns, (0.0, 0.0, 0.0), q_wxyz, linear, omega, pose_cov,
-                                    twist_cov)
+        return self._estimate.write(t_ns, xyz, q_wxyz, linear, omega, pose_cov, twist_cov)
 
 
 def _to_body(q: tuple, v: tuple) -> tuple:

@@ -49,3 +49,18 @@ def test_bad_input():
         AltitudeController(scale_min=2.0, scale_max=1.0)
     with pytest.raises(ValueError):
         AltitudeController().update(0.0, 1.0, 1.0)
+
+
+def test_a_given_climb_rate_is_the_derivative():
+    """With the estimator's climb rate the D term uses it, not the difference of z."""
+    c = AltitudeController(kp=0.0, ki=0.0, kd=0.5, tilt_compensation=False)
+    c.update(1 / 300, 2.0, 2.0, climb_rate=0.0)
+    # z jumps 0.3 m (a barometer glitch) while the rate says 0.2 m/s: only the rate counts
+    assert c.update(1 / 300, 2.0, 2.3, climb_rate=0.2) == pytest.approx(1.0 - 0.5 * 0.2)
+    assert c.velocity == 0.2
+    d = AltitudeController(kp=0.0, ki=0.0, kd=0.5, tilt_compensation=False)
+    d.update(1 / 300, 2.0, 2.0)
+    assert d.update(1 / 300, 2.0, 2.3) < 0.6        # differentiated: a 90 m/s climb
+    with pytest.raises(ValueError, match='climb_rate'):
+        c.update(1 / 300, 2.0, 2.0, climb_rate=math.nan)
+

@@ -4,7 +4,8 @@ Near hover the vertical dynamics are ``z'' = g (s cos(phi) cos(theta) - 1)`` for
 ``s`` on the trim thrusts (their sum is ``m g``, sec. 5.2). The controller is::
 
     e     = z_ref - z                                   [m]
-    v     = low-pass(dz/dt), first order, d_filter_hz   [m/s]  (derivative on measurement)
+    v     = low-pass(dz/dt), first order, d_filter_hz   [m/s]  (derivative on measurement),
+            or the climb rate given with z (an estimator's vertical velocity)
     s_pid = 1 + kp e + I - kd v,   I' = ki e            [-]
     s     = s_pid / (cos(phi) cos(theta))               (if tilt_compensation)
     s     = clip(s, scale_min, scale_max)
@@ -57,13 +58,21 @@ class AltitudeController:
         self.error = 0.0
 
     def update(self, dt: float, z_ref: float, z: float, phi: float = 0.0,
-               theta: float = 0.0) -> float:
-        """One step: returns ``thrust_scale`` [-]. dt [s], z_ref, z [m], phi, theta [rad]."""
+               theta: float = 0.0, climb_rate: float | None = None) -> float:
+        """One step: returns ``thrust_scale`` [-]. dt [s], z_ref, z [m], phi, theta [rad].
+
+        ``climb_rate`` [m/s]: the height's rate from the same source (an estimator's world
+        z velocity), used as the derivative instead of the filtered difference of ``z``.
+        """
         if not all(math.isfinite(v) for v in (dt, z_ref, z, phi, theta)) or dt <= 0:
             raise ValueError('altitude update needs finite inputs and dt > 0')
+        if climb_rate is not None and not math.isfinite(climb_rate):
+            raise ValueError('altitude update needs a finite climb_rate (or None)')
         e = z_ref - z
         self.error = e
-        if self._z_prev is not None:
+        if climb_rate is not None:
+            self.velocity = float(climb_rate)
+        elif self._z_prev is not None:
             raw_v = (z - self._z_prev) / dt
             a = dt / (self.tau + dt)
             self.velocity += a * (raw_v - self.velocity)

@@ -322,8 +322,12 @@ class Controller:
 
     def run_period(self, t: float, attitude: np.ndarray | None, setpoint: Setpoint | None = None,
                    altitude: float | None = None, attitude_time: float | None = None,
-                   setpoint_fresh: bool = True, velocity: np.ndarray | None = None) -> int:
+                   setpoint_fresh: bool = True, velocity: np.ndarray | None = None,
+                   climb_rate: float | None = None) -> int:
         """:meth:`update` without making objects; returns the mode.
+
+        ``climb_rate``: the rate [m/s] of ``altitude`` from the same estimate (an EKF's world
+        z velocity), or None: the altitude hold then differentiates ``altitude``.
 
         ``velocity``: world velocity estimate [m/s] (3,) of this period's attitude, or None;
         only the velocity hold (if any) uses it.
@@ -384,8 +388,10 @@ class Controller:
                 if sp.altitude_hold and self.altitude is not None:
                     if altitude is not None and math.isfinite(float(altitude)):
                         phi, theta = self._att6[0], self._att6[1]
+                        rate = (float(climb_rate) if climb_rate is not None
+                                and math.isfinite(float(climb_rate)) else None)
                         scale = self.altitude.update(dt, sp.altitude, float(altitude),
-                                                     float(phi), float(theta))
+                                                     float(phi), float(theta), rate)
                         alt_err = sp.altitude - float(altitude)
                     else:
                         altitude_stale = True

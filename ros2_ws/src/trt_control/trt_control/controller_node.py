@@ -1,7 +1,8 @@
 """The controller node (``ros2 run trt_control controller``): LQR with integral action.
 
 Inputs: ``/trt/attitude`` (or ``/trt/ground_truth`` with ``attitude_source: ground_truth``),
-``/trt/setpoint``, an altitude (``/trt/baro`` or ground truth) and ``/clock``. Outputs:
+``/trt/setpoint``, an altitude (the estimate's height and climb rate, ``/trt/baro`` or ground
+truth: ``altitude_source``) and ``/clock``. Outputs:
 ``/trt/actuator_command`` and ``/trt/controller_status``, one of each per control period. Raw
 subscriptions and CDR-bytes publishing (``trt_common.cdr``).
 
@@ -11,10 +12,10 @@ enters its failsafe (level, slow descent; ``trt_control.controller``) when the a
 been missing, invalid or out of range for ``controller.stale_periods`` periods, when no
 setpoint has been fresh for ``setpoint_timeout_s``, or when the control law's command is not
 finite; the status says ``MODE_FAILSAFE`` and why (``failsafe_reason``), and the node logs each
-entry. Fresh valid input returns it to ACTIVE. An altitude (barometer or truth) older than
-``altitude_timeout_s`` is not used (``altitude_stale``). With ``velocity_hold.enabled`` the
-estimate's velocity (when it has one: the EKF's) feeds the velocity hold
-(``trt_control.velocity_hold``).
+entry. Fresh valid input returns it to ACTIVE. An altitude (estimate, barometer or truth)
+older than ``altitude_timeout_s`` is not used (``altitude_stale``). With
+``velocity_hold.enabled`` the estimate's velocity (when it has one: the EKF's) feeds the
+velocity hold (``trt_control.velocity_hold``).
 
 Live tuning: setting ``lqr.q_diag`` or ``lqr.r_diag`` re-solves the LQR in a worker thread and the
 new gains replace the old ones between two control periods (``gain_version`` counts swaps);
@@ -122,11 +123,14 @@ class ControllerNode(Node):
                                velocity_hold=VelocityHold(hold) if hold is not None else None)
         self._hold = hold is not None
         period_ns = 1e9 / float(cfg['controller']['loop_hz'])
-        self.altitude = AltitudeInput(self, self.values['altitude_source'],
-                                      timeout_s=float(self.values['altitude_timeout_s']))
         self.schedule = PeriodSchedule(
             period_ns, (int(cfg['controller']['stale_periods']) - 0.5) * period_ns,
             float(self.values['setpoint_timeout_s']) * 1e9, float(self.values['input_timeout_s']))
+        from_attitude = self.values['attitude_source'] == 'estimator'
+        self.altitude = AltitudeInput(self, self.values['altitude_source'], self.schedule.now_ns,
+                                      timeout_s=float(self.values['altitude_timeout_s']),
+                                      feed=from_attitude)
+        self._feed_height = from_attitude and self.altitude.source == 'estimate'
         self.setpoint = None
         self._new_setpoint = False
         self.attitude = None          # (t_ns, [phi theta psi p q r], velocity or None)
@@ -179,7 +183,8 @@ class ControllerNode(Node):
         velocity = None
         if self._hold and s[cv.A_VEL_VAR] > 0.0:          # (only the velocity hold uses it)
             velocity = s[cv.A_VELOCITY:cv.A_VELOCITY + 3].copy()
-        self._attitude_arrived(t_ns, s, s[cv.A_VALID] != 0.0, velocity)
+        self._attitude_arrived(t_ns, s, s[cv.A_VALID] != 0.0, velocity,
+                               self._feed_height)
 
     def _on_truth(self, msg: bytes) -> None:
         g = cv.vehicle_state_to_arrays(msg)
@@ -187,12 +192,13 @@ class ControllerNode(Node):
                                g['velocity'])
 
     def _attitude_arrived(self, t_ns: int, attitude: np.ndarray, valid: bool,
-                          velocity: np.ndarray | None = None) -> None:
+                          velocity: np.ndarray | None = None, height: bool = False) -> None:
         """Check an attitude, keep it if usable, serve what the schedule says.
 
         ``attitude``: ``[phi, theta, psi, p, q, r]`` [rad, rad/s] (the first six entries are
-        used, copied). ``valid``: the estimator's flag. ``velocity``: its world velocity
-        [m/s] (3,) or None (the velocity hold's input).
+        used, copied; with ``height`` the ``AttitudeReader`` sample, whose height and climb
+        rate feed the altitude input when the sample is used). ``valid``: the estimator's
+        flag. ``velocity``: its world velocity [m/s] (3,) or None (the velocity hold's input).
         """
         usable = bool(valid) and bool(usable6(attitude, self.core.config.max_rate))
         if valid and not usable:
@@ -207,6 +213,10 @@ class ControllerNode(Node):
             return
         if verdict is USE:
             self.attitude = (t_ns, attitude[:6].copy(), velocity)
+            if height:
+                self.altitude.from_estimate(t_ns, usable, float(attitude[cv.A_POSITION + 2]),
+                                            float(attitude[cv.A_POS_VAR + 8]),
+                                            float(attitude[cv.A_VELOCITY + 2]))
         for serve in serves:
             self._serve(serve)
 
@@ -245,7 +255,8 @@ class ControllerNode(Node):
         mode = core.run_period(t_ns * 1e-9, att, setpoint, self.altitude.value_at(t_ns),
                                attitude_time=None if att_t is None else att_t * 1e-9,
                                setpoint_fresh=self.schedule.setpoint_fresh(t_ns),
-                               velocity=velocity)
+                               velocity=velocity,
+                               climb_rate=self.altitude.climb_rate_at(t_ns))
         self.periods += 1
         self._last_cmd = self._cmd_writer.write_u(t_ns, core.u, core.armed)
         self._pub_cmd.publish(self._last_cmd)

@@ -13,6 +13,7 @@ from __future__ import annotations
 from typing import TYPE_CHECKING
 
 import numpy as np
+from geometry_msgs.msg import Point
 from sensor_msgs.msg import FluidPressure, MagneticField
 
 from trt_common import cdr_jit
@@ -72,22 +73,27 @@ _RC = Reader(RcInput, 'normalized', 'valid')
 def attitude_msg(t_ns: int, q_wxyz: tuple, euler: tuple, rates: tuple, calibrated: bool,
                  dropped: int, valid: bool | None = None, velocity: tuple = (0.0, 0.0, 0.0),
                  orientation_cov: tuple = _NO_COV, velocity_cov: tuple = _NO_COV,
-                 estimator: int = 0, resets: int = 0) -> Attitude:
+                 estimator: int = 0, resets: int = 0, position: tuple = (0.0, 0.0, 0.0),
+                 position_cov: tuple = _NO_COV) -> Attitude:
     """``trt_msgs/Attitude`` (frame ``base_link``) from the estimator's arrays.
 
     ``valid`` defaults to ``calibrated``. An invalid estimate carries NaN in its orientation,
-    Euler angles, rates and velocity (Attitude.msg), whatever the arrays hold. The
+    Euler angles, rates, velocity and position (Attitude.msg), whatever the arrays hold. The
     covariances are 3 x 3 row-major (9 values).
     """
     valid = bool(calibrated) if valid is None else bool(valid)
     if not valid:
-        q_wxyz, euler, rates, velocity = (NAN,) * 4, (NAN,) * 3, (NAN,) * 3, (NAN,) * 3
+        q_wxyz, euler, rates = (NAN,) * 4, (NAN,) * 3, (NAN,) * 3
+        velocity, position = (NAN,) * 3, (NAN,) * 3
     return Attitude(header=header(t_ns, 'base_link'), orientation=quaternion(q_wxyz),
                     euler=vector3(euler), angular_velocity=vector3(rates),
                     calibrated=bool(calibrated), valid=valid, dropped_samples=int(dropped),
                     velocity=vector3(velocity),
                     orientation_covariance=[float(v) for v in np.ravel(orientation_cov)],
                     velocity_covariance=[float(v) for v in np.ravel(velocity_cov)],
+                    position=Point(x=float(position[0]), y=float(position[1]),
+                                   z=float(position[2])),
+                    position_covariance=[float(v) for v in np.ravel(position_cov)],
                     estimator=int(estimator), resets=int(resets))
 
 
@@ -103,16 +109,18 @@ class AttitudeReader(FieldReader):
     """``/trt/attitude``: ``sample`` in the ``A_*`` layout.
 
     Euler [rad] (3), rates [rad/s] (3), valid (1 / 0), velocity [m/s] (3),
-    velocity_covariance (9, the first is the x variance [m^2/s^2]).
+    velocity_covariance (9, the first is the x variance [m^2/s^2]), position [m] (3),
+    position_covariance (9, ``A_POS_VAR + 8`` is the height variance [m^2]).
     """
 
     def __init__(self) -> None:
         super().__init__(Attitude, 'euler', 'angular_velocity', 'valid', 'velocity',
-                         'velocity_covariance')
+                         'velocity_covariance', 'position', 'position_covariance')
 
 
-#: ``AttitudeReader.sample`` layout: euler, rates, valid, velocity, its covariance.
-A_EULER, A_RATES, A_VALID, A_VELOCITY, A_VEL_VAR = 0, 3, 6, 7, 10
+#: ``AttitudeReader.sample`` layout: euler, rates, valid, velocity, its covariance, position,
+#: its covariance.
+A_EULER, A_RATES, A_VALID, A_VELOCITY, A_VEL_VAR, A_POSITION, A_POS_VAR = 0, 3, 6, 7, 10, 19, 22
 
 
 class BaroReader(FieldReader):
@@ -205,7 +213,7 @@ class AttitudeWriter:
 
     FIELDS = ('orientation', 'euler', 'angular_velocity', 'calibrated', 'valid',
               'dropped_samples', 'velocity', 'orientation_covariance', 'velocity_covariance',
-              'estimator', 'resets')
+              'estimator', 'resets', 'position', 'position_covariance')
 
     def __init__(self, estimator: int = 0) -> None:
         template = attitude_msg(0, (1.0, 0.0, 0.0, 0.0), (0.0,) * 3, (0.0,) * 3, False, 0)
@@ -225,16 +233,19 @@ class AttitudeWriter:
               calibrated: bool, dropped: int, valid: bool | None = None,
               velocity: Sequence[float] = (0.0, 0.0, 0.0),
               orientation_cov: Sequence[float] = _NO_COV, velocity_cov: Sequence[float] = _NO_COV,
-              estimator: int = 0, resets: int = 0) -> bytes:
+              estimator: int = 0, resets: int = 0, position: Sequence[float] = (0.0, 0.0, 0.0),
+              position_cov: Sequence[float] = _NO_COV) -> bytes:
         """Bytes of ``attitude_msg`` of the same arguments."""
         msg = attitude_msg(t_ns, q_wxyz, euler, rates, calibrated, dropped, valid, velocity,
-                           orientation_cov, velocity_cov, estimator, resets)
+                           orientation_cov, velocity_cov, estimator, resets, position,
+                           position_cov)
         o = msg.orientation
         return self._w.write(t_ns, (o.x, o.y, o.z, o.w), _xyz(msg.euler),
                              _xyz(msg.angular_velocity), msg.calibrated, msg.valid,
                              msg.dropped_samples, _xyz(msg.velocity),
                              list(msg.orientation_covariance), list(msg.velocity_covariance),
-                             msg.estimator, msg.resets)
+                             msg.estimator, msg.resets, _xyz(msg.position),
+                             list(msg.position_covariance))
 
     def write_state(self, t_ns: int, state: np.ndarray, calibrated: bool, dropped: int,
                     valid: bool | None = None) -> bytes:
@@ -254,7 +265,7 @@ class AttitudeWriter:
         """:meth:`write` of a ``ThrustDragEkf``'s arrays ``st`` and ``P``, one numba call.
 
         ``used``: the sample was taken; a rejected one (or a filter not valid) publishes the
-        estimate invalid, NaN orientation, angles, rates and velocity.
+        estimate invalid, NaN orientation, angles, rates, velocity and position.
         """
         _write_ekf(self._buf.mem, self._offs, t_ns, st, P, self.estimator + 256 * bool(used))
         return self._buf.tobytes()
@@ -300,15 +311,16 @@ def _put_attitude(mem: np.ndarray, offs: np.ndarray, t_ns: int, q: np.ndarray, r
 @njit(cache=True)
 def _write_attitude(mem: np.ndarray, offs: np.ndarray, t_ns: int, s: np.ndarray, calibrated: bool,
                     valid: bool, dropped: int, estimator: int) -> None:
-    """Kernel of :meth:`AttitudeWriter.write_state`: no velocity, no covariance."""
+    """Kernel of :meth:`AttitudeWriter.write_state`: no velocity, position or covariance."""
     _put_attitude(mem, offs, t_ns, s[0:4], s[10:13], calibrated, valid, dropped, estimator, 0)
     f = mem.view(np.float64)
-    o = offs[7] // 8
     v = 0.0 if valid else np.nan
-    f[o], f[o + 1], f[o + 2] = v, v, v
+    for o in (offs[7] // 8, offs[12] // 8):
+        f[o], f[o + 1], f[o + 2] = v, v, v
     for i in range(9):
         f[offs[8] // 8 + i] = 0.0
         f[offs[9] // 8 + i] = 0.0
+        f[offs[13] // 8 + i] = 0.0
 
 
 @njit(cache=True)
@@ -325,16 +337,16 @@ def _write_ekf(mem: np.ndarray, offs: np.ndarray, t_ns: int, st: np.ndarray, P: 
     _put_attitude(mem, offs, t_ns, st[ekf.X_Q:ekf.X_Q + 4], st[ekf.S_RATES:ekf.S_RATES + 3],
                   calibrated, valid, int(st[ekf.S_REJ_IMU]), estimator, int(st[ekf.S_RESETS]))
     f = mem.view(np.float64)
-    o = offs[7] // 8
-    if valid:
-        f[o], f[o + 1], f[o + 2] = st[ekf.X_V], st[ekf.X_V + 1], st[ekf.X_V + 2]
-    else:
-        f[o], f[o + 1], f[o + 2] = np.nan, np.nan, np.nan
-    oq, ov = offs[8] // 8, offs[9] // 8
+    o, op = offs[7] // 8, offs[12] // 8
+    for i in range(3):
+        f[o + i] = st[ekf.X_V + i] if valid else np.nan
+        f[op + i] = st[ekf.X_P + i] if valid else np.nan
+    oq, ov, opc = offs[8] // 8, offs[9] // 8, offs[13] // 8
     for i in range(3):
         for j in range(3):
             f[oq + 3 * i + j] = P[ekf.E_TH + i, ekf.E_TH + j]
             f[ov + 3 * i + j] = P[ekf.E_V + i, ekf.E_V + j]
+            f[opc + 3 * i + j] = P[ekf.E_P + i, ekf.E_P + j]
 
 
 @njit(cache=True)

@@ -14,6 +14,7 @@ from typing import TYPE_CHECKING
 
 from sensor_msgs.msg import FluidPressure
 
+from trt_common.freshness import USE, InputStream
 from trt_common.messages import FieldReader, Reader
 from trt_common.node_params import (
     GRAPH_QOS,
@@ -22,11 +23,13 @@ from trt_common.node_params import (
     load_defaults,
     unflatten,
 )
-from trt_msgs.msg import VehicleState
+from trt_msgs.msg import Attitude, VehicleState
 from trt_sim.params import default_params
 from trt_sim.sensors import altitude_from_pressure
 
 if TYPE_CHECKING:
+    from collections.abc import Callable
+
     from rclpy.qos import QoSProfile
 
     from trt_control.controller_node import ControllerNode
@@ -42,7 +45,8 @@ NODE_SPECS = {
                       'the step restarts at the nominal period', (0.001, 10.0)),
     'attitude_source': ('-', 'estimator (/trt/attitude) or ground_truth (/trt/ground_truth)',
                         None),
-    'altitude_source': ('-', 'baro (/trt/baro), ground_truth or none', None),
+    'altitude_source': ('-', "estimate (the estimator's height: the EKF's), baro (/trt/baro), "
+                        'ground_truth or none', None),
     'input_timeout_s': ('s', 'lockstep: wall time after which a period whose attitude did not '
                         'come is served without one (the estimator did not answer)',
                         (0.001, 60.0)),
@@ -110,23 +114,51 @@ def core_config(values: dict) -> dict:
 _TRUTH_Z = Reader(VehicleState, 'position.z')
 
 
-class AltitudeInput:
-    """Latest height estimate [m] (world z up) from the barometer or ground truth (raw subs).
+#: ``altitude_source`` values: the estimate's height, the barometer, ground truth, none.
+ALTITUDE_SOURCES = ('estimate', 'baro', 'ground_truth', 'none')
+_BARO_PERIOD_NS = 20_000_000            # the MS5611 model's 50 Hz
+_ALTITUDE_AHEAD_NS = 30_000_000         # one and a half barometer periods
 
-    ``value`` is the newest; :meth:`value_at` gives it only while fresh: stamped no later than
-    the consumer's period plus one and a half barometer periods (not from the future) and at
-    most ``timeout_s`` old (``trt_common.freshness``). A non-finite altitude is not kept.
+
+class AltitudeInput:
+    """Latest height [m] (world z up) from the estimate, the barometer or ground truth (raw subs).
+
+    ``estimate``: the estimator's height and climb rate (``/trt/attitude`` ``position.z`` and
+    ``velocity.z``), taken only from a valid estimate that has a height (``position_covariance``
+    z entry > 0: the EKF's barometer-aided height; the other filters have none, counted in
+    ``no_height`` and logged). A node that reads ``/trt/attitude`` itself passes
+    ``feed=True`` and calls :meth:`from_estimate` with the samples it uses; otherwise the
+    input subscribes, and :meth:`value_at` takes the newest estimate stamped *before* the
+    consumer's time (in lockstep the estimate of the same period may or may not have come
+    yet; the one of the period before always has, so the answer is deterministic).
+    ``baro``: the MS5611 model's pressure through the ISA; ``ground_truth``: the plant's
+    position z.
+
+    Every sample follows ``trt_common.freshness`` against the node's clock ``now_ns``: finite,
+    newer than the last used, stamped at most one and a half barometer periods after the
+    clock (a future stamp is rejected and counted, never adopted). :meth:`value_at` gives the
+    height only while fresh: at most ``timeout_s`` old and not from the future.
     """
 
     def __init__(self, node: ControllerNode | SetpointMapperNode, source: str,
-                 qos: QoSProfile = GRAPH_QOS, timeout_s: float = 0.2) -> None:
-        if source not in ('baro', 'ground_truth', 'none'):
-            raise ValueError(f'altitude_source: expected baro, ground_truth or none, got '
+                 now_ns: Callable[[], int], qos: QoSProfile = GRAPH_QOS,
+                 timeout_s: float = 0.2, feed: bool = False) -> None:
+        if source not in ALTITUDE_SOURCES:
+            raise ValueError(f'altitude_source: expected {", ".join(ALTITUDE_SOURCES)}, got '
                              f'{source!r}')
+        self.source = source
         self.value = None
+        self.climb_rate = None
         self.t_ns = None
-        self.rejected = 0
+        self.no_height = 0
+        self._before = source == 'estimate' and not feed
+        self._prev = None               # (t_ns, value, rate) of the sample before the newest
+        self._node = node
+        self._now_ns = now_ns
         self._timeout_ns = float(timeout_s) * 1e9
+        period = _BARO_PERIOD_NS if source == 'baro' else 3_333_333
+        self.stream = InputStream(f'altitude ({source})', period, max(int(self._timeout_ns), 1),
+                                  ahead_ns=_ALTITUDE_AHEAD_NS)
         if source == 'baro':
             self._baro = FieldReader(FluidPressure, 'fluid_pressure')
             self._baro_params = default_params().sensors.baro
@@ -134,18 +166,57 @@ class AltitudeInput:
         elif source == 'ground_truth':
             node.create_subscription(VehicleState, '/trt/ground_truth', self._on_truth, qos,
                                      raw=True)
+        elif source == 'estimate' and not feed:
+            self._att = FieldReader(Attitude, 'valid', 'velocity', 'position',
+                                    'position_covariance')
+            node.create_subscription(Attitude, '/trt/attitude', self._on_attitude, qos,
+                                     raw=True)
+
+    @property
+    def rejected(self) -> int:
+        """Samples not used: non-finite, not newer than the last one, or from the future."""
+        return self.stream.counts.rejected
+
+    def _sample_at(self, t_ns: int) -> tuple | None:
+        newest = None if self.t_ns is None else (self.t_ns, self.value, self.climb_rate)
+        if self._before and newest is not None and newest[0] >= t_ns:
+            newest = self._prev
+        if newest is None or not (0 <= t_ns - newest[0] <= self._timeout_ns):
+            return None
+        return newest
 
     def value_at(self, t_ns: int) -> float:
         """The altitude [m] if fresh at consumer time ``t_ns`` [ns], else None."""
-        if self.t_ns is None or not (0 <= t_ns - self.t_ns <= self._timeout_ns):
-            return None
-        return self.value
+        sample = self._sample_at(t_ns)
+        return None if sample is None else sample[1]
 
-    def _keep(self, t_ns: int, value: float) -> None:
-        if math.isfinite(value) and (self.t_ns is None or t_ns > self.t_ns):
-            self.value, self.t_ns = value, t_ns
-        else:
-            self.rejected += 1
+    def climb_rate_at(self, t_ns: int) -> float:
+        """The climb rate [m/s] of the same sample if the source gives one and it is fresh."""
+        sample = self._sample_at(t_ns)
+        return None if sample is None else sample[2]
+
+    def from_estimate(self, t_ns: int, valid: bool, z: float, z_var: float,
+                      vz: float) -> None:
+        """An estimate stamped ``t_ns``: height ``z`` [m], its variance ``z_var`` [m^2].
+
+        ``z_var`` 0: the estimator has no height. ``vz``: its world z velocity [m/s].
+        """
+        if not valid:
+            return                      # no estimate at this stamp: nothing to take
+        if not z_var > 0.0:
+            self.no_height += 1
+            self._node.get_logger().warning(
+                'altitude_source is estimate but /trt/attitude carries no height (an estimator '
+                f'without one): no altitude for the hold ({self.no_height} such estimates)',
+                throttle_duration_sec=5.0)
+            return
+        self._keep(t_ns, z, vz if math.isfinite(vz) else None)
+
+    def _keep(self, t_ns: int, value: float, rate: float | None = None) -> None:
+        if self.stream.check(t_ns, self._now_ns(), math.isfinite(value)) is USE:
+            if self.t_ns is not None:
+                self._prev = (self.t_ns, self.value, self.climb_rate)
+            self.value, self.climb_rate, self.t_ns = value, rate, t_ns
 
     def _on_baro(self, msg: bytes) -> None:
         t_ns = self._baro.read(msg)
@@ -154,3 +225,8 @@ class AltitudeInput:
     def _on_truth(self, msg: bytes) -> None:
         values = _TRUTH_Z.slots(msg)
         self._keep(_TRUTH_Z.stamp_ns(values), float(values[_TRUTH_Z['position.z'].start]))
+
+    def _on_attitude(self, msg: bytes) -> None:
+        t_ns = self._att.read(msg)
+        s = self._att.sample                 # valid, velocity (3), position (3), covariance (9)
+        self.from_estimate(t_ns, s[0] != 0.0, float(s[6]), float(s[15]), float(s[3]))

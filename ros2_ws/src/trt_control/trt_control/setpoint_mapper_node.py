@@ -45,7 +45,7 @@ class SetpointMapperNode(Node):
         self.values = declare_node_params(self, 'setpoint_mapper', ('receiver',))
         config = mapper_config_from(core_config(self.values))
         self.core = SetpointMapper(config)
-        self.altitude = AltitudeInput(self, self.values['altitude_source'],
+        self.altitude = AltitudeInput(self, self.values['altitude_source'], self._now_ns,
                                       timeout_s=float(self.values['altitude_timeout_s']))
         self.rc = InputStream('/trt/rc', 1e9 / float(self.values['publish_rate_hz']),
                               config.rc_timeout * 1e9)

@@ -14,6 +14,8 @@ bridge:
     hil: false                  # true: /trt/imu,mag,baro -> HIL_SENSOR, HIL_ACTUATOR_CONTROLS ->
                                 #   /trt/actuator_command (stamped with the IMU sample's stamp)
     param_timeout_s: 1.0        # s, longest wait for the FC to echo a PARAM_SET (3 attempts)
+    forward_timeout_s: 0.5      # s, an RC frame or setpoint older than this by the node's clock
+                                #   (or stamped in the future, or not newer) is not forwarded
     servo_sign: [-1.0, 1.0, -1.0]  # -, servo mounting signs s1..s3 of eq. 2.3 (firmware
                                 #   include/trt_config.h: servos 1 and 3 mirror-mounted)
     vehicle_config: ''          # trt_sim vehicle YAML for eq. 2.2 / 2.3; '' = trt_sim's default

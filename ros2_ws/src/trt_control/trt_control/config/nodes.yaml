@@ -8,7 +8,9 @@ estimator:
 controller:
   ros__parameters:
     attitude_source: estimator   # estimator: /trt/attitude; ground_truth: /trt/ground_truth
-    altitude_source: baro        # baro: /trt/baro (MS5611 model); ground_truth; none
+    altitude_source: estimate    # estimate: the estimator's height and climb rate (the EKF's;
+                                 # trt fly takes baro for filters without one); baro: /trt/baro
+                                 # (MS5611 model); ground_truth; none
     input_timeout_s: 0.5         # s wall, lockstep: a period whose attitude never came is served
                                  # without one after this (only when the estimator is silent)
     setpoint_timeout_s: 0.3      # s sim time: no fresh setpoint for this long -> failsafe
@@ -20,6 +22,7 @@ controller:
     gains.k: [0.0]               # 54 values (6 x 9, firmware order) set K directly; [0.0] = LQR
 setpoint_mapper:
   ros__parameters:
-    altitude_source: baro        # baro | ground_truth | none (RC-loss descent, hold latch)
+    altitude_source: estimate    # estimate | baro | ground_truth | none (RC-loss descent, hold
+                                 # latch; the controller's source, so the latch is in its frame)
     publish_rate_hz: 50.0        # Hz sim time: setpoint timer (ticks with no RC frame in 1.5 periods)
     altitude_timeout_s: 0.2      # s sim time: an older altitude is not used (baro is 50 Hz)
