@@ -118,11 +118,12 @@ def run_parameters(scn: Scenario, seed: int = 0, ideal_sensors: bool = False,
 
 
 def _altitude_from_the_estimator(params: dict) -> None:
-    """Controller and mapper on the estimate's height only where the estimator has one.
+    """Controller (and mapper) on the estimate's height only where the estimator has one.
 
-    The nodes' default ``altitude_source`` is ``estimate`` (the EKF's height); with a filter
-    that publishes none (``trt_control.config.FILTERS_WITH_HEIGHT``) they take the barometer.
-    An explicit ``baro``, ``ground_truth`` or ``none`` stays.
+    The controller's default ``altitude_source`` is ``estimate`` (the EKF's height; the
+    mapper's is ``baro``); a node on ``estimate`` with a filter that publishes no height
+    (``trt_control.config.FILTERS_WITH_HEIGHT``) takes the barometer. ``baro``,
+    ``ground_truth`` and ``none`` stay.
     """
     from trt_control.config import altitude_source_for, load_controller_config
 

@@ -22,7 +22,8 @@ controller:
     gains.k: [0.0]               # 54 values (6 x 9, firmware order) set K directly; [0.0] = LQR
 setpoint_mapper:
   ros__parameters:
-    altitude_source: estimate    # estimate | baro | ground_truth | none (RC-loss descent, hold
-                                 # latch; the controller's source, so the latch is in its frame)
+    altitude_source: baro        # baro | estimate | ground_truth | none (RC-loss descent, hold
+                                 # latch; the barometer's datum is the EKF height's, and estimate
+                                 # costs a 300 Hz /trt/attitude subscription for a 50 Hz node)
     publish_rate_hz: 50.0        # Hz sim time: setpoint timer (ticks with no RC frame in 1.5 periods)
     altitude_timeout_s: 0.2      # s sim time: an older altitude is not used (baro is 50 Hz)
