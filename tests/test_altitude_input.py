@@ -109,3 +109,16 @@ def test_sources_are_checked():
         _input('lidar')
     alt, node, _clock = _input('none')
     assert node.subs == {} and alt.value_at(0) is None
+
+
+def test_a_height_out_of_range_is_rejected():
+    """A finite but impossible height (a huge pressure, a glitch) is not an altitude."""
+    from trt_common.constants import HEIGHT_RANGE_M
+
+    alt, node, clock = _input('baro')
+    clock['now'] = 20 * MS
+    node.subs['/trt/baro'](serialize_message(scv.baro_msg(20 * MS, 1e300)))
+    assert alt.value_at(20 * MS) is None and alt.stream.counts.invalid == 1
+    fed, _node, clock = _input('estimate', feed=True)
+    fed.from_estimate(10 * MS, True, HEIGHT_RANGE_M[1] + 1.0, 0.01, 0.0)
+    assert fed.value_at(10 * MS) is None and fed.rejected == 1

@@ -166,3 +166,29 @@ def test_a_bad_barometer_or_magnetometer_is_rejected_by_the_ekf(domain, tmp_path
     assert max(v['max'] for v in est['attitude_error_deg'].values()) < 0.5, est
     assert summary['metrics']['controller']['in_flight']['failsafe_s'] == 0.0
     assert summary['complete'] and summary['warnings'] == []
+
+
+@pytest.mark.parametrize('estimator', ['ekf', 'complementary'])
+@pytest.mark.parametrize('kind', ['nan', 'huge', 'future', 'past'])
+def test_a_bad_barometer_does_not_move_the_altitude_hold(domain, tmp_path, kind, estimator):
+    """An altitude-hold hover with a bad barometer episode (1.0 to 1.6 s) holds its height.
+
+    With the EKF the hold flies on the EKF's height, which rejects the samples; with the
+    complementary filter it flies on the barometer itself, whose input follows the freshness
+    rule: a future stamp is rejected and not adopted (adopted, it made every later sample
+    look old and the hold lost its altitude for the rest of the flight).
+    """
+    spec = tmp_path / 'hold.yaml'
+    spec.write_text('description: altitude-hold hover.\nduration_s: 4\n'
+                    'initial: {position_m: [0, 0, 2], attitude_deg: [0, 0, 0]}\n'
+                    'altitude_hold: true\nsegments: []\n')
+    summary = fly(str(spec), out_dir=tmp_path / 'run', estimator=estimator,
+                  faults=[f'/trt/baro:{kind}@1.0-1.6'])
+    assert sum(summary['run']['faults'].values()) > 0
+    hold = summary['metrics']['altitude_hold']
+    assert hold['max_abs_error_m'] < (0.1 if estimator == 'ekf' else 0.5), hold
+    series = bagio.read_bag(tmp_path / 'run' / 'bag', topics=['/trt/controller_status'])
+    st = series['/trt/controller_status']
+    late = st.t > 2.0                        # after the episode: the hold has its altitude
+    assert not np.any(st['altitude_stale'][late] != 0)
+    assert summary['complete'] and summary['warnings'] == [], summary['warnings']

@@ -17,6 +17,9 @@ R_GAS = 8.3144598           # J/(mol K), gas constant
 ISA_P0_PA = 101325.0        # Pa, sea-level pressure
 ISA_T0_K = 288.15           # K, sea-level temperature
 ISA_LAPSE_K_M = 0.0065      # K/m, troposphere lapse rate
+#: m, the heights a barometer's altitude may take (below the Dead Sea shore to above any
+#: multirotor's ceiling); a height outside is a bad sample, rejected by every consumer.
+HEIGHT_RANGE_M = (-1000.0, 20000.0)
 
 
 def isa_exponent(lapse: float = ISA_LAPSE_K_M) -> float:

@@ -14,6 +14,7 @@ from typing import TYPE_CHECKING
 
 from sensor_msgs.msg import FluidPressure
 
+from trt_common.constants import HEIGHT_RANGE_M
 from trt_common.freshness import USE, InputStream
 from trt_common.messages import FieldReader, Reader
 from trt_common.node_params import (
@@ -134,10 +135,11 @@ class AltitudeInput:
     ``baro``: the MS5611 model's pressure through the ISA; ``ground_truth``: the plant's
     position z.
 
-    Every sample follows ``trt_common.freshness`` against the node's clock ``now_ns``: finite,
-    newer than the last used, stamped at most one and a half barometer periods after the
-    clock (a future stamp is rejected and counted, never adopted). :meth:`value_at` gives the
-    height only while fresh: at most ``timeout_s`` old and not from the future.
+    Every sample follows ``trt_common.freshness`` against the node's clock ``now_ns``: finite
+    and within ``trt_common.constants.HEIGHT_RANGE_M``, newer than the last used, stamped at
+    most one and a half barometer periods after the clock (a future stamp is rejected and
+    counted, never adopted). :meth:`value_at` gives the height only while fresh: at most
+    ``timeout_s`` old and not from the future.
     """
 
     def __init__(self, node: ControllerNode | SetpointMapperNode, source: str,
@@ -213,7 +215,8 @@ class AltitudeInput:
         self._keep(t_ns, z, vz if math.isfinite(vz) else None)
 
     def _keep(self, t_ns: int, value: float, rate: float | None = None) -> None:
-        if self.stream.check(t_ns, self._now_ns(), math.isfinite(value)) is USE:
+        valid = math.isfinite(value) and HEIGHT_RANGE_M[0] <= value <= HEIGHT_RANGE_M[1]
+        if self.stream.check(t_ns, self._now_ns(), valid) is USE:
             if self.t_ns is not None:
                 self._prev = (self.t_ns, self.value, self.climb_rate)
             self.value, self.climb_rate, self.t_ns = value, rate, t_ns

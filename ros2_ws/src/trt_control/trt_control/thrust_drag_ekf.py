@@ -95,7 +95,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from trt_common.constants import G0
+from trt_common.constants import G0, HEIGHT_RANGE_M
 from trt_common.jit import njit
 from trt_sim.rotations import euler_from_quat, quat_from_euler
 
@@ -911,8 +911,8 @@ class ThrustDragEkf:
 
     @staticmethod
     def baro_valid(z: float) -> bool:
-        """True if a barometer height [m] is finite and within [-1000, 20000] m."""
-        return math.isfinite(z) and -1000.0 <= z <= 20000.0
+        """True if a barometer height [m] is finite and within ``HEIGHT_RANGE_M``."""
+        return math.isfinite(z) and HEIGHT_RANGE_M[0] <= z <= HEIGHT_RANGE_M[1]
 
     @staticmethod
     def mag_valid(m: np.ndarray) -> bool:
