@@ -303,3 +303,34 @@ def test_report_renders_in_a_real_browser(run, tmp_path):
     assert expected >= 9                                 # attitude ... gyro spectrum
     assert inked >= expected, (canvases, inked, expected)
     assert (tmp_path / 'report.png').stat().st_size > 50_000      # kept in the test's output
+
+
+def test_estimate_odometry_marks_each_axis_the_estimator_does_not_estimate():
+    """A world axis with variance 0 is unknown (zero, variance 1e12), not exact.
+
+    The firmware's filter (``ekf_steady``) estimates x and y velocity only and no position;
+    a level, unrotated body makes the body axes the world's.
+    """
+    from nav_msgs.msg import Odometry
+    from rclpy.serialization import deserialize_message
+
+    frames = odometry.FlightFrames(np.zeros((3, 3)))
+    vel_cov = np.diag([0.01, 0.02, 0.0]).ravel()
+    pos_cov = np.diag([0.0, 0.0, 0.04]).ravel()
+    m = deserialize_message(frames.estimate_odometry(
+        5, (1.0, 0.0, 0.0, 0.0), (0.0, 0.0, 0.0), velocity=(0.3, -0.2, 0.7),
+        velocity_cov=tuple(vel_cov), position=(4.0, 5.0, 2.5),
+        position_cov=tuple(pos_cov)), Odometry)
+    t = m.twist.twist.linear
+    assert (t.x, t.y, t.z) == pytest.approx((0.3, -0.2, 0.0))
+    assert np.diag(m.twist.covariance.reshape(6, 6))[:3] == pytest.approx(
+        [0.01, 0.02, odometry.UNKNOWN_VARIANCE])
+    p = m.pose.pose.position
+    assert (p.x, p.y, p.z) == (0.0, 0.0, 2.5)
+    assert np.diag(m.pose.covariance.reshape(6, 6))[:3] == pytest.approx(
+        [odometry.UNKNOWN_VARIANCE, odometry.UNKNOWN_VARIANCE, 0.04])
+    none = deserialize_message(frames.estimate_odometry(
+        5, (1.0, 0.0, 0.0, 0.0), (0.0, 0.0, 0.0), velocity=(0.3, 0.0, 0.0),
+        velocity_cov=(0.0,) * 9), Odometry)
+    assert none.twist.twist.linear.x == 0.0
+    assert np.all(np.diag(none.twist.covariance.reshape(6, 6))[:3] == odometry.UNKNOWN_VARIANCE)

@@ -195,31 +195,6 @@ def test_realtime_plant_sends_first_what_the_controller_reads(ideal):
     assert source == ('ground_truth' if ideal else 'estimator')
 
 
-@pytest.mark.parametrize('estimator', [None, 'ekf', 'ekf_steady', 'complementary', 'mahony',
-                                       'madgwick'])
-def test_the_altitude_hold_takes_the_estimators_height_where_it_has_one(estimator):
-    """The controller on the EKF's height where the estimator has one.
-
-    The other filters' /trt/attitude has no height: the barometer (a mapper set to
-    ``estimate`` too). Ideal sensors: the truth. Any other choice stays.
-    """
-    from trt_bringup.fly import run_parameters
-    from trt_control.config import FILTERS_WITH_HEIGHT
-
-    scn = scenario.load('altitude')
-    want = 'estimate' if (estimator or 'ekf') in FILTERS_WITH_HEIGHT else 'baro'
-    params = run_parameters(scn, estimator=estimator)
-    assert params['controller']['altitude_source'] == want
-    assert params['setpoint_mapper'].get('altitude_source', 'baro') == 'baro'
-    ideal = run_parameters(scn, estimator=estimator, ideal_sensors=True)
-    assert ideal['controller']['altitude_source'] == 'ground_truth'
-    base = run_parameters(scn)
-    base['controller']['altitude_source'] = 'none'
-    base['setpoint_mapper']['altitude_source'] = 'estimate'
-    kept = run_parameters(scn, estimator=estimator, base=base)
-    assert kept['controller']['altitude_source'] == 'none'
-    assert kept['setpoint_mapper']['altitude_source'] == want
-
 
 def test_attitude_scenario_matches_the_thesis_signs(domain, tmp_path):
     """Fig. 6.1 with ideal sensors on the thesis model: -roll moves +y, +pitch moves +x."""

@@ -216,30 +216,33 @@ def test_rc_forwarded_as_override_and_reported_back():
 def test_old_future_and_repeated_rc_frames_are_not_forwarded():
     """RC_CHANNELS_OVERRIDE has no stamp: the bridge applies the freshness rule for the FC.
 
-    A frame 2 s old (beyond ``forward_timeout_s``), one stamped 10 s ahead and a second copy of
-    the last one sent are counted and not sent; the next fresh frame is, so the future stamp
-    did not become the stream's clock. ``/trt/fc/status`` reports the count.
+    A first frame 2 s old (beyond ``forward_timeout_s``), then after a fresh one a frame older
+    than it, one stamped 10 s ahead and a second copy of the one sent are counted and not
+    sent; the next fresh frame is, so the future stamp did not become the stream's clock.
+    ``/trt/fc/status`` reports the count.
     """
     with rig(forward='rc') as r:
         pub = r.probe.create_publisher(RcInput, '/trt/rc', GRAPH_QOS)
         assert r.spin_until(lambda: pub.get_subscription_count() > 0)
+        counts = r.node.forward_stream.counts
+        pub.publish(_stamped(r, RcInput(raw=[1100] * 8, valid=True), -2.0))    # too old
+        assert r.spin_until(lambda: counts.invalid == 1)
         good = _stamped(r, RcInput(raw=[1600] * 8, valid=True))
         pub.publish(good)
         assert r.spin_until(lambda: r.fc.received.get('RcChannelsOverride', 0) == 1)
-        for bad in (_stamped(r, RcInput(raw=[1100] * 8, valid=True), -2.0),
-                    _stamped(r, RcInput(raw=[1200] * 8, valid=True), 10.0), good):
+        assert list(r.fc.last['RcChannelsOverride'].chan_raw[:8]) == [1600] * 8
+        older = RcInput(raw=[1100] * 8, valid=True)
+        older.header.stamp = Time(sec=good.header.stamp.sec - 1, nanosec=0)   # before good
+        for bad in (older, _stamped(r, RcInput(raw=[1200] * 8, valid=True), 10.0), good):
             pub.publish(bad)
-        assert r.spin_until(lambda: r.node.forward_stream.counts.rejected
-                            + r.node.forward_stream.counts.repeat == 3)
-        counts = r.node.forward_stream.counts
-        assert (counts.old, counts.future, counts.invalid, counts.repeat) in (
-            (0, 1, 1, 1), (1, 1, 0, 1))              # 2 s old: beyond the timeout (or older)
+        assert r.spin_until(lambda: counts.rejected + counts.repeat == 4)
+        assert (counts.old, counts.future, counts.invalid, counts.repeat) == (1, 1, 1, 1)
         pub.publish(_stamped(r, RcInput(raw=[1700] * 8, valid=True)))
         assert r.spin_until(lambda: r.fc.received['RcChannelsOverride'] == 2)
         assert list(r.fc.last['RcChannelsOverride'].chan_raw[:8]) == [1700] * 8
         r.got['/trt/fc/status'].clear()
         assert r.spin_until(lambda: r.got['/trt/fc/status'])
-        assert json.loads(r.got['/trt/fc/status'][-1].data)['forward_rejected'] == 2
+        assert json.loads(r.got['/trt/fc/status'][-1].data)['forward_rejected'] == 3
 
 
 def test_setpoint_forwarded_through_the_fc_receiver_gains():

@@ -38,6 +38,7 @@ from trt_common.constants import ISA_LAPSE_K_M, ISA_T0_K, isa_altitude
 from trt_common.messages import (
     STICK_CHANNELS,
     header,
+    point,
     quaternion,
     rc_pulses_from_normalized,
     vector3,
@@ -227,10 +228,12 @@ def attitude_msg(att: codec.Message, t_ns: int, calibrated: bool = True, valid: 
     else:
         euler = rates = (math.nan,) * 3
         q = (math.nan,) * 4
+    none = (0.0,) * 3 if valid else (math.nan,) * 3      # not estimated (Attitude.msg)
     return Attitude(header=header(t_ns, BODY_FRAME), orientation=quaternion(q),
                     euler=vector3(euler), angular_velocity=vector3(rates),
                     calibrated=bool(calibrated), valid=valid,
-                    dropped_samples=int(dropped) % 2**32)
+                    dropped_samples=int(dropped) % 2**32, velocity=vector3(none),
+                    position=point(none))
 
 
 def attitude_from_thesis(t_ms: int, euler: Sequence[float],

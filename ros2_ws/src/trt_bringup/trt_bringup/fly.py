@@ -100,7 +100,6 @@ def run_parameters(scn: Scenario, seed: int = 0, ideal_sensors: bool = False,
         if estimator not in ESTIMATORS:
             raise ValueError(f'--estimator: {estimator!r} is not one of {", ".join(ESTIMATORS)}')
         params['estimator']['estimator.filter'] = estimator
-    _altitude_from_the_estimator(params)
     plant.update({
         'seed': int(seed), 'ideal_sensors': bool(ideal_sensors),
         'mode': 'realtime' if realtime else 'lockstep',
@@ -115,33 +114,6 @@ def run_parameters(scn: Scenario, seed: int = 0, ideal_sensors: bool = False,
     if out_dir is not None:
         params['recorder']['output'] = str(pathlib.Path(out_dir) / 'bag')
     return params
-
-
-def _altitude_from_the_estimator(params: dict) -> None:
-    """Controller (and mapper) on the estimate's height only where the estimator has one.
-
-    The controller's default ``altitude_source`` is ``estimate`` (the EKF's height; the
-    mapper's is ``baro``); a node on ``estimate`` with a filter that publishes no height
-    (``trt_control.config.FILTERS_WITH_HEIGHT``) takes the barometer. ``baro``,
-    ``ground_truth`` and ``none`` stay.
-    """
-    from trt_control.config import altitude_source_for, load_controller_config
-
-    name = params['estimator'].get('estimator.filter')
-    if name is None:
-        name = load_controller_config()['estimator']['filter']
-    for node in ('controller', 'setpoint_mapper'):
-        if params[node].get('altitude_source', _node_default(node, 'altitude_source')) == \
-                'estimate':
-            params[node]['altitude_source'] = altitude_source_for(name)
-
-
-def _node_default(node: str, key: str) -> object:
-    """A trt_control node's default parameter value (its ``config/nodes.yaml`` entry)."""
-    from trt_common.node_params import load_defaults
-    from trt_control.node_common import CONFIG_DIR
-
-    return load_defaults(CONFIG_DIR / 'nodes.yaml', node).get(key)
 
 
 def scenario_parameters(scn: Scenario) -> dict:

@@ -22,8 +22,9 @@ rates; covariance zero (exact). ``/trt/odometry/estimate``: the estimator's
 ``/trt/attitude``: orientation and body rates; position from its ``position`` field (world
 frame: the EKF's barometer-aided height and dead-reckoned x, y) on each axis whose
 ``position_covariance`` entry is > 0, otherwise zero with variance :data:`UNKNOWN_VARIANCE`;
-linear velocity from its ``velocity`` field (world frame, m/s) where the estimator has one
-(``velocity_covariance`` x entry > 0), otherwise zero with variance :data:`UNKNOWN_VARIANCE`;
+linear velocity from its ``velocity`` field (world frame, m/s, rotated into ``base_link``) on
+each axis the estimator estimates (``velocity_covariance`` entry > 0), otherwise zero with
+variance :data:`UNKNOWN_VARIANCE`;
 covariances from its ``orientation_covariance``, ``velocity_covariance`` and
 ``position_covariance`` (3 x 3, row major) fields where it has them.
 """
@@ -234,8 +235,9 @@ class FlightFrames:
         """``/trt/odometry/estimate`` from the attitude estimate (module docstring).
 
         ``velocity``, ``position``: world frame [m/s, m] or None; covariances 3 x 3 (9
-        values) or None. A velocity or position axis whose variance is not > 0 is not
-        estimated: zero, variance :data:`UNKNOWN_VARIANCE`.
+        values) or None. A velocity or position axis (world) whose variance is not > 0 is not
+        estimated: zero, variance :data:`UNKNOWN_VARIANCE` (the velocity's then rotated into
+        ``base_link`` with the rest). A velocity without a covariance is taken as exact.
         """
         pose_cov, twist_cov = self._unknown_pose, self._unknown_twist
         xyz = (0.0, 0.0, 0.0)
@@ -252,16 +254,24 @@ class FlightFrames:
                 for j in known:
                     c[i, j] = pc[i, j]
             pose_cov = c.ravel().tolist()
-        if velocity_cov is not None and not velocity_cov[0] > 0.0:
-            velocity = None                                     # (no velocity estimate)
         linear = (0.0, 0.0, 0.0)
-        if velocity is not None:
-            linear = _to_body(q_wxyz, velocity)
-            c = np.zeros((6, 6))
-            if velocity_cov is not None:
+        if velocity is not None and velocity_cov is not None:
+            w = np.asarray(velocity_cov, float).reshape(3, 3).copy()
+            unknown = [i for i in range(3) if not w[i, i] > 0.0]
+            if len(unknown) < 3:                        # (else: no velocity estimate at all)
+                v = list(velocity)
+                for i in unknown:                       # zero, variance UNKNOWN_VARIANCE
+                    v[i] = 0.0
+                    w[i, :] = w[:, i] = 0.0
+                    w[i, i] = UNKNOWN_VARIANCE
+                linear = _to_body(q_wxyz, v)
                 r = rotate_matrix(q_wxyz)
-                c[:3, :3] = r.T @ np.asarray(velocity_cov, float).reshape(3, 3) @ r
-            twist_cov = c.ravel().tolist()
+                c = np.zeros((6, 6))
+                c[:3, :3] = r.T @ w @ r
+                twist_cov = c.ravel().tolist()
+        elif velocity is not None:
+            linear = _to_body(q_wxyz, velocity)
+            twist_cov = np.zeros(36).tolist()
         return self._estimate.write(t_ns, xyz, q_wxyz, linear, omega, pose_cov, twist_cov)
 
 

@@ -14,7 +14,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from builtin_interfaces.msg import Time
-from geometry_msgs.msg import Quaternion, Vector3
+from geometry_msgs.msg import Point, Quaternion, Vector3
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Header
 
@@ -108,6 +108,11 @@ def clock_msg(t_ns: int) -> Clock:
 def vector3(v: tuple) -> Vector3:
     """``geometry_msgs/Vector3`` from a length-3 array."""
     return Vector3(x=float(v[0]), y=float(v[1]), z=float(v[2]))
+
+
+def point(p: tuple) -> Point:
+    """``geometry_msgs/Point`` from a length-3 array."""
+    return Point(x=float(p[0]), y=float(p[1]), z=float(p[2]))
 
 
 def quaternion(q_wxyz: tuple) -> Quaternion:

@@ -47,17 +47,3 @@ def load_controller_config(path: str | os.PathLike | dict | None = None,
             data[section][key] = value
     return data
 
-
-#: ``estimator.filter`` values whose ``/trt/attitude`` carries a height (``position.z`` with
-#: its variance: the EKF fuses the barometer); the others publish none.
-FILTERS_WITH_HEIGHT = ('ekf',)
-
-
-def altitude_source_for(filter_name: str) -> str:
-    """The altitude hold's source for an estimator: its height if it has one, else the barometer.
-
-    An altitude hold on the barometer alone differentiates a 0.1 m-noise height; the EKF's
-    height and climb rate (barometer and accelerometer fused) are what PX4's altitude control
-    takes too.
-    """
-    return 'estimate' if filter_name in FILTERS_WITH_HEIGHT else 'baro'

@@ -129,7 +129,9 @@ class ControllerNode(Node):
         from_attitude = self.values['attitude_source'] == 'estimator'
         self.altitude = AltitudeInput(self, self.values['altitude_source'], self.schedule.now_ns,
                                       timeout_s=float(self.values['altitude_timeout_s']),
-                                      feed=from_attitude)
+                                      feed=from_attitude,
+                                      max_std_m=float(self.values['altitude_max_std_m']),
+                                      on_reject=self._rejected)
         self._feed_height = from_attitude and self.altitude.source == 'estimate'
         self.setpoint = None
         self._new_setpoint = False
@@ -236,7 +238,8 @@ class ControllerNode(Node):
 
     def _rejected(self, what: str, verdict: str, t_ns: int) -> None:
         self.core.rejected_inputs += 1
-        why = 'stamped in the future' if verdict is FUTURE else 'not newer than the last one'
+        why = {FUTURE: 'stamped in the future', OLD: 'not newer than the last one'}.get(
+            verdict, 'not finite, out of range or too uncertain')
         self.get_logger().warning(
             f'{what} at t = {t_ns * 1e-9:.6f} s rejected ({why}; clock '
             f'{self.schedule.now_ns() * 1e-9:.6f} s); {self.core.rejected_inputs} inputs '

@@ -13,7 +13,6 @@ from __future__ import annotations
 from typing import TYPE_CHECKING
 
 import numpy as np
-from geometry_msgs.msg import Point
 from sensor_msgs.msg import FluidPressure, MagneticField
 
 from trt_common import cdr_jit
@@ -23,6 +22,7 @@ from trt_common.messages import (
     Reader,
     clock_to_ns,
     header,
+    point,
     quaternion,
     rc_pulses_from_normalized,
     stamp_ns,
@@ -91,8 +91,7 @@ def attitude_msg(t_ns: int, q_wxyz: tuple, euler: tuple, rates: tuple, calibrate
                     velocity=vector3(velocity),
                     orientation_covariance=[float(v) for v in np.ravel(orientation_cov)],
                     velocity_covariance=[float(v) for v in np.ravel(velocity_cov)],
-                    position=Point(x=float(position[0]), y=float(position[1]),
-                                   z=float(position[2])),
+                    position=point(position),
                     position_covariance=[float(v) for v in np.ravel(position_cov)],
                     estimator=int(estimator), resets=int(resets))
 

@@ -46,7 +46,9 @@ class SetpointMapperNode(Node):
         config = mapper_config_from(core_config(self.values))
         self.core = SetpointMapper(config)
         self.altitude = AltitudeInput(self, self.values['altitude_source'], self._now_ns,
-                                      timeout_s=float(self.values['altitude_timeout_s']))
+                                      timeout_s=float(self.values['altitude_timeout_s']),
+                                      max_std_m=float(self.values['altitude_max_std_m']),
+                                      on_reject=self._altitude_rejected)
         self.rc = InputStream('/trt/rc', 1e9 / float(self.values['publish_rate_hz']),
                               config.rc_timeout * 1e9)
         self.frames = 0
@@ -60,6 +62,11 @@ class SetpointMapperNode(Node):
 
     def _now_ns(self) -> int:
         return self.get_clock().now().nanoseconds
+
+    def _altitude_rejected(self, stream: str, verdict: str, t_ns: int) -> None:
+        self.get_logger().warning(
+            f'{stream} sample at t = {t_ns * 1e-9:.6f} s rejected ({verdict}); '
+            f'{self.altitude.rejected} so far', throttle_duration_sec=1.0)
 
     def _on_rc(self, msg: bytes) -> None:
         """Check and map one RC frame and publish the setpoint."""

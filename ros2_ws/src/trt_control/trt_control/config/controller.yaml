@@ -84,8 +84,10 @@ receiver:
 altitude:
   kp: 0.41                    # [1/m] thrust_scale per metre of error (wn ~ 2 rad/s with g)
   ki: 0.10                    # [1/(m s)]
-  kd: 0.33                    # [s/m] on the measured climb rate
-  d_filter_hz: 5.0            # [Hz] first-order low-pass on the climb-rate estimate
+  kd: 0.33                    # [s/m] on the climb rate (the estimator's, or the height's
+                              #   filtered difference)
+  d_filter_hz: 5.0            # [Hz] first-order low-pass of that difference (a source with no
+                              #   climb rate: the barometer, ground truth)
   integral_limit: 0.2         # [-] clamp on the integral contribution to thrust_scale
   scale_min: 0.5              # [-] thrust_scale limits
   scale_max: 1.5
