@@ -130,6 +130,13 @@ def test_a_clean_flight_has_no_warning_and_the_start_up_is_not_one():
                      'failsafe_entries_t_s': [2.007]}},
      ['failsafe in flight for 0.50 s (attitude 0.50 s), 150 control periods; entered at '
       't = 2.007 s, over 0 s (max_in_flight_failsafe_s)']),
+    ({'controller': {'startup': {'duration_s': 0.5, 'modes': ['failsafe'], 'ended': True},
+                     'in_flight': {'failsafe_s': 0.0, 'altitude_stale_s': 9.64,
+                                   'altitude_stale_episodes': 1,
+                                   'altitude_stale_starts_t_s': [18.363]},
+                     'failsafe_entries_t_s': []}},
+     ["altitude hold without an altitude for 9.64 s (1 episode, from t = 18.363 s): it flew "
+      "the stick's thrust, over 0 s (max_altitude_stale_s)"]),
     ({'rc': {'in_flight_s': 0.17, 'episodes': 1, 'episode_starts_t_s': [3.63], 'found': True,
              'startup_s': 0.0}},
      ['RC lost in flight for 0.17 s (1 episode, from t = 3.630 s)']),

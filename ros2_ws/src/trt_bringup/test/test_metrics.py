@@ -288,3 +288,25 @@ def test_streamed_estimation_error_equals_the_whole_bag(tmp_path, seed):
         (acc.add_truth if kind == 't' else acc.add_estimate)(
             _part(gt if kind == 't' else att, sl))
     _same(whole, acc.result())
+
+
+@pytest.mark.parametrize('seed', [0, 1])
+def test_altitude_stale_time_and_episodes_in_flight(seed):
+    """The altitude hold's ``altitude_stale`` while ACTIVE in flight: time and episodes.
+
+    Stale during the start-up or in failsafe is not counted (the hold does not fly then);
+    streamed in random chunks it is the same as the whole stream.
+    """
+    t = np.arange(0, 900) / 300
+    mode = np.where(t < 0.5, 2, np.where((t >= 2.0) & (t < 2.2), 2, 1))
+    stale = ((t < 0.5) | ((t >= 1.0) & (t < 1.5)) | ((t >= 1.9) & (t < 2.5))
+             | (t >= 2.9))
+    c = metrics.ControllerMetrics()
+    for part in _chunks(len(t), np.random.default_rng(seed)):
+        c.add(t[part], mode[part], altitude_stale=stale[part])
+    f = c.result()['in_flight']
+    # 1.0-1.5, 1.9-2.0 and 2.2-2.5 (interrupted by the failsafe), 2.9-3.0
+    assert f['altitude_stale_s'] == pytest.approx(0.5 + 0.1 + 0.3 + 0.1, abs=1e-9)
+    assert f['altitude_stale_episodes'] == 4
+    assert f['altitude_stale_starts_t_s'] == pytest.approx([1.0, 1.9, 2.2, 2.9])
+    assert 'altitude_stale_s' not in metrics.controller_metrics(t, mode)['in_flight']

@@ -242,4 +242,12 @@ def _controller_warnings(c: dict[str, Any], limits: dict[str, float]) -> list:
         periods = f', {stale} control periods' if stale is not None else ''
         out.append(f'failsafe in flight for {fs:.2f} s{why}{periods}{when}, over '
                    f"{limits['max_in_flight_failsafe_s']:g} s (max_in_flight_failsafe_s)")
+    alt_s = flight.get('altitude_stale_s', 0.0)
+    if alt_s > limits['max_altitude_stale_s']:
+        n = flight.get('altitude_stale_episodes', 0)
+        starts = flight.get('altitude_stale_starts_t_s') or []
+        out.append(f"altitude hold without an altitude for {alt_s:.2f} s ({n} "
+                   f"episode{'s' if n != 1 else ''}, from t = "
+                   f"{', '.join(f'{t:.3f}' for t in starts[:5])} s): it flew the stick's "
+                   f"thrust, over {limits['max_altitude_stale_s']:g} s (max_altitude_stale_s)")
     return out

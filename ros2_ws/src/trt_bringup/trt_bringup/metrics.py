@@ -646,11 +646,18 @@ class ControllerMetrics:
         self._stale = {'first': None, 'at_active': None, 'last': None}
         self._rejected = None
         self._final = None
+        self._alt = None                     # altitude_stale in flight: {'s', 'episodes', ...}
+        self._alt_prev = False
 
     def add(self, t: np.ndarray, mode: np.ndarray, stale_inputs: np.ndarray | None = None,
             failsafe_reason: np.ndarray | None = None,
-            rejected_inputs: np.ndarray | None = None) -> None:
-        """Take a chunk: times [s], modes and, where the message has them, the counters."""
+            rejected_inputs: np.ndarray | None = None,
+            altitude_stale: np.ndarray | None = None) -> None:
+        """Take a chunk: times [s], modes and, where the message has them, the counters.
+
+        ``altitude_stale``: the status flag (the altitude hold had no altitude and flew the
+        stick's thrust); its time and episodes while ACTIVE in flight are counted.
+        """
         t = np.asarray(t, dtype=float)
         if not len(t):
             return
@@ -676,8 +683,14 @@ class ControllerMetrics:
             self._stale['last'] = int(stale[-1])
         if rejected_inputs is not None:
             self._rejected = int(np.asarray(rejected_inputs)[order][-1])
+        if altitude_stale is not None:
+            alt = np.asarray(altitude_stale)[order].astype(bool)
+            if self._alt is None:
+                self._alt = {'s': 0.0, 'episodes': 0, 'starts_t_s': []}
+        else:
+            alt = np.zeros(len(t), bool)
         self._mode_changes(t, mode)
-        self._count(*self._times.add(t, t, mode, reason))
+        self._count(*self._times.add(t, t, mode, reason, alt))
         self._last = (float(t[-1]), int(mode[-1]))
 
     def _mode_changes(self, t: np.ndarray, mode: np.ndarray) -> None:
@@ -706,7 +719,7 @@ class ControllerMetrics:
     def _count(self, dt: np.ndarray, cols: list[np.ndarray]) -> None:
         if not len(dt):
             return
-        times, mode, reason = cols
+        times, mode, reason, alt = cols
         for m in np.unique(mode):
             name = CONTROLLER_MODES.get(int(m), f'mode {m}')
             self._modes[name] = self._modes.get(name, 0.0) + float(np.sum(dt[mode == m]))
@@ -717,6 +730,14 @@ class ControllerMetrics:
             name = CONTROLLER_MODES.get(int(m), f'mode {m}')
             self._flight[name] = self._flight.get(name, 0.0) + float(
                 np.sum(dt[flight & (mode == m)]))
+        if self._alt is not None:
+            hit = flight & (mode == ACTIVE) & alt
+            self._alt['s'] += float(np.sum(dt[hit]))
+            starts = np.flatnonzero(hit & ~np.concatenate([[self._alt_prev], hit[:-1]]))
+            self._alt['episodes'] += len(starts)
+            self._alt['starts_t_s'] += [float(times[i]) for i in starts][
+                :max(0, self.max_changes - len(self._alt['starts_t_s']))]
+            self._alt_prev = bool(hit[-1])
         fs = flight & (mode == FAILSAFE)
         for bit, name in FAILSAFE_REASONS.items():
             hit = fs & ((reason & bit) != 0)
@@ -749,6 +770,10 @@ class ControllerMetrics:
         }
         if self._reasons:
             out['in_flight']['failsafe_reasons_s'] = self._reasons
+        if self._alt is not None:
+            out['in_flight']['altitude_stale_s'] = self._alt['s']
+            out['in_flight']['altitude_stale_episodes'] = self._alt['episodes']
+            out['in_flight']['altitude_stale_starts_t_s'] = self._alt['starts_t_s']
         if stale['last'] is not None:
             at = stale['at_active'] if stale['at_active'] is not None else stale['last']
             out['startup']['stale_periods'] = at - stale['first']
@@ -1066,7 +1091,8 @@ class FlightMetrics:
         if len(series) and 'mode' in series:
             self.controller.add(series.t, series['mode'], series.fields.get('stale_inputs'),
                                 series.fields.get('failsafe_reason'),
-                                series.fields.get('rejected_inputs'))
+                                series.fields.get('rejected_inputs'),
+                                series.fields.get('altitude_stale'))
 
     def result(self) -> dict:
         """The metrics dict (see :func:`summarize`)."""

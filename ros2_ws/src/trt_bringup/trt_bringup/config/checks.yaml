@@ -26,6 +26,10 @@ max_in_flight_failsafe_s:
   value: 0.0
   unit: s
   description: time in failsafe after the start-up phase
+max_altitude_stale_s:
+  value: 0.0
+  unit: s
+  description: time in flight the altitude hold had no fresh, valid altitude (altitude_stale)
 max_rc_lost_s:
   value: 0.0
   unit: s
