@@ -173,10 +173,12 @@ def test_a_bad_barometer_or_magnetometer_is_rejected_by_the_ekf(domain, tmp_path
 def test_a_bad_barometer_does_not_move_the_altitude_hold(domain, tmp_path, kind, estimator):
     """An altitude-hold hover with a bad barometer episode (1.0 to 1.6 s) holds its height.
 
-    With the EKF the hold flies on the EKF's height, which rejects the samples; with the
-    complementary filter it flies on the barometer itself, whose input follows the freshness
-    rule: a future stamp is rejected and not adopted (adopted, it made every later sample
-    look old and the hold lost its altitude for the rest of the flight).
+    With the EKF the hold flies on the EKF's height, which rejects the samples and carries the
+    height through: a clean run. With the complementary filter it flies on the barometer
+    itself, whose input follows the freshness rule: the bad samples are rejected (a huge one
+    sent the hover 9 m up), a future stamp is not adopted (adopted, it made every later
+    sample look old and the hold lost its altitude for the rest of the flight), and the
+    summary says the hold had no altitude during the episode, and only then.
     """
     spec = tmp_path / 'hold.yaml'
     spec.write_text('description: altitude-hold hover.\nduration_s: 4\n'
@@ -191,4 +193,11 @@ def test_a_bad_barometer_does_not_move_the_altitude_hold(domain, tmp_path, kind,
     st = series['/trt/controller_status']
     late = st.t > 2.0                        # after the episode: the hold has its altitude
     assert not np.any(st['altitude_stale'][late] != 0)
-    assert summary['complete'] and summary['warnings'] == [], summary['warnings']
+    if estimator == 'ekf':
+        assert summary['complete'] and summary['warnings'] == [], summary['warnings']
+        return
+    flight = summary['metrics']['controller']['in_flight']
+    assert 0.2 < flight['altitude_stale_s'] <= 0.6 and flight['altitude_stale_episodes'] == 1
+    assert 1.0 < flight['altitude_stale_starts_t_s'][0] < 1.6
+    [warning] = summary['warnings']
+    assert 'altitude hold without an altitude' in warning and not summary['complete']
