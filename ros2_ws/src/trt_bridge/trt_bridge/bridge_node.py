@@ -82,7 +82,7 @@ from std_msgs.msg import String, UInt16MultiArray
 from trt_bridge import codec
 from trt_bridge import conversions as cv
 from trt_bridge.link import Link, LinkConfig
-from trt_common.freshness import FUTURE, REPEAT, USE, InputStream
+from trt_common.freshness import REPEAT, USE, InputStream, why
 from trt_common.node_params import GRAPH_QOS, declare_all, load_defaults, run_node
 from trt_msgs.msg import ActuatorCommand, Attitude, LinkStats, RcInput, Setpoint
 from trt_sim.params import load_params
@@ -385,11 +385,10 @@ class BridgeNode(Node):
         if verdict is USE:
             return True
         if verdict is not REPEAT:
-            why = ('stamped in the future' if verdict is FUTURE else
-                   'not newer than the last one sent' if t_ns <= (s.last_used_ns or -1) else
-                   f'older than forward_timeout_s ({s.timeout_ns * 1e-9:g} s) or not valid')
+            reason = why(verdict, f'older than forward_timeout_s ({s.timeout_ns * 1e-9:g} s) '
+                                  'or not valid')
             self.get_logger().warning(
-                f'{s.name} at t = {t_ns * 1e-9:.6f} s not forwarded ({why}; clock '
+                f'{s.name} at t = {t_ns * 1e-9:.6f} s not forwarded ({reason}; clock '
                 f'{now_ns * 1e-9:.6f} s); {s.counts.rejected} not forwarded so far',
                 throttle_duration_sec=1.0)
         return False

@@ -58,3 +58,13 @@ def test_staleness_timeout_counts_episodes_and_needs_fresh_valid_input():
 def test_bad_settings_are_refused_naming_the_stream(kw):
     with pytest.raises(ValueError, match='imu'):
         InputStream('imu', **kw)
+
+
+def test_every_verdict_has_words_and_a_consumer_may_say_what_invalid_means():
+    from trt_common.freshness import FUTURE, INVALID, OLD, VERDICTS, why
+
+    assert all(why(v) for v in VERDICTS)
+    assert why(FUTURE) == 'stamped in the future'
+    assert why(OLD) == 'not newer than the last one used'
+    assert why(INVALID, 'too uncertain') == 'too uncertain'
+    assert why(OLD, 'too uncertain') == 'not newer than the last one used'

@@ -31,6 +31,14 @@ from dataclasses import dataclass
 
 USE, REPEAT, OLD, FUTURE, INVALID = 'use', 'repeat', 'old', 'future', 'invalid'
 VERDICTS = (USE, REPEAT, OLD, FUTURE, INVALID)
+_WHY = {USE: 'used', REPEAT: 'a repeat of the last one used',
+        OLD: 'not newer than the last one used', FUTURE: 'stamped in the future',
+        INVALID: 'not finite or out of range'}
+
+
+def why(verdict: str, invalid: str | None = None) -> str:
+    """A verdict in words, for the consumer's log line; ``invalid``: its own words for INVALID."""
+    return invalid if verdict is INVALID and invalid else _WHY[verdict]
 
 
 @dataclass

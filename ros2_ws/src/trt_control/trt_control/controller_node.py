@@ -39,7 +39,7 @@ from rclpy.clock import ClockType
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 
-from trt_common.freshness import FUTURE, OLD, REPEAT, USE
+from trt_common.freshness import FUTURE, OLD, REPEAT, USE, why
 from trt_common.node_params import run_node
 from trt_control import conversions as cv
 from trt_control import lqr
@@ -238,10 +238,9 @@ class ControllerNode(Node):
 
     def _rejected(self, what: str, verdict: str, t_ns: int) -> None:
         self.core.rejected_inputs += 1
-        why = {FUTURE: 'stamped in the future', OLD: 'not newer than the last one'}.get(
-            verdict, 'not finite, out of range or too uncertain')
+        reason = why(verdict, 'not finite, out of range or too uncertain')
         self.get_logger().warning(
-            f'{what} at t = {t_ns * 1e-9:.6f} s rejected ({why}; clock '
+            f'{what} at t = {t_ns * 1e-9:.6f} s rejected ({reason}; clock '
             f'{self.schedule.now_ns() * 1e-9:.6f} s); {self.core.rejected_inputs} inputs '
             'rejected so far', throttle_duration_sec=1.0)
 

@@ -40,7 +40,7 @@ from typing import TYPE_CHECKING
 from rclpy.node import Node
 from sensor_msgs.msg import FluidPressure, Imu, MagneticField
 
-from trt_common.freshness import FUTURE, INVALID, OLD, REPEAT, USE, InputStream
+from trt_common.freshness import INVALID, REPEAT, USE, InputStream, why
 from trt_common.node_params import run_node
 from trt_control import conversions as cv
 from trt_control import steady_ekf
@@ -191,10 +191,9 @@ class EstimatorNode(Node):
 
 
     def _warn_rejected(self, verdict: str, t_ns: int) -> None:
-        why = {FUTURE: 'stamped in the future', OLD: 'not newer than the last one used'}
         c = self.imu.counts
         self.get_logger().warning(
-            f'IMU sample at t = {t_ns * 1e-9:.6f} s rejected ({why[verdict]}); '
+            f'IMU sample at t = {t_ns * 1e-9:.6f} s rejected ({why(verdict)}); '
             f'{c.future} future, {c.old} old, {c.invalid} invalid so far',
             throttle_duration_sec=1.0)
 

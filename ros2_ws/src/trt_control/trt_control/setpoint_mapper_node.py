@@ -26,7 +26,7 @@ from typing import TYPE_CHECKING
 
 from rclpy.node import Node
 
-from trt_common.freshness import USE, InputStream
+from trt_common.freshness import USE, InputStream, why
 from trt_common.node_params import run_node
 from trt_control import conversions as cv
 from trt_control.node_common import GRAPH_QOS, AltitudeInput, core_config, declare_node_params
@@ -65,7 +65,7 @@ class SetpointMapperNode(Node):
 
     def _altitude_rejected(self, stream: str, verdict: str, t_ns: int) -> None:
         self.get_logger().warning(
-            f'{stream} sample at t = {t_ns * 1e-9:.6f} s rejected ({verdict}); '
+            f'{stream} sample at t = {t_ns * 1e-9:.6f} s rejected ({why(verdict)}); '
             f'{self.altitude.rejected} so far', throttle_duration_sec=1.0)
 
     def _on_rc(self, msg: bytes) -> None:
