@@ -254,11 +254,11 @@ class ControllerNode(Node):
             att_t, att, velocity = None, None, None
         setpoint, self._new_setpoint = (self.setpoint if self._new_setpoint else None), False
         core = self.core
-        mode = core.run_period(t_ns * 1e-9, att, setpoint, self.altitude.value_at(t_ns),
+        altitude, climb_rate = self.altitude.height_at(t_ns)
+        mode = core.run_period(t_ns * 1e-9, att, setpoint, altitude,
                                attitude_time=None if att_t is None else att_t * 1e-9,
                                setpoint_fresh=self.schedule.setpoint_fresh(t_ns),
-                               velocity=velocity,
-                               climb_rate=self.altitude.climb_rate_at(t_ns))
+                               velocity=velocity, climb_rate=climb_rate)
         self.periods += 1
         self._last_cmd = self._cmd_writer.write_u(t_ns, core.u, core.armed)
         self._pub_cmd.publish(self._last_cmd)

@@ -231,19 +231,23 @@ class AltitudeInput:
         """True while the estimate carries no height and the barometer stands in."""
         return self._fallback is not None and self._without_height
 
-    def _sample_at(self, t_ns: int) -> tuple | None:
+    def height_at(self, t_ns: int) -> tuple:
+        """``(altitude [m], climb rate [m/s])`` at consumer time ``t_ns`` [ns].
+
+        ``(None, None)`` without a fresh altitude; the rate is None where the source gives
+        none (the barometer, ground truth).
+        """
         heights = self._fallback if self.using_fallback else self._main
-        return heights.at(t_ns, self._before)
+        sample = heights.at(t_ns, self._before)
+        return (None, None) if sample is None else sample[1:]
 
     def value_at(self, t_ns: int) -> float:
         """The altitude [m] if fresh at consumer time ``t_ns`` [ns], else None."""
-        sample = self._sample_at(t_ns)
-        return None if sample is None else sample[1]
+        return self.height_at(t_ns)[0]
 
     def climb_rate_at(self, t_ns: int) -> float:
         """The climb rate [m/s] of the same sample if the source gives one and it is fresh."""
-        sample = self._sample_at(t_ns)
-        return None if sample is None else sample[2]
+        return self.height_at(t_ns)[1]
 
     def from_estimate(self, t_ns: int, valid: bool, z: float, z_var: float,
                       vz: float) -> None:
