@@ -18,7 +18,6 @@ Known difference, by design (not exercised here, thrust scale > 0 throughout): t
 freezes the integrators when the thrust scale is 0 (armed on the ground at zero throttle);
 trt_control integrates unless an actuator clips.
 """
-import math
 
 import numpy as np
 import pytest
@@ -27,7 +26,9 @@ import trt_fw
 pytest.importorskip('trt_control')
 pytest.importorskip('trt_sim')
 
-from trt_control.controller import Controller, Setpoint, controller_config_from
+from sine_inputs import sine_setpoint
+
+from trt_control.controller import Controller, controller_config_from
 from trt_control.estimator import AttitudeEstimator
 from trt_control.lqr import design_from_config
 from trt_sim.params import default_params
@@ -48,12 +49,7 @@ def make_estimator(cfg):
 
 def setpoint(t):
     """Slow sinusoidal setpoints, inside Setpoint.RANGES (no sanitising clip)."""
-    return Setpoint(roll=0.15 * math.sin(2 * math.pi * 0.4 * t),
-                    pitch=0.10 * math.sin(2 * math.pi * 0.3 * t + 0.5),
-                    yaw_rate=0.3 * math.sin(2 * math.pi * 0.2 * t),
-                    thrust_scale=1.0 + 0.05 * math.sin(2 * math.pi * 0.5 * t),
-                    forward=0.03 * math.sin(2 * math.pi * 0.25 * t),
-                    sideways=0.02 * math.cos(2 * math.pi * 0.35 * t))
+    return sine_setpoint(t, roll=0.15, pitch=0.10, thrust=0.05, forward=0.03, sideways=0.02)
 
 
 @pytest.fixture(scope='module')

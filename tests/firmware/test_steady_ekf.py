@@ -18,6 +18,8 @@ import trt_fw
 pytest.importorskip('trt_control')
 pytest.importorskip('trt_sim')
 
+from sine_inputs import sine_setpoint
+
 from trt_control import cli
 from trt_control import steady_ekf as se
 from trt_control.controller import Setpoint
@@ -35,12 +37,7 @@ BIAS_TOL = 2e-6       # rad/s
 
 def setpoint(t):
     """Slow sinusoidal setpoints with rotor tilt (forward, sideways feed-forward)."""
-    return Setpoint(roll=0.10 * math.sin(2 * math.pi * 0.4 * t),
-                    pitch=0.08 * math.sin(2 * math.pi * 0.3 * t + 0.5),
-                    yaw_rate=0.3 * math.sin(2 * math.pi * 0.2 * t),
-                    thrust_scale=1.0 + 0.04 * math.sin(2 * math.pi * 0.5 * t),
-                    forward=0.04 * math.sin(2 * math.pi * 0.25 * t),
-                    sideways=0.03 * math.cos(2 * math.pi * 0.35 * t))
+    return sine_setpoint(t, roll=0.10, pitch=0.08, thrust=0.04, forward=0.04, sideways=0.03)
 
 
 def q16(u):
