@@ -241,38 +241,47 @@ class FlightFrames:
         """
         pose_cov, twist_cov = self._unknown_pose, self._unknown_twist
         xyz = (0.0, 0.0, 0.0)
-        known = ()
-        if position is not None and position_cov is not None:
-            pc = np.asarray(position_cov, float).reshape(3, 3)
-            known = [i for i in range(3) if pc[i, i] > 0.0]
-            xyz = tuple(float(position[i]) if i in known else 0.0 for i in range(3))
-        if orientation_cov is not None or known:
+        pos = _estimated_axes(position, position_cov)
+        if orientation_cov is not None or pos is not None:
             c = np.array(pose_cov).reshape(6, 6)
             if orientation_cov is not None:
                 c[3:, 3:] = np.asarray(orientation_cov, float).reshape(3, 3)
-            for i in known:
-                for j in known:
-                    c[i, j] = pc[i, j]
+            if pos is not None:
+                xyz, c[:3, :3] = tuple(pos[0]), pos[1]
             pose_cov = c.ravel().tolist()
         linear = (0.0, 0.0, 0.0)
         if velocity is not None and velocity_cov is not None:
-            w = np.asarray(velocity_cov, float).reshape(3, 3).copy()
-            unknown = [i for i in range(3) if not w[i, i] > 0.0]
-            if len(unknown) < 3:                        # (else: no velocity estimate at all)
-                v = list(velocity)
-                for i in unknown:                       # zero, variance UNKNOWN_VARIANCE
-                    v[i] = 0.0
-                    w[i, :] = w[:, i] = 0.0
-                    w[i, i] = UNKNOWN_VARIANCE
-                linear = _to_body(q_wxyz, v)
+            vel = _estimated_axes(velocity, velocity_cov)
+            if vel is not None:                         # (else: no velocity estimate at all)
+                linear = _to_body(q_wxyz, vel[0])
                 r = rotate_matrix(q_wxyz)
                 c = np.zeros((6, 6))
-                c[:3, :3] = r.T @ w @ r
+                c[:3, :3] = r.T @ vel[1] @ r
                 twist_cov = c.ravel().tolist()
         elif velocity is not None:
             linear = _to_body(q_wxyz, velocity)
             twist_cov = np.zeros(36).tolist()
         return self._estimate.write(t_ns, xyz, q_wxyz, linear, omega, pose_cov, twist_cov)
+
+
+def _estimated_axes(values: tuple | None, cov: tuple | None) -> tuple | None:
+    """``(values, 3 x 3 covariance)`` with the axes the estimator does not estimate marked.
+
+    An axis whose variance is not > 0 becomes zero with variance :data:`UNKNOWN_VARIANCE`,
+    uncorrelated with the others; None if no axis is estimated.
+    """
+    if values is None or cov is None:
+        return None
+    c = np.asarray(cov, float).reshape(3, 3).copy()
+    unknown = [i for i in range(3) if not c[i, i] > 0.0]
+    if len(unknown) == 3:
+        return None
+    v = [float(x) for x in values]
+    for i in unknown:
+        v[i] = 0.0
+        c[i, :] = c[:, i] = 0.0
+        c[i, i] = UNKNOWN_VARIANCE
+    return v, c
 
 
 def _to_body(q: tuple, v: tuple) -> tuple:
