@@ -202,6 +202,19 @@ def hover_command(controller_config: str | None = None, vehicle: str | None = No
     return np.asarray(u0, dtype=float)
 
 
+def actuator_model(c: EkfConfig, dt: float) -> tuple[float, float, float, float]:
+    """``(kf, alpha, servo_step, tilt)`` of the model the filter and the firmware's header use.
+
+    ``kf = thrust_scale / mass_kg`` [1/kg]; ``alpha`` the motor lag per sample
+    ``1 - exp(-dt / motor_time_constant_s)`` (1: no lag); ``servo_step`` the servo slew per
+    sample [rad]; ``tilt`` the tilt limit [rad].
+    """
+    alpha = (1.0 - math.exp(-dt / c.motor_time_constant_s)
+             if c.motor_time_constant_s > 0.0 else 1.0)
+    return (c.thrust_scale / c.mass_kg, alpha, math.radians(c.servo_rate_deg_s) * dt,
+            math.radians(c.tilt_limit_deg))
+
+
 def firmware_constants(gain: SteadyGain) -> dict:
     """The constants of the firmware's header: name -> (value, unit and meaning).
 
@@ -210,16 +223,14 @@ def firmware_constants(gain: SteadyGain) -> dict:
     """
     c = gain.config
     dt = gain.dt
-    kf = c.thrust_scale / c.mass_kg
-    alpha = 1.0 - math.exp(-dt / c.motor_time_constant_s) if c.motor_time_constant_s else 1.0
+    kf, alpha, servo_step, tilt = actuator_model(c, dt)
     out = {
         'TRT_EKF_DT': (dt, 'IMU period [s] (ekf.imu_rate_hz)'),
         'TRT_EKF_KF': (kf, 'thrust_scale / mass_kg [1/kg]'),
         'TRT_EKF_DRAG_COEFF': (c.rotor_drag_coeff, 'rotor_drag_coeff [s/m]'),
         'TRT_EKF_MOTOR_ALPHA': (alpha, '1 - exp(-dt / motor_time_constant_s) [-]'),
-        'TRT_EKF_SERVO_STEP_RAD': (math.radians(c.servo_rate_deg_s) * dt,
-                                   'servo_rate_deg_s per sample [rad]'),
-        'TRT_EKF_TILT_LIMIT_RAD': (math.radians(c.tilt_limit_deg), 'tilt_limit_deg [rad]'),
+        'TRT_EKF_SERVO_STEP_RAD': (servo_step, 'servo_rate_deg_s per sample [rad]'),
+        'TRT_EKF_TILT_LIMIT_RAD': (tilt, 'tilt_limit_deg [rad]'),
         'TRT_EKF_THRUST_MAX_N': (c.thrust_max_n, 'thrust_max_n [N]'),
         'TRT_EKF_GROUND_N': (c.ground_thrust_fraction * G0 / kf,
                              'sum F_i below which on the ground: ground_thrust_fraction g / kf '
@@ -254,11 +265,10 @@ def sin_firmware(a: float | np.ndarray) -> float | np.ndarray:
 
 
 def dcm(q: np.ndarray) -> np.ndarray:
-    """``C_b^n`` of a unit quaternion ``[w, x, y, z]``."""
-    w, x, y, z = q
-    return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
-                     [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
-                     [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]])
+    """``C_b^n`` of a unit quaternion ``[w, x, y, z]`` (the EKF's ``dcm_k``)."""
+    c = np.empty((3, 3))
+    ekf.dcm_k(np.asarray(q, dtype=float), c)
+    return c
 
 
 class SteadyStateEkf:
@@ -269,11 +279,7 @@ class SteadyStateEkf:
         c = gain.config
         self.config = c
         self.dt = gain.dt
-        self.kf = c.thrust_scale / c.mass_kg
-        self.alpha = (1.0 - math.exp(-self.dt / c.motor_time_constant_s)
-                      if c.motor_time_constant_s > 0.0 else 1.0)
-        self.servo_step = math.radians(c.servo_rate_deg_s) * self.dt
-        self.tilt = math.radians(c.tilt_limit_deg)
+        self.kf, self.alpha, self.servo_step, self.tilt = actuator_model(c, self.dt)
         self.ground = c.ground_thrust_fraction * G0
         self.gate = gain.gate
         self.K = gain.K
